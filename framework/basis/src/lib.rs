@@ -1,0 +1,32 @@
+//! # humotion-basis
+//!
+//! Functional bases of human hand motion for the fPC planner:
+//! - [`Basis`]: per-DoF mean trajectory S0 and components S1..Sk on a normalised-time grid,
+//!   loaded from the published MAT-file ([`Basis::from_mat_bytes`], millimetres converted to
+//!   metres) or humotion's text format ([`Basis::from_text`], [`Basis::to_text`]).
+//! - [`CubicSpline`]: the not-a-knot cubic interpolant that turns grid samples into a
+//!   continuous, twice-differentiable function.
+//! - [`fpca::extract`]: fPCA of recorded trajectories ([`Recording`]).
+//! - [`synthetic::ReachModel`]: the seeded model of human reaching behind the embedded
+//!   default basis ([`Basis::embedded_default`]). The default is synthetic; load the
+//!   published human basis for the paper's behaviour.
+//!
+//! ```
+//! use humotion_basis::Basis;
+//! let basis = Basis::embedded_default().unwrap();
+//! assert_eq!((basis.dof_count(), basis.components(), basis.samples()), (6, 5, 256));
+//! let s0_x = &basis.splines(0).unwrap()[0];
+//! let [value, rate, _] = s0_x.evaluate(0.5);
+//! assert!(value.is_finite() && rate.is_finite());
+//! ```
+#![deny(missing_docs)]
+
+mod basis;
+pub mod fpca;
+mod recording;
+mod spline;
+pub mod synthetic;
+
+pub use basis::{Basis, BasisError, DEFAULT_BASIS_TEXT, DOF_NAMES, DofBasis};
+pub use recording::{POSITION_COLUMNS, Recording, RecordingError};
+pub use spline::{CubicSpline, evaluate_local};

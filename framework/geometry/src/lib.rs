@@ -1,0 +1,300 @@
+//! # humotion-geometry
+//!
+//! [`ObstacleSet`] turns the SDK's plain-data [`Obstacle`]s into parry shapes and answers the
+//! questions planners and the host ask: how far is a point, or a straight segment, from the
+//! nearest obstacle surface? Distances are to the obstacle surface (0 on contact);
+//! [`ObstacleSet::signed_distance`] is negative inside. Clearance semantics (keeping a
+//! margin from every surface) are the caller's: compare distances against the margin.
+//!
+//! Spheres take an analytic fast path (they are the paper's obstacles and dominate the
+//! planners' inner loops); every other shape goes through parry's distance queries.
+//!
+//! ```
+//! use humotion_geometry::ObstacleSet;
+//! use humotion_sdk::Obstacle;
+//! let set = ObstacleSet::new(&[Obstacle::Sphere { center: [0.0; 3], radius: 0.1 }]).unwrap();
+//! let (d, index) = set.segment_distance([-1.0, 0.3, 0.0], [1.0, 0.3, 0.0]);
+//! assert!((d - 0.2).abs() < 1e-12 && index == Some(0));
+//! ```
+#![deny(missing_docs)]
+
+use humotion_sdk::Obstacle;
+use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
+use parry3d_f64::math::{Pose, Vector};
+use parry3d_f64::shape::{Segment, SharedShape};
+
+type Point3 = [f64; 3];
+
+#[derive(Debug, Clone)]
+enum Geometry {
+    Ball { center: Point3, radius: f64 },
+    Shape { shape: SharedShape, pose: Pose },
+}
+
+/// A set of obstacles ready for distance queries.
+#[derive(Debug, Clone)]
+pub struct ObstacleSet {
+    items: Vec<(Geometry, Aabb)>,
+}
+
+fn vector(p: Point3) -> Vector {
+    Vector::new(p[0], p[1], p[2])
+}
+
+fn sub(a: Point3, b: Point3) -> Point3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot(a: Point3, b: Point3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Distance from `p` to the segment `a`–`b`.
+#[inline]
+pub fn point_segment_distance(p: Point3, a: Point3, b: Point3) -> f64 {
+    let ab = sub(b, a);
+    let ap = sub(p, a);
+    let len2 = dot(ab, ab);
+    let s = if len2 > 0.0 { (dot(ap, ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let closest = [a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]];
+    let d = sub(p, closest);
+    dot(d, d).sqrt()
+}
+
+fn cross(a: Point3, b: Point3) -> Point3 {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// Whether `points` contain four that are not coplanar (relative tolerance 1e-9).
+fn spans_volume(points: &[Point3]) -> bool {
+    let Some(&origin) = points.first() else { return false };
+    let scale = points.iter().map(|p| dot(sub(*p, origin), sub(*p, origin)).sqrt()).fold(0.0, f64::max);
+    if scale == 0.0 {
+        return false;
+    }
+    let tolerance = 1e-9 * scale;
+    let Some(&far) = points.iter().max_by(|a, b| {
+        dot(sub(**a, origin), sub(**a, origin)).total_cmp(&dot(sub(**b, origin), sub(**b, origin)))
+    }) else {
+        return false;
+    };
+    let axis = sub(far, origin);
+    let normal = points
+        .iter()
+        .map(|p| cross(axis, sub(*p, origin)))
+        .max_by(|a, b| dot(*a, *a).total_cmp(&dot(*b, *b)))
+        .unwrap_or([0.0; 3]);
+    let normal_length = dot(normal, normal).sqrt();
+    if normal_length <= tolerance * scale {
+        return false;
+    }
+    points.iter().any(|p| (dot(normal, sub(*p, origin)) / normal_length).abs() > tolerance)
+}
+
+impl ObstacleSet {
+    /// Builds parry shapes for `obstacles`. Fails (naming the obstacle) on invalid numbers or
+    /// a degenerate convex hull.
+    pub fn new(obstacles: &[Obstacle]) -> Result<Self, String> {
+        let mut items = Vec::with_capacity(obstacles.len());
+        for (i, obstacle) in obstacles.iter().enumerate() {
+            obstacle.validate().map_err(|e| format!("obstacles[{i}] ({}): {e}", obstacle.shape_name()))?;
+            let geometry = match obstacle {
+                Obstacle::Sphere { center, radius } => Geometry::Ball { center: *center, radius: *radius },
+                Obstacle::Box { center, half_extents, rotation_rpy: [roll, pitch, yaw] } => {
+                    use parry3d_f64::glamx::glam::DQuat;
+                    let rotation = DQuat::from_rotation_z(*yaw)
+                        * DQuat::from_rotation_y(*pitch)
+                        * DQuat::from_rotation_x(*roll);
+                    Geometry::Shape {
+                        shape: SharedShape::cuboid(half_extents[0], half_extents[1], half_extents[2]),
+                        pose: Pose::from_parts(vector(*center), rotation),
+                    }
+                }
+                Obstacle::Capsule { a, b, radius } => Geometry::Shape {
+                    shape: SharedShape::capsule(vector(*a), vector(*b), *radius),
+                    pose: Pose::IDENTITY,
+                },
+                Obstacle::ConvexHull { points } => {
+                    if !spans_volume(points) {
+                        return Err(format!(
+                            "obstacles[{i}] (convex_hull): the points are coplanar and do not span a volume"
+                        ));
+                    }
+                    let points: Vec<Vector> = points.iter().copied().map(vector).collect();
+                    let shape = SharedShape::convex_hull(&points).ok_or_else(|| {
+                        format!("obstacles[{i}] (convex_hull): the points do not span a volume")
+                    })?;
+                    Geometry::Shape { shape, pose: Pose::IDENTITY }
+                }
+                other => return Err(format!("obstacles[{i}]: unsupported shape {}", other.shape_name())),
+            };
+            let aabb = match &geometry {
+                Geometry::Ball { center, radius } => Aabb::new(
+                    vector(*center) - Vector::splat(*radius),
+                    vector(*center) + Vector::splat(*radius),
+                ),
+                Geometry::Shape { shape, pose } => shape.compute_aabb(pose),
+            };
+            items.push((geometry, aabb));
+        }
+        Ok(Self { items })
+    }
+
+    /// Number of obstacles.
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    /// Whether there are no obstacles.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+
+    /// Axis-aligned bounds of obstacle `index` grown by `margin`: `(min, max)`.
+    pub fn bounds(&self, index: usize, margin: f64) -> (Point3, Point3) {
+        let aabb = self.items[index].1.loosened(margin);
+        (aabb.mins.to_array(), aabb.maxs.to_array())
+    }
+
+    /// Signed distance from `p` to the surface of obstacle `index`: negative inside.
+    pub fn signed_distance_to(&self, index: usize, p: Point3) -> f64 {
+        match &self.items[index].0 {
+            Geometry::Ball { center, radius } => dot(sub(p, *center), sub(p, *center)).sqrt() - radius,
+            Geometry::Shape { shape, pose } => {
+                let projection = shape.project_point(pose, vector(p), false);
+                let d = (projection.point - vector(p)).length();
+                if projection.is_inside { -d } else { d }
+            }
+        }
+    }
+
+    /// Smallest signed distance from `p` to any obstacle surface, and that obstacle's index
+    /// (`f64::INFINITY` and `None` without obstacles).
+    pub fn signed_distance(&self, p: Point3) -> (f64, Option<usize>) {
+        (0..self.items.len())
+            .map(|i| (self.signed_distance_to(i, p), Some(i)))
+            .fold((f64::INFINITY, None), |best, x| if x.0 < best.0 { x } else { best })
+    }
+
+    /// Distance from the segment `a`–`b` to the surface of obstacle `index` (0 when touching
+    /// or penetrating).
+    pub fn segment_distance_to(&self, index: usize, a: Point3, b: Point3) -> f64 {
+        match &self.items[index].0 {
+            Geometry::Ball { center, radius } => (point_segment_distance(*center, a, b) - radius).max(0.0),
+            Geometry::Shape { shape, pose } => {
+                let segment = Segment::new(vector(a), vector(b));
+                // Every shape built in `new` is convex and supported by parry's dispatcher.
+                parry3d_f64::query::distance(&Pose::IDENTITY, &segment, pose, shape.as_ref())
+                    .map(|d| d.distance)
+                    .unwrap_or(0.0)
+            }
+        }
+    }
+
+    /// Smallest distance from the segment `a`–`b` to any obstacle, and that obstacle.
+    pub fn segment_distance(&self, a: Point3, b: Point3) -> (f64, Option<usize>) {
+        (0..self.items.len())
+            .map(|i| (self.segment_distance_to(i, a, b), Some(i)))
+            .fold((f64::INFINITY, None), |best, x| if x.0 < best.0 { x } else { best })
+    }
+
+    /// Whether the segment `a`–`b` stays at least `margin` from every obstacle surface.
+    /// Obstacles whose bounds (grown by `margin`) miss the segment's bounds are skipped.
+    #[inline]
+    pub fn segment_is_clear(&self, a: Point3, b: Point3, margin: f64) -> bool {
+        let segment_box = Aabb::new(vector(a).min(vector(b)), vector(a).max(vector(b)));
+        self.items.iter().enumerate().all(|(i, (geometry, aabb))| {
+            if !aabb.loosened(margin).intersects(&segment_box) {
+                return true;
+            }
+            match geometry {
+                Geometry::Ball { center, radius } => point_segment_distance(*center, a, b) >= radius + margin,
+                Geometry::Shape { .. } => self.segment_distance_to(i, a, b) >= margin,
+            }
+        })
+    }
+
+    /// Whether point `p` is at least `margin` from every obstacle surface.
+    #[inline]
+    pub fn point_is_clear(&self, p: Point3, margin: f64) -> bool {
+        self.items.iter().enumerate().all(|(i, (geometry, _))| match geometry {
+            Geometry::Ball { center, radius } => {
+                let d = sub(p, *center);
+                let limit = radius + margin;
+                dot(d, d) >= limit * limit
+            }
+            Geometry::Shape { .. } => self.signed_distance_to(i, p) >= margin,
+        })
+    }
+
+    /// Smallest distance from the polyline through `points` to any obstacle surface, with the
+    /// obstacle index: the continuous clearance of a sampled path between its samples.
+    pub fn polyline_distance(&self, points: impl IntoIterator<Item = Point3>) -> (f64, Option<usize>) {
+        let mut best = (f64::INFINITY, None);
+        let mut previous: Option<Point3> = None;
+        for p in points {
+            let candidate = match previous {
+                Some(a) => self.segment_distance(a, p),
+                None => self.segment_distance(p, p),
+            };
+            if candidate.0 < best.0 {
+                best = candidate;
+            }
+            previous = Some(p);
+        }
+        best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn set(o: Obstacle) -> ObstacleSet {
+        ObstacleSet::new(&[o]).unwrap()
+    }
+
+    #[test]
+    fn box_distances_follow_its_rotation() {
+        let b = set(Obstacle::Box {
+            center: [1.0, 0.0, 0.0],
+            half_extents: [0.5, 0.1, 0.1],
+            rotation_rpy: [0.0, 0.0, std::f64::consts::FRAC_PI_2],
+        });
+        // Rotated 90° about z: long axis along y.
+        assert!((b.signed_distance([1.0, 0.8, 0.0]).0 - 0.3).abs() < 1e-9);
+        assert!((b.signed_distance([1.3, 0.0, 0.0]).0 - 0.2).abs() < 1e-9);
+        assert!((b.signed_distance([1.0, 0.0, 0.0]).0 + 0.1).abs() < 1e-9, "inside is negative");
+    }
+
+    #[test]
+    fn capsule_and_hull_segment_distances() {
+        let c = set(Obstacle::Capsule { a: [0.0, 0.0, -1.0], b: [0.0, 0.0, 1.0], radius: 0.1 });
+        assert!((c.segment_distance([-1.0, 0.5, 0.0], [1.0, 0.5, 0.0]).0 - 0.4).abs() < 1e-9);
+        let cube: Vec<Point3> =
+            (0..8).map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64]).collect();
+        let h = set(Obstacle::ConvexHull { points: cube });
+        assert!((h.segment_distance([-1.0, 0.5, 1.5], [2.0, 0.5, 1.5]).0 - 0.5).abs() < 1e-9);
+        assert!(h.segment_is_clear([-1.0, 0.5, 1.5], [2.0, 0.5, 1.5], 0.49));
+        assert!(!h.segment_is_clear([-1.0, 0.5, 1.5], [2.0, 0.5, 1.5], 0.51));
+    }
+
+    #[test]
+    fn a_segment_passing_through_a_sphere_is_caught_even_with_clear_ends() {
+        let s = set(Obstacle::Sphere { center: [0.0; 3], radius: 0.1 });
+        assert!(s.point_is_clear([-0.5, 0.0, 0.0], 0.2) && s.point_is_clear([0.5, 0.0, 0.0], 0.2));
+        assert!(!s.segment_is_clear([-0.5, 0.0, 0.0], [0.5, 0.0, 0.0], 0.2));
+        assert_eq!(s.polyline_distance([[-0.5, 0.0, 0.0], [0.5, 0.0, 0.0]]).0, 0.0);
+    }
+
+    #[test]
+    fn degenerate_hull_is_an_error_naming_the_obstacle() {
+        let flat = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
+        let e = ObstacleSet::new(&[
+            Obstacle::Sphere { center: [0.0; 3], radius: 1.0 },
+            Obstacle::ConvexHull { points: flat },
+        ])
+        .unwrap_err();
+        assert!(e.contains("obstacles[1]"), "{e}");
+    }
+}

@@ -1,0 +1,269 @@
+//! The C shims that [`export_planner!`](crate::export_planner) wires up for a
+//! [`PlannerPlugin`]. Every shim catches panics and turns them into [`STATUS_PANIC`].
+
+use std::ffi::c_void;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+
+use crate::abi::*;
+use crate::planner::{PlanError, PlannerPlugin, SampleBuffer};
+use crate::types::Sample;
+
+/// Turns a caught panic payload into text.
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_owned()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "non-string panic payload".to_owned()
+    }
+}
+
+/// Maps an error to its ABI status code.
+pub fn status_of(error: &PlanError) -> i32 {
+    match error {
+        PlanError::InvalidRequest(_) => STATUS_INVALID_REQUEST,
+        PlanError::NoSolution(_) => STATUS_NO_SOLUTION,
+        PlanError::OutputAllocation { .. } => STATUS_ALLOCATION,
+        PlanError::Panicked(_) => STATUS_PANIC,
+        PlanError::Internal(_) => STATUS_INTERNAL,
+    }
+}
+
+/// Runs `body`, converting a panic into `STATUS_PANIC` with the panic text in `message`.
+fn guarded(message: *mut HmMessage, body: impl FnOnce() -> i32) -> i32 {
+    match catch_unwind(AssertUnwindSafe(body)) {
+        Ok(status) => status,
+        Err(payload) => {
+            if !message.is_null() {
+                // SAFETY: the host passes a valid, exclusive message slot.
+                unsafe { (*message).set(&panic_message(payload.as_ref())) };
+            }
+            STATUS_PANIC
+        }
+    }
+}
+
+fn write_message(message: *mut HmMessage, text: &str) {
+    if !message.is_null() {
+        // SAFETY: the host passes a valid, exclusive message slot.
+        unsafe { (*message).set(text) };
+    }
+}
+
+struct HostSampleBuffer {
+    ctx: *mut c_void,
+    allocate: HmAllocateSamples,
+}
+
+impl SampleBuffer for HostSampleBuffer {
+    fn allocate(&mut self, count: usize) -> Result<&mut [Sample], PlanError> {
+        // SAFETY: the host guarantees the callback and context are valid for this call.
+        let ptr = unsafe { (self.allocate)(self.ctx, count) };
+        if ptr.is_null() {
+            return Err(PlanError::OutputAllocation { requested: count });
+        }
+        if count == 0 {
+            return Ok(&mut []);
+        }
+        // SAFETY: the host returned `count` writable samples that stay valid for this call.
+        Ok(unsafe { std::slice::from_raw_parts_mut(ptr, count) })
+    }
+}
+
+unsafe extern "C" fn create<P: PlannerPlugin>(
+    args: *const HmCreateArgs,
+    instance: *mut *mut c_void,
+    error: *mut HmMessage,
+) -> i32 {
+    guarded(error, || {
+        if args.is_null() || instance.is_null() {
+            write_message(error, "create called with a null pointer");
+            return STATUS_INTERNAL;
+        }
+        // SAFETY: non-null, provided by the host for the duration of the call.
+        let args = unsafe { &*args };
+        if args.struct_size < size_of::<HmCreateArgs>() {
+            write_message(error, "create arguments are smaller than this ABI version requires");
+            return STATUS_ABI;
+        }
+        // SAFETY: the host passes strings valid for the call.
+        let (params, base_dir) = match unsafe { (args.params_toml.as_str(), args.base_dir.as_str()) } {
+            (Ok(p), Ok(b)) => (p, b),
+            _ => {
+                write_message(error, "parameters or base directory are not valid UTF-8");
+                return STATUS_INVALID_CONFIG;
+            }
+        };
+        match P::from_config(params, Path::new(base_dir)) {
+            Ok(planner) => {
+                // SAFETY: `instance` is non-null and writable.
+                unsafe { *instance = Box::into_raw(Box::new(planner)).cast() };
+                STATUS_OK
+            }
+            Err(message) => {
+                write_message(error, &message);
+                STATUS_INVALID_CONFIG
+            }
+        }
+    })
+}
+
+unsafe extern "C" fn destroy<P: PlannerPlugin>(instance: *mut c_void) {
+    if instance.is_null() {
+        return;
+    }
+    // A panicking destructor must not unwind into the host; the instance is lost either way.
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: `instance` came from `create::<P>` and is destroyed once.
+        drop(unsafe { Box::from_raw(instance.cast::<P>()) });
+    }));
+}
+
+unsafe extern "C" fn describe<P: PlannerPlugin>(instance: *mut c_void, info: *mut HmPlannerInfo) -> i32 {
+    if instance.is_null() || info.is_null() {
+        return STATUS_INTERNAL;
+    }
+    // SAFETY: non-null and exclusive for the call.
+    let info = unsafe { &mut *info };
+    let message: *mut HmMessage = &mut info.description;
+    guarded(message, || {
+        // SAFETY: `instance` came from `create::<P>`.
+        let planner = unsafe { &*instance.cast::<P>() };
+        let described = planner.describe();
+        info.capabilities = described.capabilities.to_bits();
+        info.description.set(&described.description);
+        STATUS_OK
+    })
+}
+
+unsafe extern "C" fn can_service<P: PlannerPlugin>(
+    instance: *mut c_void,
+    request: *const HmPlanRequest,
+    error: *mut HmMessage,
+) -> i32 {
+    guarded(error, || {
+        if instance.is_null() || request.is_null() {
+            write_message(error, "can_service called with a null pointer");
+            return STATUS_INTERNAL;
+        }
+        // SAFETY: `instance` came from `create::<P>`; `request` is valid for the call.
+        let (planner, request) = unsafe { (&*instance.cast::<P>(), &*request) };
+        // SAFETY: the host built the request with valid pointers.
+        let request = match unsafe { decode_request(request) } {
+            Ok(r) => r,
+            Err(e) => {
+                write_message(error, &e);
+                return STATUS_INVALID_REQUEST;
+            }
+        };
+        match planner.can_service(&request) {
+            Ok(()) => STATUS_OK,
+            Err(e) => {
+                write_message(error, &e.to_string());
+                status_of(&e)
+            }
+        }
+    })
+}
+
+unsafe extern "C" fn plan<P: PlannerPlugin>(
+    instance: *mut c_void,
+    request: *const HmPlanRequest,
+    output: *mut HmPlanOutput,
+) -> i32 {
+    if output.is_null() {
+        return STATUS_INTERNAL;
+    }
+    // SAFETY: non-null and exclusive for the call.
+    let output = unsafe { &mut *output };
+    if output.struct_size < size_of::<HmPlanOutput>() {
+        return STATUS_ABI;
+    }
+    let message: *mut HmMessage = &mut output.message;
+    guarded(message, || {
+        if instance.is_null() || request.is_null() {
+            output.message.set("plan called with a null pointer");
+            return STATUS_INTERNAL;
+        }
+        // SAFETY: `instance` came from `create::<P>`; `request` is valid for the call.
+        let (planner, request) = unsafe { (&mut *instance.cast::<P>(), &*request) };
+        // SAFETY: the host built the request with valid pointers.
+        let request = match unsafe { decode_request(request) } {
+            Ok(r) => r,
+            Err(e) => {
+                output.message.set(&e);
+                return STATUS_INVALID_REQUEST;
+            }
+        };
+        let mut samples = HostSampleBuffer { ctx: output.ctx, allocate: output.allocate_samples };
+        match planner.plan(&request, &mut samples) {
+            Ok(report) => {
+                output.dof_count = request.dof_count as u32;
+                output.stage = report.stage as u32;
+                output.candidates_evaluated = report.candidates_evaluated;
+                let count = report.via_points.len();
+                // SAFETY: host callback and context valid for the call.
+                let via = unsafe { (output.allocate_via_points)(output.ctx, count) };
+                if via.is_null() && count > 0 {
+                    output.message.set("host could not allocate the via-point buffer");
+                    return STATUS_ALLOCATION;
+                }
+                if count > 0 {
+                    // SAFETY: the host returned `count` writable via points.
+                    unsafe { std::slice::from_raw_parts_mut(via, count) }.copy_from_slice(&report.via_points);
+                }
+                STATUS_OK
+            }
+            Err(e) => {
+                output.message.set(&e.to_string());
+                status_of(&e)
+            }
+        }
+    })
+}
+
+struct Table<P>(std::marker::PhantomData<P>);
+
+impl<P: PlannerPlugin> Table<P> {
+    const VTABLE: HmPlannerVTable = HmPlannerVTable {
+        struct_size: size_of::<HmPlannerVTable>(),
+        abi_version: PLANNER_ABI_VERSION,
+        name: HmStr::from_static(P::NAME),
+        version: HmStr::from_static(P::VERSION),
+        create: create::<P>,
+        destroy: destroy::<P>,
+        describe: describe::<P>,
+        can_service: can_service::<P>,
+        plan: plan::<P>,
+    };
+}
+
+/// The static function table for `P`; what the exported entry symbol returns.
+pub fn vtable<P: PlannerPlugin>() -> &'static HmPlannerVTable {
+    &Table::<P>::VTABLE
+}
+
+/// Exports a [`PlannerPlugin`] from a `cdylib`: defines the versioned entry symbol
+/// `humotion_planner_v1` and the unversioned `humotion_plugin_abi_version`.
+///
+/// ```ignore
+/// humotion_sdk::export_planner!(MyPlanner);
+/// ```
+#[macro_export]
+macro_rules! export_planner {
+    ($planner:ty) => {
+        /// Entry point of this planner plugin (humotion planner ABI v1).
+        #[unsafe(no_mangle)]
+        pub extern "C" fn humotion_planner_v1() -> *const $crate::abi::HmPlannerVTable {
+            $crate::export::vtable::<$planner>()
+        }
+
+        /// The planner ABI version this plugin was built with.
+        #[unsafe(no_mangle)]
+        pub extern "C" fn humotion_plugin_abi_version() -> u32 {
+            $crate::abi::PLANNER_ABI_VERSION
+        }
+    };
+}

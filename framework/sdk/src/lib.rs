@@ -1,0 +1,52 @@
+//! # humotion-sdk
+//!
+//! What a planner plugin author depends on, and nothing more: the plain-data request and
+//! trajectory types ([`PlanRequest`], [`Sample`], [`Obstacle`]), the safe [`Planner`] trait,
+//! the versioned C ABI ([`abi`]) and the [`export_planner!`] macro that generates the C shims.
+//!
+//! A plugin implements [`Planner`] and [`PlannerPlugin`] and calls `export_planner!` once;
+//! the host loads the resulting `cdylib` and sees the same [`Planner`] trait.
+//!
+//! ```
+//! use humotion_sdk::{PlanError, PlanReport, PlanRequest, Planner, PlannerInfo, SampleBuffer};
+//!
+//! /// Moves in a straight line at constant speed (a toy, not human-like).
+//! struct Linear;
+//!
+//! impl Planner for Linear {
+//!     fn describe(&self) -> PlannerInfo {
+//!         PlannerInfo { name: "linear".into(), ..PlannerInfo::default() }
+//!     }
+//!     fn plan(&mut self, req: &PlanRequest, out: &mut dyn SampleBuffer) -> Result<PlanReport, PlanError> {
+//!         let n = req.sample_count();
+//!         let samples = out.allocate(n)?;
+//!         for (i, s) in samples.iter_mut().enumerate() {
+//!             s.t = req.sample_time(i, n);
+//!             let u = s.t / req.duration;
+//!             for d in 0..req.dof_count {
+//!                 let (a, b) = (req.start.position[d], req.goal.position[d]);
+//!                 s.position[d] = a + u * (b - a);
+//!                 s.velocity[d] = (b - a) / req.duration;
+//!             }
+//!         }
+//!         Ok(PlanReport::default())
+//!     }
+//! }
+//!
+//! let req = PlanRequest::point_to_point([0.0; 3], [0.3, 0.0, 0.0], 1.0, 10.0);
+//! let mut samples = Vec::new();
+//! Linear.plan(&req, &mut samples).unwrap();
+//! assert_eq!(samples.len(), 11);
+//! assert_eq!(samples[10].position[0], 0.3);
+//! ```
+#![deny(missing_docs)]
+
+pub mod abi;
+pub mod export;
+mod planner;
+mod types;
+
+pub use planner::{Capabilities, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
+pub use types::{
+    BoundaryState, MAX_DOFS, Obstacle, PlanReport, PlanRequest, PlanStage, Sample, Trajectory, ViaPoint,
+};

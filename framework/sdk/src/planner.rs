@@ -1,0 +1,136 @@
+//! The safe planner trait, implemented by plugin authors and by the host's plugin proxy.
+
+use crate::types::{PlanReport, PlanRequest, Sample};
+
+/// What a planner promises. The conformance suite checks each promised property.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Capabilities {
+    /// Plans orientation DoFs (`dof_count = 6`).
+    pub orientation: bool,
+    /// Avoids obstacles.
+    pub obstacles: bool,
+    /// Passes through forced via points.
+    pub via_points: bool,
+    /// Meets the goal state exactly at the final time (to floating-point precision).
+    pub exact_goal: bool,
+    /// Accepts non-zero start velocity and acceleration.
+    pub moving_start: bool,
+}
+
+impl Capabilities {
+    const BITS: [(u64, fn(&Capabilities) -> bool); 5] = [
+        (1, |c| c.orientation),
+        (2, |c| c.obstacles),
+        (4, |c| c.via_points),
+        (8, |c| c.exact_goal),
+        (16, |c| c.moving_start),
+    ];
+
+    /// Encodes as ABI bit flags.
+    pub fn to_bits(self) -> u64 {
+        Self::BITS.iter().filter(|(_, get)| get(&self)).map(|(bit, _)| bit).sum()
+    }
+
+    /// Decodes ABI bit flags; unknown bits are ignored.
+    pub fn from_bits(bits: u64) -> Self {
+        Self {
+            orientation: bits & 1 != 0,
+            obstacles: bits & 2 != 0,
+            via_points: bits & 4 != 0,
+            exact_goal: bits & 8 != 0,
+            moving_start: bits & 16 != 0,
+        }
+    }
+}
+
+/// A planner's self-description.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct PlannerInfo {
+    /// Short name, e.g. `fpc`.
+    pub name: String,
+    /// Version of the planner implementation.
+    pub version: String,
+    /// One line for humans, e.g. which basis it was configured with.
+    pub description: String,
+    /// What it promises.
+    pub capabilities: Capabilities,
+}
+
+/// Why a plan was not produced.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// The request is malformed or outside what this planner can do.
+    #[error("invalid request: {0}")]
+    InvalidRequest(String),
+    /// The request is valid but no acceptable trajectory was found (e.g. every candidate collides).
+    #[error("no solution: {0}")]
+    NoSolution(String),
+    /// The output buffer could not be provided.
+    #[error("output buffer of {requested} samples could not be allocated")]
+    OutputAllocation {
+        /// Samples asked for.
+        requested: usize,
+    },
+    /// The planner panicked; the panic was caught at the plugin boundary.
+    #[error("planner panicked: {0}")]
+    Panicked(String),
+    /// Anything else that went wrong inside the planner.
+    #[error("internal planner error: {0}")]
+    Internal(String),
+}
+
+/// Where a planner writes its samples. The host owns the memory; the planner asks for
+/// exactly as many samples as it will write and fills every one of them.
+pub trait SampleBuffer {
+    /// Returns a buffer of exactly `count` samples (contents unspecified).
+    fn allocate(&mut self, count: usize) -> Result<&mut [Sample], PlanError>;
+}
+
+impl SampleBuffer for Vec<Sample> {
+    fn allocate(&mut self, count: usize) -> Result<&mut [Sample], PlanError> {
+        self.clear();
+        self.try_reserve_exact(count).map_err(|_| PlanError::OutputAllocation { requested: count })?;
+        self.resize(count, Sample::default());
+        Ok(self.as_mut_slice())
+    }
+}
+
+/// A motion planner: turns a [`PlanRequest`] into samples.
+///
+/// The shape follows established planner interfaces (MoveIt's `PlanningContext`):
+/// describe yourself, say whether you can serve a request, then solve it with a status.
+pub trait Planner {
+    /// Name, version and capabilities.
+    fn describe(&self) -> PlannerInfo;
+
+    /// Whether this planner can serve `request`, without planning. The default checks the
+    /// request's own validity and the DoF count against [`Capabilities::orientation`].
+    fn can_service(&self, request: &PlanRequest) -> Result<(), PlanError> {
+        request.validate().map_err(PlanError::InvalidRequest)?;
+        let caps = self.describe().capabilities;
+        if request.dof_count == 6 && !caps.orientation {
+            return Err(PlanError::InvalidRequest("this planner plans position only (3 DoFs)".into()));
+        }
+        if !request.via_points.is_empty() && !caps.via_points {
+            return Err(PlanError::InvalidRequest("this planner does not support via points".into()));
+        }
+        Ok(())
+    }
+
+    /// Plans `request`, writing the samples into `output`.
+    fn plan(&mut self, request: &PlanRequest, output: &mut dyn SampleBuffer) -> Result<PlanReport, PlanError>;
+}
+
+/// A planner that can be built from its `[planner.params]` TOML text: what a plugin exports.
+pub trait PlannerPlugin: Planner + Sized + 'static {
+    /// Short plugin name (the `plugin = "..."` value that finds it).
+    const NAME: &'static str;
+    /// Plugin version.
+    const VERSION: &'static str;
+
+    /// Parses and validates the plugin's parameters. `base_dir` is the directory of the
+    /// configuration file, against which relative paths in the parameters are resolved.
+    /// Unknown keys must be rejected; the message should name the key.
+    fn from_config(params_toml: &str, base_dir: &std::path::Path) -> Result<Self, String>;
+}
