@@ -7,6 +7,13 @@
 //! operator is `W^½ C W^½` (symmetric); its eigenvectors u give eigenfunctions ξ = W^-½ u,
 //! normalised so that ∫ ξ² dτ = 1. Each eigenfunction's sign is chosen so that its largest
 //! magnitude sample is positive.
+//!
+//! With `smoothing` μ > 0 the components are Silverman's (1996) smoothed principal
+//! components (Ramsay & Silverman 2005, ch. 9): they maximise the explained variance over
+//! ‖ξ‖² + μ ‖ξ''‖², the generalised eigenproblem W C W ξ = λ (W + μ D₂ᵀ W D₂) ξ with D₂ the
+//! second-difference operator. Without it, components that explain little variance are
+//! poorly determined by the data (near-degenerate eigenvalues) and can be rough; the
+//! roughness penalty picks the smooth ones, as functional data analysis practice does.
 
 use nalgebra::DMatrix;
 
@@ -33,7 +40,12 @@ pub fn trapezoid_weights(samples: usize) -> Vec<f64> {
 ///
 /// All recordings must have the same number of DoFs (3 or 6); there must be more recordings
 /// than components.
-pub fn extract(recordings: &[Recording], components: usize, samples: usize) -> Result<Extraction, BasisError> {
+pub fn extract(
+    recordings: &[Recording],
+    components: usize,
+    samples: usize,
+    smoothing: f64,
+) -> Result<Extraction, BasisError> {
     let invalid = |m: String| BasisError::Invalid(m);
     let Some(first) = recordings.first() else {
         return Err(invalid("no recordings".into()));
@@ -48,10 +60,29 @@ pub fn extract(recordings: &[Recording], components: usize, samples: usize) -> R
     if recordings.len() <= components {
         return Err(invalid(format!("{} recordings cannot give {components} components", recordings.len())));
     }
+    if !(smoothing.is_finite() && smoothing >= 0.0) {
+        return Err(invalid(format!("smoothing must be a finite number ≥ 0, got {smoothing}")));
+    }
     let weights = trapezoid_weights(samples);
+    // Cholesky factor of B = W + μ D₂ᵀ W D₂ (B = W without smoothing).
+    let h = 1.0 / (samples - 1) as f64;
+    let mut penalty = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(weights.clone()));
+    if smoothing > 0.0 {
+        for k in 1..samples - 1 {
+            // Row k of D₂: (1, −2, 1) / h² at k − 1, k, k + 1, weighted by h.
+            let taps = [(k - 1, 1.0), (k, -2.0), (k + 1, 1.0)];
+            for &(a, wa) in &taps {
+                for &(b, wb) in &taps {
+                    penalty[(a, b)] += smoothing * h * wa * wb / (h * h * h * h);
+                }
+            }
+        }
+    }
+    let cholesky = nalgebra::Cholesky::new(penalty).ok_or_else(|| invalid("the roughness penalty is not positive definite".into()))?;
+    let lower = cholesky.l();
+    let lower_inverse = lower.clone().try_inverse().ok_or_else(|| invalid("singular penalty factor".into()))?;
     let resampled: Vec<Vec<Vec<f64>>> = recordings.iter().map(|r| r.resample_normalised(samples)).collect();
     let count = recordings.len() as f64;
-    let sqrt_w: Vec<f64> = weights.iter().map(|w| w.sqrt()).collect();
 
     let mut dofs = Vec::with_capacity(dof_count);
     let mut explained = Vec::with_capacity(dof_count);
@@ -65,24 +96,36 @@ pub fn extract(recordings: &[Recording], components: usize, samples: usize) -> R
             })
             .collect();
         let mean: Vec<f64> = (0..samples).map(|k| centred.iter().map(|c| c[k]).sum::<f64>() / count).collect();
-        // Rows: residual curves scaled by √w, so that Yᵀ Y / R = W^½ C W^½.
-        let y = DMatrix::from_fn(recordings.len(), samples, |j, k| (centred[j][k] - mean[k]) * sqrt_w[k]);
-        let operator = (y.transpose() * &y) / count;
+        // Rows: residual curves scaled by w, so that Yᵀ Y / R = W C W; the symmetric
+        // operator L⁻¹ (W C W) L⁻ᵀ has eigenvectors u and ξ = L⁻ᵀ u.
+        let y = DMatrix::from_fn(recordings.len(), samples, |j, k| (centred[j][k] - mean[k]) * weights[k]);
+        let projected = &y * lower_inverse.transpose();
+        let operator = (projected.transpose() * &projected) / count;
         let eigen = nalgebra::SymmetricEigen::new(operator);
+        // Total variance ∫ C(τ, τ) dτ, for the explained fractions.
+        let total: f64 = (0..samples)
+            .map(|k| weights[k] * centred.iter().map(|c| (c[k] - mean[k]).powi(2)).sum::<f64>() / count)
+            .sum();
         let mut order: Vec<usize> = (0..samples).collect();
         order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
-        let total: f64 = eigen.eigenvalues.iter().map(|l| l.max(0.0)).sum();
         let mut functions = vec![mean];
         let mut fractions = Vec::with_capacity(components);
         for &index in order.iter().take(components) {
-            let u = eigen.eigenvectors.column(index);
-            let mut xi: Vec<f64> = (0..samples).map(|k| u[k] / sqrt_w[k]).collect();
+            let u = eigen.eigenvectors.column(index).into_owned();
+            let xi_vector = lower_inverse.transpose() * u;
+            let mut xi: Vec<f64> = xi_vector.iter().copied().collect();
             let norm = xi.iter().zip(&weights).map(|(x, w)| x * x * w).sum::<f64>().sqrt();
+            // Variance explained by ξ (normalised): ∫∫ ξ C ξ = mean over recordings of ⟨r, ξ⟩².
+            let explained_variance: f64 = (0..recordings.len())
+                .map(|j| (0..samples).map(|k| y[(j, k)] * xi[k]).sum::<f64>().powi(2))
+                .sum::<f64>()
+                / count
+                / (norm * norm);
             let peak = xi.iter().copied().fold(0.0_f64, |m, x| if x.abs() > m.abs() { x } else { m });
             let sign = if peak < 0.0 { -1.0 } else { 1.0 };
             xi.iter_mut().for_each(|x| *x *= sign / norm);
             functions.push(xi);
-            fractions.push(if total > 0.0 { eigen.eigenvalues[index].max(0.0) / total } else { 0.0 });
+            fractions.push(if total > 0.0 { explained_variance / total } else { 0.0 });
         }
         dofs.push(DofBasis { functions, explained_variance: Some(fractions.clone()) });
         explained.push(fractions);
@@ -154,7 +197,7 @@ mod tests {
                 Recording { t, dofs: vec![curve.clone(), curve.clone(), curve] }
             })
             .collect();
-        let result = extract(&recordings, 3, samples).unwrap();
+        let result = extract(&recordings, 3, samples, 0.0).unwrap();
         let dof = result.basis.dof(0);
         for k in 0..samples {
             assert!((dof.functions[0][k] - (s0[k] - s0_offset)).abs() < 1e-9, "S0 at {k}");
@@ -174,6 +217,6 @@ mod tests {
     #[test]
     fn rejects_too_few_recordings() {
         let r = Recording { t: vec![0.0, 1.0, 2.0, 3.0], dofs: vec![vec![0.0; 4]; 3] };
-        assert!(extract(&[r], 2, 16).unwrap_err().to_string().contains("cannot give 2 components"));
+        assert!(extract(&[r], 2, 16, 0.0).unwrap_err().to_string().contains("cannot give 2 components"));
     }
 }

@@ -203,28 +203,38 @@ impl ObstacleSet {
     #[inline]
     pub fn segment_is_clear(&self, a: Point3, b: Point3, margin: f64) -> bool {
         let segment_box = Aabb::new(vector(a).min(vector(b)), vector(a).max(vector(b)));
-        self.items.iter().enumerate().all(|(i, (geometry, aabb))| {
-            if !aabb.loosened(margin).intersects(&segment_box) {
-                return true;
-            }
-            match geometry {
-                Geometry::Ball { center, radius } => point_segment_distance(*center, a, b) >= radius + margin,
-                Geometry::Shape { .. } => self.segment_distance_to(i, a, b) >= margin,
-            }
+        self.items.iter().enumerate().all(|(i, (_, aabb))| {
+            !aabb.loosened(margin).intersects(&segment_box) || self.segment_is_clear_of(i, a, b, margin)
         })
     }
 
-    /// Whether point `p` is at least `margin` from every obstacle surface.
+    /// Whether the segment `a`–`b` stays at least `margin` from the surface of obstacle
+    /// `index` (narrow phase only; combine with [`ObstacleSet::bounds`] for pruning).
     #[inline]
-    pub fn point_is_clear(&self, p: Point3, margin: f64) -> bool {
-        self.items.iter().enumerate().all(|(i, (geometry, _))| match geometry {
+    pub fn segment_is_clear_of(&self, index: usize, a: Point3, b: Point3, margin: f64) -> bool {
+        match &self.items[index].0 {
+            Geometry::Ball { center, radius } => point_segment_distance(*center, a, b) >= radius + margin,
+            Geometry::Shape { .. } => self.segment_distance_to(index, a, b) >= margin,
+        }
+    }
+
+    /// Whether point `p` is at least `margin` from the surface of obstacle `index`.
+    #[inline]
+    pub fn point_is_clear_of(&self, index: usize, p: Point3, margin: f64) -> bool {
+        match &self.items[index].0 {
             Geometry::Ball { center, radius } => {
                 let d = sub(p, *center);
                 let limit = radius + margin;
                 dot(d, d) >= limit * limit
             }
-            Geometry::Shape { .. } => self.signed_distance_to(i, p) >= margin,
-        })
+            Geometry::Shape { .. } => self.signed_distance_to(index, p) >= margin,
+        }
+    }
+
+    /// Whether point `p` is at least `margin` from every obstacle surface.
+    #[inline]
+    pub fn point_is_clear(&self, p: Point3, margin: f64) -> bool {
+        (0..self.items.len()).all(|i| self.point_is_clear_of(i, p, margin))
     }
 
     /// Smallest distance from the polyline through `points` to any obstacle surface, with the

@@ -1,0 +1,448 @@
+//! Trajectory construction: waypoints, legs, segments, the via-point search and sampling.
+//!
+//! The hand passes through waypoints: the start, any forced via points, the goal. Between
+//! two consecutive waypoints is a *leg*. A leg is first planned directly (one fPC segment);
+//! if that collides, the paper's search inserts one sampled via point into the leg and, when
+//! no single via point works and the second stage is enabled, two. Each waypoint carries
+//! position, velocity and acceleration for every position DoF, so consecutive segments join
+//! with continuous position, velocity and acceleration.
+//!
+//! Via-point rules (paper section 2.2 and the authors' code): a via point's time divides its
+//! leg in proportion to path length; its velocity is the central difference of its
+//! neighbouring waypoints ((B − A)/(t_B − t_A) for a single via point in leg A–B, the
+//! paper's "mean velocity"); its acceleration is zero. Forced via points use the same rule
+//! with their neighbouring forced waypoints.
+//!
+//! Collision checking is continuous: each segment is a cubic spline in τ whose knots are the
+//! basis grid. Between two knots the curve stays within δ = h²/8 · max‖x''_τ‖ of the chord
+//! (h the knot spacing; x'' is linear between knots, so its maximum is at a knot). A segment
+//! is clear when every chord keeps `clearance + δ` from every obstacle surface.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use humotion_geometry::ObstacleSet;
+use humotion_sdk::{PlanError, PlanRequest, PlanStage, Sample, ViaPoint};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::model::{DofModel, SegmentBoundary, evaluate_combined};
+
+type Point3 = [f64; 3];
+
+/// Search settings (from the plugin parameters).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchSettings {
+    /// Via-point candidates drawn per colliding leg (and pairs in the second stage).
+    pub samples: usize,
+    /// Margin kept from every obstacle surface (m).
+    pub clearance: f64,
+    /// Seed of the candidate sampler.
+    pub seed: u64,
+    /// Sampling box; `None` for the default around the reach.
+    pub workspace: Option<(Point3, Point3)>,
+    /// Whether to try two via points when one is not enough.
+    pub second_stage: bool,
+}
+
+/// A waypoint: time and (position, velocity, acceleration) of the three position DoFs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Waypoint {
+    time: f64,
+    state: [[f64; 3]; 3],
+}
+
+impl Waypoint {
+    fn position(&self) -> Point3 {
+        [self.state[0][0], self.state[1][0], self.state[2][0]]
+    }
+
+    /// A via waypoint at `position`, velocity `velocity`, zero acceleration.
+    fn via(time: f64, position: Point3, velocity: Point3) -> Self {
+        Self { time, state: std::array::from_fn(|d| [position[d], velocity[d], 0.0]) }
+    }
+}
+
+/// One fPC segment of the position DoFs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    start_time: f64,
+    duration: f64,
+    boundary: [SegmentBoundary; 3],
+}
+
+impl Segment {
+    fn between(a: &Waypoint, b: &Waypoint) -> Self {
+        Self {
+            start_time: a.time,
+            duration: b.time - a.time,
+            boundary: std::array::from_fn(|d| SegmentBoundary { start: a.state[d], end: b.state[d] }),
+        }
+    }
+}
+
+/// A planned trajectory before sampling.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedPath {
+    /// Position segments in time order, covering [0, duration].
+    pub segments: Vec<Segment>,
+    /// How it was obtained.
+    pub stage: PlanStage,
+    /// Every via point (forced and sampled), in time order.
+    pub via_points: Vec<ViaPoint>,
+    /// Candidate trajectories checked for collisions.
+    pub candidates_evaluated: u64,
+}
+
+fn distance(a: Point3, b: Point3) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+fn central_velocity(previous: Point3, previous_time: f64, next: Point3, next_time: f64) -> Point3 {
+    std::array::from_fn(|d| (next[d] - previous[d]) / (next_time - previous_time))
+}
+
+/// A candidate in the search heap, ordered by path length (shortest first).
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    length: f64,
+    points: [Point3; 2],
+}
+
+impl PartialEq for Candidate {
+    fn eq(&self, other: &Self) -> bool {
+        self.length.total_cmp(&other.length) == Ordering::Equal
+    }
+}
+impl Eq for Candidate {}
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Candidate {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.length.total_cmp(&self.length) // reversed: BinaryHeap is a max-heap
+    }
+}
+
+/// Reusable buffers for candidate evaluation (no allocation per candidate).
+#[derive(Debug, Default)]
+pub struct Scratch {
+    knots: [Vec<f64>; 3],
+    curvature: [Vec<f64>; 3],
+    active: Vec<usize>,
+    heap: Vec<Candidate>,
+}
+
+/// Checks segments against obstacles, continuously (see the module documentation).
+struct Checker<'a> {
+    models: &'a [DofModel],
+    obstacles: &'a ObstacleSet,
+    clearance: f64,
+}
+
+impl Checker<'_> {
+    fn segment_is_clear(&self, segment: &Segment, scratch: &mut Scratch) -> bool {
+        if self.obstacles.is_empty() {
+            return true;
+        }
+        let knots = self.models[0].intervals() + 1;
+        for d in 0..3 {
+            scratch.knots[d].resize(knots, 0.0);
+            let rhs = segment.boundary[d].tau_rhs(segment.duration);
+            self.models[d].knot_positions(&rhs, &mut scratch.knots[d]);
+        }
+        let point = |s: &Scratch, k: usize| [s.knots[0][k], s.knots[1][k], s.knots[2][k]];
+        // Cheap rejection first: most colliding candidates have a knot inside an obstacle.
+        for k in (0..knots).step_by(8) {
+            if !self.obstacles.point_is_clear(point(scratch, k), self.clearance) {
+                return false;
+            }
+        }
+        for d in 0..3 {
+            scratch.curvature[d].resize(knots, 0.0);
+            let rhs = segment.boundary[d].tau_rhs(segment.duration);
+            self.models[d].knot_curvatures(&rhs, &mut scratch.curvature[d]);
+        }
+        let h = 1.0 / (knots - 1) as f64;
+        let curvature_norm = |s: &Scratch, k: usize| {
+            (s.curvature[0][k].powi(2) + s.curvature[1][k].powi(2) + s.curvature[2][k].powi(2)).sqrt()
+        };
+        let max_deviation = (0..knots).map(|k| curvature_norm(scratch, k)).fold(0.0, f64::max) * h * h / 8.0;
+        // Broad phase: only obstacles whose bounds meet the segment's knot bounds matter.
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for d in 0..3 {
+            for &x in &scratch.knots[d] {
+                lo[d] = lo[d].min(x);
+                hi[d] = hi[d].max(x);
+            }
+        }
+        scratch.active.clear();
+        for i in 0..self.obstacles.len() {
+            let (bmin, bmax) = self.obstacles.bounds(i, self.clearance + max_deviation);
+            if (0..3).all(|d| bmin[d] <= hi[d] && bmax[d] >= lo[d]) {
+                scratch.active.push(i);
+            }
+        }
+        for k in 0..knots - 1 {
+            let deviation = curvature_norm(scratch, k).max(curvature_norm(scratch, k + 1)) * h * h / 8.0;
+            let (a, b) = (point(scratch, k), point(scratch, k + 1));
+            for &i in &scratch.active {
+                if !self.obstacles.segment_is_clear_of(i, a, b, self.clearance + deviation) {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+/// The default sampling box: the bounds of the waypoints and of every obstacle grown by
+/// the clearance plus 0.15 m (room to pass around it), all grown by 0.1 m.
+fn default_workspace(waypoints: &[Waypoint], obstacles: &ObstacleSet, clearance: f64) -> (Point3, Point3) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    let mut include = |p: Point3, q: Point3| {
+        for d in 0..3 {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(q[d]);
+        }
+    };
+    for w in waypoints {
+        include(w.position(), w.position());
+    }
+    for i in 0..obstacles.len() {
+        let (a, b) = obstacles.bounds(i, clearance + 0.15);
+        include(a, b);
+    }
+    (lo.map(|x| x - 0.1), hi.map(|x| x + 0.1))
+}
+
+/// Plans the position DoFs of `request` (already validated).
+pub fn plan_path(
+    models: &[DofModel],
+    request: &PlanRequest,
+    obstacles: &ObstacleSet,
+    settings: &SearchSettings,
+    scratch: &mut Scratch,
+) -> Result<PlannedPath, PlanError> {
+    let start = request.start;
+    let goal = request.goal;
+    let mut waypoints = vec![Waypoint {
+        time: 0.0,
+        state: std::array::from_fn(|d| [start.position[d], start.velocity[d], start.acceleration[d]]),
+    }];
+    let forced: Vec<(f64, Point3)> = request.via_points.iter().map(|v| (v.time, v.position)).collect();
+    let goal_point = [goal.position[0], goal.position[1], goal.position[2]];
+    let start_point = [start.position[0], start.position[1], start.position[2]];
+    for (i, &(time, position)) in forced.iter().enumerate() {
+        let (prev_time, prev) = if i == 0 { (0.0, start_point) } else { forced[i - 1] };
+        let (next_time, next) = forced.get(i + 1).copied().unwrap_or((request.duration, goal_point));
+        waypoints.push(Waypoint::via(time, position, central_velocity(prev, prev_time, next, next_time)));
+    }
+    waypoints.push(Waypoint {
+        time: request.duration,
+        state: std::array::from_fn(|d| [goal.position[d], goal.velocity[d], goal.acceleration[d]]),
+    });
+
+    let checker = Checker { models, obstacles, clearance: settings.clearance };
+    let workspace = settings.workspace.unwrap_or_else(|| default_workspace(&waypoints, obstacles, settings.clearance));
+    let mut path = PlannedPath {
+        segments: Vec::with_capacity(waypoints.len() + 2),
+        stage: PlanStage::Direct,
+        via_points: Vec::new(),
+        candidates_evaluated: 0,
+    };
+    for (leg, pair) in waypoints.windows(2).enumerate() {
+        let (a, b) = (pair[0], pair[1]);
+        if leg > 0 {
+            path.via_points.push(ViaPoint { position: a.position(), time: a.time });
+        }
+        let direct = Segment::between(&a, &b);
+        path.candidates_evaluated += 1;
+        if checker.segment_is_clear(&direct, scratch) {
+            path.segments.push(direct);
+            continue;
+        }
+        // Seeded per leg so that legs do not share candidate sequences.
+        let mut rng = ChaCha8Rng::seed_from_u64(settings.seed ^ (leg as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut found = search(&checker, &a, &b, 1, settings, workspace, &mut rng, scratch, &mut path.candidates_evaluated);
+        let mut stage = PlanStage::OneViaPoint;
+        if found.is_none() && settings.second_stage {
+            found = search(&checker, &a, &b, 2, settings, workspace, &mut rng, scratch, &mut path.candidates_evaluated);
+            stage = PlanStage::TwoViaPoints;
+        }
+        let Some(vias) = found else {
+            return Err(PlanError::NoSolution(format!(
+                "no collision-free trajectory for leg {} ({:.3} s to {:.3} s): the direct plan collides and none of the {} one-via-point candidates{} clears every obstacle by {} m ({} candidate trajectories checked)",
+                leg + 1,
+                a.time,
+                b.time,
+                settings.samples,
+                if settings.second_stage { format!(" nor {} two-via-point candidates", settings.samples) } else { String::new() },
+                settings.clearance,
+                path.candidates_evaluated
+            )));
+        };
+        if stage as u32 > path.stage as u32 {
+            path.stage = stage;
+        }
+        let mut previous = a;
+        for via in &vias {
+            path.segments.push(Segment::between(&previous, via));
+            path.via_points.push(ViaPoint { position: via.position(), time: via.time });
+            previous = *via;
+        }
+        path.segments.push(Segment::between(&previous, &b));
+    }
+    Ok(path)
+}
+
+/// Builds the via waypoints for candidate points inside leg `a`–`b`.
+fn via_waypoints(a: &Waypoint, b: &Waypoint, points: &[Point3], length: f64) -> [Waypoint; 2] {
+    let span = b.time - a.time;
+    let mut times = [0.0; 2];
+    let mut travelled = 0.0;
+    let mut previous = a.position();
+    for (i, p) in points.iter().enumerate() {
+        travelled += distance(previous, *p);
+        times[i] = a.time + span * travelled / length;
+        previous = *p;
+    }
+    let mut out = [Waypoint::via(0.0, [0.0; 3], [0.0; 3]); 2];
+    for i in 0..points.len() {
+        let (prev, prev_time) = if i == 0 { (a.position(), a.time) } else { (points[i - 1], times[i - 1]) };
+        let (next, next_time) = if i + 1 < points.len() { (points[i + 1], times[i + 1]) } else { (b.position(), b.time) };
+        out[i] = Waypoint::via(times[i], points[i], central_velocity(prev, prev_time, next, next_time));
+    }
+    out
+}
+
+#[allow(clippy::too_many_arguments)]
+fn search(
+    checker: &Checker<'_>,
+    a: &Waypoint,
+    b: &Waypoint,
+    via_count: usize,
+    settings: &SearchSettings,
+    (lo, hi): (Point3, Point3),
+    rng: &mut ChaCha8Rng,
+    scratch: &mut Scratch,
+    evaluated: &mut u64,
+) -> Option<Vec<Waypoint>> {
+    let (pa, pb) = (a.position(), b.position());
+    let draw = |rng: &mut ChaCha8Rng| -> Point3 {
+        std::array::from_fn(|d| if hi[d] > lo[d] { rng.random_range(lo[d]..hi[d]) } else { lo[d] })
+    };
+    let mut heap = std::mem::take(&mut scratch.heap);
+    heap.clear();
+    for _ in 0..settings.samples {
+        let first = draw(rng);
+        let second = if via_count == 2 { draw(rng) } else { first };
+        if !checker.obstacles.point_is_clear(first, settings.clearance)
+            || (via_count == 2 && !checker.obstacles.point_is_clear(second, settings.clearance))
+        {
+            continue;
+        }
+        let length = if via_count == 2 {
+            distance(pa, first) + distance(first, second) + distance(second, pb)
+        } else {
+            distance(pa, first) + distance(first, pb)
+        };
+        if length > 0.0 {
+            heap.push(Candidate { length, points: [first, second] });
+        }
+    }
+    let mut heap = BinaryHeap::from(heap);
+    let mut result = None;
+    while let Some(candidate) = heap.pop() {
+        *evaluated += 1;
+        let vias = via_waypoints(a, b, &candidate.points[..via_count], candidate.length);
+        let vias = &vias[..via_count];
+        // Times must increase strictly (a candidate on top of a waypoint has none).
+        if vias.iter().any(|v| v.time <= a.time || v.time >= b.time)
+            || (via_count == 2 && vias[1].time <= vias[0].time)
+        {
+            continue;
+        }
+        let mut previous = *a;
+        let mut clear = true;
+        for next in vias.iter().chain(std::iter::once(b)) {
+            if !checker.segment_is_clear(&Segment::between(&previous, next), scratch) {
+                clear = false;
+                break;
+            }
+            previous = *next;
+        }
+        if clear {
+            result = Some(vias.to_vec());
+            break;
+        }
+    }
+    scratch.heap = heap.into_vec();
+    result
+}
+
+/// Reusable coefficient buffers for sampling.
+#[derive(Debug, Default)]
+pub struct SamplingScratch {
+    combined: Vec<Vec<f64>>,
+}
+
+/// Writes the samples of `path` (and, for 6 DoFs, the orientation planned start to goal as
+/// one segment over the whole duration) into `out`.
+pub fn sample(
+    models: &[DofModel],
+    request: &PlanRequest,
+    path: &PlannedPath,
+    out: &mut [Sample],
+    scratch: &mut SamplingScratch,
+) {
+    let intervals = models[0].intervals();
+    let dofs = request.dof_count;
+    scratch.combined.resize_with(dofs, Vec::new);
+    let combine_position = |segment: &Segment, combined: &mut [Vec<f64>]| {
+        for d in 0..3 {
+            let weights = models[d].weights(&segment.boundary[d].tau_rhs(segment.duration));
+            models[d].combine(&weights, &mut combined[d]);
+        }
+    };
+    if dofs == 6 {
+        for d in 3..6 {
+            let boundary = SegmentBoundary {
+                start: [request.start.position[d], request.start.velocity[d], request.start.acceleration[d]],
+                end: [request.goal.position[d], request.goal.velocity[d], request.goal.acceleration[d]],
+            };
+            let weights = models[d].weights(&boundary.tau_rhs(request.duration));
+            models[d].combine(&weights, &mut scratch.combined[d]);
+        }
+    }
+    let mut current = 0;
+    combine_position(&path.segments[0], &mut scratch.combined);
+    let count = out.len();
+    let inverse_duration = 1.0 / request.duration;
+    for (i, s) in out.iter_mut().enumerate() {
+        let t = request.sample_time(i, count);
+        while current + 1 < path.segments.len() && t >= path.segments[current + 1].start_time {
+            current += 1;
+            combine_position(&path.segments[current], &mut scratch.combined);
+        }
+        let segment = &path.segments[current];
+        let inverse_segment = 1.0 / segment.duration;
+        let tau = if current + 1 == path.segments.len() && i + 1 == count {
+            1.0
+        } else {
+            (t - segment.start_time) * inverse_segment
+        };
+        *s = Sample { t, ..Sample::default() };
+        for d in 0..dofs {
+            let (tau, inverse) = if d < 3 { (tau, inverse_segment) } else { (t * inverse_duration, inverse_duration) };
+            let [x, dx, ddx] = evaluate_combined(&scratch.combined[d], intervals, tau);
+            s.position[d] = x;
+            s.velocity[d] = dx * inverse;
+            s.acceleration[d] = ddx * inverse * inverse;
+        }
+    }
+}
