@@ -99,7 +99,7 @@ impl Recording {
         }
         out.push('\n');
         for (i, t) in self.t.iter().enumerate() {
-            out.push_str(&format!("{t:.6}"));
+            out.push_str(&format!("{t:.9}"));
             for dof in &self.dofs {
                 out.push_str(&format!(",{:.9}", dof[i]));
             }

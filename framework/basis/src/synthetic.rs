@@ -26,11 +26,13 @@
 //!   that the five leading components span the boundary conditions the planner imposes:
 //!   a modelling choice for a usable basis, not a measured human statistic.
 //!
-//! What the model gives (embedded default, 4000 reaches, seed 2024): a rest-to-rest plan
-//! peaks at about 46 % of the duration with a peak/mean speed ratio of about 1.9 and paths
-//! within about 1.5 % of the straight-line length on average; the published human basis gives
-//! 52 % and 2.0 with straight paths. Fewer reaches make the weak components (0.1 % of
-//! variance) poorly determined and plans erratic: the count matters more than the seed.
+//! What the model gives (embedded default, 4000 reaches, seed 2024), over 60 random
+//! rest-to-rest reaches in a 1 m cube: the hand's speed peaks at about 45 % of the duration
+//! with a peak/mean speed ratio of about 1.9 and paths 0.7 % longer than the straight line on
+//! average (7 % at worst); orientation peaks at about 50 % and is within 0.3 % of the
+//! straight line. The published human basis gives 52 % and 2.0 with straight paths. With
+//! a few hundred reaches the weak components (0.1 % of variance) are poorly determined and
+//! plans become erratic: the count matters more than the seed.
 //!
 //! Positions are in metres relative to the chest centre (x forward, y left, z up), angles in
 //! radians. No measurement noise is added.
@@ -93,14 +95,9 @@ fn minimum_jerk(s: f64) -> f64 {
 
 /// Flash & Hogan's minimum-jerk solution with boundary rates: the quintic q on [0, 1] with
 /// q(0) = 0, q(1) = `displacement`, q'(0) = `v0`, q'(1) = `v1`, q''(0) = `a0`, q''(1) = `a1`
-/// (derivatives in normalised time). Clamped to its end values outside [0, 1].
+/// (derivatives in normalised time). Outside [0, 1] the polynomial continues, so a recording
+/// window that overruns the primary movement stays smooth (no kink from clamping).
 fn quintic(displacement: f64, v0: f64, v1: f64, a0: f64, a1: f64, s: f64) -> f64 {
-    if s <= 0.0 {
-        return 0.0;
-    }
-    if s >= 1.0 {
-        return displacement;
-    }
     let (c1, c2) = (v0, a0 / 2.0);
     // Remaining cubic-quintic terms from the end conditions.
     let e0 = displacement - c1 - c2;
@@ -174,7 +171,7 @@ impl ReachModel {
         });
         let position_at = |t: f64| -> [f64; 3] {
             let s = t / duration;
-            let w = s + kappa * s.clamp(0.0, 1.0) * (1.0 - s.clamp(0.0, 1.0));
+            let w = s + kappa * s * (1.0 - s); // stays monotone on the overrun (κ ≤ 0.2, s ≤ 1.15)
             let side = bump(w);
             std::array::from_fn(|i| {
                 let (error, correction) = match submovement {
@@ -185,15 +182,29 @@ impl ReachModel {
                 start[i] + quintic(reach[i] - error, v0, v1, a0, a1, w) + correction + curvature * lateral[i] * side
             })
         };
+        // Orientation: the same boundary-rate model, scaled by the size of the rotation.
+        let rotation_size = rot_change.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let rot_rates: [[f64; 4]; 3] = std::array::from_fn(|_| {
+            [
+                normal(rng, self.boundary_velocity_sd),
+                normal(rng, self.boundary_velocity_sd),
+                normal(rng, self.boundary_acceleration_sd),
+                normal(rng, self.boundary_acceleration_sd),
+            ]
+        });
         let rotation_at = |t: f64| -> [f64; 3] {
-            let p = minimum_jerk((t - rot_shift) / duration);
-            std::array::from_fn(|i| rot_start[i] + rot_change[i] * p)
+            let s = (t - rot_shift) / duration;
+            std::array::from_fn(|i| {
+                let [v0, v1, a0, a1] = rot_rates[i].map(|r| r * rotation_size);
+                rot_start[i] + quintic(rot_change[i], v0, v1, a0, a1, s)
+            })
         };
 
         // The recording covers the movement window (longer when a submovement runs late).
         let dt = 1.0 / self.rate_hz;
-        let steps = (end_time / dt).ceil() as usize;
-        let t: Vec<f64> = (0..=steps).map(|k| (k as f64 * dt).min(end_time)).collect();
+        // Samples every dt, the last exactly at the end (merged with a sample closer than dt/2).
+        let mut t: Vec<f64> = (0..).map(|k| k as f64 * dt).take_while(|&x| x < end_time - 0.5 * dt).collect();
+        t.push(end_time);
         let mut dofs = vec![Vec::with_capacity(t.len()); 6];
         for &time in &t {
             let (p, r) = (position_at(time), rotation_at(time));
