@@ -153,16 +153,25 @@ impl Basis {
             };
             let dims = entry.dim();
             if dims.len() != 2 || dims[1] < 2 || dims[0] < 4 {
-                return Err(err(format!("cell {} has shape {dims:?}, expected samples × (1 + components)", d + 1)));
+                return Err(err(format!(
+                    "cell {} has shape {dims:?}, expected samples × (1 + components)",
+                    d + 1
+                )));
             }
             let data: Vec<f64> =
                 entry.to_vec().ok_or_else(|| err(format!("cell {} is not a double matrix", d + 1)))?;
             let (rows, cols) = (dims[0], dims[1]);
             if data.len() != rows * cols {
-                return Err(err(format!("cell {} holds {} values for shape {rows}×{cols}", d + 1, data.len())));
+                return Err(err(format!(
+                    "cell {} holds {} values for shape {rows}×{cols}",
+                    d + 1,
+                    data.len()
+                )));
             }
             let scale = if d < 3 { 1e-3 } else { 1.0 }; // mm → m; angles stay in radians
-            let functions = (0..cols).map(|c| data[c * rows..(c + 1) * rows].iter().map(|v| v * scale).collect()).collect();
+            let functions = (0..cols)
+                .map(|c| data[c * rows..(c + 1) * rows].iter().map(|v| v * scale).collect())
+                .collect();
             dofs.push(DofBasis { functions, explained_variance: None });
         }
         Self::new(dofs, path.display().to_string()).map_err(|e| err(e.to_string()))
@@ -176,7 +185,9 @@ impl Basis {
             .enumerate()
             .map(|(i, l)| (i + 1, l.split('#').next().unwrap_or("").trim()))
             .filter(|(_, l)| !l.is_empty());
-        let mut next = |what: &str| lines.next().ok_or_else(|| err(text.lines().count(), format!("file ends before {what}")));
+        let mut next = |what: &str| {
+            lines.next().ok_or_else(|| err(text.lines().count(), format!("file ends before {what}")))
+        };
         let header = |line: usize, content: &str, key: &str| -> Result<usize, BasisError> {
             let mut parts = content.split_whitespace();
             match (parts.next(), parts.next().map(str::parse::<usize>), parts.next()) {
@@ -221,7 +232,14 @@ impl Basis {
                 let row: Result<Vec<f64>, _> = content.split_whitespace().map(str::parse::<f64>).collect();
                 let row = row.map_err(|e| err(line, format!("not a number: {e}")))?;
                 if row.len() != components + 1 {
-                    return Err(err(line, format!("expected {} numbers (S0..S{components}), found {}", components + 1, row.len())));
+                    return Err(err(
+                        line,
+                        format!(
+                            "expected {} numbers (S0..S{components}), found {}",
+                            components + 1,
+                            row.len()
+                        ),
+                    ));
                 }
                 if let Some(k) = row.iter().position(|v| !v.is_finite()) {
                     return Err(err(line, format!("column {} is {}, not finite", k + 1, row[k])));
@@ -254,7 +272,13 @@ impl Basis {
         for line in comment.lines() {
             let _ = writeln!(out, "# {line}");
         }
-        let _ = writeln!(out, "samples {}\ncomponents {}\ndofs {}", self.samples, self.components(), self.dofs.len());
+        let _ = writeln!(
+            out,
+            "samples {}\ncomponents {}\ndofs {}",
+            self.samples,
+            self.components(),
+            self.dofs.len()
+        );
         for (d, dof) in self.dofs.iter().enumerate() {
             let _ = write!(out, "dof {}", DOF_NAMES[d]);
             if let Some(v) = &dof.explained_variance {
@@ -274,7 +298,8 @@ impl Basis {
 
     /// Writes the text format to `path`.
     pub fn save(&self, path: &Path, comment: &str) -> Result<(), BasisError> {
-        std::fs::write(path, self.to_text(comment)).map_err(|source| BasisError::Io { path: path.into(), source })
+        std::fs::write(path, self.to_text(comment))
+            .map_err(|source| BasisError::Io { path: path.into(), source })
     }
 
     /// Grid points per function.
@@ -304,6 +329,10 @@ impl Basis {
 
     /// Not-a-knot splines of S0..Sk for DoF `d`.
     pub fn splines(&self, d: usize) -> Result<Vec<CubicSpline>, BasisError> {
-        self.dofs[d].functions.iter().map(|f| CubicSpline::not_a_knot(f).map_err(BasisError::Invalid)).collect()
+        self.dofs[d]
+            .functions
+            .iter()
+            .map(|f| CubicSpline::not_a_knot(f).map_err(BasisError::Invalid))
+            .collect()
     }
 }

@@ -52,7 +52,10 @@ pub fn extract(
     };
     let dof_count = first.dofs.len();
     if let Some(i) = recordings.iter().position(|r| r.dofs.len() != dof_count) {
-        return Err(invalid(format!("recording {i} has {} DoFs, recording 0 has {dof_count}", recordings[i].dofs.len())));
+        return Err(invalid(format!(
+            "recording {i} has {} DoFs, recording 0 has {dof_count}",
+            recordings[i].dofs.len()
+        )));
     }
     if components == 0 || components >= samples {
         return Err(invalid(format!("components must be in 1..{samples}, got {components}")));
@@ -78,9 +81,11 @@ pub fn extract(
             }
         }
     }
-    let cholesky = nalgebra::Cholesky::new(penalty).ok_or_else(|| invalid("the roughness penalty is not positive definite".into()))?;
+    let cholesky = nalgebra::Cholesky::new(penalty)
+        .ok_or_else(|| invalid("the roughness penalty is not positive definite".into()))?;
     let lower = cholesky.l();
-    let lower_inverse = lower.clone().try_inverse().ok_or_else(|| invalid("singular penalty factor".into()))?;
+    let lower_inverse =
+        lower.clone().try_inverse().ok_or_else(|| invalid("singular penalty factor".into()))?;
     let resampled: Vec<Vec<Vec<f64>>> = recordings.iter().map(|r| r.resample_normalised(samples)).collect();
     let count = recordings.len() as f64;
 
@@ -95,7 +100,8 @@ pub fn extract(
                 curve.iter().map(|x| x - offset).collect()
             })
             .collect();
-        let mean: Vec<f64> = (0..samples).map(|k| centred.iter().map(|c| c[k]).sum::<f64>() / count).collect();
+        let mean: Vec<f64> =
+            (0..samples).map(|k| centred.iter().map(|c| c[k]).sum::<f64>() / count).collect();
         // Rows: residual curves scaled by w, so that Yᵀ Y / R = W C W; the symmetric
         // operator L⁻¹ (W C W) L⁻ᵀ has eigenvectors u and ξ = L⁻ᵀ u.
         let y = DMatrix::from_fn(recordings.len(), samples, |j, k| (centred[j][k] - mean[k]) * weights[k]);
@@ -180,7 +186,8 @@ mod tests {
             let mean = s.iter().sum::<f64>() / recordings_count as f64;
             s.iter_mut().for_each(|x| *x -= mean);
             for prev in &scores[..i] {
-                let c = s.iter().zip(prev).map(|(a, b)| a * b).sum::<f64>() / prev.iter().map(|b| b * b).sum::<f64>();
+                let c = s.iter().zip(prev).map(|(a, b)| a * b).sum::<f64>()
+                    / prev.iter().map(|b| b * b).sum::<f64>();
                 s.iter_mut().zip(prev).for_each(|(a, b)| *a -= c * b);
             }
             let rms = (s.iter().map(|x| x * x).sum::<f64>() / recordings_count as f64).sqrt();

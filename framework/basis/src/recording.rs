@@ -42,7 +42,8 @@ impl Recording {
     /// Reads a CSV file with a header naming at least `t,x,y,z`; `rx,ry,rz` are read when
     /// all three are present. Other columns are ignored.
     pub fn read_csv(path: &Path) -> Result<Self, RecordingError> {
-        let text = std::fs::read_to_string(path).map_err(|source| RecordingError::Io { path: path.into(), source })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| RecordingError::Io { path: path.into(), source })?;
         Self::parse_csv(&text, path)
     }
 
@@ -56,7 +57,8 @@ impl Recording {
         let t_col = find("t").ok_or_else(|| err(1, format!("header `{header}` has no `t` column")))?;
         let mut columns = Vec::new();
         for name in &POSITION_COLUMNS[..3] {
-            columns.push(find(name).ok_or_else(|| err(1, format!("header `{header}` has no `{name}` column")))?);
+            columns
+                .push(find(name).ok_or_else(|| err(1, format!("header `{header}` has no `{name}` column")))?);
         }
         let orientation: Vec<Option<usize>> = POSITION_COLUMNS[3..].iter().map(|n| find(n)).collect();
         if orientation.iter().all(Option::is_some) {
@@ -67,10 +69,14 @@ impl Recording {
         for (index, line) in lines {
             let fields: Vec<&str> = line.split(',').map(str::trim).collect();
             let number = |col: usize| -> Result<f64, RecordingError> {
-                let field = fields.get(col).ok_or_else(|| err(index + 1, format!("missing column {}", col + 1)))?;
+                let field =
+                    fields.get(col).ok_or_else(|| err(index + 1, format!("missing column {}", col + 1)))?;
                 match field.parse::<f64>() {
                     Ok(v) if v.is_finite() => Ok(v),
-                    _ => Err(err(index + 1, format!("column `{}` = `{field}` is not a finite number", names[col]))),
+                    _ => Err(err(
+                        index + 1,
+                        format!("column `{}` = `{field}` is not a finite number", names[col]),
+                    )),
                 }
             };
             let time = number(t_col)?;

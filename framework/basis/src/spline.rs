@@ -46,7 +46,8 @@ impl CubicSpline {
                 if i == last {
                     rhs -= m[n - 2];
                 }
-                let (sub, diag, sup) = (if i == first { 0.0 } else { 1.0 }, 4.0, if i == last { 0.0 } else { 1.0 });
+                let (sub, diag, sup) =
+                    (if i == first { 0.0 } else { 1.0 }, 4.0, if i == last { 0.0 } else { 1.0 });
                 let denom = diag - sub * c_prime[i - 1];
                 c_prime[i] = sup / denom;
                 d_prime[i] = (rhs - sub * d_prime[i - 1]) / denom;

@@ -179,7 +179,10 @@ impl ReachModel {
                     None => (0.0, 0.0),
                 };
                 let [v0, v1, a0, a1] = rates[i].map(|r| r * length);
-                start[i] + quintic(reach[i] - error, v0, v1, a0, a1, w) + correction + curvature * lateral[i] * side
+                start[i]
+                    + quintic(reach[i] - error, v0, v1, a0, a1, w)
+                    + correction
+                    + curvature * lateral[i] * side
             })
         };
         // Orientation: the same boundary-rate model, scaled by the size of the rotation.
@@ -242,12 +245,16 @@ mod tests {
             let n = r.t.len();
             let speed: Vec<f64> = (1..n)
                 .map(|k| {
-                    let d: f64 = (0..3).map(|i| (r.dofs[i][k] - r.dofs[i][k - 1]).powi(2)).sum::<f64>().sqrt();
+                    let d: f64 =
+                        (0..3).map(|i| (r.dofs[i][k] - r.dofs[i][k - 1]).powi(2)).sum::<f64>().sqrt();
                     d / (r.t[k] - r.t[k - 1])
                 })
                 .collect();
-            let (peak_index, peak) =
-                speed.iter().copied().enumerate().fold((0, 0.0), |best, (i, v)| if v > best.1 { (i, v) } else { best });
+            let (peak_index, peak) = speed
+                .iter()
+                .copied()
+                .enumerate()
+                .fold((0, 0.0), |best, (i, v)| if v > best.1 { (i, v) } else { best });
             if (0.15..0.85).contains(&(peak_index as f64 / speed.len() as f64)) {
                 interior_peaks += 1;
             }

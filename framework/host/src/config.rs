@@ -65,7 +65,8 @@ impl Source {
 
     fn parse(&self) -> Result<toml::Table, ConfigError> {
         self.text.parse::<toml::Table>().map_err(|e| {
-            let line = e.span().map_or(1, |s| self.text[..s.start.min(self.text.len())].lines().count().max(1));
+            let line =
+                e.span().map_or(1, |s| self.text[..s.start.min(self.text.len())].lines().count().max(1));
             ConfigError {
                 file: self.file.clone(),
                 line,
@@ -184,7 +185,11 @@ fn vector3(source: &Source, field: &str, v: &[f64]) -> Result<[f64; 3], ConfigEr
     }
 }
 
-fn deserialize<T: for<'de> Deserialize<'de>>(source: &Source, field: &str, value: toml::Value) -> Result<T, ConfigError> {
+fn deserialize<T: for<'de> Deserialize<'de>>(
+    source: &Source,
+    field: &str,
+    value: toml::Value,
+) -> Result<T, ConfigError> {
     value.try_into::<T>().map_err(|e| {
         // Name the offending key when serde's message does (`unknown field `x``, `missing field `x``).
         let message = e.message().trim().to_owned();
@@ -237,7 +242,10 @@ fn obstacle(source: &Source, field: &str, value: toml::Value) -> Result<Obstacle
     match spec.shape.as_str() {
         "sphere" => {
             unexpected(&["center", "radius"])?;
-            Ok(Obstacle::Sphere { center: require("center", spec.center.clone())?, radius: radius(spec.radius)? })
+            Ok(Obstacle::Sphere {
+                center: require("center", spec.center.clone())?,
+                radius: radius(spec.radius)?,
+            })
         }
         "box" => {
             unexpected(&["center", "half_extents", "rotation"])?;
@@ -261,23 +269,36 @@ fn obstacle(source: &Source, field: &str, value: toml::Value) -> Result<Obstacle
         }
         "convex_hull" => {
             unexpected(&["points"])?;
-            let points = spec.points.clone().ok_or_else(|| source.error(field, "a convex_hull needs `points`"))?;
+            let points =
+                spec.points.clone().ok_or_else(|| source.error(field, "a convex_hull needs `points`"))?;
             let points = points
                 .iter()
                 .enumerate()
                 .map(|(i, p)| vector3(source, &format!("{field}.points[{i}]"), p))
                 .collect::<Result<Vec<_>, _>>()?;
             if points.len() < 4 {
-                return Err(source.error(&format!("{field}.points"), format!("a convex hull needs at least 4 points, got {}", points.len())));
+                return Err(source.error(
+                    &format!("{field}.points"),
+                    format!("a convex hull needs at least 4 points, got {}", points.len()),
+                ));
             }
             Ok(Obstacle::ConvexHull { points })
         }
-        other => Err(source.error(&format!("{field}.shape"), format!("unknown shape `{other}`; supported: {SHAPES}"))),
+        other => {
+            Err(source
+                .error(&format!("{field}.shape"), format!("unknown shape `{other}`; supported: {SHAPES}")))
+        }
     }
 }
 
 /// Builds a request from a task table (`[task]` or one `[[scenario]]`) and its obstacles.
-fn request(source: &Source, field: &str, task: toml::Value, obstacles: Vec<toml::Value>, obstacles_field: &str) -> Result<(Option<String>, PlanRequest), ConfigError> {
+fn request(
+    source: &Source,
+    field: &str,
+    task: toml::Value,
+    obstacles: Vec<toml::Value>,
+    obstacles_field: &str,
+) -> Result<(Option<String>, PlanRequest), ConfigError> {
     let spec: TaskSpec = deserialize(source, field, task)?;
     let f = |name: &str| format!("{field}.{name}");
     let start = vector3(source, &f("start"), &spec.start)?;
@@ -286,19 +307,36 @@ fn request(source: &Source, field: &str, task: toml::Value, obstacles: Vec<toml:
     let rate_hz = positive(source, &f("rate_hz"), spec.rate_hz, "hertz")?;
     let orientation = match (&spec.start_orientation, &spec.goal_orientation) {
         (None, None) => None,
-        (Some(a), Some(b)) => Some((vector3(source, &f("start_orientation"), a)?, vector3(source, &f("goal_orientation"), b)?)),
-        (Some(_), None) => return Err(source.error(&f("start_orientation"), "orientation needs both start_orientation and goal_orientation")),
-        (None, Some(_)) => return Err(source.error(&f("goal_orientation"), "orientation needs both start_orientation and goal_orientation")),
+        (Some(a), Some(b)) => {
+            Some((vector3(source, &f("start_orientation"), a)?, vector3(source, &f("goal_orientation"), b)?))
+        }
+        (Some(_), None) => {
+            return Err(source.error(
+                &f("start_orientation"),
+                "orientation needs both start_orientation and goal_orientation",
+            ));
+        }
+        (None, Some(_)) => {
+            return Err(source.error(
+                &f("goal_orientation"),
+                "orientation needs both start_orientation and goal_orientation",
+            ));
+        }
     };
     let dof_count = if orientation.is_some() { 6 } else { 3 };
     let rates = |name: &str, v: &Option<Vec<f64>>| -> Result<[f64; 6], ConfigError> {
         let mut out = [0.0; 6];
         if let Some(v) = v {
             if v.len() != dof_count {
-                return Err(source.error(&f(name), format!("expected {dof_count} numbers (one per planned DoF), got {}", v.len())));
+                return Err(source.error(
+                    &f(name),
+                    format!("expected {dof_count} numbers (one per planned DoF), got {}", v.len()),
+                ));
             }
             if let Some(i) = v.iter().position(|c| !c.is_finite()) {
-                return Err(source.error(&f(name), format!("component {i} is {}, expected a finite number", v[i])));
+                return Err(
+                    source.error(&f(name), format!("component {i} is {}, expected a finite number", v[i]))
+                );
             }
             out[..dof_count].copy_from_slice(v);
         }
@@ -334,20 +372,36 @@ fn request(source: &Source, field: &str, task: toml::Value, obstacles: Vec<toml:
         .enumerate()
         .map(|(i, o)| obstacle(source, &format!("{obstacles_field}[{i}]"), o))
         .collect::<Result<Vec<_>, _>>()?;
-    let request = PlanRequest { dof_count, start: start_state, goal: goal_state, duration, rate_hz, via_points, obstacles };
+    let request = PlanRequest {
+        dof_count,
+        start: start_state,
+        goal: goal_state,
+        duration,
+        rate_hz,
+        via_points,
+        obstacles,
+    };
     request.validate().map_err(|e| source.error(field, e))?;
     Ok((spec.id, request))
 }
 
 fn planner(source: &Source, table: &mut toml::Table) -> Result<PlannerConfig, ConfigError> {
-    let section = table.remove("planner").ok_or_else(|| source.error("planner", "missing [planner] section with `plugin = \"...\"`"))?;
+    let section = table
+        .remove("planner")
+        .ok_or_else(|| source.error("planner", "missing [planner] section with `plugin = \"...\"`"))?;
     let toml::Value::Table(mut section) = section else {
         return Err(source.error("planner", "`planner` must be a table"));
     };
     let plugin = match section.remove("plugin") {
         Some(toml::Value::String(s)) if !s.trim().is_empty() => s,
-        Some(_) => return Err(source.error("planner.plugin", "expected a plugin name such as \"fpc\" or a path to a library")),
-        None => return Err(source.error("planner", "missing `plugin = \"...\"` (a plugin name such as \"fpc\", or a path)")),
+        Some(_) => {
+            return Err(source
+                .error("planner.plugin", "expected a plugin name such as \"fpc\" or a path to a library"));
+        }
+        None => {
+            return Err(source
+                .error("planner", "missing `plugin = \"...\"` (a plugin name such as \"fpc\", or a path)"));
+        }
     };
     let params = match section.remove("params") {
         Some(toml::Value::Table(t)) => t,
@@ -355,7 +409,10 @@ fn planner(source: &Source, table: &mut toml::Table) -> Result<PlannerConfig, Co
         None => toml::Table::new(),
     };
     if let Some(key) = section.keys().next() {
-        return Err(source.error(&format!("planner.{key}"), "unknown key in [planner]; expected `plugin` and `[planner.params]`"));
+        return Err(source.error(
+            &format!("planner.{key}"),
+            "unknown key in [planner]; expected `plugin` and `[planner.params]`",
+        ));
     }
     let params_toml = toml::to_string(&params).map_err(|e| source.error("planner.params", e.to_string()))?;
     Ok(PlannerConfig { plugin, params_toml, base_dir: source.base_dir() })
@@ -387,10 +444,14 @@ impl PlanConfig {
         let mut table = source.parse()?;
         let planner = planner(&source, &mut table)?;
         let transport = transport(&source, &mut table)?;
-        let task = table.remove("task").ok_or_else(|| source.error("task", "missing [task] section (start, goal, duration, rate_hz)"))?;
+        let task = table
+            .remove("task")
+            .ok_or_else(|| source.error("task", "missing [task] section (start, goal, duration, rate_hz)"))?;
         let obstacles = take_array(&source, &mut table, "obstacles")?;
         if let Some(key) = table.keys().next() {
-            return Err(source.error(key, "unknown section; expected [planner], [task], [[obstacles]], [transport]"));
+            return Err(
+                source.error(key, "unknown section; expected [planner], [task], [[obstacles]], [transport]")
+            );
         }
         if let toml::Value::Table(t) = &task {
             for key in ["id", "obstacles"] {
@@ -428,7 +489,8 @@ impl BatchConfig {
             .enumerate()
             .map(|(i, value)| {
                 let field = format!("scenario[{i}]");
-                let id = value.get("id").and_then(|v| v.as_str()).map_or_else(|| format!("#{i}"), str::to_owned);
+                let id =
+                    value.get("id").and_then(|v| v.as_str()).map_or_else(|| format!("#{i}"), str::to_owned);
                 let request = (|| {
                     let toml::Value::Table(mut t) = value else {
                         return Err(source.error(&field, "expected a table"));
@@ -439,9 +501,15 @@ impl BatchConfig {
                     let obstacles = match t.remove("obstacles") {
                         None => Vec::new(),
                         Some(toml::Value::Array(a)) => a,
-                        Some(_) => return Err(source.error(&format!("{field}.obstacles"), "expected [[scenario.obstacles]] tables")),
+                        Some(_) => {
+                            return Err(source.error(
+                                &format!("{field}.obstacles"),
+                                "expected [[scenario.obstacles]] tables",
+                            ));
+                        }
                     };
-                    request(&source, &field, toml::Value::Table(t), obstacles, &format!("{field}.obstacles")).map(|(_, r)| r)
+                    request(&source, &field, toml::Value::Table(t), obstacles, &format!("{field}.obstacles"))
+                        .map(|(_, r)| r)
                 })();
                 Scenario { id, request }
             })

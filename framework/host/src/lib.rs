@@ -43,8 +43,12 @@ pub struct PlanOutcome {
 /// Plans `request` once, times it, checks the output and measures it.
 ///
 /// On failure the planning time is returned with the error, for batch statistics.
-pub fn plan_once(planner: &mut dyn Planner, request: &PlanRequest) -> Result<PlanOutcome, (PlanError, Duration)> {
-    let obstacles = ObstacleSet::new(&request.obstacles).map_err(|e| (PlanError::InvalidRequest(e), Duration::ZERO))?;
+pub fn plan_once(
+    planner: &mut dyn Planner,
+    request: &PlanRequest,
+) -> Result<PlanOutcome, (PlanError, Duration)> {
+    let obstacles =
+        ObstacleSet::new(&request.obstacles).map_err(|e| (PlanError::InvalidRequest(e), Duration::ZERO))?;
     let mut samples = Vec::new();
     let started = Instant::now();
     let result = planner.plan(request, &mut samples);

@@ -76,7 +76,9 @@ pub fn line_of(source: &str, steps: &[KeyStep]) -> usize {
         }
         let Some(start) = found else { break };
         let end = (start + 1..range.1)
-            .find(|&n| header_name(lines[n]).is_some_and(|(_, h)| h == name || !h.starts_with(&format!("{name}."))))
+            .find(|&n| {
+                header_name(lines[n]).is_some_and(|(_, h)| h == name || !h.starts_with(&format!("{name}.")))
+            })
             .unwrap_or(range.1);
         best = start + 1;
         range = (start + 1, end);

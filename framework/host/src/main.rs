@@ -122,7 +122,9 @@ impl Failure {
 
     fn from_plan(error: &PlanError) -> Self {
         match error {
-            PlanError::NoSolution(m) => Self { status: EXIT_PLAN_FAILED, message: format!("planning failed: {m}") },
+            PlanError::NoSolution(m) => {
+                Self { status: EXIT_PLAN_FAILED, message: format!("planning failed: {m}") }
+            }
             PlanError::InvalidRequest(m) => Self::input(format!("invalid request: {m}")),
             other => Self::plugin(other),
         }
@@ -150,14 +152,17 @@ fn main() -> ExitCode {
 
 fn plan(config_path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     let config = PlanConfig::load(config_path).map_err(Failure::input)?;
-    let mut planner = load_planner(&config.planner.plugin, &config.planner.params_toml, &config.planner.base_dir)
-        .map_err(|e| Failure::plugin(format!("{}: [planner]: {e}", config_path.display())))?;
+    let mut planner =
+        load_planner(&config.planner.plugin, &config.planner.params_toml, &config.planner.base_dir)
+            .map_err(|e| Failure::plugin(format!("{}: [planner]: {e}", config_path.display())))?;
     let outcome = plan_once(&mut planner, &config.request).map_err(|(e, _)| Failure::from_plan(&e))?;
     let dofs = config.request.dof_count;
     match out {
         Some(path) => {
             let mut file = BufWriter::new(File::create(path).map_err(|e| Failure::io(path, e))?);
-            write_trajectory(&mut file, &outcome.samples, dofs).and_then(|()| file.flush()).map_err(|e| Failure::io(path, e))?;
+            write_trajectory(&mut file, &outcome.samples, dofs)
+                .and_then(|()| file.flush())
+                .map_err(|e| Failure::io(path, e))?;
             eprintln!(
                 "humotion: wrote {} samples to {} ({}, planned in {:.1} µs)",
                 outcome.samples.len(),
@@ -194,10 +199,18 @@ fn print_summary(planner: &dyn Planner, config: &PlanConfig, outcome: &PlanOutco
     println!("path length:   {:.4} m", m.path_length_m);
     println!("final error:   {:.3e} m", m.final_error_m);
     match m.closest_obstacle {
-        Some(i) => println!("min clearance: {:.4} m (from obstacles[{i}], {})", m.min_clearance_m, request.obstacles[i].shape_name()),
+        Some(i) => println!(
+            "min clearance: {:.4} m (from obstacles[{i}], {})",
+            m.min_clearance_m,
+            request.obstacles[i].shape_name()
+        ),
         None => println!("min clearance: no obstacles"),
     }
-    println!("speed profile: peak at {:.1} % of the duration, peak/mean {:.3}", 100.0 * m.peak_speed_time, m.peak_to_mean_speed);
+    println!(
+        "speed profile: peak at {:.1} % of the duration, peak/mean {:.3}",
+        100.0 * m.peak_speed_time,
+        m.peak_to_mean_speed
+    );
     println!("mean jerk:     {:.4} m/s³", m.mean_jerk);
     if outcome.report.via_points.is_empty() {
         println!("via points:    none");
@@ -215,13 +228,15 @@ fn print_summary(planner: &dyn Planner, config: &PlanConfig, outcome: &PlanOutco
 
 fn batch(path: &Path, out_dir: &Path) -> Result<(), Failure> {
     let config = BatchConfig::load(path).map_err(Failure::input)?;
-    let mut planner = load_planner(&config.planner.plugin, &config.planner.params_toml, &config.planner.base_dir)
-        .map_err(|e| Failure::plugin(format!("{}: [planner]: {e}", path.display())))?;
+    let mut planner =
+        load_planner(&config.planner.plugin, &config.planner.params_toml, &config.planner.base_dir)
+            .map_err(|e| Failure::plugin(format!("{}: [planner]: {e}", path.display())))?;
     std::fs::create_dir_all(out_dir).map_err(|e| Failure::io(out_dir, e))?;
     let summary_path = out_dir.join("summary.csv");
     let trajectories_path = out_dir.join("trajectories.csv");
     let mut summary = BufWriter::new(File::create(&summary_path).map_err(|e| Failure::io(&summary_path, e))?);
-    let mut trajectories = BufWriter::new(File::create(&trajectories_path).map_err(|e| Failure::io(&trajectories_path, e))?);
+    let mut trajectories =
+        BufWriter::new(File::create(&trajectories_path).map_err(|e| Failure::io(&trajectories_path, e))?);
     writeln!(
         summary,
         "id,status,plan_us,final_error_m,path_length_m,min_clearance_m,mean_jerk_m_s3,peak_speed_time,peak_to_mean_speed,stage,via_points,candidates,message"
@@ -232,8 +247,10 @@ fn batch(path: &Path, out_dir: &Path) -> Result<(), Failure> {
 
     let progress = indicatif::ProgressBar::new(config.scenarios.len() as u64);
     progress.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} scenarios, {elapsed} elapsed, eta {eta}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} scenarios, {elapsed} elapsed, eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let (mut ok, mut failed, mut errors) = (0, 0, 0);
     let mut times = Vec::new();
@@ -244,7 +261,8 @@ fn batch(path: &Path, out_dir: &Path) -> Result<(), Failure> {
             Ok(r) => r,
             Err(e) => {
                 errors += 1;
-                writeln!(summary, "{id},error,,,,,,,,,,,{}", csv_field(&e.to_string())).map_err(io(&summary_path))?;
+                writeln!(summary, "{id},error,,,,,,,,,,,{}", csv_field(&e.to_string()))
+                    .map_err(io(&summary_path))?;
                 continue;
             }
         };
@@ -279,9 +297,18 @@ fn batch(path: &Path, out_dir: &Path) -> Result<(), Failure> {
             }
             Err((error, time)) => {
                 let status = if matches!(error, PlanError::NoSolution(_)) { "failed" } else { "error" };
-                if status == "failed" { failed += 1 } else { errors += 1 }
-                writeln!(summary, "{id},{status},{:.3},,,,,,,,,,{}", time.as_secs_f64() * 1e6, csv_field(&error.to_string()))
-                    .map_err(io(&summary_path))?;
+                if status == "failed" {
+                    failed += 1
+                } else {
+                    errors += 1
+                }
+                writeln!(
+                    summary,
+                    "{id},{status},{:.3},,,,,,,,,,{}",
+                    time.as_secs_f64() * 1e6,
+                    csv_field(&error.to_string())
+                )
+                .map_err(io(&summary_path))?;
             }
         }
     }
@@ -314,7 +341,10 @@ fn collect_recordings(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
                 .collect();
             found.sort();
             if found.is_empty() {
-                return Err(Failure::input(format!("{}: no .csv recordings in this directory", input.display())));
+                return Err(Failure::input(format!(
+                    "{}: no .csv recordings in this directory",
+                    input.display()
+                )));
             }
             files.extend(found);
         } else {
@@ -324,9 +354,19 @@ fn collect_recordings(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
     Ok(files)
 }
 
-fn extract(inputs: &[PathBuf], out: &Path, components: usize, samples: usize, smoothing: f64) -> Result<(), Failure> {
+fn extract(
+    inputs: &[PathBuf],
+    out: &Path,
+    components: usize,
+    samples: usize,
+    smoothing: f64,
+) -> Result<(), Failure> {
     let files = collect_recordings(inputs)?;
-    let recordings = files.iter().map(|f| Recording::read_csv(f)).collect::<Result<Vec<_>, _>>().map_err(Failure::input)?;
+    let recordings = files
+        .iter()
+        .map(|f| Recording::read_csv(f))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(Failure::input)?;
     let extraction = fpca::extract(&recordings, components, samples, smoothing).map_err(Failure::input)?;
     let comment = format!(
         "fPCA of {} recordings: {components} components on {samples} points, smoothing {smoothing}\nproduced by: humotion fpca (humotion {})",
@@ -334,7 +374,11 @@ fn extract(inputs: &[PathBuf], out: &Path, components: usize, samples: usize, sm
         env!("CARGO_PKG_VERSION")
     );
     extraction.basis.save(out, &comment).map_err(Failure::input)?;
-    println!("extracted {components} components per DoF from {} recordings into {}", recordings.len(), out.display());
+    println!(
+        "extracted {components} components per DoF from {} recordings into {}",
+        recordings.len(),
+        out.display()
+    );
     println!("explained variance per component (fraction of each DoF's total):");
     for (d, fractions) in extraction.explained.iter().enumerate() {
         let listed: Vec<String> = fractions.iter().map(|f| format!("{:.4}", f)).collect();

@@ -47,10 +47,17 @@ impl Metrics {
             };
         };
         let goal = &request.goal.position;
-        let final_error_m = norm3(&[last.position[0] - goal[0], last.position[1] - goal[1], last.position[2] - goal[2]]);
+        let final_error_m =
+            norm3(&[last.position[0] - goal[0], last.position[1] - goal[1], last.position[2] - goal[2]]);
         let path_length_m: f64 = samples
             .windows(2)
-            .map(|w| norm3(&[w[1].position[0] - w[0].position[0], w[1].position[1] - w[0].position[1], w[1].position[2] - w[0].position[2]]))
+            .map(|w| {
+                norm3(&[
+                    w[1].position[0] - w[0].position[0],
+                    w[1].position[1] - w[0].position[1],
+                    w[1].position[2] - w[0].position[2],
+                ])
+            })
             .sum();
         let (min_clearance_m, closest_obstacle) = obstacles.polyline_distance(samples.iter().map(position));
         let jerks: Vec<f64> = samples
@@ -79,7 +86,11 @@ impl Metrics {
             min_clearance_m,
             closest_obstacle,
             mean_jerk,
-            peak_speed_time: if duration > 0.0 { (samples[peak_index].t - samples[0].t) / duration } else { 0.0 },
+            peak_speed_time: if duration > 0.0 {
+                (samples[peak_index].t - samples[0].t) / duration
+            } else {
+                0.0
+            },
             peak_to_mean_speed: if mean_speed > 0.0 { peak_speed / mean_speed } else { 0.0 },
         }
     }

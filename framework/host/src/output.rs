@@ -44,5 +44,9 @@ pub fn write_trajectory(out: &mut impl Write, samples: &[Sample], dof_count: usi
 
 /// Quotes a CSV field when it needs it.
 pub fn csv_field(text: &str) -> String {
-    if text.contains([',', '"', '\n']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_owned() }
+    if text.contains([',', '"', '\n']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_owned()
+    }
 }

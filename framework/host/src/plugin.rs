@@ -12,7 +12,8 @@ use std::sync::{Mutex, OnceLock};
 
 use humotion_sdk::abi::*;
 use humotion_sdk::{
-    Capabilities, PlanError, PlanReport, PlanRequest, PlanStage, Planner, PlannerInfo, Sample, SampleBuffer, ViaPoint,
+    Capabilities, PlanError, PlanReport, PlanRequest, PlanStage, Planner, PlannerInfo, Sample, SampleBuffer,
+    ViaPoint,
 };
 
 /// Environment variable listing extra plugin directories (`:`-separated on Unix).
@@ -173,29 +174,45 @@ impl PluginLibrary {
                         found: unsafe { version() },
                         expected: PLANNER_ABI_VERSION,
                     },
-                    Err(_) => LoadError::MissingEntry { path: path.into(), symbol: name_of(PLANNER_ENTRY_SYMBOL) },
+                    Err(_) => {
+                        LoadError::MissingEntry { path: path.into(), symbol: name_of(PLANNER_ENTRY_SYMBOL) }
+                    }
                 });
             }
         };
         // SAFETY: the entry point returns a pointer to a static table (ABI contract).
         let table = unsafe { entry() };
         if table.is_null() {
-            return Err(LoadError::BadTable { path: path.into(), reason: "entry point returned null".into() });
+            return Err(LoadError::BadTable {
+                path: path.into(),
+                reason: "entry point returned null".into(),
+            });
         }
         // SAFETY: non-null and static per the ABI.
         let vtable: &'static HmPlannerVTable = unsafe { &*table };
         if vtable.abi_version != PLANNER_ABI_VERSION {
-            return Err(LoadError::AbiMismatch { path: path.into(), found: vtable.abi_version, expected: PLANNER_ABI_VERSION });
+            return Err(LoadError::AbiMismatch {
+                path: path.into(),
+                found: vtable.abi_version,
+                expected: PLANNER_ABI_VERSION,
+            });
         }
         if vtable.struct_size < size_of::<HmPlannerVTable>() {
             return Err(LoadError::BadTable {
                 path: path.into(),
-                reason: format!("table of {} bytes, ABI v{PLANNER_ABI_VERSION} needs {}", vtable.struct_size, size_of::<HmPlannerVTable>()),
+                reason: format!(
+                    "table of {} bytes, ABI v{PLANNER_ABI_VERSION} needs {}",
+                    vtable.struct_size,
+                    size_of::<HmPlannerVTable>()
+                ),
             });
         }
         // SAFETY: static strings per the ABI.
         if unsafe { vtable.name.as_str() }.is_err() || unsafe { vtable.version.as_str() }.is_err() {
-            return Err(LoadError::BadTable { path: path.into(), reason: "name or version is not UTF-8".into() });
+            return Err(LoadError::BadTable {
+                path: path.into(),
+                reason: "name or version is not UTF-8".into(),
+            });
         }
         let path: &'static Path = Box::leak(path.to_path_buf().into_boxed_path());
         let opened = Self { path, vtable };
@@ -243,7 +260,11 @@ impl PluginLibrary {
                 path: self.path.into(),
                 plugin: self.name().into(),
                 status,
-                message: if instance.is_null() && status == STATUS_OK { "no instance returned".into() } else { message.text() },
+                message: if instance.is_null() && status == STATUS_OK {
+                    "no instance returned".into()
+                } else {
+                    message.text()
+                },
             }),
         }
     }
@@ -335,8 +356,16 @@ impl Planner for PluginPlanner {
         PlannerInfo {
             name: self.library.name().into(),
             version: self.library.version().into(),
-            description: if status == STATUS_OK { description } else { format!("describe failed (status {status}): {description}") },
-            capabilities: if status == STATUS_OK { Capabilities::from_bits(info.capabilities) } else { Capabilities::default() },
+            description: if status == STATUS_OK {
+                description
+            } else {
+                format!("describe failed (status {status}): {description}")
+            },
+            capabilities: if status == STATUS_OK {
+                Capabilities::from_bits(info.capabilities)
+            } else {
+                Capabilities::default()
+            },
         }
     }
 
@@ -350,7 +379,11 @@ impl Planner for PluginPlanner {
         if status == STATUS_OK { Ok(()) } else { Err(error_from_status(status, message.text())) }
     }
 
-    fn plan(&mut self, request: &PlanRequest, output: &mut dyn SampleBuffer) -> Result<PlanReport, PlanError> {
+    fn plan(
+        &mut self,
+        request: &PlanRequest,
+        output: &mut dyn SampleBuffer,
+    ) -> Result<PlanReport, PlanError> {
         // The host validates too: a plugin must never see NaN or nonsense from the host.
         request.validate().map_err(PlanError::InvalidRequest)?;
         let encoded = EncodedRequest::new(request);
@@ -380,9 +413,14 @@ impl Planner for PluginPlanner {
                 out.dof_count, request.dof_count
             )));
         }
-        let stage = PlanStage::from_u32(out.stage)
-            .ok_or_else(|| PlanError::Internal(format!("plugin reported unknown plan stage {}", out.stage)))?;
-        Ok(PlanReport { stage, via_points: context.via_points, candidates_evaluated: out.candidates_evaluated })
+        let stage = PlanStage::from_u32(out.stage).ok_or_else(|| {
+            PlanError::Internal(format!("plugin reported unknown plan stage {}", out.stage))
+        })?;
+        Ok(PlanReport {
+            stage,
+            via_points: context.via_points,
+            candidates_evaluated: out.candidates_evaluated,
+        })
     }
 }
 
@@ -394,10 +432,17 @@ pub fn check_output(samples: &[Sample]) -> Result<(), PlanError> {
         let finite = s.t.is_finite()
             && s.position.iter().chain(&s.velocity).chain(&s.acceleration).all(|x| x.is_finite());
         if !finite {
-            return Err(PlanError::Internal(format!("plugin returned a non-finite value in sample {i} (t = {})", s.t)));
+            return Err(PlanError::Internal(format!(
+                "plugin returned a non-finite value in sample {i} (t = {})",
+                s.t
+            )));
         }
         if s.t < previous {
-            return Err(PlanError::Internal(format!("plugin returned sample {i} at t = {} before sample {} at t = {previous}", s.t, i - 1)));
+            return Err(PlanError::Internal(format!(
+                "plugin returned sample {i} at t = {} before sample {} at t = {previous}",
+                s.t,
+                i - 1
+            )));
         }
         previous = s.t;
     }

@@ -242,15 +242,27 @@ pub struct HmPlannerVTable {
     /// Plugin version (static).
     pub version: HmStr,
     /// Builds an instance from its parameters; on failure writes `error` and returns non-zero.
-    pub create: unsafe extern "C" fn(args: *const HmCreateArgs, instance: *mut *mut c_void, error: *mut HmMessage) -> i32,
+    pub create: unsafe extern "C" fn(
+        args: *const HmCreateArgs,
+        instance: *mut *mut c_void,
+        error: *mut HmMessage,
+    ) -> i32,
     /// Frees an instance.
     pub destroy: unsafe extern "C" fn(instance: *mut c_void),
     /// Fills `info`.
     pub describe: unsafe extern "C" fn(instance: *mut c_void, info: *mut HmPlannerInfo) -> i32,
     /// Checks a request without planning.
-    pub can_service: unsafe extern "C" fn(instance: *mut c_void, request: *const HmPlanRequest, error: *mut HmMessage) -> i32,
+    pub can_service: unsafe extern "C" fn(
+        instance: *mut c_void,
+        request: *const HmPlanRequest,
+        error: *mut HmMessage,
+    ) -> i32,
     /// Plans a request.
-    pub plan: unsafe extern "C" fn(instance: *mut c_void, request: *const HmPlanRequest, output: *mut HmPlanOutput) -> i32,
+    pub plan: unsafe extern "C" fn(
+        instance: *mut c_void,
+        request: *const HmPlanRequest,
+        output: *mut HmPlanOutput,
+    ) -> i32,
 }
 
 // SAFETY: the table only holds pointers to static strings and functions.
@@ -368,11 +380,9 @@ pub unsafe fn decode_request(raw: &HmPlanRequest) -> Result<PlanRequest, String>
     for (i, o) in raw_obstacles.iter().enumerate() {
         obstacles.push(match o.kind {
             obstacle_kind::SPHERE => Obstacle::Sphere { center: o.center, radius: o.radius },
-            obstacle_kind::BOX => Obstacle::Box {
-                center: o.center,
-                half_extents: o.half_extents,
-                rotation_rpy: o.rotation_rpy,
-            },
+            obstacle_kind::BOX => {
+                Obstacle::Box { center: o.center, half_extents: o.half_extents, rotation_rpy: o.rotation_rpy }
+            }
             obstacle_kind::CAPSULE => Obstacle::Capsule { a: o.a, b: o.b, radius: o.radius },
             obstacle_kind::CONVEX_HULL => Obstacle::ConvexHull {
                 // SAFETY: guaranteed by the caller.

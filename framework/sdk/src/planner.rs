@@ -119,7 +119,8 @@ pub trait Planner {
     }
 
     /// Plans `request`, writing the samples into `output`.
-    fn plan(&mut self, request: &PlanRequest, output: &mut dyn SampleBuffer) -> Result<PlanReport, PlanError>;
+    fn plan(&mut self, request: &PlanRequest, output: &mut dyn SampleBuffer)
+    -> Result<PlanReport, PlanError>;
 }
 
 /// A planner that can be built from its `[planner.params]` TOML text: what a plugin exports.

@@ -100,11 +100,7 @@ impl Obstacle {
     /// Checks that every number is finite and every size positive.
     pub fn validate(&self) -> Result<(), String> {
         let finite3 = |v: &[f64; 3], what: &str| -> Result<(), String> {
-            if v.iter().all(|x| x.is_finite()) {
-                Ok(())
-            } else {
-                Err(format!("{what} {v:?} is not finite"))
-            }
+            if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(format!("{what} {v:?} is not finite")) }
         };
         let positive = |x: f64, what: &str| -> Result<(), String> {
             if x.is_finite() && x > 0.0 {
@@ -133,10 +129,7 @@ impl Obstacle {
             }
             Obstacle::ConvexHull { points } => {
                 if points.len() < 4 {
-                    return Err(format!(
-                        "a convex hull needs at least 4 points, got {}",
-                        points.len()
-                    ));
+                    return Err(format!("a convex hull needs at least 4 points, got {}", points.len()));
                 }
                 points.iter().try_for_each(|p| finite3(p, "point"))
             }
@@ -229,7 +222,10 @@ impl PlanRequest {
         let mut previous = 0.0;
         for (i, via) in self.via_points.iter().enumerate() {
             if let Some(k) = via.position.iter().position(|x| !x.is_finite()) {
-                return Err(format!("via_points[{i}].position[{k}] is {}, not a finite number", via.position[k]));
+                return Err(format!(
+                    "via_points[{i}].position[{k}] is {}, not a finite number",
+                    via.position[k]
+                ));
             }
             if !(via.time.is_finite() && via.time > previous && via.time < self.duration) {
                 return Err(format!(

@@ -91,7 +91,10 @@ impl FpcParams {
         if let Some(w) = &self.workspace
             && !(0..3).all(|d| w.min[d].is_finite() && w.max[d].is_finite() && w.min[d] <= w.max[d])
         {
-            return Err(format!("workspace min {:?} must be finite and ≤ max {:?} on every axis", w.min, w.max));
+            return Err(format!(
+                "workspace min {:?} must be finite and ≤ max {:?} on every axis",
+                w.min, w.max
+            ));
         }
         Ok(())
     }
@@ -114,10 +117,9 @@ impl FpcPlanner {
         let mut models = Vec::with_capacity(basis.dof_count());
         for d in 0..basis.dof_count() {
             let splines = basis.splines(d).map_err(|e| format!("basis {}: {e}", basis.source()))?;
-            models.push(
-                DofModel::new(&splines)
-                    .map_err(|e| format!("basis {} DoF {}: {e}", basis.source(), humotion_basis::DOF_NAMES[d]))?,
-            );
+            models.push(DofModel::new(&splines).map_err(|e| {
+                format!("basis {} DoF {}: {e}", basis.source(), humotion_basis::DOF_NAMES[d])
+            })?);
         }
         Ok(Self {
             models,
@@ -143,9 +145,13 @@ impl FpcPlanner {
     /// naming the point and the obstacle.
     fn check_waypoints(&self, request: &PlanRequest, obstacles: &ObstacleSet) -> Result<(), PlanError> {
         let clearance = self.settings.clearance;
-        let mut points = vec![("start".to_owned(), request.start.position), ("goal".to_owned(), request.goal.position)];
+        let mut points =
+            vec![("start".to_owned(), request.start.position), ("goal".to_owned(), request.goal.position)];
         for (i, v) in request.via_points.iter().enumerate() {
-            points.push((format!("via_points[{i}]"), [v.position[0], v.position[1], v.position[2], 0.0, 0.0, 0.0]));
+            points.push((
+                format!("via_points[{i}]"),
+                [v.position[0], v.position[1], v.position[2], 0.0, 0.0, 0.0],
+            ));
         }
         for (name, p) in points {
             let p = [p[0], p[1], p[2]];
@@ -188,14 +194,22 @@ impl Planner for FpcPlanner {
         }
     }
 
-    fn plan(&mut self, request: &PlanRequest, output: &mut dyn SampleBuffer) -> Result<PlanReport, PlanError> {
+    fn plan(
+        &mut self,
+        request: &PlanRequest,
+        output: &mut dyn SampleBuffer,
+    ) -> Result<PlanReport, PlanError> {
         self.can_service(request)?;
         let obstacles = ObstacleSet::new(&request.obstacles).map_err(PlanError::InvalidRequest)?;
         self.check_waypoints(request, &obstacles)?;
         let path = plan::plan_path(&self.models, request, &obstacles, &self.settings, &mut self.scratch)?;
         let samples = output.allocate(request.sample_count())?;
         plan::sample(&self.models, request, &path, samples, &mut self.sampling);
-        Ok(PlanReport { stage: path.stage, via_points: path.via_points, candidates_evaluated: path.candidates_evaluated })
+        Ok(PlanReport {
+            stage: path.stage,
+            via_points: path.via_points,
+            candidates_evaluated: path.candidates_evaluated,
+        })
     }
 }
 

@@ -28,7 +28,14 @@ impl SegmentBoundary {
     #[inline]
     pub fn tau_rhs(&self, duration: f64) -> [f64; 6] {
         let t2 = duration * duration;
-        [self.start[0], self.end[0], duration * self.start[1], duration * self.end[1], t2 * self.start[2], t2 * self.end[2]]
+        [
+            self.start[0],
+            self.end[0],
+            duration * self.start[1],
+            duration * self.end[1],
+            t2 * self.start[2],
+            t2 * self.end[2],
+        ]
     }
 }
 
@@ -84,7 +91,8 @@ impl DofModel {
         }
         let inverse = matrix.try_inverse().ok_or("the basis' boundary system is not invertible")?;
         let s0_boundary = Vector6::from(rows(&splines[0]));
-        let flat: Vec<Vec<f64>> = splines.iter().map(|s| s.coefficients().iter().flatten().copied().collect()).collect();
+        let flat: Vec<Vec<f64>> =
+            splines.iter().map(|s| s.coefficients().iter().flatten().copied().collect()).collect();
         let splines_flat: [Vec<f64>; 6] = std::array::from_fn(|j| flat[j].clone());
 
         let knots = intervals + 1;

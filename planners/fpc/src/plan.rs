@@ -248,7 +248,8 @@ pub fn plan_path(
     });
 
     let checker = Checker { models, obstacles, clearance: settings.clearance };
-    let workspace = settings.workspace.unwrap_or_else(|| default_workspace(&waypoints, obstacles, settings.clearance));
+    let workspace =
+        settings.workspace.unwrap_or_else(|| default_workspace(&waypoints, obstacles, settings.clearance));
     let mut path = PlannedPath {
         segments: Vec::with_capacity(waypoints.len() + 2),
         stage: PlanStage::Direct,
@@ -267,11 +268,32 @@ pub fn plan_path(
             continue;
         }
         // Seeded per leg so that legs do not share candidate sequences.
-        let mut rng = ChaCha8Rng::seed_from_u64(settings.seed ^ (leg as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-        let mut found = search(&checker, &a, &b, 1, settings, workspace, &mut rng, scratch, &mut path.candidates_evaluated);
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(settings.seed ^ (leg as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut found = search(
+            &checker,
+            &a,
+            &b,
+            1,
+            settings,
+            workspace,
+            &mut rng,
+            scratch,
+            &mut path.candidates_evaluated,
+        );
         let mut stage = PlanStage::OneViaPoint;
         if found.is_none() && settings.second_stage {
-            found = search(&checker, &a, &b, 2, settings, workspace, &mut rng, scratch, &mut path.candidates_evaluated);
+            found = search(
+                &checker,
+                &a,
+                &b,
+                2,
+                settings,
+                workspace,
+                &mut rng,
+                scratch,
+                &mut path.candidates_evaluated,
+            );
             stage = PlanStage::TwoViaPoints;
         }
         let Some(vias) = found else {
@@ -281,7 +303,11 @@ pub fn plan_path(
                 a.time,
                 b.time,
                 settings.samples,
-                if settings.second_stage { format!(" nor {} two-via-point candidates", settings.samples) } else { String::new() },
+                if settings.second_stage {
+                    format!(" nor {} two-via-point candidates", settings.samples)
+                } else {
+                    String::new()
+                },
                 settings.clearance,
                 path.candidates_evaluated
             )));
@@ -314,7 +340,8 @@ fn via_waypoints(a: &Waypoint, b: &Waypoint, points: &[Point3], length: f64) -> 
     let mut out = [Waypoint::via(0.0, [0.0; 3], [0.0; 3]); 2];
     for i in 0..points.len() {
         let (prev, prev_time) = if i == 0 { (a.position(), a.time) } else { (points[i - 1], times[i - 1]) };
-        let (next, next_time) = if i + 1 < points.len() { (points[i + 1], times[i + 1]) } else { (b.position(), b.time) };
+        let (next, next_time) =
+            if i + 1 < points.len() { (points[i + 1], times[i + 1]) } else { (b.position(), b.time) };
         out[i] = Waypoint::via(times[i], points[i], central_velocity(prev, prev_time, next, next_time));
     }
     out
@@ -438,7 +465,8 @@ pub fn sample(
         };
         *s = Sample { t, ..Sample::default() };
         for d in 0..dofs {
-            let (tau, inverse) = if d < 3 { (tau, inverse_segment) } else { (t * inverse_duration, inverse_duration) };
+            let (tau, inverse) =
+                if d < 3 { (tau, inverse_segment) } else { (t * inverse_duration, inverse_duration) };
             let [x, dx, ddx] = evaluate_combined(&scratch.combined[d], intervals, tau);
             s.position[d] = x;
             s.velocity[d] = dx * inverse;

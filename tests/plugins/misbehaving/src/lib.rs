@@ -1,0 +1,65 @@
+//! A planner plugin that misbehaves on purpose. Parameter `mode`:
+//! `panic_on_create`, `panic_on_plan`, `nan_samples`, `backwards_time`, or `linear` (behaves).
+#![allow(clippy::panic)]
+
+use humotion_sdk::{PlanError, PlanReport, PlanRequest, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
+
+/// The misbehaving planner.
+pub struct Misbehaving {
+    mode: String,
+}
+
+impl Planner for Misbehaving {
+    fn describe(&self) -> PlannerInfo {
+        PlannerInfo {
+            name: "misbehaving".into(),
+            description: format!("mode {}", self.mode),
+            ..PlannerInfo::default()
+        }
+    }
+
+    fn plan(
+        &mut self,
+        request: &PlanRequest,
+        output: &mut dyn SampleBuffer,
+    ) -> Result<PlanReport, PlanError> {
+        if self.mode == "panic_on_plan" {
+            panic!("deliberate panic inside plan()");
+        }
+        let n = request.sample_count();
+        let samples = output.allocate(n)?;
+        for (i, s) in samples.iter_mut().enumerate() {
+            s.t = request.sample_time(i, n);
+            let u = s.t / request.duration;
+            for d in 0..request.dof_count {
+                s.position[d] =
+                    request.start.position[d] + u * (request.goal.position[d] - request.start.position[d]);
+            }
+        }
+        match self.mode.as_str() {
+            "nan_samples" => samples[n / 2].position[1] = f64::NAN,
+            "backwards_time" => samples[n / 2].t = -1.0,
+            _ => {}
+        }
+        Ok(PlanReport::default())
+    }
+}
+
+impl PlannerPlugin for Misbehaving {
+    const NAME: &'static str = "misbehaving";
+    const VERSION: &'static str = "0.0.1";
+
+    fn from_config(params_toml: &str, _base_dir: &std::path::Path) -> Result<Self, String> {
+        let mode = params_toml
+            .lines()
+            .find_map(|l| l.strip_prefix("mode = "))
+            .map(|m| m.trim().trim_matches('"').to_owned())
+            .unwrap_or_else(|| "linear".into());
+        if mode == "panic_on_create" {
+            panic!("deliberate panic inside from_config()");
+        }
+        Ok(Self { mode })
+    }
+}
+
+humotion_sdk::export_planner!(Misbehaving);

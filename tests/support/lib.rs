@@ -1,0 +1,122 @@
+//! Shared helpers of the end-to-end tests: building and finding the real artifacts (the
+//! `humotion` binary, the plugin `cdylib`s), the published basis, scratch directories.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+/// Packages whose artifacts the tests run: the CLI, the fPC plugin and the test plugins.
+const PACKAGES: &[&str] = &[
+    "humotion",
+    "humotion-fpc",
+    "humotion-test-misbehaving",
+    "humotion-test-wrong-abi",
+    "humotion-test-no-entry",
+];
+
+/// Where the build put the binaries and libraries of the profile these tests run under.
+#[derive(Debug)]
+pub struct Artifacts {
+    /// `target/<profile>`.
+    pub dir: PathBuf,
+}
+
+impl Artifacts {
+    /// The `humotion` executable.
+    pub fn humotion(&self) -> PathBuf {
+        self.dir.join(format!("humotion{}", std::env::consts::EXE_SUFFIX))
+    }
+
+    /// The library of plugin `name` (e.g. `fpc` → `libhumotion_fpc.so`).
+    pub fn plugin(&self, name: &str) -> PathBuf {
+        self.dir.join(humotion_host::plugin::library_file_name(name))
+    }
+
+    /// A `humotion` command with a clean plugin path.
+    pub fn command(&self) -> Command {
+        let mut command = Command::new(self.humotion());
+        command.env_remove(humotion_host::plugin::PLUGIN_PATH_VARIABLE);
+        command
+    }
+}
+
+/// Builds (once per test process) the binary and plugin libraries for the profile the tests
+/// were built with. `cargo test` builds libraries as `rlib`s for tests only, so the `cdylib`s
+/// and the binary are built here with a nested `cargo build` (cargo releases its lock while
+/// tests run).
+pub fn artifacts() -> &'static Artifacts {
+    static ARTIFACTS: OnceLock<Artifacts> = OnceLock::new();
+    ARTIFACTS.get_or_init(|| {
+        let exe = std::env::current_exe().expect("test executable path");
+        // target/<profile>/deps/<test> → target/<profile>
+        let dir = exe
+            .parent()
+            .and_then(Path::parent)
+            .expect("test executable under target/<profile>/deps")
+            .to_path_buf();
+        let target = dir.parent().expect("target directory").to_path_buf();
+        let profile = dir.file_name().and_then(|p| p.to_str()).unwrap_or("debug").to_owned();
+        let mut command = Command::new(env!("CARGO"));
+        command.arg("build").arg("--quiet").arg("--target-dir").arg(&target);
+        match profile.as_str() {
+            "debug" => {}
+            "release" => {
+                command.arg("--release");
+            }
+            other => {
+                command.args(["--profile", other]);
+            }
+        }
+        for package in PACKAGES {
+            command.args(["-p", package]);
+        }
+        command.current_dir(workspace_root());
+        let output = command.output().expect("run cargo build");
+        assert!(
+            output.status.success(),
+            "building the test artifacts failed:\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        Artifacts { dir }
+    })
+}
+
+/// The repository root.
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is inside the workspace").to_path_buf()
+}
+
+/// The published human basis at `../shared/data/fPC_dataset.mat`, if present. When it is
+/// missing, a CI run (`CI=true`) fails; a local run skips with a message.
+pub fn published_basis() -> Option<PathBuf> {
+    let path = workspace_root().join("../shared/data/fPC_dataset.mat");
+    if path.is_file() {
+        return Some(path);
+    }
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("{} is missing: CI needs the published basis (see ../shared/data/README.md)", path.display());
+    }
+    eprintln!("skipping: {} is missing", path.display());
+    None
+}
+
+/// A fresh scratch directory under the target directory, named after the test.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = artifacts().dir.join("test-scratch").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch directory");
+    dir
+}
+
+/// Runs `command`, returning its output with stdout and stderr as text.
+pub fn run(command: &mut Command) -> (Output, String, String) {
+    let output = command.output().expect("run humotion");
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    (output, stdout, stderr)
+}
+
+/// Euclidean norm of the first three entries.
+pub fn norm3(v: &[f64]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
