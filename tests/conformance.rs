@@ -1,6 +1,9 @@
 //! The conformance suite on the fPC planner, in-process and loaded from its `cdylib`, on the
 //! embedded basis and on the published human basis.
 
+// Test helpers outside #[test] functions fail loudly too.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use humotion_conformance::{Options, Outcome, run};
 use humotion_host::plugin::PluginLibrary;
 use humotion_sdk::{Planner, PlannerPlugin};

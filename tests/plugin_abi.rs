@@ -1,6 +1,9 @@
 //! The plugin boundary: real `cdylib`s opened with libloading, their distinct load errors,
 //! and a misbehaving plugin that must not take the host down.
 
+// Test helpers outside #[test] functions fail loudly too.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use humotion_host::plan_once;
 use humotion_host::plugin::{LoadError, PluginLibrary, load_planner};
 use humotion_sdk::abi::STATUS_PANIC;

@@ -1,6 +1,9 @@
 //! Shared helpers of the end-to-end tests: building and finding the real artifacts (the
 //! `humotion` binary, the plugin `cdylib`s), the published basis, scratch directories.
 
+// Test support: failing loudly, with a message, is its job.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;

@@ -226,7 +226,8 @@ impl Basis {
                 }
                 Some(other) => return Err(err(line, format!("unexpected `{other}` after the DoF name"))),
             };
-            let mut functions = vec![Vec::with_capacity(samples); components + 1];
+            let mut functions: Vec<Vec<f64>> =
+                (0..=components).map(|_| Vec::with_capacity(samples)).collect();
             for _ in 0..samples {
                 let (line, content) = next("all samples of a DoF")?;
                 let row: Result<Vec<f64>, _> = content.split_whitespace().map(str::parse::<f64>).collect();

@@ -208,7 +208,7 @@ impl ReachModel {
         // Samples every dt, the last exactly at the end (merged with a sample closer than dt/2).
         let mut t: Vec<f64> = (0..).map(|k| k as f64 * dt).take_while(|&x| x < end_time - 0.5 * dt).collect();
         t.push(end_time);
-        let mut dofs = vec![Vec::with_capacity(t.len()); 6];
+        let mut dofs: Vec<Vec<f64>> = (0..6).map(|_| Vec::with_capacity(t.len())).collect();
         for &time in &t {
             let (p, r) = (position_at(time), rotation_at(time));
             for i in 0..3 {

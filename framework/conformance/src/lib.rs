@@ -114,9 +114,11 @@ fn reach() -> PlanRequest {
     PlanRequest::point_to_point([-0.3, 0.4, 0.2], [0.35, -0.3, -0.25], 2.0, 100.0)
 }
 
+/// Fails the check unless `$cond` holds. NaN compares false, so a NaN fails too.
 macro_rules! ensure {
     ($cond:expr, $($msg:tt)*) => {
-        if !$cond {
+        let holds: bool = $cond;
+        if !holds {
             return Outcome::Failed(format!($($msg)*));
         }
     };

@@ -1,11 +1,13 @@
 //! The paper's random obstacle scene classes (section 3.2).
 //!
 //! The paper draws start points, goals and obstacle centres at random but does not give the
-//! distributions; humotion's are: start and goal uniform in the cube [−0.5, 0.5]³ m (chest
-//! frame) with at least 0.4 m between them; each obstacle centre on the start–goal segment
-//! at a uniform fraction in [0.2, 0.8] plus a normal offset of 0.1 m per axis, redrawn until
-//! start and goal are more than `radius + clearance` (+1 cm) from its surface. Obstacles thus
-//! sit in the way of the direct reach, as they do in the paper's figures.
+//! distributions; humotion's are: start, goal and obstacle centres uniform in the cube
+//! [−0.5, 0.5]³ m (chest frame), start and goal at least 0.4 m apart, every obstacle redrawn
+//! until start and goal are more than `radius + clearance` (+1 cm) from its surface, and the
+//! whole scene redrawn until the straight start–goal segment passes within
+//! `radius + clearance` of at least one obstacle. The last rule keeps scenes where avoidance
+//! is needed: the paper's planning time grows with the number of samples, so its via-point
+//! search ran in most scenes.
 
 use humotion_sdk::{Obstacle, PlanRequest};
 use rand::{RngExt, SeedableRng};
@@ -54,13 +56,6 @@ fn uniform3(rng: &mut ChaCha8Rng, half: f64) -> [f64; 3] {
     std::array::from_fn(|_| rng.random_range(-half..half))
 }
 
-fn normal(rng: &mut ChaCha8Rng, sd: f64) -> f64 {
-    // Box-Muller; `1 - u` keeps the logarithm finite.
-    let u: f64 = rng.random_range(0.0..1.0);
-    let v: f64 = rng.random_range(0.0..1.0);
-    sd * (-2.0 * (1.0 - u).ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-}
-
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
@@ -76,29 +71,38 @@ pub fn generate(
 ) -> Vec<PlanRequest> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((class as u64) << 32));
     let (spheres, radius) = class.obstacles();
+    let keep_out = radius + clearance + 0.01;
     (0..count)
         .map(|_| {
-            let (start, goal) = loop {
-                let (s, g) = (uniform3(&mut rng, 0.5), uniform3(&mut rng, 0.5));
-                if distance(s, g) >= 0.4 {
-                    break (s, g);
-                }
-            };
-            let keep_out = radius + clearance + 0.01;
-            let obstacles = (0..spheres)
-                .map(|_| {
-                    loop {
-                        let f = rng.random_range(0.2..0.8);
-                        let center: [f64; 3] = std::array::from_fn(|d| {
-                            start[d] + f * (goal[d] - start[d]) + normal(&mut rng, 0.1)
-                        });
-                        if distance(center, start) > keep_out && distance(center, goal) > keep_out {
-                            break Obstacle::Sphere { center, radius };
-                        }
+            loop {
+                let (start, goal) = loop {
+                    let (s, g) = (uniform3(&mut rng, 0.5), uniform3(&mut rng, 0.5));
+                    if distance(s, g) >= 0.4 {
+                        break (s, g);
                     }
-                })
-                .collect();
-            PlanRequest { obstacles, ..PlanRequest::point_to_point(start, goal, 5.0, rate_hz) }
+                };
+                let centers: Vec<[f64; 3]> = (0..spheres)
+                    .map(|_| {
+                        loop {
+                            let center = uniform3(&mut rng, 0.5);
+                            if distance(center, start) > keep_out && distance(center, goal) > keep_out {
+                                break center;
+                            }
+                        }
+                    })
+                    .collect();
+                let blocks = |c: &[f64; 3]| {
+                    humotion_geometry::point_segment_distance(*c, start, goal) < radius + clearance
+                };
+                if centers.iter().any(blocks) {
+                    let obstacles =
+                        centers.into_iter().map(|center| Obstacle::Sphere { center, radius }).collect();
+                    break PlanRequest {
+                        obstacles,
+                        ..PlanRequest::point_to_point(start, goal, 5.0, rate_hz)
+                    };
+                }
+            }
         })
         .collect()
 }

@@ -88,14 +88,6 @@ pub struct PlannerConfig {
     pub base_dir: PathBuf,
 }
 
-/// The optional `[transport]` section (used by `--publish`; see the streaming docs).
-#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TransportConfig {
-    /// iceoryx2 service name to publish trajectories on.
-    pub service: Option<String>,
-}
-
 /// A plan configuration: one planner, one task.
 #[derive(Debug, Clone)]
 pub struct PlanConfig {
@@ -103,8 +95,6 @@ pub struct PlanConfig {
     pub planner: PlannerConfig,
     /// The request built from `[task]` and `[[obstacles]]`.
     pub request: PlanRequest,
-    /// `[transport]`.
-    pub transport: TransportConfig,
     /// Where it came from.
     pub source: Source,
 }
@@ -125,8 +115,6 @@ pub struct BatchConfig {
     pub planner: PlannerConfig,
     /// The scenarios, in file order; invalid ones carry their error.
     pub scenarios: Vec<Scenario>,
-    /// `[transport]`.
-    pub transport: TransportConfig,
     /// Where it came from.
     pub source: Source,
 }
@@ -418,13 +406,6 @@ fn planner(source: &Source, table: &mut toml::Table) -> Result<PlannerConfig, Co
     Ok(PlannerConfig { plugin, params_toml, base_dir: source.base_dir() })
 }
 
-fn transport(source: &Source, table: &mut toml::Table) -> Result<TransportConfig, ConfigError> {
-    match table.remove("transport") {
-        Some(v) => deserialize(source, "transport", v),
-        None => Ok(TransportConfig::default()),
-    }
-}
-
 fn take_array(source: &Source, table: &mut toml::Table, key: &str) -> Result<Vec<toml::Value>, ConfigError> {
     match table.remove(key) {
         None => Ok(Vec::new()),
@@ -443,15 +424,12 @@ impl PlanConfig {
     pub fn parse(source: Source) -> Result<Self, ConfigError> {
         let mut table = source.parse()?;
         let planner = planner(&source, &mut table)?;
-        let transport = transport(&source, &mut table)?;
         let task = table
             .remove("task")
             .ok_or_else(|| source.error("task", "missing [task] section (start, goal, duration, rate_hz)"))?;
         let obstacles = take_array(&source, &mut table, "obstacles")?;
         if let Some(key) = table.keys().next() {
-            return Err(
-                source.error(key, "unknown section; expected [planner], [task], [[obstacles]], [transport]")
-            );
+            return Err(source.error(key, "unknown section; expected [planner], [task], [[obstacles]]"));
         }
         if let toml::Value::Table(t) = &task {
             for key in ["id", "obstacles"] {
@@ -461,7 +439,7 @@ impl PlanConfig {
             }
         }
         let (_, request) = request(&source, "task", task, obstacles, "obstacles")?;
-        Ok(Self { planner, request, transport, source })
+        Ok(Self { planner, request, source })
     }
 }
 
@@ -476,10 +454,9 @@ impl BatchConfig {
     pub fn parse(source: Source) -> Result<Self, ConfigError> {
         let mut table = source.parse()?;
         let planner = planner(&source, &mut table)?;
-        let transport = transport(&source, &mut table)?;
         let raw = take_array(&source, &mut table, "scenario")?;
         if let Some(key) = table.keys().next() {
-            return Err(source.error(key, "unknown section; expected [planner], [[scenario]], [transport]"));
+            return Err(source.error(key, "unknown section; expected [planner], [[scenario]]"));
         }
         if raw.is_empty() {
             return Err(source.error("scenario", "no [[scenario]] entries"));
@@ -514,6 +491,6 @@ impl BatchConfig {
                 Scenario { id, request }
             })
             .collect();
-        Ok(Self { planner, scenarios, transport, source })
+        Ok(Self { planner, scenarios, source })
     }
 }

@@ -18,13 +18,13 @@ pub fn trajectory_header(dof_count: usize) -> String {
     columns.join(",")
 }
 
-/// Writes one sample's fields (without newline), prefixed by `prefix` when non-empty.
+/// Writes one sample's fields (without newline).
 pub fn write_sample(out: &mut impl Write, sample: &Sample, dof_count: usize) -> io::Result<()> {
     write!(out, "{}", sample.t)?;
-    let groups: &[std::ops::Range<usize>] = if dof_count == 6 { &[0..3, 3..6] } else { &[0..3] };
-    for range in groups {
+    // Position group (x y z, their rates), then the orientation group when planned.
+    for group in 0..dof_count / 3 {
         for values in [&sample.position, &sample.velocity, &sample.acceleration] {
-            for v in &values[range.clone()] {
+            for v in &values[3 * group..3 * group + 3] {
                 write!(out, ",{v}")?;
             }
         }

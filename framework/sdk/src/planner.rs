@@ -18,17 +18,13 @@ pub struct Capabilities {
 }
 
 impl Capabilities {
-    const BITS: [(u64, fn(&Capabilities) -> bool); 5] = [
-        (1, |c| c.orientation),
-        (2, |c| c.obstacles),
-        (4, |c| c.via_points),
-        (8, |c| c.exact_goal),
-        (16, |c| c.moving_start),
-    ];
-
     /// Encodes as ABI bit flags.
     pub fn to_bits(self) -> u64 {
-        Self::BITS.iter().filter(|(_, get)| get(&self)).map(|(bit, _)| bit).sum()
+        u64::from(self.orientation)
+            | u64::from(self.obstacles) << 1
+            | u64::from(self.via_points) << 2
+            | u64::from(self.exact_goal) << 3
+            | u64::from(self.moving_start) << 4
     }
 
     /// Decodes ABI bit flags; unknown bits are ignored.
@@ -89,9 +85,12 @@ pub trait SampleBuffer {
 
 impl SampleBuffer for Vec<Sample> {
     fn allocate(&mut self, count: usize) -> Result<&mut [Sample], PlanError> {
-        self.clear();
-        self.try_reserve_exact(count).map_err(|_| PlanError::OutputAllocation { requested: count })?;
-        self.resize(count, Sample::default());
+        // Contents are unspecified: a buffer reused at the same length is not cleared.
+        if self.len() != count {
+            self.clear();
+            self.try_reserve_exact(count).map_err(|_| PlanError::OutputAllocation { requested: count })?;
+            self.resize(count, Sample::default());
+        }
         Ok(self.as_mut_slice())
     }
 }

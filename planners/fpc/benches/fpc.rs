@@ -1,1 +1,64 @@
-fn main() {}
+//! Planning speed of the fPC planner, in-process (no plugin boundary):
+//! - a direct 6-DoF plan (5 s at 100 Hz, with velocities and accelerations);
+//! - obstacle plans on random scenes of the paper's four classes at 10 to 10⁴ samples.
+//!
+//! Each obstacle benchmark cycles through 200 fixed random scenes of its class, so the
+//! figure is a mean over scenes (criterion reports the per-plan time).
+//!
+//! Run: `cargo bench -p humotion-fpc --bench fpc`
+
+#![allow(clippy::expect_used)]
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use humotion_conformance::scenes::{SceneClass, generate};
+use humotion_fpc::FpcPlanner;
+use humotion_sdk::{PlanRequest, Planner, PlannerPlugin};
+
+fn planner(samples: usize) -> FpcPlanner {
+    FpcPlanner::from_config(&format!("samples = {samples}\nclearance = 0.2\nseed = 1"), ".".as_ref())
+        .expect("embedded basis")
+}
+
+fn direct(c: &mut Criterion) {
+    let mut planner = planner(1000);
+    let mut request = PlanRequest::point_to_point([-0.3, 0.5, 0.3], [0.3, -0.5, -0.3], 5.0, 100.0);
+    request.dof_count = 6;
+    request.start.position[3..].copy_from_slice(&[0.1, -0.2, 0.3]);
+    request.goal.position[3..].copy_from_slice(&[-0.4, 0.5, 0.9]);
+    let mut samples = Vec::new();
+    c.bench_function("direct 6-DoF plan, 5 s at 100 Hz", |b| {
+        b.iter(|| planner.plan(std::hint::black_box(&request), &mut samples).expect("plans"))
+    });
+}
+
+fn obstacles(c: &mut Criterion) {
+    let mut group = c.benchmark_group("obstacle plan");
+    for class in SceneClass::ALL {
+        let scenes = generate(class, 200, 7, 0.2, 100.0);
+        for samples in [10, 100, 1000, 10_000] {
+            let mut planner = planner(samples);
+            let mut output = Vec::new();
+            let mut next = 0;
+            group.bench_with_input(
+                BenchmarkId::new(format!("class {}", class as u32), samples),
+                &samples,
+                |b, _| {
+                    b.iter(|| {
+                        let scene = &scenes[next % scenes.len()];
+                        next += 1;
+                        // Failures are part of the measurement (they search all candidates).
+                        let _ = planner.plan(std::hint::black_box(scene), &mut output);
+                    })
+                },
+            );
+        }
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(3));
+    targets = direct, obstacles
+}
+criterion_main!(benches);

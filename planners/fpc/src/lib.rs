@@ -43,8 +43,8 @@ use humotion_sdk::{
 };
 use serde::Deserialize;
 
-use crate::model::DofModel;
-use crate::plan::{SamplingScratch, Scratch, SearchSettings};
+use crate::model::{DofModel, GroupModel};
+use crate::plan::{Scratch, SearchSettings};
 
 /// Sampling box of the via-point search.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
@@ -103,11 +103,11 @@ impl FpcParams {
 /// The fPC planner: a basis, its precomputed per-DoF models and the search settings.
 #[derive(Debug)]
 pub struct FpcPlanner {
-    models: Vec<DofModel>,
+    /// Position group, then (for a 6-DoF basis) the orientation group.
+    groups: Vec<GroupModel>,
     settings: SearchSettings,
     basis_source: String,
     scratch: Scratch,
-    sampling: SamplingScratch,
 }
 
 impl FpcPlanner {
@@ -115,14 +115,26 @@ impl FpcPlanner {
     pub fn new(basis: &Basis, params: &FpcParams) -> Result<Self, String> {
         params.validate()?;
         let mut models = Vec::with_capacity(basis.dof_count());
+        if basis.components() != 5 {
+            return Err(format!(
+                "basis {}: the fPC planner needs exactly 5 components per DoF (paper eq. 8), the basis has {}",
+                basis.source(),
+                basis.components()
+            ));
+        }
         for d in 0..basis.dof_count() {
             let splines = basis.splines(d).map_err(|e| format!("basis {}: {e}", basis.source()))?;
             models.push(DofModel::new(&splines).map_err(|e| {
                 format!("basis {} DoF {}: {e}", basis.source(), humotion_basis::DOF_NAMES[d])
             })?);
         }
+        let mut models = models.into_iter();
+        let mut groups = Vec::with_capacity(2);
+        while let (Some(a), Some(b), Some(c)) = (models.next(), models.next(), models.next()) {
+            groups.push(GroupModel::new([a, b, c]));
+        }
         Ok(Self {
-            models,
+            groups,
             settings: SearchSettings {
                 samples: params.samples,
                 clearance: params.clearance,
@@ -132,7 +144,6 @@ impl FpcPlanner {
             },
             basis_source: basis.source().to_owned(),
             scratch: Scratch::default(),
-            sampling: SamplingScratch::default(),
         })
     }
 
@@ -180,12 +191,12 @@ impl Planner for FpcPlanner {
             description: format!(
                 "fPC planner on basis {} ({} DoFs), {} samples, clearance {} m",
                 self.basis_source,
-                self.models.len(),
+                3 * self.groups.len(),
                 self.settings.samples,
                 self.settings.clearance
             ),
             capabilities: Capabilities {
-                orientation: self.models.len() == 6,
+                orientation: self.groups.len() == 2,
                 obstacles: true,
                 via_points: true,
                 exact_goal: true,
@@ -202,9 +213,9 @@ impl Planner for FpcPlanner {
         self.can_service(request)?;
         let obstacles = ObstacleSet::new(&request.obstacles).map_err(PlanError::InvalidRequest)?;
         self.check_waypoints(request, &obstacles)?;
-        let path = plan::plan_path(&self.models, request, &obstacles, &self.settings, &mut self.scratch)?;
+        let path = plan::plan_path(&self.groups[0], request, &obstacles, &self.settings, &mut self.scratch)?;
         let samples = output.allocate(request.sample_count())?;
-        plan::sample(&self.models, request, &path, samples, &mut self.sampling);
+        plan::sample(&self.groups, request, &path, samples);
         Ok(PlanReport {
             stage: path.stage,
             via_points: path.via_points,

@@ -11,7 +11,7 @@
 //! position at grid knot k is `knot_constant[k] + knot_gain[k] · b_τ`, which makes
 //! evaluating via-point candidates a handful of multiply-adds per knot.
 
-use humotion_basis::{CubicSpline, evaluate_local};
+use humotion_basis::CubicSpline;
 use nalgebra::{Matrix6, Vector6};
 
 /// Boundary values of one segment of one DoF, in real time.
@@ -138,52 +138,231 @@ impl DofModel {
         let c = self.inverse * (Vector6::from(*rhs) - self.s0_boundary);
         [c[0], c[1], c[2], c[3], c[4], c[5]]
     }
+}
 
-    /// Writes the combined interval coefficients of S0 + x̄ + Σ αᵢ Sᵢ into `out`
-    /// (length 4 × intervals): the segment's own cubic spline in τ.
-    pub fn combine(&self, weights: &[f64; 6], out: &mut Vec<f64>) {
-        out.clear();
-        out.extend_from_slice(&self.splines[0]);
-        for (j, w) in weights.iter().enumerate().skip(1) {
-            for (o, s) in out.iter_mut().zip(&self.splines[j]) {
-                *o += w * s;
+/// Three DoFs planned together (the position x, y, z, or the three angles), with their
+/// basis data interleaved lane-wise (`[x, y, z, 0]`) so that combining and evaluating the
+/// three splines is one 4-wide operation per coefficient.
+#[derive(Debug, Clone)]
+pub struct GroupModel {
+    dofs: [DofModel; 3],
+    /// `basis[j][4 k + m]` = coefficient m of interval k of S_j for the three DoFs.
+    basis: [Vec<[f64; 4]>; 6],
+    knot_constant: Vec<[f64; 4]>,
+    knot_gain: [Vec<[f64; 4]>; 6],
+    knot_curvature_constant: Vec<[f64; 4]>,
+    knot_curvature_gain: [Vec<[f64; 4]>; 6],
+    intervals: usize,
+}
+
+fn interleave(a: &[f64], b: &[f64], c: &[f64]) -> Vec<[f64; 4]> {
+    a.iter().zip(b).zip(c).map(|((x, y), z)| [*x, *y, *z, 0.0]).collect()
+}
+
+impl GroupModel {
+    /// Groups three DoF models (same grid).
+    pub fn new(dofs: [DofModel; 3]) -> Self {
+        let [a, b, c] = &dofs;
+        let basis = std::array::from_fn(|j| interleave(&a.splines[j], &b.splines[j], &c.splines[j]));
+        let knot_gain =
+            std::array::from_fn(|j| interleave(&a.knot_gain[j], &b.knot_gain[j], &c.knot_gain[j]));
+        let knot_curvature_gain = std::array::from_fn(|j| {
+            interleave(&a.knot_curvature_gain[j], &b.knot_curvature_gain[j], &c.knot_curvature_gain[j])
+        });
+        Self {
+            basis,
+            knot_constant: interleave(&a.knot_constant, &b.knot_constant, &c.knot_constant),
+            knot_gain,
+            knot_curvature_constant: interleave(
+                &a.knot_curvature_constant,
+                &b.knot_curvature_constant,
+                &c.knot_curvature_constant,
+            ),
+            knot_curvature_gain,
+            intervals: a.intervals,
+            dofs,
+        }
+    }
+
+    /// Number of grid intervals.
+    pub fn intervals(&self) -> usize {
+        self.intervals
+    }
+
+    /// The per-DoF models.
+    pub fn dofs(&self) -> &[DofModel; 3] {
+        &self.dofs
+    }
+
+    /// Weights of the three DoFs, lane-wise: `out[j]` = weight j of (x, y, z, 0).
+    #[inline]
+    pub fn lane_weights(&self, rhs: &[[f64; 6]; 3]) -> [[f64; 4]; 6] {
+        let w: [[f64; 6]; 3] = std::array::from_fn(|d| self.dofs[d].weights(&rhs[d]));
+        std::array::from_fn(|j| [w[0][j], w[1][j], w[2][j], 0.0])
+    }
+
+    /// Combined interval coefficients of the three DoFs' segment splines (see
+    /// the single-DoF reconstruction), written into `out` (length 4 × intervals).
+    pub fn combine(&self, weights: &[[f64; 4]; 6], out: &mut Vec<[f64; 4]>) {
+        out.resize(4 * self.intervals, [0.0; 4]);
+        kernels::combine(&self.basis, weights, out);
+    }
+
+    /// Combined coefficients of interval `k` only (see [`GroupModel::combine`]): what
+    /// sampling needs, computed where it is used so the basis is read once per plan.
+    #[inline(always)]
+    pub fn combine_interval(&self, weights: &[[f64; 4]; 6], k: usize) -> [[f64; 4]; 4] {
+        let mut out = [[0.0; 4]; 4];
+        for (m, o) in out.iter_mut().enumerate() {
+            let i = 4 * k + m;
+            let s0 = self.basis[0][i];
+            let constant = if m == 0 { weights[0] } else { [0.0; 4] };
+            let mut acc = [0.0; 4];
+            for l in 0..4 {
+                acc[l] = s0[l] + constant[l];
             }
+            for j in 1..6 {
+                let s = self.basis[j][i];
+                for l in 0..4 {
+                    acc[l] += weights[j][l] * s[l];
+                }
+            }
+            *o = acc;
         }
-        for k in 0..self.intervals {
-            out[4 * k] += weights[0];
-        }
+        out
     }
 
-    /// Knot positions of a segment with τ-domain boundary values `rhs`, written into `out`
-    /// (length knots).
+    /// Knot positions of the three DoFs for τ-domain boundary values `rhs`.
     #[inline]
-    pub fn knot_positions(&self, rhs: &[f64; 6], out: &mut [f64]) {
-        affine(&self.knot_constant, &self.knot_gain, rhs, out);
+    pub fn knot_positions(&self, rhs: &[[f64; 6]; 3], out: &mut Vec<[f64; 4]>) {
+        out.resize(self.intervals + 1, [0.0; 4]);
+        kernels::affine(&self.knot_constant, &self.knot_gain, &lanes(rhs), out);
     }
 
-    /// Knot values of d²x/dτ² (τ domain) for boundary values `rhs`.
+    /// Knot values of d²x/dτ² of the three DoFs.
     #[inline]
-    pub fn knot_curvatures(&self, rhs: &[f64; 6], out: &mut [f64]) {
-        affine(&self.knot_curvature_constant, &self.knot_curvature_gain, rhs, out);
+    pub fn knot_curvatures(&self, rhs: &[[f64; 6]; 3], out: &mut Vec<[f64; 4]>) {
+        out.resize(self.intervals + 1, [0.0; 4]);
+        kernels::affine(&self.knot_curvature_constant, &self.knot_curvature_gain, &lanes(rhs), out);
     }
 }
 
-#[inline]
-fn affine(constant: &[f64], gain: &[Vec<f64>; 6], rhs: &[f64; 6], out: &mut [f64]) {
-    out.copy_from_slice(constant);
-    for (g, r) in gain.iter().zip(rhs) {
-        for (o, g) in out.iter_mut().zip(g) {
-            *o += g * r;
-        }
-    }
+fn lanes(rhs: &[[f64; 6]; 3]) -> [[f64; 4]; 6] {
+    std::array::from_fn(|j| [rhs[0][j], rhs[1][j], rhs[2][j], 0.0])
 }
 
-/// Evaluates combined coefficients (from [`DofModel::combine`]) at τ: value, d/dτ, d²/dτ².
-#[inline]
-pub fn evaluate_combined(coefficients: &[f64], intervals: usize, tau: f64) -> [f64; 3] {
+/// Interval index and local coordinate of τ on a grid of `intervals` intervals.
+#[inline(always)]
+pub fn locate(intervals: usize, tau: f64) -> (usize, f64) {
     let x = tau.clamp(0.0, 1.0) * intervals as f64;
     let k = (x as usize).min(intervals - 1);
-    let u = x - k as f64;
-    let c = [coefficients[4 * k], coefficients[4 * k + 1], coefficients[4 * k + 2], coefficients[4 * k + 3]];
-    evaluate_local(&c, u, intervals as f64)
+    (k, x - k as f64)
+}
+
+/// Value, d/dτ, d²/dτ² at local coordinate `u` of one interval's combined coefficients
+/// (three DoFs lane-wise), with `inv_h` = intervals.
+#[inline(always)]
+pub fn evaluate_lanes(c: &[[f64; 4]; 4], u: f64, inv_h: f64) -> [[f64; 4]; 3] {
+    let mut value = [0.0; 4];
+    let mut d1 = [0.0; 4];
+    let mut d2 = [0.0; 4];
+    for l in 0..4 {
+        value[l] = c[0][l] + u * (c[1][l] + u * (c[2][l] + u * c[3][l]));
+        d1[l] = (c[1][l] + u * (2.0 * c[2][l] + 3.0 * u * c[3][l])) * inv_h;
+        d2[l] = (2.0 * c[2][l] + 6.0 * u * c[3][l]) * inv_h * inv_h;
+    }
+    [value, d1, d2]
+}
+
+/// The hot loops, compiled twice on x86-64: once for the baseline and once with AVX2,
+/// chosen at run time. Both use the same operations in the same order (no fused
+/// multiply-add), so their results are bit-identical and plans stay deterministic across
+/// machines.
+pub(crate) mod kernels {
+    #[inline(always)]
+    fn combine_body(basis: &[Vec<[f64; 4]>; 6], weights: &[[f64; 4]; 6], out: &mut [[f64; 4]]) {
+        let n = out.len();
+        for (i, o) in out.iter_mut().enumerate() {
+            let s0 = basis[0][i];
+            // S0 has weight 1; x̄ (weights[0]) only adds to each interval's constant term.
+            let constant = if i % 4 == 0 { weights[0] } else { [0.0; 4] };
+            let mut acc = [0.0; 4];
+            for l in 0..4 {
+                acc[l] = s0[l] + constant[l];
+            }
+            for j in 1..6 {
+                let s = basis[j][i];
+                for l in 0..4 {
+                    acc[l] += weights[j][l] * s[l];
+                }
+            }
+            *o = acc;
+        }
+        debug_assert_eq!(n, basis[0].len());
+    }
+
+    #[inline(always)]
+    fn affine_body(
+        constant: &[[f64; 4]],
+        gain: &[Vec<[f64; 4]>; 6],
+        rhs: &[[f64; 4]; 6],
+        out: &mut [[f64; 4]],
+    ) {
+        for (k, o) in out.iter_mut().enumerate() {
+            let mut acc = constant[k];
+            for j in 0..6 {
+                let g = gain[j][k];
+                for l in 0..4 {
+                    acc[l] += g[l] * rhs[j][l];
+                }
+            }
+            *o = acc;
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    pub(crate) fn has_avx2() -> bool {
+        static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn combine_avx2(basis: &[Vec<[f64; 4]>; 6], weights: &[[f64; 4]; 6], out: &mut [[f64; 4]]) {
+        combine_body(basis, weights, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn affine_avx2(
+        constant: &[[f64; 4]],
+        gain: &[Vec<[f64; 4]>; 6],
+        rhs: &[[f64; 4]; 6],
+        out: &mut [[f64; 4]],
+    ) {
+        affine_body(constant, gain, rhs, out)
+    }
+
+    pub fn combine(basis: &[Vec<[f64; 4]>; 6], weights: &[[f64; 4]; 6], out: &mut [[f64; 4]]) {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: AVX2 support was detected at run time.
+            return unsafe { combine_avx2(basis, weights, out) };
+        }
+        combine_body(basis, weights, out)
+    }
+
+    pub fn affine(
+        constant: &[[f64; 4]],
+        gain: &[Vec<[f64; 4]>; 6],
+        rhs: &[[f64; 4]; 6],
+        out: &mut [[f64; 4]],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: AVX2 support was detected at run time.
+            return unsafe { affine_avx2(constant, gain, rhs, out) };
+        }
+        affine_body(constant, gain, rhs, out)
+    }
 }

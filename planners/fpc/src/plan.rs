@@ -26,7 +26,7 @@ use humotion_sdk::{PlanError, PlanRequest, PlanStage, Sample, ViaPoint};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::model::{DofModel, SegmentBoundary, evaluate_combined};
+use crate::model::{GroupModel, SegmentBoundary, evaluate_lanes, locate};
 
 type Point3 = [f64; 3];
 
@@ -72,6 +72,11 @@ pub struct Segment {
 }
 
 impl Segment {
+    /// τ-domain right-hand sides of the three DoFs.
+    fn tau_rhs(&self) -> [[f64; 6]; 3] {
+        std::array::from_fn(|d| self.boundary[d].tau_rhs(self.duration))
+    }
+
     fn between(a: &Waypoint, b: &Waypoint) -> Self {
         Self {
             start_time: a.time,
@@ -129,69 +134,96 @@ impl Ord for Candidate {
 /// Reusable buffers for candidate evaluation (no allocation per candidate).
 #[derive(Debug, Default)]
 pub struct Scratch {
-    knots: [Vec<f64>; 3],
-    curvature: [Vec<f64>; 3],
+    knots: Vec<[f64; 4]>,
+    curvature: Vec<[f64; 4]>,
     active: Vec<usize>,
     heap: Vec<Candidate>,
 }
 
 /// Checks segments against obstacles, continuously (see the module documentation).
 struct Checker<'a> {
-    models: &'a [DofModel],
+    position: &'a GroupModel,
     obstacles: &'a ObstacleSet,
     clearance: f64,
 }
 
 impl Checker<'_> {
+    /// Whether `segment` keeps the clearance from every obstacle, continuously.
+    ///
+    /// Three steps, cheapest first: (1) reject if any fourth knot is inside an inflated
+    /// obstacle; (2) accept if every knot keeps `clearance + e` with `e` = the largest
+    /// half-chord plus chord deviation (every curve point is within `e` of a knot); (3) for
+    /// the knots that do not, test their two chords exactly (segment distance ≥
+    /// `clearance + δ` of that chord).
     fn segment_is_clear(&self, segment: &Segment, scratch: &mut Scratch) -> bool {
         if self.obstacles.is_empty() {
             return true;
         }
-        let knots = self.models[0].intervals() + 1;
-        for d in 0..3 {
-            scratch.knots[d].resize(knots, 0.0);
-            let rhs = segment.boundary[d].tau_rhs(segment.duration);
-            self.models[d].knot_positions(&rhs, &mut scratch.knots[d]);
-        }
-        let point = |s: &Scratch, k: usize| [s.knots[0][k], s.knots[1][k], s.knots[2][k]];
-        // Cheap rejection first: most colliding candidates have a knot inside an obstacle.
-        for k in (0..knots).step_by(8) {
+        let knots = self.position.intervals() + 1;
+        let rhs = segment.tau_rhs();
+        self.position.knot_positions(&rhs, &mut scratch.knots);
+        let point = |s: &Scratch, k: usize| {
+            let p = s.knots[k];
+            [p[0], p[1], p[2]]
+        };
+        for k in (0..knots).step_by(4) {
             if !self.obstacles.point_is_clear(point(scratch, k), self.clearance) {
                 return false;
             }
         }
-        for d in 0..3 {
-            scratch.curvature[d].resize(knots, 0.0);
-            let rhs = segment.boundary[d].tau_rhs(segment.duration);
-            self.models[d].knot_curvatures(&rhs, &mut scratch.curvature[d]);
-        }
+        self.position.knot_curvatures(&rhs, &mut scratch.curvature);
         let h = 1.0 / (knots - 1) as f64;
         let curvature_norm = |s: &Scratch, k: usize| {
-            (s.curvature[0][k].powi(2) + s.curvature[1][k].powi(2) + s.curvature[2][k].powi(2)).sqrt()
+            let c = s.curvature[k];
+            (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt()
         };
-        let max_deviation = (0..knots).map(|k| curvature_norm(scratch, k)).fold(0.0, f64::max) * h * h / 8.0;
-        // Broad phase: only obstacles whose bounds meet the segment's knot bounds matter.
+        let chord_deviation =
+            |s: &Scratch, k: usize| curvature_norm(s, k).max(curvature_norm(s, k + 1)) * h * h / 8.0;
+        let mut extra: f64 = 0.0;
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
-        for d in 0..3 {
-            for &x in &scratch.knots[d] {
-                lo[d] = lo[d].min(x);
-                hi[d] = hi[d].max(x);
+        for k in 0..knots {
+            let p = point(scratch, k);
+            for d in 0..3 {
+                lo[d] = lo[d].min(p[d]);
+                hi[d] = hi[d].max(p[d]);
+            }
+            if k + 1 < knots {
+                let q = point(scratch, k + 1);
+                let half_chord =
+                    0.5 * ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+                extra = extra.max(half_chord + chord_deviation(scratch, k));
             }
         }
+        // Broad phase: only obstacles whose bounds meet the knots' bounds (grown) matter.
         scratch.active.clear();
         for i in 0..self.obstacles.len() {
-            let (bmin, bmax) = self.obstacles.bounds(i, self.clearance + max_deviation);
+            let (bmin, bmax) = self.obstacles.bounds(i, self.clearance + extra);
             if (0..3).all(|d| bmin[d] <= hi[d] && bmax[d] >= lo[d]) {
                 scratch.active.push(i);
             }
         }
-        for k in 0..knots - 1 {
-            let deviation = curvature_norm(scratch, k).max(curvature_norm(scratch, k + 1)) * h * h / 8.0;
-            let (a, b) = (point(scratch, k), point(scratch, k + 1));
+        let margin = self.clearance + extra;
+        for k in 0..knots {
+            let p = point(scratch, k);
             for &i in &scratch.active {
-                if !self.obstacles.segment_is_clear_of(i, a, b, self.clearance + deviation) {
-                    return false;
+                if self.obstacles.point_is_clear_of(i, p, margin) {
+                    continue;
+                }
+                // Refine: this knot's neighbouring chords, exactly.
+                for chord in [k.checked_sub(1), Some(k)].into_iter().flatten() {
+                    if chord + 1 >= knots {
+                        continue;
+                    }
+                    let (a, b) = (point(scratch, chord), point(scratch, chord + 1));
+                    if !self.obstacles.segment_is_clear_of(
+                        i,
+                        a,
+                        b,
+                        self.clearance + chord_deviation(scratch, chord),
+                    ) {
+                        return false;
+                    }
                 }
             }
         }
@@ -222,7 +254,7 @@ fn default_workspace(waypoints: &[Waypoint], obstacles: &ObstacleSet, clearance:
 
 /// Plans the position DoFs of `request` (already validated).
 pub fn plan_path(
-    models: &[DofModel],
+    position: &GroupModel,
     request: &PlanRequest,
     obstacles: &ObstacleSet,
     settings: &SearchSettings,
@@ -247,7 +279,7 @@ pub fn plan_path(
         state: std::array::from_fn(|d| [goal.position[d], goal.velocity[d], goal.acceleration[d]]),
     });
 
-    let checker = Checker { models, obstacles, clearance: settings.clearance };
+    let checker = Checker { position, obstacles, clearance: settings.clearance };
     let workspace =
         settings.workspace.unwrap_or_else(|| default_workspace(&waypoints, obstacles, settings.clearance));
     let mut path = PlannedPath {
@@ -412,65 +444,100 @@ fn search(
     result
 }
 
-/// Reusable coefficient buffers for sampling.
-#[derive(Debug, Default)]
-pub struct SamplingScratch {
-    combined: Vec<Vec<f64>>,
+/// Writes the samples of `path` into `out`. For 6 DoFs the orientation is planned start to
+/// goal as one segment over the whole duration (via points constrain the position only).
+pub fn sample(groups: &[GroupModel], request: &PlanRequest, path: &PlannedPath, out: &mut [Sample]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::model::kernels::has_avx2() {
+        // SAFETY: AVX2 support was detected at run time.
+        return unsafe { sample_avx2(groups, request, path, out) };
+    }
+    sample_body(groups, request, path, out)
 }
 
-/// Writes the samples of `path` (and, for 6 DoFs, the orientation planned start to goal as
-/// one segment over the whole duration) into `out`.
-pub fn sample(
-    models: &[DofModel],
-    request: &PlanRequest,
-    path: &PlannedPath,
-    out: &mut [Sample],
-    scratch: &mut SamplingScratch,
-) {
-    let intervals = models[0].intervals();
-    let dofs = request.dof_count;
-    scratch.combined.resize_with(dofs, Vec::new);
-    let combine_position = |segment: &Segment, combined: &mut [Vec<f64>]| {
-        for d in 0..3 {
-            let weights = models[d].weights(&segment.boundary[d].tau_rhs(segment.duration));
-            models[d].combine(&weights, &mut combined[d]);
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sample_avx2(groups: &[GroupModel], request: &PlanRequest, path: &PlannedPath, out: &mut [Sample]) {
+    sample_body(groups, request, path, out)
+}
+
+/// Combines interval coefficients on demand: each interval a sample falls in is combined
+/// once (samples are in time order), so the basis is streamed once and nothing is stored.
+struct IntervalCache {
+    weights: [[f64; 4]; 6],
+    interval: usize,
+    coefficients: [[f64; 4]; 4],
+}
+
+impl IntervalCache {
+    fn new(weights: [[f64; 4]; 6]) -> Self {
+        Self { weights, interval: usize::MAX, coefficients: [[0.0; 4]; 4] }
+    }
+
+    #[inline(always)]
+    fn evaluate(&mut self, group: &GroupModel, tau: f64) -> [[f64; 4]; 3] {
+        let intervals = group.intervals();
+        let (k, u) = locate(intervals, tau);
+        if k != self.interval {
+            self.coefficients = group.combine_interval(&self.weights, k);
+            self.interval = k;
         }
-    };
-    if dofs == 6 {
-        for d in 3..6 {
-            let boundary = SegmentBoundary {
+        evaluate_lanes(&self.coefficients, u, intervals as f64)
+    }
+}
+
+#[inline(always)]
+fn sample_body(groups: &[GroupModel], request: &PlanRequest, path: &PlannedPath, out: &mut [Sample]) {
+    let position = &groups[0];
+    let mut orientation = (request.dof_count == 6).then(|| {
+        let group = &groups[1];
+        let rhs: [[f64; 6]; 3] = std::array::from_fn(|i| {
+            let d = 3 + i;
+            SegmentBoundary {
                 start: [request.start.position[d], request.start.velocity[d], request.start.acceleration[d]],
                 end: [request.goal.position[d], request.goal.velocity[d], request.goal.acceleration[d]],
-            };
-            let weights = models[d].weights(&boundary.tau_rhs(request.duration));
-            models[d].combine(&weights, &mut scratch.combined[d]);
-        }
-    }
+            }
+            .tau_rhs(request.duration)
+        });
+        (group, IntervalCache::new(group.lane_weights(&rhs)))
+    });
     let mut current = 0;
-    combine_position(&path.segments[0], &mut scratch.combined);
+    let mut cache = IntervalCache::new(position.lane_weights(&path.segments[0].tau_rhs()));
     let count = out.len();
     let inverse_duration = 1.0 / request.duration;
     for (i, s) in out.iter_mut().enumerate() {
         let t = request.sample_time(i, count);
         while current + 1 < path.segments.len() && t >= path.segments[current + 1].start_time {
             current += 1;
-            combine_position(&path.segments[current], &mut scratch.combined);
+            cache = IntervalCache::new(position.lane_weights(&path.segments[current].tau_rhs()));
         }
         let segment = &path.segments[current];
         let inverse_segment = 1.0 / segment.duration;
-        let tau = if current + 1 == path.segments.len() && i + 1 == count {
+        let last = i + 1 == count;
+        let tau = if last && current + 1 == path.segments.len() {
             1.0
         } else {
             (t - segment.start_time) * inverse_segment
         };
-        *s = Sample { t, ..Sample::default() };
-        for d in 0..dofs {
-            let (tau, inverse) =
-                if d < 3 { (tau, inverse_segment) } else { (t * inverse_duration, inverse_duration) };
-            let [x, dx, ddx] = evaluate_combined(&scratch.combined[d], intervals, tau);
-            s.position[d] = x;
-            s.velocity[d] = dx * inverse;
-            s.acceleration[d] = ddx * inverse * inverse;
+        s.t = t;
+        let [x, dx, ddx] = cache.evaluate(position, tau);
+        for d in 0..3 {
+            s.position[d] = x[d];
+            s.velocity[d] = dx[d] * inverse_segment;
+            s.acceleration[d] = ddx[d] * inverse_segment * inverse_segment;
+        }
+        if let Some((group, cache)) = orientation.as_mut() {
+            let tau = if last { 1.0 } else { t * inverse_duration };
+            let [x, dx, ddx] = cache.evaluate(group, tau);
+            for d in 0..3 {
+                s.position[3 + d] = x[d];
+                s.velocity[3 + d] = dx[d] * inverse_duration;
+                s.acceleration[3 + d] = ddx[d] * inverse_duration * inverse_duration;
+            }
+        } else {
+            s.position[3..].fill(0.0);
+            s.velocity[3..].fill(0.0);
+            s.acceleration[3..].fill(0.0);
         }
     }
 }

@@ -5,6 +5,7 @@
 use humotion_sdk::{PlanError, PlanReport, PlanRequest, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
 
 /// The misbehaving planner.
+#[derive(Debug)]
 pub struct Misbehaving {
     mode: String,
 }

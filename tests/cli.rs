@@ -1,0 +1,379 @@
+//! The `humotion` binary as a user runs it: plan, batch, fpca, help, and every bad input
+//! rejected with a message naming file, line and field.
+
+// Test helpers outside #[test] functions fail loudly too.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::{Path, PathBuf};
+
+use humotion_basis::{Basis, Recording};
+use humotion_tests::{artifacts, run, scratch_dir, workspace_root};
+
+const PLAN: &str = r#"[planner]
+plugin = "fpc"
+
+[planner.params]
+samples = 300
+clearance = 0.1
+seed = 7
+
+[task]
+start = [-0.30, 0.50, 0.30]
+goal = [0.30, -0.50, -0.30]
+duration = 5.0
+rate_hz = 100
+
+[[obstacles]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 0.15
+"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn plan_prints_a_summary_and_exits_zero() {
+    let dir = scratch_dir("plan_summary");
+    let config = write(&dir, "plan.toml", PLAN);
+    let (out, stdout, stderr) = run(artifacts().command().arg("plan").arg(&config));
+    assert!(out.status.success(), "{stderr}");
+    for expected in [
+        "status:        ok",
+        "planning time:",
+        "path length:",
+        "min clearance:",
+        "via points:",
+        "final error:",
+    ] {
+        assert!(stdout.contains(expected), "missing `{expected}` in:\n{stdout}");
+    }
+}
+
+#[test]
+fn plan_out_writes_the_csv_contract() {
+    let dir = scratch_dir("plan_out");
+    let config = write(&dir, "plan.toml", PLAN);
+    let csv = dir.join("traj.csv");
+    let (out, _, stderr) = run(artifacts().command().arg("plan").arg(&config).arg("--out").arg(&csv));
+    assert!(out.status.success(), "{stderr}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("t,x,y,z,vx,vy,vz,ax,ay,az\n"));
+    let recording = Recording::read_csv(&csv).unwrap();
+    assert_eq!(recording.t.len(), 501);
+    assert_eq!(recording.t[500], 5.0);
+    let last: Vec<f64> = (0..3).map(|d| recording.dofs[d][500]).collect();
+    assert!((last[0] - 0.3).abs() < 1e-12 && (last[1] + 0.5).abs() < 1e-12 && (last[2] + 0.3).abs() < 1e-12);
+    // Six DoFs add the orientation columns.
+    let six = PLAN.replace(
+        "rate_hz = 100",
+        "rate_hz = 100\nstart_orientation = [0.1, 0.2, 0.3]\ngoal_orientation = [0.0, -0.4, 0.5]",
+    );
+    let config = write(&dir, "six.toml", &six);
+    let (out, _, stderr) = run(artifacts().command().arg("plan").arg(&config).arg("--out").arg(&csv));
+    assert!(out.status.success(), "{stderr}");
+    let header = std::fs::read_to_string(&csv).unwrap().lines().next().unwrap().to_owned();
+    assert_eq!(header, "t,x,y,z,vx,vy,vz,ax,ay,az,rx,ry,rz,vrx,vry,vrz,arx,ary,arz");
+}
+
+#[test]
+fn a_planning_failure_exits_one_and_says_so() {
+    let dir = scratch_dir("plan_failure");
+    let text =
+        PLAN.replace("seed = 7", "seed = 7\nworkspace = { min = [0.0, 0.0, 0.0], max = [0.0, 0.0, 0.0] }");
+    let config = write(&dir, "fail.toml", &text);
+    let (out, stdout, stderr) = run(artifacts().command().arg("plan").arg(&config));
+    assert_eq!(out.status.code(), Some(1), "{stdout}{stderr}");
+    assert!(
+        stderr.contains("planning failed") && stderr.contains("no collision-free trajectory"),
+        "{stderr}"
+    );
+}
+
+/// Each bad configuration: (what to change, exit code, fragments the message must contain).
+#[test]
+fn bad_configurations_are_rejected_naming_file_line_and_field() {
+    let dir = scratch_dir("bad_configs");
+    let cases: Vec<(&str, String, i32, Vec<&str>)> = vec![
+        ("malformed TOML", PLAN.replace("duration = 5.0", "duration = = 5.0"), 2, vec!["bad.toml:12:"]),
+        (
+            "NaN coordinate",
+            PLAN.replace("start = [-0.30, 0.50, 0.30]", "start = [nan, 0.50, 0.30]"),
+            2,
+            vec!["bad.toml:10:", "task.start", "component 0 is NaN, expected a finite number"],
+        ),
+        (
+            "two coordinates",
+            PLAN.replace("goal  = [0.30, -0.50, -0.30]", "")
+                .replace("goal = [0.30, -0.50, -0.30]", "goal = [0.3, 0.1]"),
+            2,
+            vec!["bad.toml:11:", "task.goal", "expected 3 numbers"],
+        ),
+        (
+            "negative duration",
+            PLAN.replace("duration = 5.0", "duration = -5.0"),
+            2,
+            vec!["bad.toml:12:", "task.duration", "seconds > 0"],
+        ),
+        (
+            "unknown task key",
+            PLAN.replace("rate_hz = 100", "rate_hz = 100\nspeed = 3"),
+            2,
+            vec!["bad.toml:14:", "unknown field `speed`"],
+        ),
+        (
+            "unknown shape",
+            PLAN.replace("shape = \"sphere\"", "shape = \"torus\""),
+            2,
+            vec!["bad.toml:16:", "obstacles[0].shape", "unknown shape `torus`"],
+        ),
+        (
+            "negative radius",
+            PLAN.replace("radius = 0.15", "radius = -0.15"),
+            2,
+            vec!["bad.toml:18:", "obstacles[0].radius"],
+        ),
+        ("missing task", PLAN.split("[task]").next().unwrap().to_owned(), 2, vec!["missing [task]"]),
+        (
+            "unknown planner parameter",
+            PLAN.replace("samples = 300", "sampels = 300"),
+            3,
+            vec!["bad.toml", "unknown field `sampels`"],
+        ),
+        (
+            "missing plugin",
+            PLAN.replace("plugin = \"fpc\"", "plugin = \"nope\""),
+            3,
+            vec!["bad.toml", "plugin `nope` not found", "libhumotion_nope"],
+        ),
+        (
+            "start inside an obstacle",
+            PLAN.replace("center = [0.0, 0.0, 0.0]", "center = [-0.3, 0.5, 0.3]"),
+            2,
+            vec!["start", "inside obstacles[0]"],
+        ),
+    ];
+    for (what, text, code, fragments) in cases {
+        let config = write(&dir, "bad.toml", &text);
+        let (out, _, stderr) = run(artifacts().command().arg("plan").arg(&config));
+        assert_eq!(out.status.code(), Some(code), "{what}: {stderr}");
+        for fragment in fragments {
+            assert!(stderr.contains(fragment), "{what}: `{fragment}` not in `{stderr}`");
+        }
+    }
+}
+
+#[test]
+fn plugin_failures_exit_three_without_crashing_the_host() {
+    let dir = scratch_dir("plugin_failures");
+    let wrong_abi = PLAN.replace(
+        "plugin = \"fpc\"",
+        &format!("plugin = {:?}", artifacts().plugin("wrong_abi").display().to_string()),
+    );
+    let panicking = PLAN
+        .replace("plugin = \"fpc\"", "plugin = \"misbehaving\"")
+        .replace("samples = 300\nclearance = 0.1\nseed = 7", "mode = \"panic_on_plan\"");
+    let corrupt_basis = PLAN.replace("seed = 7", "seed = 7\nbasis = \"corrupt.mat\"");
+    write(&dir, "corrupt.mat", "MATLAB 5.0 MAT-file, truncated");
+    for (what, text, fragment) in [
+        ("wrong ABI", wrong_abi, "ABI version 999 does not match"),
+        ("panicking plugin", panicking, "planner panicked: deliberate panic inside plan()"),
+        ("corrupt basis", corrupt_basis, "corrupt.mat: not a valid fPC basis MAT-file"),
+    ] {
+        let config = write(&dir, "plugin.toml", &text);
+        let (out, _, stderr) = run(artifacts()
+            .command()
+            .arg("plan")
+            .arg(&config)
+            .env("HUMOTION_PLUGIN_PATH", &artifacts().dir)
+            .env("RUST_BACKTRACE", "0"));
+        assert_eq!(out.status.code(), Some(3), "{what}: {stderr}");
+        assert!(stderr.contains(fragment), "{what}: `{fragment}` not in `{stderr}`");
+    }
+}
+
+#[test]
+fn plugins_are_found_through_humotion_plugin_path() {
+    let dir = scratch_dir("plugin_path");
+    let plugins = dir.join("plugins");
+    std::fs::create_dir_all(&plugins).unwrap();
+    std::fs::copy(
+        artifacts().plugin("misbehaving"),
+        plugins.join(humotion_host::plugin::library_file_name("elsewhere")),
+    )
+    .unwrap();
+    let config = write(
+        &dir,
+        "plan.toml",
+        &PLAN
+            .replace("plugin = \"fpc\"", "plugin = \"elsewhere\"")
+            .replace("samples = 300\nclearance = 0.1\nseed = 7", ""),
+    );
+    let (out, _, stderr) = run(artifacts().command().arg("plan").arg(&config));
+    assert_eq!(out.status.code(), Some(3), "not found without the path: {stderr}");
+    let (out, stdout, stderr) =
+        run(artifacts().command().arg("plan").arg(&config).env("HUMOTION_PLUGIN_PATH", &plugins));
+    assert!(out.status.success(), "{stderr}");
+    assert!(stdout.contains("misbehaving"), "{stdout}");
+}
+
+#[test]
+fn batch_reports_every_scenario_and_goes_on_past_bad_ones() {
+    let dir = scratch_dir("batch");
+    let text = r#"[planner]
+plugin = "fpc"
+[planner.params]
+samples = 200
+clearance = 0.1
+
+[[scenario]]
+id = "clear"
+start = [0.0, 0.0, 0.0]
+goal = [0.3, 0.2, 0.1]
+duration = 2.0
+rate_hz = 50
+
+[[scenario]]
+id = "broken"
+start = [0.0, 0.0, 0.0]
+goal = [0.3, 0.2]
+duration = 2.0
+rate_hz = 50
+
+[[scenario]]
+id = "around"
+start = [-0.4, 0.0, 0.0]
+goal = [0.4, 0.0, 0.0]
+duration = 3.0
+rate_hz = 50
+[[scenario.obstacles]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 0.1
+
+[[scenario]]
+id = "impossible"
+start = [-0.4, 0.0, 0.0]
+goal = [0.4, 0.0, 0.0]
+duration = 3.0
+rate_hz = 50
+[[scenario.obstacles]]
+shape = "sphere"
+center = [0.45, 0.0, 0.0]
+radius = 0.1
+"#;
+    let config = write(&dir, "batch.toml", text);
+    let out_dir = dir.join("out");
+    let (out, stdout, stderr) =
+        run(artifacts().command().arg("batch").arg(&config).arg("--out").arg(&out_dir));
+    assert!(out.status.success(), "{stderr}");
+    assert!(stdout.contains("4 scenarios: 2 ok, 0 failed, 2 error"), "{stdout}");
+    let summary = std::fs::read_to_string(out_dir.join("summary.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = summary.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(
+        rows[0][..6],
+        ["id", "status", "plan_us", "final_error_m", "path_length_m", "min_clearance_m"]
+    );
+    assert_eq!((rows[1][0], rows[1][1]), ("clear", "ok"));
+    assert_eq!((rows[2][0], rows[2][1]), ("broken", "error"));
+    assert!(
+        summary.lines().nth(2).unwrap().contains("batch.toml:17") && summary.contains("expected 3 numbers"),
+        "{summary}"
+    );
+    assert_eq!((rows[3][0], rows[3][1]), ("around", "ok"));
+    assert!(rows[3][5].parse::<f64>().unwrap() >= 0.1 - 1e-5, "clearance {}", rows[3][5]);
+    assert!(rows[3][3].parse::<f64>().unwrap() < 1e-12, "final error {}", rows[3][3]);
+    assert_eq!((rows[4][0], rows[4][1]), ("impossible", "error"));
+    let trajectories = std::fs::read_to_string(out_dir.join("trajectories.csv")).unwrap();
+    assert!(trajectories.starts_with("id,t,x,y,z,"));
+    assert_eq!(trajectories.lines().filter(|l| l.starts_with("clear,")).count(), 101);
+    assert_eq!(trajectories.lines().filter(|l| l.starts_with("around,")).count(), 151);
+}
+
+#[test]
+fn fpca_recovers_a_known_basis_from_curves_synthesised_from_it() {
+    // Known basis: zero-mean orthonormal functions; scores orthogonal across recordings, so
+    // the sample covariance is diagonal and its eigenfunctions are exactly the truth.
+    let dir = scratch_dir("fpca");
+    let samples = 101;
+    let h = 1.0 / (samples - 1) as f64;
+    let w: Vec<f64> = (0..samples).map(|i| if i == 0 || i + 1 == samples { h / 2.0 } else { h }).collect();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).zip(&w).map(|((x, y), w)| x * y * w).sum::<f64>();
+    let mut truth: Vec<Vec<f64>> = vec![vec![1.0; samples]];
+    for k in 1..=3 {
+        let mut f: Vec<f64> =
+            (0..samples).map(|i| (std::f64::consts::PI * k as f64 * i as f64 * h).cos()).collect();
+        for g in truth.clone() {
+            let c = dot(&f, &g) / dot(&g, &g);
+            f.iter_mut().zip(&g).for_each(|(x, y)| *x -= c * y);
+        }
+        let n = dot(&f, &f).sqrt();
+        f.iter_mut().for_each(|x| *x /= n);
+        truth.push(f);
+    }
+    truth.remove(0);
+    let sigmas = [0.2, 0.05, 0.01];
+    // Orthogonal, centred scores: rows of a Hadamard-like ±1 pattern.
+    let count = 8;
+    let score = |k: usize, j: usize| if (j >> k) & 1 == 0 { 1.0 } else { -1.0 };
+    for j in 0..count {
+        let t: Vec<f64> = (0..samples).map(|i| 1.5 * i as f64 * h).collect();
+        let curve: Vec<f64> = (0..samples)
+            .map(|i| 0.1 * j as f64 + (0..3).map(|k| sigmas[k] * score(k, j) * truth[k][i]).sum::<f64>())
+            .collect();
+        let recording = Recording { t, dofs: vec![curve.clone(), curve.iter().map(|x| -x).collect(), curve] };
+        std::fs::write(dir.join(format!("r{j}.csv")), recording.to_csv()).unwrap();
+    }
+    let out = dir.join("basis.txt");
+    let (status, stdout, stderr) = run(artifacts()
+        .command()
+        .args(["fpca", "--components", "3", "--samples"])
+        .arg(samples.to_string())
+        .arg(&dir)
+        .arg("--out")
+        .arg(&out));
+    assert!(status.status.success(), "{stderr}");
+    assert!(stdout.contains("explained variance"), "{stdout}");
+    let basis = Basis::load(&out).unwrap();
+    for k in 0..3 {
+        let found = &basis.dof(0).functions[k + 1];
+        let sign = if dot(found, &truth[k]) < 0.0 { -1.0 } else { 1.0 };
+        let worst = found.iter().zip(&truth[k]).map(|(a, b)| (sign * a - b).abs()).fold(0.0, f64::max);
+        assert!(worst < 1e-5, "component {} differs by {worst:e}", k + 1);
+    }
+    let variance = basis.dof(0).explained_variance.clone().unwrap();
+    let total: f64 = sigmas.iter().map(|s| s * s).sum();
+    assert!((variance[0] - sigmas[0] * sigmas[0] / total).abs() < 1e-4, "{variance:?}");
+}
+
+#[test]
+fn every_command_explains_itself() {
+    let (out, stdout, _) = run(artifacts().command().arg("--help"));
+    assert!(out.status.success());
+    for command in ["plan", "batch", "fpca", "synth-reaches", "scenes"] {
+        assert!(stdout.contains(command), "--help lists {command}");
+        let (out, help, _) = run(artifacts().command().args([command, "--help"]));
+        assert!(out.status.success() && help.len() > 200, "{command} --help: {help}");
+    }
+    let (_, plan_help, _) = run(artifacts().command().args(["plan", "--help"]));
+    assert!(plan_help.contains("t,x,y,z,vx,vy,vz,ax,ay,az"), "{plan_help}");
+}
+
+#[test]
+fn the_shipped_scenarios_plan() {
+    let root = workspace_root();
+    let (out, stdout, stderr) = run(artifacts().command().arg("plan").arg(root.join("scenarios/demo.toml")));
+    assert!(out.status.success(), "{stderr}");
+    assert!(stdout.contains("status:        ok"), "{stdout}");
+    for class in 1..=4 {
+        let file = root.join(format!("scenarios/class{class}.toml"));
+        let out_dir = scratch_dir(&format!("class{class}"));
+        let (out, stdout, stderr) =
+            run(artifacts().command().arg("batch").arg(&file).arg("--out").arg(&out_dir));
+        assert!(out.status.success(), "{}: {stderr}", file.display());
+        assert!(stdout.contains(" 0 error"), "{stdout}");
+    }
+}
