@@ -270,7 +270,7 @@ radius = 0.1
     let (out, stdout, stderr) =
         run(artifacts().command().arg("batch").arg(&config).arg("--out").arg(&out_dir));
     assert!(out.status.success(), "{stderr}");
-    assert!(stdout.contains("4 scenarios: 2 ok, 0 failed, 2 error"), "{stdout}");
+    assert!(stdout.contains("4 scenarios: 2 ok, 0 failed, 2 error; planning time median"), "{stdout}");
     let summary = std::fs::read_to_string(out_dir.join("summary.csv")).unwrap();
     let rows: Vec<Vec<&str>> = summary.lines().map(|l| l.split(',').collect()).collect();
     assert_eq!(

@@ -295,7 +295,7 @@ fn the_second_stage_is_used_and_reported_when_one_via_point_is_not_enough() {
     let mut one_only = fpc("samples = 5\nsecond_stage = false\nseed = 5");
     let mut two_stage = fpc("samples = 5\nseed = 5");
     let mut found = 0;
-    for scene in generate(SceneClass::FiveSmall, 40, 3, 0.2, 100.0) {
+    for scene in generate(SceneClass::FiveSmall, 100, 3, 0.2, 100.0) {
         let one = one_only.plan(&scene, &mut Vec::new());
         let mut samples = Vec::new();
         let two = two_stage.plan(&scene, &mut samples);

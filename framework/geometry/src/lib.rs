@@ -35,6 +35,10 @@ enum Geometry {
 #[derive(Debug, Clone)]
 pub struct ObstacleSet {
     items: Vec<(Geometry, Aabb)>,
+    /// Spheres as compact `[x, y, z, r]` for the planners' inner loops.
+    spheres: Vec<[f64; 4]>,
+    /// Indices of the obstacles that are not spheres.
+    others: Vec<usize>,
 }
 
 fn vector(p: Point3) -> Vector {
@@ -137,7 +141,15 @@ impl ObstacleSet {
             };
             items.push((geometry, aabb));
         }
-        Ok(Self { items })
+        let mut spheres = Vec::new();
+        let mut others = Vec::new();
+        for (i, (geometry, _)) in items.iter().enumerate() {
+            match geometry {
+                Geometry::Ball { center, radius } => spheres.push([center[0], center[1], center[2], *radius]),
+                Geometry::Shape { .. } => others.push(i),
+            }
+        }
+        Ok(Self { items, spheres, others })
     }
 
     /// Number of obstacles.
@@ -148,6 +160,14 @@ impl ObstacleSet {
     /// Whether there are no obstacles.
     pub fn is_empty(&self) -> bool {
         self.items.is_empty()
+    }
+
+    /// Centre and radius of obstacle `index` when it is a sphere.
+    pub fn sphere(&self, index: usize) -> Option<(Point3, f64)> {
+        match &self.items[index].0 {
+            Geometry::Ball { center, radius } => Some((*center, *radius)),
+            Geometry::Shape { .. } => None,
+        }
     }
 
     /// Axis-aligned bounds of obstacle `index` grown by `margin`: `(min, max)`.
@@ -234,7 +254,10 @@ impl ObstacleSet {
     /// Whether point `p` is at least `margin` from every obstacle surface.
     #[inline]
     pub fn point_is_clear(&self, p: Point3, margin: f64) -> bool {
-        (0..self.items.len()).all(|i| self.point_is_clear_of(i, p, margin))
+        self.spheres.iter().all(|s| {
+            let (dx, dy, dz, limit) = (p[0] - s[0], p[1] - s[1], p[2] - s[2], s[3] + margin);
+            dx * dx + dy * dy + dz * dz >= limit * limit
+        }) && self.others.iter().all(|&i| self.signed_distance_to(i, p) >= margin)
     }
 
     /// Smallest distance from the polyline through `points` to any obstacle surface, with the

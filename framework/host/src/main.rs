@@ -289,7 +289,7 @@ fn batch(path: &Path, out_dir: &Path) -> Result<(), Failure> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let (mut ok, mut failed, mut errors) = (0, 0, 0);
-    let mut times = Vec::new();
+    let (mut times, mut jerks, mut final_errors) = (Vec::new(), Vec::new(), Vec::new());
     for scenario in &config.scenarios {
         progress.inc(1);
         let id = csv_field(&scenario.id);
@@ -308,6 +308,8 @@ fn batch(path: &Path, out_dir: &Path) -> Result<(), Failure> {
                 let plan_us = outcome.planning_time.as_secs_f64() * 1e6;
                 times.push(plan_us);
                 let m = &outcome.metrics;
+                jerks.push(m.mean_jerk);
+                final_errors.push(m.final_error_m);
                 writeln!(
                     summary,
                     "{id},ok,{plan_us:.3},{:e},{},{},{},{},{},{},{},{},",
@@ -351,10 +353,16 @@ fn batch(path: &Path, out_dir: &Path) -> Result<(), Failure> {
     progress.finish_and_clear();
     summary.flush().map_err(io(&summary_path))?;
     trajectories.flush().map_err(io(&trajectories_path))?;
-    times.sort_by(f64::total_cmp);
-    let median = times.get(times.len() / 2).copied().unwrap_or(f64::NAN);
+    let median = |values: &mut Vec<f64>| {
+        values.sort_by(f64::total_cmp);
+        values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
+    };
+    let mean_time = times.iter().sum::<f64>() / times.len().max(1) as f64;
+    let median_time = median(&mut times);
+    let median_jerk = median(&mut jerks);
+    let worst_error = final_errors.iter().copied().fold(0.0, f64::max);
     println!(
-        "{} scenarios: {ok} ok, {failed} failed, {errors} error; median planning time {median:.1} µs; wrote {} and {}",
+        "{} scenarios: {ok} ok, {failed} failed, {errors} error; planning time median {median_time:.1} µs, mean {mean_time:.1} µs (successful plans); median mean jerk {median_jerk:.4} m/s³; largest final error {worst_error:.3e} m; wrote {} and {}",
         config.scenarios.len(),
         summary_path.display(),
         trajectories_path.display()

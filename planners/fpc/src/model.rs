@@ -152,7 +152,17 @@ pub struct GroupModel {
     knot_gain: [Vec<[f64; 4]>; 6],
     knot_curvature_constant: Vec<[f64; 4]>,
     knot_curvature_gain: [Vec<[f64; 4]>; 6],
+    /// The knot tables restricted to every fourth knot.
+    coarse_constant: Vec<[f64; 4]>,
+    coarse_gain: [Vec<[f64; 4]>; 6],
     intervals: usize,
+}
+
+/// Stride of the coarse knot table used for quick rejection.
+pub const COARSE_STRIDE: usize = 4;
+
+fn every_fourth(values: &[[f64; 4]]) -> Vec<[f64; 4]> {
+    values.iter().step_by(COARSE_STRIDE).copied().collect()
 }
 
 fn interleave(a: &[f64], b: &[f64], c: &[f64]) -> Vec<[f64; 4]> {
@@ -169,10 +179,15 @@ impl GroupModel {
         let knot_curvature_gain = std::array::from_fn(|j| {
             interleave(&a.knot_curvature_gain[j], &b.knot_curvature_gain[j], &c.knot_curvature_gain[j])
         });
+        let knot_constant = interleave(&a.knot_constant, &b.knot_constant, &c.knot_constant);
+        let coarse_constant = every_fourth(&knot_constant);
+        let coarse_gain = std::array::from_fn(|j| every_fourth(&knot_gain[j]));
         Self {
             basis,
-            knot_constant: interleave(&a.knot_constant, &b.knot_constant, &c.knot_constant),
+            knot_constant,
             knot_gain,
+            coarse_constant,
+            coarse_gain,
             knot_curvature_constant: interleave(
                 &a.knot_curvature_constant,
                 &b.knot_curvature_constant,
@@ -237,6 +252,13 @@ impl GroupModel {
     pub fn knot_positions(&self, rhs: &[[f64; 6]; 3], out: &mut Vec<[f64; 4]>) {
         out.resize(self.intervals + 1, [0.0; 4]);
         kernels::affine(&self.knot_constant, &self.knot_gain, &lanes(rhs), out);
+    }
+
+    /// Positions at every [`COARSE_STRIDE`]-th knot (from knot 0).
+    #[inline]
+    pub fn coarse_knot_positions(&self, rhs: &[[f64; 6]; 3], out: &mut Vec<[f64; 4]>) {
+        out.resize(self.coarse_constant.len(), [0.0; 4]);
+        kernels::affine(&self.coarse_constant, &self.coarse_gain, &lanes(rhs), out);
     }
 
     /// Knot values of d²x/dτ² of the three DoFs.

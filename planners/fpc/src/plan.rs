@@ -23,8 +23,8 @@ use std::collections::BinaryHeap;
 
 use humotion_geometry::ObstacleSet;
 use humotion_sdk::{PlanError, PlanRequest, PlanStage, Sample, ViaPoint};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand_core::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::model::{GroupModel, SegmentBoundary, evaluate_lanes, locate};
 
@@ -137,6 +137,7 @@ pub struct Scratch {
     knots: Vec<[f64; 4]>,
     curvature: Vec<[f64; 4]>,
     active: Vec<usize>,
+    active_spheres: Vec<([f64; 4], usize)>,
     heap: Vec<Candidate>,
 }
 
@@ -150,7 +151,7 @@ struct Checker<'a> {
 impl Checker<'_> {
     /// Whether `segment` keeps the clearance from every obstacle, continuously.
     ///
-    /// Three steps, cheapest first: (1) reject if any fourth knot is inside an inflated
+    /// Three steps, cheapest first: (1) reject if every fourth knot is not clear of the inflated
     /// obstacle; (2) accept if every knot keeps `clearance + e` with `e` = the largest
     /// half-chord plus chord deviation (every curve point is within `e` of a knot); (3) for
     /// the knots that do not, test their two chords exactly (segment distance ≥
@@ -161,69 +162,79 @@ impl Checker<'_> {
         }
         let knots = self.position.intervals() + 1;
         let rhs = segment.tau_rhs();
+        // Every fourth knot first (its own small table): most colliding candidates stop here.
+        self.position.coarse_knot_positions(&rhs, &mut scratch.knots);
+        if !scratch.knots.iter().all(|p| self.obstacles.point_is_clear([p[0], p[1], p[2]], self.clearance)) {
+            return false;
+        }
         self.position.knot_positions(&rhs, &mut scratch.knots);
         let point = |s: &Scratch, k: usize| {
             let p = s.knots[k];
             [p[0], p[1], p[2]]
         };
-        for k in (0..knots).step_by(4) {
-            if !self.obstacles.point_is_clear(point(scratch, k), self.clearance) {
-                return false;
-            }
-        }
         self.position.knot_curvatures(&rhs, &mut scratch.curvature);
         let h = 1.0 / (knots - 1) as f64;
         let curvature_norm = |s: &Scratch, k: usize| {
             let c = s.curvature[k];
             (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt()
         };
-        let chord_deviation =
-            |s: &Scratch, k: usize| curvature_norm(s, k).max(curvature_norm(s, k + 1)) * h * h / 8.0;
-        let mut extra: f64 = 0.0;
+        // e bounds half a chord plus its deviation; the sum of the maxima bounds the maximum
+        // of the sums and needs no square root per knot.
+        let (mut max_chord2, mut max_curvature2) = (0.0_f64, 0.0_f64);
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         for k in 0..knots {
-            let p = point(scratch, k);
+            let p = scratch.knots[k];
             for d in 0..3 {
                 lo[d] = lo[d].min(p[d]);
                 hi[d] = hi[d].max(p[d]);
             }
             if k + 1 < knots {
-                let q = point(scratch, k + 1);
-                let half_chord =
-                    0.5 * ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
-                extra = extra.max(half_chord + chord_deviation(scratch, k));
+                let q = scratch.knots[k + 1];
+                max_chord2 =
+                    max_chord2.max((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2));
             }
+            let c = scratch.curvature[k];
+            max_curvature2 = max_curvature2.max(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
         }
-        // Broad phase: only obstacles whose bounds meet the knots' bounds (grown) matter.
-        scratch.active.clear();
-        for i in 0..self.obstacles.len() {
-            let (bmin, bmax) = self.obstacles.bounds(i, self.clearance + extra);
-            if (0..3).all(|d| bmin[d] <= hi[d] && bmax[d] >= lo[d]) {
-                scratch.active.push(i);
-            }
-        }
+        let extra = 0.5 * max_chord2.sqrt() + max_curvature2.sqrt() * h * h / 8.0;
         let margin = self.clearance + extra;
-        for k in 0..knots {
-            let p = point(scratch, k);
-            for &i in &scratch.active {
-                if self.obstacles.point_is_clear_of(i, p, margin) {
-                    continue;
+        // Broad phase: obstacles whose grown bounds meet the knots' bounds; spheres compact.
+        scratch.active.clear();
+        scratch.active_spheres.clear();
+        for i in 0..self.obstacles.len() {
+            let (bmin, bmax) = self.obstacles.bounds(i, margin);
+            if !(0..3).all(|d| bmin[d] <= hi[d] && bmax[d] >= lo[d]) {
+                continue;
+            }
+            match self.obstacles.sphere(i) {
+                Some((c, r)) => {
+                    scratch.active_spheres.push(([c[0], c[1], c[2], (r + margin) * (r + margin)], i))
                 }
-                // Refine: this knot's neighbouring chords, exactly.
-                for chord in [k.checked_sub(1), Some(k)].into_iter().flatten() {
-                    if chord + 1 >= knots {
-                        continue;
-                    }
-                    let (a, b) = (point(scratch, chord), point(scratch, chord + 1));
-                    if !self.obstacles.segment_is_clear_of(
-                        i,
-                        a,
-                        b,
-                        self.clearance + chord_deviation(scratch, chord),
-                    ) {
-                        return false;
-                    }
+                None => scratch.active.push(i),
+            }
+        }
+        // Refines a knot that is not clear by `margin`: its two chords, exactly.
+        let chords_clear = |s: &Scratch, k: usize, i: usize| -> bool {
+            [k.checked_sub(1), (k + 1 < knots).then_some(k)].into_iter().flatten().all(|chord| {
+                let deviation = curvature_norm(s, chord).max(curvature_norm(s, chord + 1)) * h * h / 8.0;
+                let (a, b) = (point(s, chord), point(s, chord + 1));
+                self.obstacles.segment_is_clear_of(i, a, b, self.clearance + deviation)
+            })
+        };
+        for k in 0..knots {
+            let p = scratch.knots[k];
+            for &(sphere, i) in &scratch.active_spheres {
+                let (dx, dy, dz) = (p[0] - sphere[0], p[1] - sphere[1], p[2] - sphere[2]);
+                if dx * dx + dy * dy + dz * dz < sphere[3] && !chords_clear(scratch, k, i) {
+                    return false;
+                }
+            }
+            for &i in &scratch.active {
+                if !self.obstacles.point_is_clear_of(i, point(scratch, k), margin)
+                    && !chords_clear(scratch, k, i)
+                {
+                    return false;
                 }
             }
         }
@@ -300,8 +311,9 @@ pub fn plan_path(
             continue;
         }
         // Seeded per leg so that legs do not share candidate sequences.
-        let mut rng =
-            ChaCha8Rng::seed_from_u64(settings.seed ^ (leg as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(
+            settings.seed ^ (leg as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        );
         let mut found = search(
             &checker,
             &a,
@@ -387,13 +399,16 @@ fn search(
     via_count: usize,
     settings: &SearchSettings,
     (lo, hi): (Point3, Point3),
-    rng: &mut ChaCha8Rng,
+    rng: &mut Xoshiro256PlusPlus,
     scratch: &mut Scratch,
     evaluated: &mut u64,
 ) -> Option<Vec<Waypoint>> {
     let (pa, pb) = (a.position(), b.position());
-    let draw = |rng: &mut ChaCha8Rng| -> Point3 {
-        std::array::from_fn(|d| if hi[d] > lo[d] { rng.random_range(lo[d]..hi[d]) } else { lo[d] })
+    // Uniform in [lo, hi) from the top 53 bits: portable, so plans match on every machine.
+    let draw = |rng: &mut Xoshiro256PlusPlus| -> Point3 {
+        std::array::from_fn(|d| {
+            lo[d] + (hi[d] - lo[d]) * ((rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64))
+        })
     };
     let mut heap = std::mem::take(&mut scratch.heap);
     heap.clear();
