@@ -44,7 +44,7 @@ use humotion_sdk::{
 use serde::Deserialize;
 
 use crate::model::{DofModel, GroupModel};
-use crate::plan::{Scratch, SearchSettings};
+use crate::plan::{SamplingScratch, Scratch, SearchSettings};
 
 /// Sampling box of the via-point search.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
@@ -108,6 +108,7 @@ pub struct FpcPlanner {
     settings: SearchSettings,
     basis_source: String,
     scratch: Scratch,
+    sampling: SamplingScratch,
 }
 
 impl FpcPlanner {
@@ -144,6 +145,7 @@ impl FpcPlanner {
             },
             basis_source: basis.source().to_owned(),
             scratch: Scratch::default(),
+            sampling: SamplingScratch::default(),
         })
     }
 
@@ -215,7 +217,7 @@ impl Planner for FpcPlanner {
         self.check_waypoints(request, &obstacles)?;
         let path = plan::plan_path(&self.groups[0], request, &obstacles, &self.settings, &mut self.scratch)?;
         let samples = output.allocate(request.sample_count())?;
-        plan::sample(&self.groups, request, &path, samples);
+        plan::sample(&self.groups, request, &path, samples, &mut self.sampling);
         Ok(PlanReport {
             stage: path.stage,
             via_points: path.via_points,

@@ -146,8 +146,11 @@ impl DofModel {
 #[derive(Debug, Clone)]
 pub struct GroupModel {
     dofs: [DofModel; 3],
-    /// `basis[j][4 k + m]` = coefficient m of interval k of S_j for the three DoFs.
-    basis: [Vec<[f64; 4]>; 6],
+    /// `knot_values[j][k]` = S_j at knot k for the three DoFs, and `knot_moments[j][k]` =
+    /// m_k = S_j''(τ_k) h²/6: a cubic spline is fixed by these two per knot, half the data
+    /// of per-interval polynomial coefficients.
+    knot_values: [Vec<[f64; 4]>; 6],
+    knot_moments: [Vec<[f64; 4]>; 6],
     knot_constant: Vec<[f64; 4]>,
     knot_gain: [Vec<[f64; 4]>; 6],
     knot_curvature_constant: Vec<[f64; 4]>,
@@ -165,6 +168,18 @@ fn every_fourth(values: &[[f64; 4]]) -> Vec<[f64; 4]> {
     values.iter().step_by(COARSE_STRIDE).copied().collect()
 }
 
+/// Knot values y_k and moments m_k of a spline from its interval coefficients
+/// (c0 = y_k, c2 = 3 m_k, c3 = m_{k+1} − m_k).
+fn knot_data(coefficients: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let intervals = coefficients.len() / 4;
+    let mut y: Vec<f64> = (0..intervals).map(|k| coefficients[4 * k]).collect();
+    let mut m: Vec<f64> = (0..intervals).map(|k| coefficients[4 * k + 2] / 3.0).collect();
+    let last = &coefficients[4 * (intervals - 1)..];
+    y.push(last[0] + last[1] + last[2] + last[3]);
+    m.push(last[2] / 3.0 + last[3]);
+    (y, m)
+}
+
 fn interleave(a: &[f64], b: &[f64], c: &[f64]) -> Vec<[f64; 4]> {
     a.iter().zip(b).zip(c).map(|((x, y), z)| [*x, *y, *z, 0.0]).collect()
 }
@@ -173,7 +188,14 @@ impl GroupModel {
     /// Groups three DoF models (same grid).
     pub fn new(dofs: [DofModel; 3]) -> Self {
         let [a, b, c] = &dofs;
-        let basis = std::array::from_fn(|j| interleave(&a.splines[j], &b.splines[j], &c.splines[j]));
+        let data = |j: usize| {
+            let (ya, ma) = knot_data(&a.splines[j]);
+            let (yb, mb) = knot_data(&b.splines[j]);
+            let (yc, mc) = knot_data(&c.splines[j]);
+            (interleave(&ya, &yb, &yc), interleave(&ma, &mb, &mc))
+        };
+        let knot_values = std::array::from_fn(|j| data(j).0);
+        let knot_moments = std::array::from_fn(|j| data(j).1);
         let knot_gain =
             std::array::from_fn(|j| interleave(&a.knot_gain[j], &b.knot_gain[j], &c.knot_gain[j]));
         let knot_curvature_gain = std::array::from_fn(|j| {
@@ -183,7 +205,8 @@ impl GroupModel {
         let coarse_constant = every_fourth(&knot_constant);
         let coarse_gain = std::array::from_fn(|j| every_fourth(&knot_gain[j]));
         Self {
-            basis,
+            knot_values,
+            knot_moments,
             knot_constant,
             knot_gain,
             coarse_constant,
@@ -216,35 +239,37 @@ impl GroupModel {
         std::array::from_fn(|j| [w[0][j], w[1][j], w[2][j], 0.0])
     }
 
-    /// Combined interval coefficients of the three DoFs' segment splines (see
-    /// the single-DoF reconstruction), written into `out` (length 4 × intervals).
-    pub fn combine(&self, weights: &[[f64; 4]; 6], out: &mut Vec<[f64; 4]>) {
-        out.resize(4 * self.intervals, [0.0; 4]);
-        kernels::combine(&self.basis, weights, out);
+    /// Combines every knot (see [`GroupModel::combine_knot`]) into `out`.
+    pub fn combine_knots(&self, weights: &[[f64; 4]; 6], out: &mut Vec<[[f64; 4]; 2]>) {
+        out.resize(self.intervals + 1, [[0.0; 4]; 2]);
+        #[cfg(target_arch = "x86_64")]
+        if kernels::has_avx2() {
+            // SAFETY: AVX2 support was detected at run time.
+            return unsafe {
+                kernels::avx2::combine_knots(&self.knot_values, &self.knot_moments, weights, out)
+            };
+        }
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = self.combine_knot(weights, k);
+        }
     }
 
-    /// Combined coefficients of interval `k` only (see [`GroupModel::combine`]): what
-    /// sampling needs, computed where it is used so the basis is read once per plan.
+    /// The segment spline's value and moment at knot `k` for the three DoFs: the same
+    /// linear combination S0 + x̄ + Σ αᵢ Sᵢ applied to the basis' knot data.
     #[inline(always)]
-    pub fn combine_interval(&self, weights: &[[f64; 4]; 6], k: usize) -> [[f64; 4]; 4] {
-        let mut out = [[0.0; 4]; 4];
-        for (m, o) in out.iter_mut().enumerate() {
-            let i = 4 * k + m;
-            let s0 = self.basis[0][i];
-            let constant = if m == 0 { weights[0] } else { [0.0; 4] };
-            let mut acc = [0.0; 4];
-            for l in 0..4 {
-                acc[l] = s0[l] + constant[l];
-            }
-            for j in 1..6 {
-                let s = self.basis[j][i];
-                for l in 0..4 {
-                    acc[l] += weights[j][l] * s[l];
-                }
-            }
-            *o = acc;
+    pub fn combine_knot(&self, weights: &[[f64; 4]; 6], k: usize) -> [[f64; 4]; 2] {
+        let (mut y, mut m) = (self.knot_values[0][k], self.knot_moments[0][k]);
+        for l in 0..4 {
+            y[l] += weights[0][l];
         }
-        out
+        for j in 1..6 {
+            let (yj, mj) = (self.knot_values[j][k], self.knot_moments[j][k]);
+            for l in 0..4 {
+                y[l] += weights[j][l] * yj[l];
+                m[l] += weights[j][l] * mj[l];
+            }
+        }
+        [y, m]
     }
 
     /// Knot positions of the three DoFs for τ-domain boundary values `rhs`.
@@ -281,17 +306,58 @@ pub fn locate(intervals: usize, tau: f64) -> (usize, f64) {
     (k, x - k as f64)
 }
 
-/// Value, d/dτ, d²/dτ² at local coordinate `u` of one interval's combined coefficients
-/// (three DoFs lane-wise), with `inv_h` = intervals.
+/// Interval coefficients (c0..c3 in u, lane-wise) from the knot data at both ends.
+#[inline(always)]
+pub fn interval_coefficients(left: &[[f64; 4]; 2], right: &[[f64; 4]; 2]) -> [[f64; 4]; 4] {
+    let ([y0, m0], [y1, m1]) = (left, right);
+    let mut c = [[0.0; 4]; 4];
+    for l in 0..4 {
+        c[0][l] = y0[l];
+        c[1][l] = y1[l] - y0[l] - 2.0 * m0[l] - m1[l];
+        c[2][l] = 3.0 * m0[l];
+        c[3][l] = m1[l] - m0[l];
+    }
+    c
+}
+
+/// Writes position, velocity and acceleration of three DoFs (starting at `offset` in each
+/// array of `sample`) from the interval between two combined knots at `u`; `inv_h` =
+/// intervals and `inv_t` = 1 / segment duration convert τ-derivatives to time derivatives.
+#[inline(always)]
+pub fn write_between(
+    sample: &mut humotion_sdk::Sample,
+    offset: usize,
+    knots: (&[[f64; 4]; 2], &[[f64; 4]; 2]),
+    u: f64,
+    inv_h: f64,
+    inv_t: f64,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if kernels::has_avx2() {
+        // SAFETY: AVX2 support was detected at run time.
+        return unsafe { kernels::avx2::write_between(sample, offset, knots, u, inv_h, inv_t) };
+    }
+    let [x, dx, ddx] = evaluate_lanes(&interval_coefficients(knots.0, knots.1), u, inv_h);
+    for d in 0..3 {
+        sample.position[offset + d] = x[d];
+        sample.velocity[offset + d] = dx[d] * inv_t;
+        sample.acceleration[offset + d] = ddx[d] * inv_t * inv_t;
+    }
+}
+
+/// Value, d/dτ, d²/dτ² at local coordinate `u` of one interval's coefficients (three DoFs
+/// lane-wise), with `inv_h` = intervals.
 #[inline(always)]
 pub fn evaluate_lanes(c: &[[f64; 4]; 4], u: f64, inv_h: f64) -> [[f64; 4]; 3] {
     let mut value = [0.0; 4];
     let mut d1 = [0.0; 4];
     let mut d2 = [0.0; 4];
+    // Estrin's scheme: shallow dependency chains (the sample loop is latency-bound).
+    let u2 = u * u;
     for l in 0..4 {
-        value[l] = c[0][l] + u * (c[1][l] + u * (c[2][l] + u * c[3][l]));
-        d1[l] = (c[1][l] + u * (2.0 * c[2][l] + 3.0 * u * c[3][l])) * inv_h;
-        d2[l] = (2.0 * c[2][l] + 6.0 * u * c[3][l]) * inv_h * inv_h;
+        value[l] = (c[0][l] + c[1][l] * u) + (c[2][l] + c[3][l] * u) * u2;
+        d1[l] = ((c[1][l] + 2.0 * c[2][l] * u) + 3.0 * c[3][l] * u2) * inv_h;
+        d2[l] = (2.0 * c[2][l] + 6.0 * c[3][l] * u) * inv_h * inv_h;
     }
     [value, d1, d2]
 }
@@ -301,28 +367,6 @@ pub fn evaluate_lanes(c: &[[f64; 4]; 4], u: f64, inv_h: f64) -> [[f64; 4]; 3] {
 /// multiply-add), so their results are bit-identical and plans stay deterministic across
 /// machines.
 pub(crate) mod kernels {
-    #[inline(always)]
-    fn combine_body(basis: &[Vec<[f64; 4]>; 6], weights: &[[f64; 4]; 6], out: &mut [[f64; 4]]) {
-        let n = out.len();
-        for (i, o) in out.iter_mut().enumerate() {
-            let s0 = basis[0][i];
-            // S0 has weight 1; x̄ (weights[0]) only adds to each interval's constant term.
-            let constant = if i % 4 == 0 { weights[0] } else { [0.0; 4] };
-            let mut acc = [0.0; 4];
-            for l in 0..4 {
-                acc[l] = s0[l] + constant[l];
-            }
-            for j in 1..6 {
-                let s = basis[j][i];
-                for l in 0..4 {
-                    acc[l] += weights[j][l] * s[l];
-                }
-            }
-            *o = acc;
-        }
-        debug_assert_eq!(n, basis[0].len());
-    }
-
     #[inline(always)]
     fn affine_body(
         constant: &[[f64; 4]],
@@ -350,12 +394,6 @@ pub(crate) mod kernels {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn combine_avx2(basis: &[Vec<[f64; 4]>; 6], weights: &[[f64; 4]; 6], out: &mut [[f64; 4]]) {
-        combine_body(basis, weights, out)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
     fn affine_avx2(
         constant: &[[f64; 4]],
         gain: &[Vec<[f64; 4]>; 6],
@@ -365,15 +403,110 @@ pub(crate) mod kernels {
         affine_body(constant, gain, rhs, out)
     }
 
-    pub fn combine(basis: &[Vec<[f64; 4]>; 6], weights: &[[f64; 4]; 6], out: &mut [[f64; 4]]) {
-        #[cfg(target_arch = "x86_64")]
-        if has_avx2() {
-            // SAFETY: AVX2 support was detected at run time.
-            return unsafe { combine_avx2(basis, weights, out) };
+    /// Explicit AVX2 versions of the lane-wise kernels. LLVM does not reliably vectorise
+    /// the `[f64; 4]` loops, so these spell out the same operations, in the same order, so
+    /// that results are bit-identical to the portable versions.
+    #[cfg(target_arch = "x86_64")]
+    pub(crate) mod avx2 {
+        use std::arch::x86_64::*;
+
+        #[inline(always)]
+        fn load(v: &[f64; 4]) -> __m256d {
+            // SAFETY: `v` is four readable f64s; the unaligned load has no alignment needs.
+            unsafe { _mm256_loadu_pd(v.as_ptr()) }
         }
-        combine_body(basis, weights, out)
+
+        #[inline(always)]
+        fn store(v: __m256d) -> [f64; 4] {
+            let mut out = [0.0; 4];
+            // SAFETY: `out` is four writable f64s.
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
+            out
+        }
+
+        /// See `GroupModel::combine_knots`.
+        #[target_feature(enable = "avx2")]
+        pub fn combine_knots(
+            values: &[Vec<[f64; 4]>; 6],
+            moments: &[Vec<[f64; 4]>; 6],
+            weights: &[[f64; 4]; 6],
+            out: &mut [[[f64; 4]; 2]],
+        ) {
+            let w: [__m256d; 6] = std::array::from_fn(|j| load(&weights[j]));
+            for (k, o) in out.iter_mut().enumerate() {
+                let mut y = _mm256_add_pd(load(&values[0][k]), w[0]);
+                let mut m = load(&moments[0][k]);
+                for j in 1..6 {
+                    y = _mm256_add_pd(y, _mm256_mul_pd(w[j], load(&values[j][k])));
+                    m = _mm256_add_pd(m, _mm256_mul_pd(w[j], load(&moments[j][k])));
+                }
+                *o = [store(y), store(m)];
+            }
+        }
+
+        /// See `super::super::write_between`.
+        #[target_feature(enable = "avx2")]
+        pub fn write_between(
+            sample: &mut humotion_sdk::Sample,
+            offset: usize,
+            (left, right): (&[[f64; 4]; 2], &[[f64; 4]; 2]),
+            u: f64,
+            inv_h: f64,
+            inv_t: f64,
+        ) {
+            debug_assert!(offset <= 3);
+            let [value, d1, d2] = derivatives(left, right, u, inv_h);
+            let scale = _mm256_set1_pd(inv_t);
+            let velocity = _mm256_mul_pd(d1, scale);
+            let acceleration = _mm256_mul_pd(_mm256_mul_pd(d2, scale), scale);
+            let mask = _mm256_set_epi64x(0, -1, -1, -1);
+            let offset = offset.min(3);
+            // SAFETY: lanes 0..3 go to indices offset..offset + 3 ≤ 6 of each array; lane 3
+            // is masked off and not written.
+            unsafe {
+                _mm256_maskstore_pd(sample.position.as_mut_ptr().add(offset), mask, value);
+                _mm256_maskstore_pd(sample.velocity.as_mut_ptr().add(offset), mask, velocity);
+                _mm256_maskstore_pd(sample.acceleration.as_mut_ptr().add(offset), mask, acceleration);
+            }
+        }
+
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        fn derivatives(left: &[[f64; 4]; 2], right: &[[f64; 4]; 2], u: f64, inv_h: f64) -> [__m256d; 3] {
+            let (y0, m0, y1, m1) = (load(&left[0]), load(&left[1]), load(&right[0]), load(&right[1]));
+            let two = _mm256_set1_pd(2.0);
+            let c0 = y0;
+            let c1 = _mm256_sub_pd(_mm256_sub_pd(_mm256_sub_pd(y1, y0), _mm256_mul_pd(two, m0)), m1);
+            let c2 = _mm256_mul_pd(_mm256_set1_pd(3.0), m0);
+            let c3 = _mm256_sub_pd(m1, m0);
+            // Same operations, same order as the portable `evaluate_lanes` (Estrin's scheme).
+            let uu = _mm256_set1_pd(u);
+            let u2 = _mm256_set1_pd(u * u);
+            let value = _mm256_add_pd(
+                _mm256_add_pd(c0, _mm256_mul_pd(c1, uu)),
+                _mm256_mul_pd(_mm256_add_pd(c2, _mm256_mul_pd(c3, uu)), u2),
+            );
+            let inverse = _mm256_set1_pd(inv_h);
+            let (three, six) = (_mm256_set1_pd(3.0), _mm256_set1_pd(6.0));
+            let d1 = _mm256_mul_pd(
+                _mm256_add_pd(
+                    _mm256_add_pd(c1, _mm256_mul_pd(_mm256_mul_pd(two, c2), uu)),
+                    _mm256_mul_pd(_mm256_mul_pd(three, c3), u2),
+                ),
+                inverse,
+            );
+            let d2 = _mm256_mul_pd(
+                _mm256_mul_pd(
+                    _mm256_add_pd(_mm256_mul_pd(two, c2), _mm256_mul_pd(_mm256_mul_pd(six, c3), uu)),
+                    inverse,
+                ),
+                inverse,
+            );
+            [value, d1, d2]
+        }
     }
 
+    /// `out[k] = constant[k] + Σ_j gain[j][k] · rhs[j]`, lane-wise.
     pub fn affine(
         constant: &[[f64; 4]],
         gain: &[Vec<[f64; 4]>; 6],

@@ -26,7 +26,7 @@ use humotion_sdk::{PlanError, PlanRequest, PlanStage, Sample, ViaPoint};
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::model::{GroupModel, SegmentBoundary, evaluate_lanes, locate};
+use crate::model::{GroupModel, SegmentBoundary, locate, write_between};
 
 type Point3 = [f64; 3];
 
@@ -461,51 +461,73 @@ fn search(
 
 /// Writes the samples of `path` into `out`. For 6 DoFs the orientation is planned start to
 /// goal as one segment over the whole duration (via points constrain the position only).
-pub fn sample(groups: &[GroupModel], request: &PlanRequest, path: &PlannedPath, out: &mut [Sample]) {
+pub fn sample(
+    groups: &[GroupModel],
+    request: &PlanRequest,
+    path: &PlannedPath,
+    out: &mut [Sample],
+    scratch: &mut SamplingScratch,
+) {
     #[cfg(target_arch = "x86_64")]
     if crate::model::kernels::has_avx2() {
         // SAFETY: AVX2 support was detected at run time.
-        return unsafe { sample_avx2(groups, request, path, out) };
+        return unsafe { sample_avx2(groups, request, path, out, scratch) };
     }
-    sample_body(groups, request, path, out)
+    sample_body(groups, request, path, out, scratch)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn sample_avx2(groups: &[GroupModel], request: &PlanRequest, path: &PlannedPath, out: &mut [Sample]) {
-    sample_body(groups, request, path, out)
+fn sample_avx2(
+    groups: &[GroupModel],
+    request: &PlanRequest,
+    path: &PlannedPath,
+    out: &mut [Sample],
+    scratch: &mut SamplingScratch,
+) {
+    sample_body(groups, request, path, out, scratch)
 }
 
-/// Combines interval coefficients on demand: each interval a sample falls in is combined
-/// once (samples are in time order), so the basis is streamed once and nothing is stored.
-struct IntervalCache {
-    weights: [[f64; 4]; 6],
-    interval: usize,
-    coefficients: [[f64; 4]; 4],
+/// Reusable buffers for sampling.
+#[derive(Debug, Default)]
+pub struct SamplingScratch {
+    position: CombinedSpline,
+    orientation: CombinedSpline,
 }
 
-impl IntervalCache {
-    fn new(weights: [[f64; 4]; 6]) -> Self {
-        Self { weights, interval: usize::MAX, coefficients: [[0.0; 4]; 4] }
+/// The segment spline of one group, combined at every knot (value and moment), then
+/// evaluated without data-dependent branches: each sample reads the two knots around it.
+#[derive(Debug, Default)]
+struct CombinedSpline {
+    knots: Vec<[[f64; 4]; 2]>,
+}
+
+impl CombinedSpline {
+    #[inline(always)]
+    fn combine(&mut self, group: &GroupModel, weights: &[[f64; 4]; 6]) {
+        group.combine_knots(weights, &mut self.knots);
     }
 
+    /// Writes interval `k` at local coordinate `u` (from [`locate`]) into `sample` at
+    /// `offset`, with time derivatives for a segment of 1 / `inv_t` seconds.
     #[inline(always)]
-    fn evaluate(&mut self, group: &GroupModel, tau: f64) -> [[f64; 4]; 3] {
-        let intervals = group.intervals();
-        let (k, u) = locate(intervals, tau);
-        if k != self.interval {
-            self.coefficients = group.combine_interval(&self.weights, k);
-            self.interval = k;
-        }
-        evaluate_lanes(&self.coefficients, u, intervals as f64)
+    fn write(&self, sample: &mut Sample, offset: usize, (k, u): (usize, f64), intervals: usize, inv_t: f64) {
+        write_between(sample, offset, (&self.knots[k], &self.knots[k + 1]), u, intervals as f64, inv_t);
     }
 }
 
 #[inline(always)]
-fn sample_body(groups: &[GroupModel], request: &PlanRequest, path: &PlannedPath, out: &mut [Sample]) {
+fn sample_body(
+    groups: &[GroupModel],
+    request: &PlanRequest,
+    path: &PlannedPath,
+    out: &mut [Sample],
+    scratch: &mut SamplingScratch,
+) {
     let position = &groups[0];
-    let mut orientation = (request.dof_count == 6).then(|| {
-        let group = &groups[1];
+    let intervals = position.intervals();
+    let orientation = (request.dof_count == 6).then(|| &groups[1]);
+    if let Some(group) = orientation {
         let rhs: [[f64; 6]; 3] = std::array::from_fn(|i| {
             let d = 3 + i;
             SegmentBoundary {
@@ -514,41 +536,36 @@ fn sample_body(groups: &[GroupModel], request: &PlanRequest, path: &PlannedPath,
             }
             .tau_rhs(request.duration)
         });
-        (group, IntervalCache::new(group.lane_weights(&rhs)))
-    });
+        scratch.orientation.combine(group, &group.lane_weights(&rhs));
+    }
     let mut current = 0;
-    let mut cache = IntervalCache::new(position.lane_weights(&path.segments[0].tau_rhs()));
+    scratch.position.combine(position, &position.lane_weights(&path.segments[0].tau_rhs()));
+    let mut inverse_segment = 1.0 / path.segments[0].duration;
     let count = out.len();
     let inverse_duration = 1.0 / request.duration;
+    let single_segment = path.segments.len() == 1;
     for (i, s) in out.iter_mut().enumerate() {
         let t = request.sample_time(i, count);
         while current + 1 < path.segments.len() && t >= path.segments[current + 1].start_time {
             current += 1;
-            cache = IntervalCache::new(position.lane_weights(&path.segments[current].tau_rhs()));
+            scratch.position.combine(position, &position.lane_weights(&path.segments[current].tau_rhs()));
+            inverse_segment = 1.0 / path.segments[current].duration;
         }
-        let segment = &path.segments[current];
-        let inverse_segment = 1.0 / segment.duration;
+        let start_time = path.segments[current].start_time;
         let last = i + 1 == count;
-        let tau = if last && current + 1 == path.segments.len() {
-            1.0
-        } else {
-            (t - segment.start_time) * inverse_segment
-        };
+        let tau =
+            if last && current + 1 == path.segments.len() { 1.0 } else { (t - start_time) * inverse_segment };
         s.t = t;
-        let [x, dx, ddx] = cache.evaluate(position, tau);
-        for d in 0..3 {
-            s.position[d] = x[d];
-            s.velocity[d] = dx[d] * inverse_segment;
-            s.acceleration[d] = ddx[d] * inverse_segment * inverse_segment;
-        }
-        if let Some((group, cache)) = orientation.as_mut() {
-            let tau = if last { 1.0 } else { t * inverse_duration };
-            let [x, dx, ddx] = cache.evaluate(group, tau);
-            for d in 0..3 {
-                s.position[3 + d] = x[d];
-                s.velocity[3 + d] = dx[d] * inverse_duration;
-                s.acceleration[3 + d] = ddx[d] * inverse_duration * inverse_duration;
-            }
+        let located = locate(intervals, tau);
+        scratch.position.write(s, 0, located, intervals, inverse_segment);
+        if orientation.is_some() {
+            // One position segment spans the whole duration: same τ, same interval.
+            let located = if single_segment {
+                located
+            } else {
+                locate(intervals, if last { 1.0 } else { t * inverse_duration })
+            };
+            scratch.orientation.write(s, 3, located, intervals, inverse_duration);
         } else {
             s.position[3..].fill(0.0);
             s.velocity[3..].fill(0.0);
