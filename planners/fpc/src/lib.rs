@@ -31,6 +31,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod fused;
 pub mod model;
 pub mod plan;
 
@@ -43,6 +44,7 @@ use humotion_sdk::{
 };
 use serde::Deserialize;
 
+use crate::fused::FusedModel;
 use crate::model::{DofModel, GroupModel};
 use crate::plan::{SamplingScratch, Scratch, SearchSettings};
 
@@ -105,6 +107,8 @@ impl FpcParams {
 pub struct FpcPlanner {
     /// Position group, then (for a 6-DoF basis) the orientation group.
     groups: Vec<GroupModel>,
+    /// Both groups fused for the 6-DoF direct plan on AVX-512 machines.
+    fused: Option<FusedModel>,
     settings: SearchSettings,
     basis_source: String,
     scratch: Scratch,
@@ -134,8 +138,11 @@ impl FpcPlanner {
         while let (Some(a), Some(b), Some(c)) = (models.next(), models.next(), models.next()) {
             groups.push(GroupModel::new([a, b, c]));
         }
+        let fused =
+            (groups.len() == 2 && FusedModel::available()).then(|| FusedModel::new(&groups[0], &groups[1]));
         Ok(Self {
             groups,
+            fused,
             settings: SearchSettings {
                 samples: params.samples,
                 clearance: params.clearance,
@@ -217,7 +224,7 @@ impl Planner for FpcPlanner {
         self.check_waypoints(request, &obstacles)?;
         let path = plan::plan_path(&self.groups[0], request, &obstacles, &self.settings, &mut self.scratch)?;
         let samples = output.allocate(request.sample_count())?;
-        plan::sample(&self.groups, request, &path, samples, &mut self.sampling);
+        plan::sample(&self.groups, self.fused.as_ref(), request, &path, samples, &mut self.sampling);
         Ok(PlanReport {
             stage: path.stage,
             via_points: path.via_points,
@@ -244,3 +251,66 @@ impl PlannerPlugin for FpcPlanner {
 }
 
 humotion_sdk::export_planner!(FpcPlanner);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use humotion_sdk::{Obstacle, Sample};
+
+    fn six_dof_requests() -> Vec<PlanRequest> {
+        let mut direct = PlanRequest::point_to_point([-0.3, 0.4, 0.2], [0.35, -0.3, -0.25], 2.3, 97.0);
+        direct.dof_count = 6;
+        direct.start.position[3..].copy_from_slice(&[0.2, -0.1, 0.4]);
+        direct.goal.position[3..].copy_from_slice(&[-0.3, 0.6, -0.2]);
+        direct.start.velocity = [0.1, 0.0, -0.2, 0.3, 0.1, 0.0];
+        let mut around = direct.clone();
+        around.obstacles = vec![Obstacle::Sphere { center: [0.02, 0.05, 0.0], radius: 0.1 }];
+        vec![direct, around]
+    }
+
+    fn plan(planner: &mut FpcPlanner, request: &PlanRequest) -> Vec<Sample> {
+        let mut samples = Vec::new();
+        planner.plan(request, &mut samples).unwrap();
+        samples
+    }
+
+    #[test]
+    fn the_fused_avx512_path_is_bit_identical_to_the_per_group_path() {
+        let mut fused = FpcPlanner::from_config("", Path::new(".")).unwrap();
+        let mut grouped = FpcPlanner::from_config("", Path::new(".")).unwrap();
+        grouped.fused = None;
+        for request in six_dof_requests() {
+            assert_eq!(plan(&mut fused, &request), plan(&mut grouped, &request));
+        }
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_kernels_are_bit_identical_to_the_portable_ones() {
+        if !model::kernels::has_avx2() {
+            return;
+        }
+        let planner = FpcPlanner::from_config("", Path::new(".")).unwrap();
+        let group = &planner.groups[0];
+        let weights: [[f64; 4]; 6] =
+            std::array::from_fn(|j| [0.3 * j as f64 - 0.7, 1.1, -0.2 * j as f64, 0.0]);
+        let mut simd = Vec::new();
+        group.combine_knots(&weights, &mut simd);
+        for (k, knot) in simd.iter().enumerate() {
+            let portable = group.combine_knot(&weights, k);
+            assert_eq!(knot[0][..3], portable[0][..3], "knot {k} values");
+            assert_eq!(knot[1][..3], portable[1][..3], "knot {k} moments");
+        }
+        for (k, u) in [(0, 0.0), (17, 0.37), (254, 1.0)] {
+            let mut a = Sample::default();
+            model::write_between(&mut a, 3, (&simd[k], &simd[k + 1]), u, 255.0, 0.4);
+            let [x, dx, ddx] =
+                model::evaluate_lanes(&model::interval_coefficients(&simd[k], &simd[k + 1]), u, 255.0);
+            for d in 0..3 {
+                assert_eq!(a.position[3 + d], x[d]);
+                assert_eq!(a.velocity[3 + d], dx[d] * 0.4);
+                assert_eq!(a.acceleration[3 + d], ddx[d] * 0.4 * 0.4);
+            }
+        }
+    }
+}

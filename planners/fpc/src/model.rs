@@ -227,6 +227,16 @@ impl GroupModel {
         self.intervals
     }
 
+    /// Knot values of S_j, lane-wise.
+    pub fn knot_values(&self, j: usize) -> &[[f64; 4]] {
+        &self.knot_values[j]
+    }
+
+    /// Knot moments of S_j, lane-wise.
+    pub fn knot_moments(&self, j: usize) -> &[[f64; 4]] {
+        &self.knot_moments[j]
+    }
+
     /// The per-DoF models.
     pub fn dofs(&self) -> &[DofModel; 3] {
         &self.dofs

@@ -26,6 +26,7 @@ use humotion_sdk::{PlanError, PlanRequest, PlanStage, Sample, ViaPoint};
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+use crate::fused::FusedModel;
 use crate::model::{GroupModel, SegmentBoundary, locate, write_between};
 
 type Point3 = [f64; 3];
@@ -463,11 +464,22 @@ fn search(
 /// goal as one segment over the whole duration (via points constrain the position only).
 pub fn sample(
     groups: &[GroupModel],
+    fused: Option<&FusedModel>,
     request: &PlanRequest,
     path: &PlannedPath,
     out: &mut [Sample],
     scratch: &mut SamplingScratch,
 ) {
+    if let Some(fused) = fused
+        && request.dof_count == 6
+        && path.segments.len() == 1
+    {
+        let position = groups[0].lane_weights(&path.segments[0].tau_rhs());
+        let orientation = groups[1].lane_weights(&orientation_rhs(request));
+        if fused.sample((&position, &orientation), request, out, &mut scratch.fused) {
+            return;
+        }
+    }
     #[cfg(target_arch = "x86_64")]
     if crate::model::kernels::has_avx2() {
         // SAFETY: AVX2 support was detected at run time.
@@ -493,6 +505,19 @@ fn sample_avx2(
 pub struct SamplingScratch {
     position: CombinedSpline,
     orientation: CombinedSpline,
+    fused: Vec<[[f64; 8]; 2]>,
+}
+
+/// τ-domain right-hand sides of the orientation DoFs: one segment from start to goal.
+fn orientation_rhs(request: &PlanRequest) -> [[f64; 6]; 3] {
+    std::array::from_fn(|i| {
+        let d = 3 + i;
+        SegmentBoundary {
+            start: [request.start.position[d], request.start.velocity[d], request.start.acceleration[d]],
+            end: [request.goal.position[d], request.goal.velocity[d], request.goal.acceleration[d]],
+        }
+        .tau_rhs(request.duration)
+    })
 }
 
 /// The segment spline of one group, combined at every knot (value and moment), then
@@ -528,15 +553,7 @@ fn sample_body(
     let intervals = position.intervals();
     let orientation = (request.dof_count == 6).then(|| &groups[1]);
     if let Some(group) = orientation {
-        let rhs: [[f64; 6]; 3] = std::array::from_fn(|i| {
-            let d = 3 + i;
-            SegmentBoundary {
-                start: [request.start.position[d], request.start.velocity[d], request.start.acceleration[d]],
-                end: [request.goal.position[d], request.goal.velocity[d], request.goal.acceleration[d]],
-            }
-            .tau_rhs(request.duration)
-        });
-        scratch.orientation.combine(group, &group.lane_weights(&rhs));
+        scratch.orientation.combine(group, &group.lane_weights(&orientation_rhs(request)));
     }
     let mut current = 0;
     scratch.position.combine(position, &position.lane_weights(&path.segments[0].tau_rhs()));
