@@ -133,13 +133,26 @@ macro_rules! planned {
     };
 }
 
-fn state_error(sample: &Sample, state: &BoundaryState, dofs: std::ops::Range<usize>) -> [f64; 3] {
+/// Whether `sample` meets `state` on `dofs`: position to `exact_tolerance`, velocity to
+/// 1e-6, acceleration to 1e-4 (units of the DoFs); the error message says by how much not.
+fn meets(
+    sample: &Sample,
+    state: &BoundaryState,
+    dofs: std::ops::Range<usize>,
+    o: &Options,
+    what: &str,
+) -> Outcome {
     let max = |a: &[f64; 6], b: &[f64; 6]| dofs.clone().map(|d| (a[d] - b[d]).abs()).fold(0.0, f64::max);
-    [
+    let (p, v, a) = (
         max(&sample.position, &state.position),
         max(&sample.velocity, &state.velocity),
         max(&sample.acceleration, &state.acceleration),
-    ]
+    );
+    ensure!(
+        p < o.exact_tolerance && v < 1e-6 && a < 1e-4,
+        "{what} error: position {p:e}, velocity {v:e}, acceleration {a:e} (per second, per second squared)"
+    );
+    Outcome::Passed
 }
 
 fn check_timing(planner: &mut dyn Planner, _: &Capabilities, _: &Options) -> Outcome {
@@ -165,12 +178,7 @@ fn check_timing(planner: &mut dyn Planner, _: &Capabilities, _: &Options) -> Out
 fn check_start(planner: &mut dyn Planner, _: &Capabilities, o: &Options) -> Outcome {
     let request = reach();
     let samples = planned!(planner, &request);
-    let [p, v, a] = state_error(&samples[0], &request.start, 0..3);
-    ensure!(
-        p < o.exact_tolerance && v < 1e-6 && a < 1e-4,
-        "start error: position {p:e} m, velocity {v:e} m/s, acceleration {a:e} m/s²"
-    );
-    Outcome::Passed
+    meets(&samples[0], &request.start, 0..3, o, "start")
 }
 
 fn check_goal(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> Outcome {
@@ -179,12 +187,7 @@ fn check_goal(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> Outco
     }
     let request = reach();
     let samples = planned!(planner, &request);
-    let [p, v, a] = state_error(&samples[samples.len() - 1], &request.goal, 0..3);
-    ensure!(
-        p < o.exact_tolerance && v < 1e-6 && a < 1e-4,
-        "goal error: position {p:e} m, velocity {v:e} m/s, acceleration {a:e} m/s²"
-    );
-    Outcome::Passed
+    meets(&samples[samples.len() - 1], &request.goal, 0..3, o, "goal")
 }
 
 fn check_moving_start(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> Outcome {
@@ -195,12 +198,7 @@ fn check_moving_start(planner: &mut dyn Planner, c: &Capabilities, o: &Options) 
     request.start.velocity[..3].copy_from_slice(&[0.3, -0.2, 0.1]);
     request.start.acceleration[..3].copy_from_slice(&[1.0, 0.5, -0.8]);
     let samples = planned!(planner, &request);
-    let [p, v, a] = state_error(&samples[0], &request.start, 0..3);
-    ensure!(
-        p < o.exact_tolerance && v < 1e-6 && a < 1e-4,
-        "moving-start error: position {p:e}, velocity {v:e}, acceleration {a:e}"
-    );
-    Outcome::Passed
+    meets(&samples[0], &request.start, 0..3, o, "moving-start")
 }
 
 fn check_orientation(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> Outcome {
@@ -212,14 +210,11 @@ fn check_orientation(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -
     request.start.position[3..].copy_from_slice(&[0.1, -0.4, 0.3]);
     request.goal.position[3..].copy_from_slice(&[-0.5, 0.2, 1.0]);
     let samples = planned!(planner, &request);
-    let [p0, ..] = state_error(&samples[0], &request.start, 3..6);
-    ensure!(p0 < o.exact_tolerance, "orientation start error {p0:e} rad");
+    if let failed @ Outcome::Failed(_) = meets(&samples[0], &request.start, 3..6, o, "orientation start") {
+        return failed;
+    }
     if c.exact_goal {
-        let [p, v, a] = state_error(&samples[samples.len() - 1], &request.goal, 3..6);
-        ensure!(
-            p < o.exact_tolerance && v < 1e-6 && a < 1e-4,
-            "orientation goal error: {p:e} rad, {v:e} rad/s, {a:e} rad/s²"
-        );
+        return meets(&samples[samples.len() - 1], &request.goal, 3..6, o, "orientation goal");
     }
     Outcome::Passed
 }

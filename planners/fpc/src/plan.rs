@@ -315,31 +315,30 @@ pub fn plan_path(
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(
             settings.seed ^ (leg as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
         );
-        let mut found = search(
-            &checker,
-            &a,
-            &b,
-            1,
-            settings,
-            workspace,
-            &mut rng,
-            scratch,
-            &mut path.candidates_evaluated,
-        );
+        // The paper's single via point first; pairs only when no single one works.
+        let stages: &[(usize, PlanStage)] = if settings.second_stage {
+            &[(1, PlanStage::OneViaPoint), (2, PlanStage::TwoViaPoints)]
+        } else {
+            &[(1, PlanStage::OneViaPoint)]
+        };
+        let mut found = None;
         let mut stage = PlanStage::OneViaPoint;
-        if found.is_none() && settings.second_stage {
+        for &(via_count, this_stage) in stages {
+            stage = this_stage;
             found = search(
                 &checker,
                 &a,
                 &b,
-                2,
+                via_count,
                 settings,
                 workspace,
                 &mut rng,
                 scratch,
                 &mut path.candidates_evaluated,
             );
-            stage = PlanStage::TwoViaPoints;
+            if found.is_some() {
+                break;
+            }
         }
         let Some(vias) = found else {
             return Err(PlanError::NoSolution(format!(
