@@ -70,6 +70,10 @@ fn malformed_text_bases_report_the_line() {
     assert!(error.starts_with("b.txt:10:"), "{error}");
     let error = Basis::from_text("humotion-basis 2\n", Path::new("b.txt")).unwrap_err().to_string();
     assert!(error.contains("humotion-basis 1"), "{error}");
+    // A corrupt header must not make the reader allocate without bound.
+    let huge = "humotion-basis 1\nsamples 99999999999999\ncomponents 5\ndofs 3\n";
+    let error = Basis::from_text(huge, Path::new("b.txt")).unwrap_err().to_string();
+    assert!(error.contains("samples must be in"), "{error}");
 }
 
 #[test]

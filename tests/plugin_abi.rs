@@ -78,6 +78,10 @@ fn parameters_are_validated_by_the_plugin_with_the_key_named() {
     assert!(error.to_string().contains("unknown field `sampels`"), "{error}");
     let error = library.instantiate("clearance = -1.0", ".".as_ref()).unwrap_err();
     assert!(error.to_string().contains("clearance"), "{error}");
+    let error = library.instantiate("samples = 100000000000", ".".as_ref()).unwrap_err();
+    assert!(error.to_string().contains("samples must be between"), "{error}");
+    let error = library.instantiate("basis = \"/nonexistent/basis.mat\"", ".".as_ref()).unwrap_err();
+    assert!(error.to_string().contains("/nonexistent/basis.mat"), "{error}");
 }
 
 fn misbehaving(mode: &str) -> Result<humotion_host::plugin::PluginPlanner, LoadError> {

@@ -203,6 +203,13 @@ impl Basis {
         let samples = header(line, content, "samples")?;
         let (line, content) = next("`components`")?;
         let components = header(line, content, "components")?;
+        // Bounds before allocating: a corrupt header must be an error, not an abort.
+        if !(4..=1_000_000).contains(&samples) {
+            return Err(err(1, format!("samples must be in 4..=1000000, got {samples}")));
+        }
+        if !(1..=256).contains(&components) {
+            return Err(err(1, format!("components must be in 1..=256, got {components}")));
+        }
         let (line, content) = next("`dofs`")?;
         let dof_count = header(line, content, "dofs")?;
         if dof_count != 3 && dof_count != 6 {

@@ -84,8 +84,9 @@ impl Default for FpcParams {
 
 impl FpcParams {
     fn validate(&self) -> Result<(), String> {
-        if self.samples == 0 {
-            return Err("samples must be at least 1".into());
+        // Candidates are held in memory (a few dozen bytes each): bound them.
+        if !(1..=10_000_000).contains(&self.samples) {
+            return Err(format!("samples must be between 1 and 10000000, got {}", self.samples));
         }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
             return Err(format!("clearance must be a finite number of metres ≥ 0, got {}", self.clearance));
