@@ -10,9 +10,9 @@ use serde::Deserialize;
 
 use crate::locate::{line_of, path as key_path};
 
-/// A configuration error with its location.
+/// A configuration error with its location (`line` 0 when the file itself is the problem).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}:{line}: {field}: {message}", file.display())]
+#[error("{}", self.describe())]
 pub struct ConfigError {
     /// The configuration file.
     pub file: PathBuf,
@@ -22,6 +22,16 @@ pub struct ConfigError {
     pub field: String,
     /// What is wrong and what would be accepted.
     pub message: String,
+}
+
+impl ConfigError {
+    fn describe(&self) -> String {
+        if self.line == 0 {
+            format!("{}: {}", self.file.display(), self.message)
+        } else {
+            format!("{}:{}: {}: {}", self.file.display(), self.line, self.field, self.message)
+        }
+    }
 }
 
 /// A parsed configuration source, for locating fields in error messages.
