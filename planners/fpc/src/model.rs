@@ -237,11 +237,6 @@ impl GroupModel {
         &self.knot_moments[j]
     }
 
-    /// The per-DoF models.
-    pub fn dofs(&self) -> &[DofModel; 3] {
-        &self.dofs
-    }
-
     /// Weights of the three DoFs, lane-wise: `out[j]` = weight j of (x, y, z, 0).
     #[inline]
     pub fn lane_weights(&self, rhs: &[[f64; 6]; 3]) -> [[f64; 4]; 6] {
