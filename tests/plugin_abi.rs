@@ -21,7 +21,9 @@ fn the_fpc_plugin_loads_and_describes_itself() {
     assert_eq!(library.version(), env!("CARGO_PKG_VERSION"));
     let planner = library.instantiate("samples = 50", ".".as_ref()).unwrap();
     let info = planner.describe();
-    assert!(info.capabilities.exact_goal && info.capabilities.obstacles && info.capabilities.orientation);
+    assert!(
+        info.capabilities.exact_goal && info.capabilities.collision_free && info.capabilities.orientation
+    );
     assert!(info.description.contains("50 samples"), "{}", info.description);
 }
 

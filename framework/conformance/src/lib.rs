@@ -79,12 +79,12 @@ type Check = fn(&mut dyn Planner, &Capabilities, &Options) -> Outcome;
 
 const CHECKS: &[(&str, Check)] = &[
     ("samples are timed at the requested rate, ending exactly at the duration", check_timing),
-    ("start state is met", check_start),
+    ("start position and velocity are met (and acceleration, with moving_start)", check_start),
     ("goal state is met exactly", check_goal),
     ("a moving start (non-zero velocity and acceleration) is honoured", check_moving_start),
     ("orientation DoFs meet their boundary conditions", check_orientation),
     ("forced via points are passed through at their times", check_via_points),
-    ("the path keeps the clearance from every obstacle", check_obstacles),
+    ("the path keeps the clearance from every obstacle (collision_free)", check_obstacles),
     ("a goal inside an obstacle is rejected", check_goal_inside_obstacle),
     ("malformed requests are rejected, not planned", check_bad_requests),
     ("planning is deterministic", check_determinism),
@@ -175,10 +175,29 @@ fn check_timing(planner: &mut dyn Planner, _: &Capabilities, _: &Options) -> Out
     Outcome::Passed
 }
 
-fn check_start(planner: &mut dyn Planner, _: &Capabilities, o: &Options) -> Outcome {
+fn check_start(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> Outcome {
     let request = reach();
     let samples = planned!(planner, &request);
-    meets(&samples[0], &request.start, 0..3, o, "start")
+    meets_start(&samples[0], &request.start, 0..3, c, o, "start")
+}
+
+/// The start state on `dofs`. A dynamical system (a DMP) starts where and as fast as asked,
+/// but its initial acceleration is its own: only planners claiming `moving_start` set it.
+fn meets_start(
+    sample: &Sample,
+    start: &BoundaryState,
+    dofs: std::ops::Range<usize>,
+    c: &Capabilities,
+    o: &Options,
+    what: &str,
+) -> Outcome {
+    if c.moving_start {
+        return meets(sample, start, dofs, o, what);
+    }
+    let p = dofs.clone().map(|d| (sample.position[d] - start.position[d]).abs()).fold(0.0, f64::max);
+    let v = dofs.map(|d| (sample.velocity[d] - start.velocity[d]).abs()).fold(0.0, f64::max);
+    ensure!(p < o.exact_tolerance && v < 1e-6, "{what} error: position {p:e}, velocity {v:e}");
+    Outcome::Passed
 }
 
 fn check_goal(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> Outcome {
@@ -210,7 +229,9 @@ fn check_orientation(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -
     request.start.position[3..].copy_from_slice(&[0.1, -0.4, 0.3]);
     request.goal.position[3..].copy_from_slice(&[-0.5, 0.2, 1.0]);
     let samples = planned!(planner, &request);
-    if let failed @ Outcome::Failed(_) = meets(&samples[0], &request.start, 3..6, o, "orientation start") {
+    if let failed @ Outcome::Failed(_) =
+        meets_start(&samples[0], &request.start, 3..6, c, o, "orientation start")
+    {
         return failed;
     }
     if c.exact_goal {
@@ -244,8 +265,10 @@ fn check_via_points(planner: &mut dyn Planner, c: &Capabilities, _: &Options) ->
 }
 
 fn check_obstacles(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> Outcome {
-    if !c.obstacles {
-        return Outcome::Skipped("the planner does not claim obstacle avoidance");
+    if !c.collision_free {
+        return Outcome::Skipped(
+            "the planner does not guarantee collision-free paths (collision_free = false)",
+        );
     }
     let mut request = reach();
     request.obstacles = vec![
@@ -273,7 +296,7 @@ fn check_obstacles(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> 
 
 fn check_goal_inside_obstacle(planner: &mut dyn Planner, c: &Capabilities, _: &Options) -> Outcome {
     if !c.obstacles {
-        return Outcome::Skipped("the planner does not claim obstacle avoidance");
+        return Outcome::Skipped("the planner does not take obstacles into account");
     }
     let mut request = reach();
     request.obstacles = vec![Obstacle::Sphere { center: [0.35, -0.3, -0.25], radius: 0.05 }];

@@ -188,6 +188,41 @@ impl ObstacleSet {
         }
     }
 
+    /// Why point `p` (called `name` in the message) cannot be a start, goal or via point
+    /// with `clearance`: inside an obstacle, or within the clearance of one; `None` if fine.
+    pub fn violation(&self, name: &str, p: Point3, clearance: f64) -> Option<String> {
+        let (d, index) = self.signed_distance(p);
+        let index = index?;
+        if d < 0.0 {
+            Some(format!("{name} {p:?} lies inside obstacles[{index}] ({:.4} m deep)", -d))
+        } else if d < clearance {
+            Some(format!(
+                "{name} {p:?} is {d:.4} m from obstacles[{index}], inside the clearance of {clearance} m"
+            ))
+        } else {
+            None
+        }
+    }
+
+    /// The point of obstacle `index`'s surface closest to `p`, and whether `p` is inside.
+    pub fn closest_point(&self, index: usize, p: Point3) -> (Point3, bool) {
+        match &self.items[index].0 {
+            Geometry::Ball { center, radius } => {
+                let d = sub(p, *center);
+                let norm = dot(d, d).sqrt();
+                if norm == 0.0 {
+                    return ([center[0] + radius, center[1], center[2]], true);
+                }
+                let s = radius / norm;
+                ([center[0] + s * d[0], center[1] + s * d[1], center[2] + s * d[2]], norm < *radius)
+            }
+            Geometry::Shape { shape, pose } => {
+                let projection = shape.project_point(pose, vector(p), false);
+                (projection.point.to_array(), projection.is_inside)
+            }
+        }
+    }
+
     /// Smallest signed distance from `p` to any obstacle surface, and that obstacle's index
     /// (`f64::INFINITY` and `None` without obstacles).
     pub fn signed_distance(&self, p: Point3) -> (f64, Option<usize>) {

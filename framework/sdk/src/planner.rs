@@ -7,7 +7,7 @@ use crate::types::{PlanReport, PlanRequest, Sample};
 pub struct Capabilities {
     /// Plans orientation DoFs (`dof_count = 6`).
     pub orientation: bool,
-    /// Avoids obstacles.
+    /// Takes obstacles into account.
     pub obstacles: bool,
     /// Passes through forced via points.
     pub via_points: bool,
@@ -15,6 +15,10 @@ pub struct Capabilities {
     pub exact_goal: bool,
     /// Accepts non-zero start velocity and acceleration.
     pub moving_start: bool,
+    /// Guarantees the clearance from every obstacle. A planner that only reacts to obstacles
+    /// (a potential field) claims `obstacles` but not this; its collisions are measured and
+    /// reported by the host, never hidden.
+    pub collision_free: bool,
 }
 
 impl Capabilities {
@@ -25,6 +29,7 @@ impl Capabilities {
             | u64::from(self.via_points) << 2
             | u64::from(self.exact_goal) << 3
             | u64::from(self.moving_start) << 4
+            | u64::from(self.collision_free) << 5
     }
 
     /// Decodes ABI bit flags; unknown bits are ignored.
@@ -35,6 +40,7 @@ impl Capabilities {
             via_points: bits & 4 != 0,
             exact_goal: bits & 8 != 0,
             moving_start: bits & 16 != 0,
+            collision_free: bits & 32 != 0,
         }
     }
 }

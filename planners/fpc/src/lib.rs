@@ -175,18 +175,8 @@ impl FpcPlanner {
             ));
         }
         for (name, p) in points {
-            let p = [p[0], p[1], p[2]];
-            let (d, Some(index)) = obstacles.signed_distance(p) else { continue };
-            if d < 0.0 {
-                return Err(PlanError::InvalidRequest(format!(
-                    "{name} {p:?} lies inside obstacles[{index}] ({:.4} m deep)",
-                    -d
-                )));
-            }
-            if d < clearance {
-                return Err(PlanError::InvalidRequest(format!(
-                    "{name} {p:?} is {d:.4} m from obstacles[{index}], inside the clearance of {clearance} m"
-                )));
+            if let Some(message) = obstacles.violation(&name, [p[0], p[1], p[2]], clearance) {
+                return Err(PlanError::InvalidRequest(message));
             }
         }
         Ok(())
@@ -211,6 +201,7 @@ impl Planner for FpcPlanner {
                 via_points: true,
                 exact_goal: true,
                 moving_start: true,
+                collision_free: true,
             },
         }
     }

@@ -1,0 +1,322 @@
+//! # humotion-dmp
+//!
+//! The baseline the paper compares the fPC planner against: discrete dynamic movement
+//! primitives (Ijspeert et al. 2013) with mollifier-like basis functions (Ginesi et al. 2021),
+//! learned from one demonstration and generalised to new starts, goals and durations, with
+//! the dynamic potential field of Park et al. (2008) for obstacles. Built as a `cdylib`
+//! plugin (`libhumotion_dmp.so`) and as an `rlib`.
+//!
+//! A DMP does not force the goal at the final time and a potential field does not guarantee
+//! clearance: the planner claims neither (`exact_goal`, `collision_free`), and the host
+//! reports its final error and clearance like any other trajectory's.
+//!
+//! Parameters (`[planner.params]`), all optional:
+//!
+//! | key | default | meaning |
+//! |---|---|---|
+//! | `k` | 1050 | spring K (damping D = 2√K) |
+//! | `alpha` | 4 | phase rate α |
+//! | `basis_functions` | 21 | number of basis functions (the paper's choice) |
+//! | `basis` | `"mollifier"` | `"mollifier"` or `"gaussian"` |
+//! | `lambda` | 1 | potential-field gain λ |
+//! | `beta` | 2 | potential-field exponent β (≥ 1) |
+//! | `clearance` | 0.2 | metres added to every obstacle surface in the field |
+//! | `step` | 0.001 | integration step (s), RK4 |
+//! | `demonstration` | embedded | CSV with `t,x,y,z` (and `rx,ry,rz`); velocities and accelerations from the file's `vx..az` columns when present, else derived |
+//!
+//! The embedded demonstration is the fPC planner's rest-to-rest 6-DoF reach on the embedded
+//! default basis (`data/demonstration.csv`, rebuilt with
+//! `humotion plan scenarios/dmp-demonstration.toml --out planners/dmp/data/demonstration.csv`):
+//! a human-like reach humotion can ship, where the paper used one recorded human reach.
+//!
+//! ```
+//! use humotion_dmp::DmpPlanner;
+//! use humotion_sdk::{PlanRequest, Planner, PlannerPlugin};
+//! let mut planner = DmpPlanner::from_config("", std::path::Path::new(".")).unwrap();
+//! let request = PlanRequest::point_to_point([-0.3, 0.4, 0.2], [0.3, -0.2, -0.1], 2.0, 100.0);
+//! let mut samples = Vec::new();
+//! planner.plan(&request, &mut samples).unwrap();
+//! let end = samples.last().unwrap();
+//! assert!((end.position[0] - 0.3).abs() < 0.01, "close to, not exactly at, the goal");
+//! ```
+#![deny(missing_docs)]
+
+pub mod basis;
+pub mod coupling;
+pub mod dmp;
+
+use std::path::{Path, PathBuf};
+
+use humotion_basis::Recording;
+use humotion_geometry::ObstacleSet;
+use humotion_sdk::{
+    Capabilities, PlanError, PlanReport, PlanRequest, PlanStage, Planner, PlannerInfo, PlannerPlugin, Sample,
+    SampleBuffer,
+};
+use serde::Deserialize;
+
+use crate::basis::{BasisKind, PhaseBasis};
+use crate::coupling::Field;
+use crate::dmp::{Demonstration, Dmp, Gains, Integration, Rollout};
+
+/// The embedded demonstration (see the crate documentation).
+pub const DEFAULT_DEMONSTRATION: &str = include_str!("../data/demonstration.csv");
+
+/// Grid points a position-only demonstration is resampled to before learning.
+const DEMONSTRATION_POINTS: usize = 1000;
+
+/// The `[planner.params]` of the DMP planner.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct DmpParams {
+    /// Spring K.
+    pub k: f64,
+    /// Phase rate α.
+    pub alpha: f64,
+    /// Number of basis functions.
+    pub basis_functions: usize,
+    /// Basis family.
+    pub basis: BasisKind,
+    /// Field gain λ.
+    pub lambda: f64,
+    /// Field exponent β.
+    pub beta: f64,
+    /// Clearance (m).
+    pub clearance: f64,
+    /// Integration step (s).
+    pub step: f64,
+    /// Demonstration file; `None` for the embedded one.
+    pub demonstration: Option<PathBuf>,
+}
+
+impl Default for DmpParams {
+    fn default() -> Self {
+        Self {
+            k: 1050.0,
+            alpha: 4.0,
+            basis_functions: 21,
+            basis: BasisKind::Mollifier,
+            lambda: 1.0,
+            beta: 2.0,
+            clearance: 0.2,
+            step: 1e-3,
+            demonstration: None,
+        }
+    }
+}
+
+impl DmpParams {
+    fn validate(&self) -> Result<(), String> {
+        let positive = |x: f64, name: &str| {
+            if x.is_finite() && x > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} must be a finite number > 0, got {x}"))
+            }
+        };
+        positive(self.k, "k")?;
+        positive(self.alpha, "alpha")?;
+        positive(self.step, "step")?;
+        if self.step > 0.1 {
+            return Err(format!(
+                "step must be at most 0.1 s for an accurate RK4 integration, got {}",
+                self.step
+            ));
+        }
+        if !(2..=1000).contains(&self.basis_functions) {
+            return Err(format!("basis_functions must be in 2..=1000, got {}", self.basis_functions));
+        }
+        if !(self.lambda.is_finite() && self.lambda >= 0.0) {
+            return Err(format!("lambda must be a finite number ≥ 0, got {}", self.lambda));
+        }
+        if !(self.beta.is_finite() && self.beta >= 1.0) {
+            return Err(format!("beta must be a finite number ≥ 1, got {}", self.beta));
+        }
+        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
+            return Err(format!("clearance must be a finite number of metres ≥ 0, got {}", self.clearance));
+        }
+        Ok(())
+    }
+}
+
+/// Reads a demonstration: positions from `t,x,y,z[,rx,ry,rz]`, and the derivative columns
+/// `vx,vy,vz,ax,ay,az` (`vrx..arz` for orientation) when all are present.
+pub fn read_demonstration(text: &str, path: &Path) -> Result<Demonstration, String> {
+    let recording = Recording::parse_csv(text, path).map_err(|e| e.to_string())?;
+    let dofs = recording.dofs.len();
+    let header: Vec<&str> = text.lines().next().unwrap_or("").split(',').map(str::trim).collect();
+    let names = ["x", "y", "z", "rx", "ry", "rz"];
+    let column = |name: String| header.iter().position(|h| *h == name);
+    let velocity: Option<Vec<usize>> = names[..dofs].iter().map(|n| column(format!("v{n}"))).collect();
+    let acceleration: Option<Vec<usize>> = names[..dofs].iter().map(|n| column(format!("a{n}"))).collect();
+    let (Some(velocity), Some(acceleration)) = (velocity, acceleration) else {
+        return Demonstration::from_positions(&recording, DEMONSTRATION_POINTS);
+    };
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
+        .map(|(i, l)| {
+            l.split(',')
+                .map(|f| {
+                    f.trim()
+                        .parse::<f64>()
+                        .map_err(|_| format!("{}:{}: `{f}` is not a number", path.display(), i + 2))
+                })
+                .collect::<Result<Vec<f64>, String>>()
+        })
+        .collect::<Result<_, _>>()?;
+    let pick = |col: usize| -> Result<Vec<f64>, String> {
+        rows.iter()
+            .enumerate()
+            .map(|(i, r)| match r.get(col) {
+                Some(v) if v.is_finite() => Ok(*v),
+                _ => Err(format!(
+                    "{}:{}: missing or non-finite value in column {}",
+                    path.display(),
+                    i + 2,
+                    col + 1
+                )),
+            })
+            .collect()
+    };
+    let t0 = recording.t[0];
+    Ok(Demonstration {
+        t: recording.t.iter().map(|t| t - t0).collect(),
+        y: recording.dofs.clone(),
+        yd: velocity.iter().map(|&c| pick(c)).collect::<Result<_, _>>()?,
+        ydd: acceleration.iter().map(|&c| pick(c)).collect::<Result<_, _>>()?,
+    })
+}
+
+/// The DMP planner.
+#[derive(Debug)]
+pub struct DmpPlanner {
+    dmp: Dmp,
+    params: DmpParams,
+    source: String,
+    integration: Integration,
+}
+
+impl DmpPlanner {
+    /// Learns from `demonstration` with `params`.
+    pub fn new(demonstration: &Demonstration, params: DmpParams, source: String) -> Result<Self, String> {
+        params.validate()?;
+        let gains = Gains { k: params.k, alpha: params.alpha };
+        let basis = PhaseBasis::new(params.basis, params.basis_functions, params.alpha);
+        let dmp = Dmp::learn(demonstration, gains, basis)?;
+        Ok(Self { dmp, params, source, integration: Integration::default() })
+    }
+}
+
+/// Cubic Hermite interpolation of the integration states at the output times: positions and
+/// velocities from the Hermite cubic on (y, ẏ) at the neighbouring steps, accelerations
+/// linearly between the ODE's accelerations there.
+fn resample(integration: &Integration, dofs: usize, request: &PlanRequest, out: &mut [Sample]) {
+    let h = integration.h;
+    let count = out.len();
+    for (i, s) in out.iter_mut().enumerate() {
+        let t = request.sample_time(i, count);
+        let j = ((t / h) as usize).min(integration.steps - 1);
+        let u = ((t - j as f64 * h) / h).clamp(0.0, 1.0);
+        let (u2, u3) = (u * u, u * u * u);
+        let (h00, h10, h01, h11) =
+            (2.0 * u3 - 3.0 * u2 + 1.0, u3 - 2.0 * u2 + u, -2.0 * u3 + 3.0 * u2, u3 - u2);
+        let (d00, d10, d01, d11) =
+            (6.0 * u2 - 6.0 * u, 3.0 * u2 - 4.0 * u + 1.0, -6.0 * u2 + 6.0 * u, 3.0 * u2 - 2.0 * u);
+        *s = Sample { t, ..Sample::default() };
+        for d in 0..dofs {
+            let (a, b) = (j * dofs + d, (j + 1) * dofs + d);
+            let (y0, y1, v0, v1) = (integration.y[a], integration.y[b], integration.yd[a], integration.yd[b]);
+            s.position[d] = h00 * y0 + h10 * h * v0 + h01 * y1 + h11 * h * v1;
+            s.velocity[d] = (d00 * y0 + d01 * y1) / h + d10 * v0 + d11 * v1;
+            s.acceleration[d] = (1.0 - u) * integration.ydd[a] + u * integration.ydd[b];
+        }
+    }
+}
+
+impl Planner for DmpPlanner {
+    fn describe(&self) -> PlannerInfo {
+        PlannerInfo {
+            name: Self::NAME.into(),
+            version: Self::VERSION.into(),
+            description: format!(
+                "DMP with {} {:?} basis functions learned from {}, K {}, α {}, field λ {} β {}",
+                self.params.basis_functions,
+                self.params.basis,
+                self.source,
+                self.params.k,
+                self.params.alpha,
+                self.params.lambda,
+                self.params.beta
+            ),
+            capabilities: Capabilities {
+                orientation: self.dmp.dof_count() == 6,
+                obstacles: true,
+                via_points: false,
+                exact_goal: false,
+                moving_start: false,
+                collision_free: false,
+            },
+        }
+    }
+
+    fn plan(
+        &mut self,
+        request: &PlanRequest,
+        output: &mut dyn SampleBuffer,
+    ) -> Result<PlanReport, PlanError> {
+        self.can_service(request)?;
+        let obstacles = ObstacleSet::new(&request.obstacles).map_err(PlanError::InvalidRequest)?;
+        for (name, state) in [("start", &request.start), ("goal", &request.goal)] {
+            let p = [state.position[0], state.position[1], state.position[2]];
+            if let Some(message) = obstacles.violation(name, p, self.params.clearance) {
+                return Err(PlanError::InvalidRequest(message));
+            }
+        }
+        let dofs = request.dof_count;
+        let field =
+            Field { lambda: self.params.lambda, beta: self.params.beta, clearance: self.params.clearance };
+        let rollout = Rollout {
+            dofs,
+            start: &request.start.position[..dofs],
+            start_velocity: &request.start.velocity[..dofs],
+            goal: &request.goal.position[..dofs],
+            duration: request.duration,
+            step: self.params.step,
+            field: (!obstacles.is_empty() && self.params.lambda > 0.0).then_some((&field, &obstacles)),
+        };
+        self.dmp.rollout(&rollout, &mut self.integration);
+        if self.integration.y.iter().any(|v| !v.is_finite()) {
+            return Err(PlanError::Internal("the DMP integration diverged (non-finite state)".into()));
+        }
+        let samples = output.allocate(request.sample_count())?;
+        resample(&self.integration, dofs, request, samples);
+        Ok(PlanReport { stage: PlanStage::NotApplicable, via_points: Vec::new(), candidates_evaluated: 0 })
+    }
+}
+
+impl PlannerPlugin for DmpPlanner {
+    const NAME: &'static str = "dmp";
+    const VERSION: &'static str = env!("CARGO_PKG_VERSION");
+
+    fn from_config(params_toml: &str, base_dir: &Path) -> Result<Self, String> {
+        let params: DmpParams = toml::from_str(params_toml).map_err(|e| e.message().to_owned())?;
+        let (demonstration, source) = match &params.demonstration {
+            Some(path) => {
+                let path = if path.is_relative() { base_dir.join(path) } else { path.clone() };
+                let text = std::fs::read_to_string(&path)
+                    .map_err(|e| format!("demonstration {}: {e}", path.display()))?;
+                (read_demonstration(&text, &path)?, path.display().to_string())
+            }
+            None => (
+                read_demonstration(DEFAULT_DEMONSTRATION, Path::new("<embedded demonstration>"))?,
+                "the embedded demonstration".to_owned(),
+            ),
+        };
+        Self::new(&demonstration, params, source)
+    }
+}
+
+humotion_sdk::export_planner!(DmpPlanner);
