@@ -190,3 +190,30 @@ fn swapping_the_plugin_in_a_config_just_works() {
     assert!(out.status.success(), "{stderr}");
     assert!(stdout.contains("100 scenarios: 100 ok"), "{stdout}");
 }
+
+#[test]
+fn the_exact_and_runge_kutta_integrators_agree() {
+    let mut free = PlanRequest::point_to_point([-0.3, 0.2, 0.1], [0.35, -0.25, -0.1], 2.5, 100.0);
+    let mut around = free.clone();
+    around.obstacles = vec![Obstacle::Sphere { center: [0.02, 0.0, 0.0], radius: 0.08 }];
+    for (request, tolerance) in [(&mut free, 1e-6), (&mut around, 3e-3)] {
+        let exact = plan(&mut dmp("integrator = \"exact\"\nclearance = 0.05"), request);
+        let rk4 = plan(&mut dmp("integrator = \"rk4\"\nclearance = 0.05"), request);
+        let worst = exact
+            .iter()
+            .zip(&rk4)
+            .map(|(a, b)| {
+                norm3(&[
+                    a.position[0] - b.position[0],
+                    a.position[1] - b.position[1],
+                    a.position[2] - b.position[2],
+                ])
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            worst < tolerance,
+            "{} obstacles: integrators differ by {worst:e} m",
+            request.obstacles.len()
+        );
+    }
+}

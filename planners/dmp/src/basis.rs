@@ -26,6 +26,9 @@ pub struct PhaseBasis {
     centres: Vec<f64>,
     /// a_i (mollifier) or h_i (Gaussian).
     widths: Vec<f64>,
+    /// Mollifier supports (c_i − 1/a_i, c_i + 1/a_i); both ends decrease with i.
+    support_low: Vec<f64>,
+    support_high: Vec<f64>,
 }
 
 impl PhaseBasis {
@@ -49,7 +52,24 @@ impl PhaseBasis {
                 h
             }
         };
-        Self { kind, centres, widths }
+        let support_low = centres.iter().zip(&widths).map(|(c, a)| c - 1.0 / a).collect();
+        let support_high = centres.iter().zip(&widths).map(|(c, a)| c + 1.0 / a).collect();
+        Self { kind, centres, widths, support_low, support_high }
+    }
+
+    /// Indices of the functions that can be non-zero at `x`: for mollifiers the contiguous
+    /// run whose supports contain x (found by bisection; both support ends are monotone);
+    /// every function for Gaussians.
+    #[inline]
+    fn active(&self, x: f64) -> std::ops::Range<usize> {
+        match self.kind {
+            BasisKind::Gaussian => 0..self.centres.len(),
+            BasisKind::Mollifier => {
+                let end = self.support_high.partition_point(|&high| high > x);
+                let start = self.support_low.partition_point(|&low| low >= x);
+                start..end.max(start)
+            }
+        }
     }
 
     /// Number of functions.
@@ -69,6 +89,7 @@ impl PhaseBasis {
         for ((o, c), w) in out.iter_mut().zip(&self.centres).zip(&self.widths) {
             let phi = match self.kind {
                 BasisKind::Mollifier => {
+                    // Compact support: most functions are exactly zero and cost no exp.
                     let r = (w * (x - c)).abs();
                     if r < 1.0 { (-1.0 / (1.0 - r * r)).exp() } else { 0.0 }
                 }
@@ -79,6 +100,33 @@ impl PhaseBasis {
         }
         if sum > 0.0 {
             out.iter_mut().for_each(|o| *o /= sum);
+        }
+    }
+
+    /// The forcing terms Σ_i w_i ψ_i(x) of several weight vectors at once (one per DoF) into
+    /// `out`: each Φ_i is evaluated once, zeros are skipped, one division per DoF.
+    #[inline]
+    pub fn forcing_many(&self, x: f64, weights: &[Vec<f64>], out: &mut [f64]) {
+        let mut sum = 0.0;
+        out.iter_mut().for_each(|o| *o = 0.0);
+        // Skipped functions are exactly zero, so the sums equal the full loop's bit for bit.
+        for i in self.active(x) {
+            let (c, w) = (&self.centres[i], &self.widths[i]);
+            let phi = match self.kind {
+                BasisKind::Mollifier => {
+                    let r = (w * (x - c)).abs();
+                    if r < 1.0 { (-1.0 / (1.0 - r * r)).exp() } else { continue }
+                }
+                BasisKind::Gaussian => (-w * (x - c) * (x - c)).exp(),
+            };
+            sum += phi;
+            for (o, dof_weights) in out.iter_mut().zip(weights) {
+                *o += dof_weights[i] * phi;
+            }
+        }
+        if sum > 0.0 {
+            let inverse = 1.0 / sum;
+            out.iter_mut().for_each(|o| *o *= inverse);
         }
     }
 
@@ -107,6 +155,30 @@ mod tests {
         let gaussian = PhaseBasis::new(BasisKind::Gaussian, 21, 4.0);
         gaussian.normalised(1e-6, &mut psi);
         assert!((psi.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn skipping_inactive_mollifiers_changes_nothing() {
+        for (count, alpha) in [(21, 4.0), (5, 4.0), (50, 8.0), (3, 1.0)] {
+            let basis = PhaseBasis::new(BasisKind::Mollifier, count, alpha);
+            let weights: Vec<Vec<f64>> =
+                (0..3).map(|d| (0..count).map(|i| (i * 7 + d) as f64 * 0.1 - 1.0).collect()).collect();
+            let mut psi = vec![0.0; count];
+            let mut fast = [0.0; 3];
+            for k in 0..=2000 {
+                let x = (-alpha * k as f64 / 1500.0).exp();
+                basis.normalised(x, &mut psi);
+                basis.forcing_many(x, &weights, &mut fast);
+                for d in 0..3 {
+                    let full: f64 = psi.iter().zip(&weights[d]).map(|(p, w)| p * w).sum();
+                    assert!(
+                        (fast[d] - full).abs() <= 1e-12 * (1.0 + full.abs()),
+                        "x {x}: {} vs {full}",
+                        fast[d]
+                    );
+                }
+            }
+        }
     }
 
     #[test]

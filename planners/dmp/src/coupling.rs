@@ -29,11 +29,74 @@ pub struct Field {
     pub clearance: f64,
 }
 
+/// x^e for x ≥ 0, without `powf` for the common integral exponents (β = 1, 2, 3).
+#[inline]
+fn power(x: f64, e: f64) -> f64 {
+    if e == 0.0 {
+        1.0
+    } else if e == 1.0 {
+        x
+    } else if e == 2.0 {
+        x * x
+    } else if e == 3.0 {
+        x * x * x
+    } else {
+        x.powf(e)
+    }
+}
+
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// A field bound to an obstacle set, with spheres unpacked for the integrator's inner loop.
+#[derive(Debug)]
+pub struct PreparedField<'a> {
+    field: Field,
+    obstacles: &'a ObstacleSet,
+    /// `(centre, radius + clearance)` of every sphere.
+    spheres: Vec<([f64; 3], f64)>,
+    /// Indices of the other obstacles.
+    others: Vec<usize>,
+}
+
+impl PreparedField<'_> {
+    /// φ = −∇_y Σ U over all obstacles, added to `out` (see [`Field::add_coupling`]).
+    #[inline]
+    pub fn add_coupling(&self, y: [f64; 3], v: [f64; 3], out: &mut [f64; 3]) {
+        let speed = dot(v, v).sqrt();
+        if speed == 0.0 {
+            return;
+        }
+        for &(centre, grown) in &self.spheres {
+            let term = self.field.sphere_term(centre, grown, y, v, speed);
+            for d in 0..3 {
+                out[d] += term[d];
+            }
+        }
+        for &index in &self.others {
+            let term = self.field.numeric_coupling(self.obstacles, index, y, v);
+            for d in 0..3 {
+                out[d] += term[d];
+            }
+        }
+    }
+}
+
 impl Field {
+    /// Binds the field to `obstacles` for repeated evaluation.
+    pub fn prepare<'a>(&self, obstacles: &'a ObstacleSet) -> PreparedField<'a> {
+        let mut spheres = Vec::new();
+        let mut others = Vec::new();
+        for index in 0..obstacles.len() {
+            match obstacles.sphere(index) {
+                Some((centre, radius)) => spheres.push((centre, radius + self.clearance)),
+                None => others.push(index),
+            }
+        }
+        PreparedField { field: *self, obstacles, spheres, others }
+    }
+
     /// Direction n (unit, obstacle → hand), distance ρ to the reference point and p to the
     /// grown surface, for obstacle `index`.
     fn geometry(&self, obstacles: &ObstacleSet, index: usize, y: [f64; 3]) -> Option<([f64; 3], f64, f64)> {
@@ -64,7 +127,7 @@ impl Field {
             return 0.0;
         }
         let c = dot(v, n) / speed;
-        if c >= 0.0 { 0.0 } else { self.lambda * (-c).powf(self.beta) * speed / p }
+        if c >= 0.0 { 0.0 } else { self.lambda * power(-c, self.beta) * speed / p }
     }
 
     /// φ = −∇_y Σ U over all obstacles, added to `out`.
@@ -93,17 +156,36 @@ impl Field {
         v: [f64; 3],
         speed: f64,
     ) -> [f64; 3] {
-        let Some((n, rho, p)) = self.geometry(obstacles, index, y) else { return [0.0; 3] };
-        let c = dot(v, n) / speed;
-        if c >= 0.0 {
+        match obstacles.sphere(index) {
+            Some((centre, radius)) => self.sphere_term(centre, radius + self.clearance, y, v, speed),
+            None => [0.0; 3],
+        }
+    }
+
+    /// The analytic coupling of one sphere of grown radius `grown` (see the module docs).
+    #[inline(always)]
+    fn sphere_term(&self, centre: [f64; 3], grown: f64, y: [f64; 3], v: [f64; 3], speed: f64) -> [f64; 3] {
+        let r = [y[0] - centre[0], y[1] - centre[1], y[2] - centre[2]];
+        let along = dot(v, r);
+        if along >= 0.0 {
+            return [0.0; 3]; // moving away (cos θ ≥ 0): no push, and no square root spent
+        }
+        let rho = dot(r, r).sqrt();
+        if rho == 0.0 {
             return [0.0; 3];
         }
-        let scale = self.lambda * speed * (-c).powf(self.beta - 1.0);
+        // Reciprocals once: the integrator calls this four times per step per sphere.
+        let (inverse_rho, inverse_speed) = (1.0 / rho, 1.0 / speed);
+        let n = [r[0] * inverse_rho, r[1] * inverse_rho, r[2] * inverse_rho];
+        let p = (rho - grown).max(MIN_DISTANCE);
+        let inverse_p = 1.0 / p;
+        let c = along * inverse_rho * inverse_speed;
+        let scale = self.lambda * speed * power(-c, self.beta - 1.0);
         // ∇p = n away from the clamp; where p is clamped it is constant.
-        let grad_p = if p > MIN_DISTANCE { n } else { [0.0; 3] };
+        let push = if p > MIN_DISTANCE { -c * inverse_p * inverse_p } else { 0.0 };
         std::array::from_fn(|d| {
-            let grad_c = (v[d] / speed - c * n[d]) / rho;
-            scale * (self.beta * grad_c / p + (-c) * grad_p[d] / (p * p))
+            let grad_c = (v[d] * inverse_speed - c * n[d]) * inverse_rho;
+            scale * (self.beta * grad_c * inverse_p + push * n[d])
         })
     }
 

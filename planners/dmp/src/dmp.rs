@@ -8,7 +8,7 @@ use humotion_geometry::ObstacleSet;
 use nalgebra::{DMatrix, DVector};
 
 use crate::basis::PhaseBasis;
-use crate::coupling::Field;
+use crate::coupling::{Field, PreparedField};
 
 /// Start–goal distances below this count as "no displacement": the forcing term is then
 /// learned and applied without the (g − y₀) scaling, which would divide by zero.
@@ -146,70 +146,127 @@ impl Dmp {
         out.y.clear();
         out.yd.clear();
         out.ydd.clear();
-        // State: [x, y_0..y_n, z_0..z_n] with z = τ ẏ.
-        let mut state = vec![0.0; 1 + 2 * dofs];
-        state[0] = 1.0;
-        for d in 0..dofs {
-            state[1 + d] = rollout.start[d];
-            state[1 + dofs + d] = tau * rollout.start_velocity[d];
+        for values in [&mut out.y, &mut out.yd, &mut out.ydd] {
+            values.reserve((steps + 1) * dofs);
         }
-        let mut scratch = vec![0.0; self.basis.len()];
-        let mut k1 = vec![0.0; state.len()];
-        let (mut k2, mut k3, mut k4, mut tmp) = (k1.clone(), k1.clone(), k1.clone(), k1.clone());
-        let record = |state: &[f64], derivative: &[f64], out: &mut Integration| {
+        // The canonical system is linear and decoupled, x(t) = exp(−α t / τ), so the forcing
+        // term is a function of time alone: tabulate it at the RK4 stage times (every half
+        // step) once, instead of evaluating the basis four times per step.
+        let scale: [f64; 6] = std::array::from_fn(|dof| {
+            if dof < dofs && self.scaled[dof] { rollout.goal[dof] - rollout.start[dof] } else { 1.0 }
+        });
+        // The phase at half step m is x = exp(−α m / (2 steps)) whatever the duration, so the
+        // unscaled forcing table depends on the step count alone: keep it between rollouts.
+        if out.forcing_key != (steps, dofs) {
+            out.forcing.clear();
+            out.forcing.resize((2 * steps + 1) * dofs, 0.0);
+            for half in 0..=2 * steps {
+                let x = (-self.gains.alpha * half as f64 / (2 * steps) as f64).exp();
+                self.basis.forcing_many(
+                    x,
+                    &self.weights[..dofs],
+                    &mut out.forcing[half * dofs..(half + 1) * dofs],
+                );
+            }
+            out.forcing_key = (steps, dofs);
+        }
+        // State: [y_0..y_5, z_0..z_5] with z = τ ẏ (fixed size: no allocation, unrolled).
+        let mut state = [0.0; 12];
+        for d in 0..dofs {
+            state[d] = rollout.start[d];
+            state[6 + d] = tau * rollout.start_velocity[d];
+        }
+        let spheres = rollout.field.map(|(field, obstacles)| field.prepare(obstacles));
+        let forcing = std::mem::take(&mut out.forcing);
+        let at = |half: usize| &forcing[half * dofs..(half + 1) * dofs];
+        let inverse_tau = 1.0 / tau;
+        let derivative = |state: &[f64; 12], forcing: &[f64]| -> [f64; 12] {
+            self.derivative(rollout, spheres.as_ref(), state, forcing, &scale, inverse_tau)
+        };
+        let record = |state: &[f64; 12], derivative: &[f64; 12], out: &mut Integration| {
             for d in 0..dofs {
-                out.y.push(state[1 + d]);
-                out.yd.push(state[1 + dofs + d] / tau);
-                out.ydd.push(derivative[1 + dofs + d] / tau);
+                out.y.push(state[d]);
+                out.yd.push(state[6 + d] / tau);
+                out.ydd.push(derivative[6 + d] / tau);
             }
         };
-        self.derivative(rollout, &state, &mut k1, &mut scratch);
+        if rollout.integrator == Integrator::Exact {
+            let (phi, gamma0, gamma1) = propagator(self.gains.k, self.gains.d(), tau, h);
+            let (k, d) = (self.gains.k, self.gains.d());
+            for step in 0..=steps {
+                let mut coupling = [0.0; 3];
+                if let Some(field) = spheres.as_ref()
+                    && dofs >= 3
+                {
+                    let y = [state[0], state[1], state[2]];
+                    let v = [state[6] * inverse_tau, state[7] * inverse_tau, state[8] * inverse_tau];
+                    field.add_coupling(y, v, &mut coupling);
+                }
+                let (now, next) = (at(2 * step), if step < steps { at(2 * step + 2) } else { at(2 * step) });
+                for dof in 0..dofs {
+                    let (y, z) = (state[dof], state[6 + dof]);
+                    let push = if dof < 3 { coupling[dof] } else { 0.0 };
+                    let u0 = k * rollout.goal[dof] + scale[dof] * now[dof] + push;
+                    out.y.push(y);
+                    out.yd.push(z * inverse_tau);
+                    out.ydd.push((u0 - k * y - d * z) * inverse_tau * inverse_tau);
+                    if step < steps {
+                        let u1 = k * rollout.goal[dof] + scale[dof] * next[dof] + push;
+                        state[dof] = phi[0][0] * y + phi[0][1] * z + gamma0[0] * u0 + gamma1[0] * (u1 - u0);
+                        state[6 + dof] =
+                            phi[1][0] * y + phi[1][1] * z + gamma0[1] * u0 + gamma1[1] * (u1 - u0);
+                    }
+                }
+            }
+            out.forcing = forcing;
+            return;
+        }
+        let add =
+            |a: &[f64; 12], k: &[f64; 12], f: f64| -> [f64; 12] { std::array::from_fn(|i| a[i] + f * k[i]) };
+        let mut k1 = derivative(&state, at(0));
         record(&state, &k1, out);
-        for _ in 0..steps {
-            for (t, (s, k)) in tmp.iter_mut().zip(state.iter().zip(&k1)) {
-                *t = s + 0.5 * h * k;
-            }
-            self.derivative(rollout, &tmp, &mut k2, &mut scratch);
-            for (t, (s, k)) in tmp.iter_mut().zip(state.iter().zip(&k2)) {
-                *t = s + 0.5 * h * k;
-            }
-            self.derivative(rollout, &tmp, &mut k3, &mut scratch);
-            for (t, (s, k)) in tmp.iter_mut().zip(state.iter().zip(&k3)) {
-                *t = s + h * k;
-            }
-            self.derivative(rollout, &tmp, &mut k4, &mut scratch);
-            for i in 0..state.len() {
+        for step in 0..steps {
+            let k2 = derivative(&add(&state, &k1, 0.5 * h), at(2 * step + 1));
+            let k3 = derivative(&add(&state, &k2, 0.5 * h), at(2 * step + 1));
+            let k4 = derivative(&add(&state, &k3, h), at(2 * step + 2));
+            for i in 0..12 {
                 state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
             }
-            self.derivative(rollout, &state, &mut k1, &mut scratch);
+            k1 = derivative(&state, at(2 * step + 2));
             record(&state, &k1, out);
         }
+        out.forcing = forcing;
     }
 
-    fn derivative(&self, r: &Rollout<'_>, state: &[f64], out: &mut [f64], scratch: &mut [f64]) {
+    /// d/dt of the state `[y, z]` with the tabulated forcing `forcing` (already scaled).
+    #[inline(always)]
+    fn derivative(
+        &self,
+        r: &Rollout<'_>,
+        field: Option<&PreparedField<'_>>,
+        state: &[f64; 12],
+        forcing: &[f64],
+        scale: &[f64; 6],
+        inverse_tau: f64,
+    ) -> [f64; 12] {
         let dofs = r.dofs;
-        let tau = r.duration;
-        let x = state[0];
         let (k, d) = (self.gains.k, self.gains.d());
-        out[0] = -self.gains.alpha * x / tau;
-        self.basis.normalised(x, scratch);
         let mut coupling = [0.0; 3];
-        if let Some((field, obstacles)) = r.field
+        if let Some(field) = field
             && dofs >= 3
         {
-            let y = [state[1], state[2], state[3]];
-            let v = [state[1 + dofs] / tau, state[2 + dofs] / tau, state[3 + dofs] / tau];
-            field.add_coupling(obstacles, y, v, &mut coupling);
+            let y = [state[0], state[1], state[2]];
+            let v = [state[6] * inverse_tau, state[7] * inverse_tau, state[8] * inverse_tau];
+            field.add_coupling(y, v, &mut coupling);
         }
+        let mut out = [0.0; 12];
         for dof in 0..dofs {
-            let (y, z) = (state[1 + dof], state[1 + dofs + dof]);
-            let f: f64 = scratch.iter().zip(&self.weights[dof]).map(|(p, w)| p * w).sum();
-            let span = r.goal[dof] - r.start[dof];
-            let forcing = if self.scaled[dof] { span * f } else { f };
+            let (y, z) = (state[dof], state[6 + dof]);
             let phi = if dof < 3 { coupling[dof] } else { 0.0 };
-            out[1 + dof] = z / tau;
-            out[1 + dofs + dof] = (k * (r.goal[dof] - y) - d * z + forcing + phi) / tau;
+            out[dof] = z * inverse_tau;
+            out[6 + dof] = (k * (r.goal[dof] - y) - d * z + scale[dof] * forcing[dof] + phi) * inverse_tau;
         }
+        out
     }
 }
 
@@ -228,8 +285,48 @@ pub struct Rollout<'a> {
     pub duration: f64,
     /// Requested integration step (s).
     pub step: f64,
+    /// How to integrate.
+    pub integrator: Integrator,
     /// Obstacle coupling.
     pub field: Option<(&'a Field, &'a ObstacleSet)>,
+}
+
+/// Integration scheme of the transformation system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Classical fourth-order Runge-Kutta on the whole system (four coupling evaluations per step).
+    Rk4,
+    /// Exact propagation of the linear spring-damper over each step (its matrix exponential),
+    /// with the forcing term held linear over the step and the obstacle coupling held at its
+    /// value at the step's start: one coupling evaluation per step.
+    Exact,
+}
+
+/// The exact one-step propagator of the critically damped spring in τ-scaled form:
+/// s(h) = Φ s(0) + Γ0 u0 + Γ1 (u1 − u0) for an input u varying linearly from u0 to u1.
+fn propagator(k: f64, d: f64, tau: f64, h: f64) -> ([[f64; 2]; 2], [f64; 2], [f64; 2]) {
+    // Augmented system [y, z, u, w]: ẏ = z/τ, ż = (−K y − D z + u)/τ, u̇ = w/h, ẇ = 0.
+    let m = nalgebra::Matrix4::new(
+        0.0,
+        h / tau,
+        0.0,
+        0.0,
+        -k * h / tau,
+        -d * h / tau,
+        h / tau,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    );
+    let e = m.exp();
+    ([[e[(0, 0)], e[(0, 1)]], [e[(1, 0)], e[(1, 1)]]], [e[(0, 2)], e[(1, 2)]], [e[(0, 3)], e[(1, 3)]])
 }
 
 /// States at the integration instants, `[step][dof]` flattened.
@@ -245,4 +342,8 @@ pub struct Integration {
     pub yd: Vec<f64>,
     /// Accelerations.
     pub ydd: Vec<f64>,
+    /// The unscaled forcing term at every half step, `[half step][dof]`.
+    pub forcing: Vec<f64>,
+    /// `(steps, dofs)` the forcing table was built for.
+    pub forcing_key: (usize, usize),
 }

@@ -21,7 +21,8 @@
 //! | `lambda` | 1 | potential-field gain λ |
 //! | `beta` | 2 | potential-field exponent β (≥ 1) |
 //! | `clearance` | 0.2 | metres added to every obstacle surface in the field |
-//! | `step` | 0.001 | integration step (s), RK4 |
+//! | `step` | 0.001 | integration step (s) |
+//! | `integrator` | `"exact"` | `"exact"`: the spring-damper propagated exactly over each step (matrix exponential), forcing linear and obstacle coupling held over the step; `"rk4"`: classical Runge-Kutta 4 on the whole system (four coupling evaluations per step) |
 //! | `demonstration` | embedded | CSV with `t,x,y,z` (and `rx,ry,rz`); velocities and accelerations from the file's `vx..az` columns when present, else derived |
 //!
 //! The embedded demonstration is the fPC planner's rest-to-rest 6-DoF reach on the embedded
@@ -57,7 +58,7 @@ use serde::Deserialize;
 
 use crate::basis::{BasisKind, PhaseBasis};
 use crate::coupling::Field;
-use crate::dmp::{Demonstration, Dmp, Gains, Integration, Rollout};
+use crate::dmp::{Demonstration, Dmp, Gains, Integration, Integrator, Rollout};
 
 /// The embedded demonstration (see the crate documentation).
 pub const DEFAULT_DEMONSTRATION: &str = include_str!("../data/demonstration.csv");
@@ -85,6 +86,8 @@ pub struct DmpParams {
     pub clearance: f64,
     /// Integration step (s).
     pub step: f64,
+    /// Integration scheme.
+    pub integrator: Integrator,
     /// Demonstration file; `None` for the embedded one.
     pub demonstration: Option<PathBuf>,
 }
@@ -100,6 +103,7 @@ impl Default for DmpParams {
             beta: 2.0,
             clearance: 0.2,
             step: 1e-3,
+            integrator: Integrator::Exact,
             demonstration: None,
         }
     }
@@ -285,6 +289,7 @@ impl Planner for DmpPlanner {
             goal: &request.goal.position[..dofs],
             duration: request.duration,
             step: self.params.step,
+            integrator: self.params.integrator,
             field: (!obstacles.is_empty() && self.params.lambda > 0.0).then_some((&field, &obstacles)),
         };
         self.dmp.rollout(&rollout, &mut self.integration);
