@@ -12,6 +12,7 @@ use std::sync::OnceLock;
 const PACKAGES: &[&str] = &[
     "humotion",
     "humotion-fpc",
+    "humotion-dmp",
     "humotion-test-misbehaving",
     "humotion-test-wrong-abi",
     "humotion-test-no-entry",
