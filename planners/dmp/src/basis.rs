@@ -129,13 +129,6 @@ impl PhaseBasis {
             out.iter_mut().for_each(|o| *o *= inverse);
         }
     }
-
-    /// The forcing term Σ w_i ψ_i(x) for `weights`, using `scratch` (length `len()`).
-    #[inline]
-    pub fn forcing(&self, x: f64, weights: &[f64], scratch: &mut [f64]) -> f64 {
-        self.normalised(x, scratch);
-        scratch.iter().zip(weights).map(|(p, w)| p * w).sum()
-    }
 }
 
 #[cfg(test)]

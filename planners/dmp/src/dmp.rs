@@ -134,8 +134,9 @@ impl Dmp {
     }
 
     /// Integrates from `start` (positions and velocities of `dofs` DoFs) towards `goal` over
-    /// `duration` with RK4 at about `step` seconds, with the obstacle coupling on the first
-    /// three DoFs when `field` is given. Returns the states at the integration instants.
+    /// `duration` at about `step` seconds with the chosen [`Integrator`], with the obstacle
+    /// coupling on the first three DoFs when `field` is given, writing the states at the
+    /// integration instants into `out`.
     pub fn rollout(&self, rollout: &Rollout<'_>, out: &mut Integration) {
         let dofs = rollout.dofs;
         let steps = ((rollout.duration / rollout.step).ceil() as usize).max(1);
