@@ -109,11 +109,17 @@ pub trait Planner {
     /// Name, version and capabilities.
     fn describe(&self) -> PlannerInfo;
 
+    /// What it promises. The default takes them from [`Planner::describe`]; planners override
+    /// it when describing costs more than the flags (it is checked on every plan).
+    fn capabilities(&self) -> Capabilities {
+        self.describe().capabilities
+    }
+
     /// Whether this planner can serve `request`, without planning. The default checks the
     /// request's own validity and the DoF count against [`Capabilities::orientation`].
     fn can_service(&self, request: &PlanRequest) -> Result<(), PlanError> {
         request.validate().map_err(PlanError::InvalidRequest)?;
-        let caps = self.describe().capabilities;
+        let caps = self.capabilities();
         if request.dof_count == 6 && !caps.orientation {
             return Err(PlanError::InvalidRequest("this planner plans position only (3 DoFs)".into()));
         }

@@ -241,6 +241,17 @@ fn resample(integration: &Integration, dofs: usize, request: &PlanRequest, out: 
 }
 
 impl Planner for DmpPlanner {
+    fn capabilities(&self) -> Capabilities {
+        Capabilities {
+            orientation: self.dmp.dof_count() == 6,
+            obstacles: true,
+            via_points: false,
+            exact_goal: false,
+            moving_start: false,
+            collision_free: false,
+        }
+    }
+
     fn describe(&self) -> PlannerInfo {
         PlannerInfo {
             name: Self::NAME.into(),
@@ -255,14 +266,7 @@ impl Planner for DmpPlanner {
                 self.params.lambda,
                 self.params.beta
             ),
-            capabilities: Capabilities {
-                orientation: self.dmp.dof_count() == 6,
-                obstacles: true,
-                via_points: false,
-                exact_goal: false,
-                moving_start: false,
-                collision_free: false,
-            },
+            capabilities: self.capabilities(),
         }
     }
 

@@ -184,6 +184,17 @@ impl FpcPlanner {
 }
 
 impl Planner for FpcPlanner {
+    fn capabilities(&self) -> Capabilities {
+        Capabilities {
+            orientation: self.groups.len() == 2,
+            obstacles: true,
+            via_points: true,
+            exact_goal: true,
+            moving_start: true,
+            collision_free: true,
+        }
+    }
+
     fn describe(&self) -> PlannerInfo {
         PlannerInfo {
             name: Self::NAME.into(),
@@ -195,14 +206,7 @@ impl Planner for FpcPlanner {
                 self.settings.samples,
                 self.settings.clearance
             ),
-            capabilities: Capabilities {
-                orientation: self.groups.len() == 2,
-                obstacles: true,
-                via_points: true,
-                exact_goal: true,
-                moving_start: true,
-                collision_free: true,
-            },
+            capabilities: self.capabilities(),
         }
     }
 
