@@ -196,7 +196,8 @@ fn the_exact_and_runge_kutta_integrators_agree() {
     let mut free = PlanRequest::point_to_point([-0.3, 0.2, 0.1], [0.35, -0.25, -0.1], 2.5, 100.0);
     let mut around = free.clone();
     around.obstacles = vec![Obstacle::Sphere { center: [0.02, 0.0, 0.0], radius: 0.08 }];
-    for (request, tolerance) in [(&mut free, 1e-6), (&mut around, 3e-3)] {
+    // With the obstacle they differ by the exact integrator's held coupling (measured 9.0e-4 m).
+    for (request, tolerance) in [(&mut free, 1e-6), (&mut around, 2e-3)] {
         let exact = plan(&mut dmp("integrator = \"exact\"\nclearance = 0.05"), request);
         let rk4 = plan(&mut dmp("integrator = \"rk4\"\nclearance = 0.05"), request);
         let worst = exact

@@ -11,6 +11,10 @@
 //! ∇c = (v/‖v‖ − c n) / ρ, which reduces to NOTES.md §2's point-obstacle formula for
 //! r = clearance = 0. Other shapes use central differences of U (their surface normal
 //! changes with the local curvature, which parry does not expose).
+//!
+//! [`PreparedField`] evaluates the sphere terms four at a time in a rearranged, branch-free
+//! form (one square root and one division per sphere), in AVX2 where the CPU has it; a
+//! test holds it to the per-obstacle formula above and the two builds to each other.
 
 use humotion_geometry::ObstacleSet;
 
@@ -49,29 +53,83 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// Spheres per lane group: one AVX2 register of f64 (LLVM vectorises the lane loops).
+const LANES: usize = 4;
+
+/// Four spheres in structure-of-arrays form. Padding lanes sit far away with weight 0.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
+struct SphereLanes {
+    centre: [[f64; LANES]; 3],
+    /// Radius + clearance.
+    grown: [f64; LANES],
+    /// 1 for a sphere, 0 for padding (every padding term is finite, so the product is 0).
+    weight: [f64; LANES],
+}
+
+/// How (−cos θ)^(β−1) is evaluated: by multiplication for the integral β that configs use,
+/// so the lane loop stays branch-free and vectorisable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Exponent {
+    /// β − 1 = n, a small integer.
+    Integral(u32),
+    /// Any other β ≥ 1 (scalar `powf`).
+    General,
+}
+
 /// A field bound to an obstacle set, with spheres unpacked for the integrator's inner loop.
 #[derive(Debug)]
 pub struct PreparedField<'a> {
     field: Field,
     obstacles: &'a ObstacleSet,
-    /// `(centre, radius + clearance)` of every sphere.
-    spheres: Vec<([f64; 3], f64)>,
+    lanes: Vec<SphereLanes>,
+    exponent: Exponent,
     /// Indices of the other obstacles.
     others: Vec<usize>,
 }
 
 impl PreparedField<'_> {
     /// φ = −∇_y Σ U over all obstacles, added to `out` (see [`Field::add_coupling`]).
-    #[inline]
     pub fn add_coupling(&self, y: [f64; 3], v: [f64; 3], out: &mut [f64; 3]) {
-        let speed = dot(v, v).sqrt();
-        if speed == 0.0 {
+        self.add_coupling_with::<false>(y, v, out);
+    }
+
+    /// [`Self::add_coupling`], with the sphere groups in AVX2 when `AVX2` (bit-identical).
+    /// `AVX2 = true` only from code that has checked the CPU for AVX2.
+    #[inline(always)]
+    pub(crate) fn add_coupling_with<const AVX2: bool>(&self, y: [f64; 3], v: [f64; 3], out: &mut [f64; 3]) {
+        let speed2 = dot(v, v);
+        if speed2 == 0.0 {
             return;
         }
-        for &(centre, grown) in &self.spheres {
-            let term = self.field.sphere_term(centre, grown, y, v, speed);
-            for d in 0..3 {
-                out[d] += term[d];
+        let mut sum = [0.0; 3];
+        match self.exponent {
+            Exponent::Integral(0) => self.lanes::<0, AVX2>(y, v, &mut sum),
+            Exponent::Integral(1) => self.lanes::<1, AVX2>(y, v, &mut sum),
+            Exponent::Integral(2) => self.lanes::<2, AVX2>(y, v, &mut sum),
+            _ => {}
+        }
+        // The sphere terms share the factor λ ‖v‖^(1−β), computed beside them, not before.
+        let factor = self.field.lambda
+            * match self.exponent {
+                Exponent::Integral(0) => 1.0,
+                Exponent::Integral(1) => 1.0 / speed2.sqrt(),
+                Exponent::Integral(2) => 1.0 / speed2,
+                _ => 0.0,
+            };
+        for d in 0..3 {
+            out[d] += factor * sum[d];
+        }
+        let speed = speed2.sqrt();
+        if self.exponent == Exponent::General {
+            for group in &self.lanes {
+                for lane in (0..LANES).filter(|&lane| group.weight[lane] != 0.0) {
+                    let centre = [group.centre[0][lane], group.centre[1][lane], group.centre[2][lane]];
+                    let term = self.field.sphere_term(centre, group.grown[lane], y, v, speed);
+                    for d in 0..3 {
+                        out[d] += term[d];
+                    }
+                }
             }
         }
         for &index in &self.others {
@@ -81,20 +139,172 @@ impl PreparedField<'_> {
             }
         }
     }
+
+    /// Σ over the spheres of the analytic coupling divided by λ ‖v‖^(1−β), with β − 1 = `N`.
+    ///
+    /// [`Field::sphere_term`] rearranged: with u = 1/ρ, w = 1/p, n = r u and a = −⟨v, r⟩ u,
+    /// φ = λ ‖v‖^(1−β) a^(β−1) [β (v + a n) u w + a n w²]. The speed leaves the per-sphere
+    /// chain (the integrator waits on this function every step), each sphere costs one square
+    /// root and one division (q = 1/(ρ p), u = p q, w = ρ q), and four spheres share a
+    /// register.
+    #[inline(always)]
+    fn lanes<const N: u32, const AVX2: bool>(&self, y: [f64; 3], v: [f64; 3], sum: &mut [f64; 3]) {
+        let beta = self.field.beta;
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: `AVX2` is only set by callers that checked the CPU for AVX2.
+            let total = unsafe { avx2::groups::<N>(&self.lanes, y, v, beta) };
+            for d in 0..3 {
+                sum[d] += total[d];
+            }
+            return;
+        }
+        // Lane-wise accumulation over the groups, one horizontal sum at the end.
+        let mut accumulated = [[0.0; LANES]; 3];
+        for group in &self.lanes {
+            let towards = |lane: usize| {
+                let r: [f64; 3] = std::array::from_fn(|d| y[d] - group.centre[d][lane]);
+                group.weight[lane] != 0.0 && dot(v, r) < 0.0
+            };
+            if !(0..LANES).any(towards) {
+                continue; // moving away from all four: no push (the AVX2 path skips them too)
+            }
+            for lane in 0..LANES {
+                let r: [f64; 3] = std::array::from_fn(|d| y[d] - group.centre[d][lane]);
+                let along = dot(v, r);
+                let rho = dot(r, r).sqrt();
+                let p = (rho - group.grown[lane]).max(MIN_DISTANCE);
+                let q = 1.0 / (rho * p);
+                let (u, w) = (p * q, rho * q);
+                let a = -along * u;
+                let mut power = group.weight[lane];
+                for _ in 0..N {
+                    power *= a;
+                }
+                let radial = beta * u * w;
+                // ∇p = n away from the clamp; where p is clamped it is constant.
+                let push = if p > MIN_DISTANCE { w * w } else { 0.0 };
+                // Moving away (cos θ ≥ 0) or at the centre: no push.
+                let active = along < 0.0 && rho > 0.0;
+                for d in 0..3 {
+                    let an = a * r[d] * u;
+                    let term = power * ((v[d] + an) * radial + an * push);
+                    accumulated[d][lane] += if active { term } else { 0.0 };
+                }
+            }
+        }
+        for d in 0..3 {
+            let lanes = &accumulated[d];
+            sum[d] += (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+        }
+    }
+}
+
+/// The sphere group in AVX2 intrinsics: the portable lane loop operation for operation (no
+/// FMA), so the two agree bit for bit. Written out because LLVM stops vectorising the lane
+/// loop once it is inlined into the integrator.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    use super::{MIN_DISTANCE, SphereLanes};
+
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn groups<const N: u32>(
+        groups: &[SphereLanes],
+        y: [f64; 3],
+        v: [f64; 3],
+        beta: f64,
+    ) -> [f64; 3] {
+        // SAFETY: each load reads one 4-element array.
+        let load = |lanes: &[f64; 4]| unsafe { _mm256_loadu_pd(lanes.as_ptr()) };
+        let zero = _mm256_setzero_pd();
+        let minimum = _mm256_set1_pd(MIN_DISTANCE);
+        let vv: [__m256d; 3] = std::array::from_fn(|d| _mm256_set1_pd(v[d]));
+        let yy: [__m256d; 3] = std::array::from_fn(|d| _mm256_set1_pd(y[d]));
+        let dot = |a: &[__m256d; 3], b: &[__m256d; 3]| {
+            _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(a[0], b[0]), _mm256_mul_pd(a[1], b[1])),
+                _mm256_mul_pd(a[2], b[2]),
+            )
+        };
+        let mut accumulated = [zero; 3];
+        for group in groups {
+            let r: [__m256d; 3] = std::array::from_fn(|d| _mm256_sub_pd(yy[d], load(&group.centre[d])));
+            let along = dot(&vv, &r);
+            let towards = _mm256_cmp_pd::<_CMP_LT_OQ>(along, zero);
+            if _mm256_movemask_pd(_mm256_and_pd(
+                towards,
+                _mm256_cmp_pd::<_CMP_NEQ_OQ>(load(&group.weight), zero),
+            )) == 0
+            {
+                continue; // moving away from all four: no push, no square root or division spent
+            }
+            let rho = _mm256_sqrt_pd(dot(&r, &r));
+            let p = _mm256_max_pd(_mm256_sub_pd(rho, load(&group.grown)), minimum);
+            let q = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_mul_pd(rho, p));
+            let (u, w) = (_mm256_mul_pd(p, q), _mm256_mul_pd(rho, q));
+            let a = _mm256_mul_pd(_mm256_sub_pd(zero, along), u);
+            let mut power = load(&group.weight);
+            for _ in 0..N {
+                power = _mm256_mul_pd(power, a);
+            }
+            let radial = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(beta), u), w);
+            let push = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(p, minimum), _mm256_mul_pd(w, w));
+            let active = _mm256_and_pd(towards, _mm256_cmp_pd::<_CMP_GT_OQ>(rho, zero));
+            for d in 0..3 {
+                let an = _mm256_mul_pd(_mm256_mul_pd(a, r[d]), u);
+                let term = _mm256_mul_pd(
+                    power,
+                    _mm256_add_pd(_mm256_mul_pd(_mm256_add_pd(vv[d], an), radial), _mm256_mul_pd(an, push)),
+                );
+                accumulated[d] = _mm256_add_pd(accumulated[d], _mm256_and_pd(active, term));
+            }
+        }
+        // (l0 + l1) + (l2 + l3), as the portable sum.
+        std::array::from_fn(|d| {
+            let lanes = accumulated[d];
+            let pairs = _mm_hadd_pd(_mm256_castpd256_pd128(lanes), _mm256_extractf128_pd::<1>(lanes));
+            _mm_cvtsd_f64(_mm_add_sd(pairs, _mm_unpackhi_pd(pairs, pairs)))
+        })
+    }
 }
 
 impl Field {
     /// Binds the field to `obstacles` for repeated evaluation.
     pub fn prepare<'a>(&self, obstacles: &'a ObstacleSet) -> PreparedField<'a> {
-        let mut spheres = Vec::new();
+        let mut lanes: Vec<SphereLanes> = Vec::new();
         let mut others = Vec::new();
+        let mut filled = 0;
         for index in 0..obstacles.len() {
-            match obstacles.sphere(index) {
-                Some((centre, radius)) => spheres.push((centre, radius + self.clearance)),
-                None => others.push(index),
+            let Some((centre, radius)) = obstacles.sphere(index) else {
+                others.push(index);
+                continue;
+            };
+            if filled % LANES == 0 {
+                // Padding: far away, weight 0.
+                lanes.push(SphereLanes {
+                    centre: [[1e6; LANES]; 3],
+                    grown: [0.0; LANES],
+                    weight: [0.0; LANES],
+                });
             }
+            let (group, lane) = (lanes.len() - 1, filled % LANES);
+            for d in 0..3 {
+                lanes[group].centre[d][lane] = centre[d];
+            }
+            lanes[group].grown[lane] = radius + self.clearance;
+            lanes[group].weight[lane] = 1.0;
+            filled += 1;
         }
-        PreparedField { field: *self, obstacles, spheres, others }
+        let exponent = match self.beta {
+            1.0 => Exponent::Integral(0),
+            2.0 => Exponent::Integral(1),
+            3.0 => Exponent::Integral(2),
+            _ => Exponent::General,
+        };
+        PreparedField { field: *self, obstacles, lanes, exponent, others }
     }
 
     /// Direction n (unit, obstacle → hand), distance ρ to the reference point and p to the
@@ -233,6 +443,58 @@ mod tests {
             }
         }
         assert_eq!(checked, 12);
+    }
+
+    #[test]
+    fn the_prepared_lanes_agree_with_the_per_obstacle_formula() {
+        // Six spheres (a full lane group and a padded one) and a box (numeric path).
+        let mut list: Vec<Obstacle> = (0..6)
+            .map(|i| {
+                let a = i as f64;
+                Obstacle::Sphere {
+                    center: [0.3 * a.cos(), 0.3 * a.sin(), 0.05 * a - 0.1],
+                    radius: 0.05 + 0.01 * a,
+                }
+            })
+            .collect();
+        list.push(Obstacle::Box {
+            center: [0.0, 0.0, 0.4],
+            half_extents: [0.1, 0.05, 0.05],
+            rotation_rpy: [0.0; 3],
+        });
+        let obstacles = ObstacleSet::new(&list).unwrap();
+        let mut pushed = 0;
+        for beta in [1.0, 2.0, 3.0, 1.5] {
+            let field = Field { lambda: 0.7, beta, clearance: 0.03 };
+            let prepared = field.prepare(&obstacles);
+            for k in 0..200 {
+                let s = k as f64 * 0.37;
+                let y = [0.8 * s.sin(), 0.7 * (1.3 * s).cos(), 0.5 * (0.7 * s).sin()];
+                let v = [(2.1 * s).cos(), (0.4 * s).sin(), 0.3 * (1.7 * s).cos()];
+                let (mut reference, mut lanes) = ([0.0; 3], [0.0; 3]);
+                field.add_coupling(&obstacles, y, v, &mut reference);
+                prepared.add_coupling(y, v, &mut lanes);
+                for d in 0..3 {
+                    let tolerance = 1e-12 * (1.0 + reference[d].abs());
+                    assert!(
+                        (reference[d] - lanes[d]).abs() < tolerance,
+                        "β {beta} at {y:?}: {reference:?} vs {lanes:?}"
+                    );
+                }
+                pushed += usize::from(reference.iter().any(|r| r.abs() > 1e-6));
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    let mut simd = [0.0; 3];
+                    prepared.add_coupling_with::<true>(y, v, &mut simd);
+                    assert_eq!(
+                        simd.map(f64::to_bits),
+                        lanes.map(f64::to_bits),
+                        "AVX2 and portable agree bit for bit"
+                    );
+                }
+            }
+        }
+        assert!(pushed > 400, "most probes are pushed: {pushed}");
     }
 
     #[test]

@@ -87,6 +87,8 @@ impl Demonstration {
 /// A learned DMP for every DoF of a demonstration.
 #[derive(Debug, Clone)]
 pub struct Dmp {
+    /// Identifies the learned weights in [`Integration`]'s cache.
+    id: u64,
     gains: Gains,
     basis: PhaseBasis,
     /// `[dof][i]` forcing weights.
@@ -125,7 +127,9 @@ impl Dmp {
             weights.push(w.iter().copied().collect());
             scaled.push(is_scaled);
         }
-        Ok(Self { gains, basis, weights, scaled })
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        let id = NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Ok(Self { id, gains, basis, weights, scaled })
     }
 
     /// Number of DoFs.
@@ -138,38 +142,29 @@ impl Dmp {
     /// coupling on the first three DoFs when `field` is given, writing the states at the
     /// integration instants into `out`.
     pub fn rollout(&self, rollout: &Rollout<'_>, out: &mut Integration) {
+        self.rollout_with(rollout, out, true);
+    }
+
+    /// [`Self::rollout`], with the AVX2 build of the exact loop allowed or not (tests compare).
+    fn rollout_with(&self, rollout: &Rollout<'_>, out: &mut Integration, simd: bool) {
         let dofs = rollout.dofs;
         let steps = ((rollout.duration / rollout.step).ceil() as usize).max(1);
         let h = rollout.duration / steps as f64;
         let tau = rollout.duration;
         out.h = h;
         out.steps = steps;
-        out.y.clear();
-        out.yd.clear();
-        out.ydd.clear();
-        for values in [&mut out.y, &mut out.yd, &mut out.ydd] {
-            values.reserve((steps + 1) * dofs);
-        }
         // The canonical system is linear and decoupled, x(t) = exp(−α t / τ), so the forcing
         // term is a function of time alone: tabulate it at the RK4 stage times (every half
         // step) once, instead of evaluating the basis four times per step.
         let scale: [f64; 6] = std::array::from_fn(|dof| {
             if dof < dofs && self.scaled[dof] { rollout.goal[dof] - rollout.start[dof] } else { 1.0 }
         });
-        // The phase at half step m is x = exp(−α m / (2 steps)) whatever the duration, so the
-        // unscaled forcing table depends on the step count alone: keep it between rollouts.
-        if out.forcing_key != (steps, dofs) {
-            out.forcing.clear();
-            out.forcing.resize((2 * steps + 1) * dofs, 0.0);
-            for half in 0..=2 * steps {
-                let x = (-self.gains.alpha * half as f64 / (2 * steps) as f64).exp();
-                self.basis.forcing_many(
-                    x,
-                    &self.weights[..dofs],
-                    &mut out.forcing[half * dofs..(half + 1) * dofs],
-                );
-            }
-            out.forcing_key = (steps, dofs);
+        // The phase at half step m is x = exp(−α m / (2 steps)) whatever the duration, and the
+        // exact propagator depends on h/τ = 1/steps alone, so the unscaled tables depend on
+        // the step count (and the DMP) only: keep them between rollouts.
+        let key = (self.id, steps, dofs);
+        if out.tables.key != key {
+            out.tables = self.tables(steps, dofs);
         }
         // State: [y_0..y_5, z_0..z_5] with z = τ ẏ (fixed size: no allocation, unrolled).
         let mut state = [0.0; 12];
@@ -178,70 +173,128 @@ impl Dmp {
             state[6 + d] = tau * rollout.start_velocity[d];
         }
         let spheres = rollout.field.map(|(field, obstacles)| field.prepare(obstacles));
-        let forcing = std::mem::take(&mut out.forcing);
-        let at = |half: usize| &forcing[half * dofs..(half + 1) * dofs];
+        let tables = std::mem::take(&mut out.tables);
+        let forcing = &tables.forcing;
         let inverse_tau = 1.0 / tau;
-        let derivative = |state: &[f64; 12], forcing: &[f64]| -> [f64; 12] {
-            self.derivative(rollout, spheres.as_ref(), state, forcing, &scale, inverse_tau)
-        };
-        let record = |state: &[f64; 12], derivative: &[f64; 12], out: &mut Integration| {
-            for d in 0..dofs {
-                out.y.push(state[d]);
-                out.yd.push(state[6 + d] / tau);
-                out.ydd.push(derivative[6 + d] / tau);
-            }
-        };
         if rollout.integrator == Integrator::Exact {
-            let (phi, gamma0, gamma1) = propagator(self.gains.k, self.gains.d(), tau, h);
-            let (k, d) = (self.gains.k, self.gains.d());
-            for step in 0..=steps {
-                let mut coupling = [0.0; 3];
-                if let Some(field) = spheres.as_ref()
-                    && dofs >= 3
-                {
-                    let y = [state[0], state[1], state[2]];
-                    let v = [state[6] * inverse_tau, state[7] * inverse_tau, state[8] * inverse_tau];
-                    field.add_coupling(y, v, &mut coupling);
-                }
-                let (now, next) = (at(2 * step), if step < steps { at(2 * step + 2) } else { at(2 * step) });
-                for dof in 0..dofs {
-                    let (y, z) = (state[dof], state[6 + dof]);
-                    let push = if dof < 3 { coupling[dof] } else { 0.0 };
-                    let u0 = k * rollout.goal[dof] + scale[dof] * now[dof] + push;
-                    out.y.push(y);
-                    out.yd.push(z * inverse_tau);
-                    out.ydd.push((u0 - k * y - d * z) * inverse_tau * inverse_tau);
-                    if step < steps {
-                        let u1 = k * rollout.goal[dof] + scale[dof] * next[dof] + push;
-                        state[dof] = phi[0][0] * y + phi[0][1] * z + gamma0[0] * u0 + gamma1[0] * (u1 - u0);
-                        state[6 + dof] =
-                            phi[1][0] * y + phi[1][1] * z + gamma0[1] * u0 + gamma1[1] * (u1 - u0);
-                    }
-                }
+            let stepper = ExactStepper {
+                phi: tables.phi,
+                gamma0: tables.gamma0,
+                k: self.gains.k,
+                d: self.gains.d(),
+                inverse_tau,
+                goal: std::array::from_fn(|dof| if dof < dofs { rollout.goal[dof] } else { 0.0 }),
+                scale,
+            };
+            // Every entry is overwritten: resizing fills only what grows.
+            for values in [&mut out.y, &mut out.yd, &mut out.ydd] {
+                values.resize((steps + 1) * dofs, 0.0);
             }
-            out.forcing = forcing;
+            let coupled = spheres.as_ref().filter(|_| dofs >= 3);
+            if simd {
+                stepper.run(state, coupled, &tables, dofs, out);
+            } else {
+                stepper.run_any::<false>(state, coupled, &tables, dofs, out);
+            }
+            out.tables = tables;
             return;
         }
-        let add =
-            |a: &[f64; 12], k: &[f64; 12], f: f64| -> [f64; 12] { std::array::from_fn(|i| a[i] + f * k[i]) };
-        let mut k1 = derivative(&state, at(0));
-        record(&state, &k1, out);
+        let field = spheres.as_ref();
+        #[cfg(target_arch = "x86_64")]
+        if simd && has_avx2() {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { self.rk4_avx2(rollout, field, forcing, tables.lanes, &scale, state, out) };
+            out.tables = tables;
+            return;
+        }
+        self.rk4::<false>(rollout, field, forcing, tables.lanes, &scale, state, out);
+        out.tables = tables;
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    fn rk4_avx2(
+        &self,
+        rollout: &Rollout<'_>,
+        field: Option<&PreparedField<'_>>,
+        forcing: &[f64],
+        lanes: usize,
+        scale: &[f64; 6],
+        state: [f64; 12],
+        out: &mut Integration,
+    ) {
+        self.rk4::<true>(rollout, field, forcing, lanes, scale, state, out);
+    }
+
+    /// Classical Runge-Kutta 4 through the forcing table (`lanes` per half step).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn rk4<const AVX2: bool>(
+        &self,
+        rollout: &Rollout<'_>,
+        field: Option<&PreparedField<'_>>,
+        forcing: &[f64],
+        lanes: usize,
+        scale: &[f64; 6],
+        mut state: [f64; 12],
+        out: &mut Integration,
+    ) {
+        let (dofs, steps, h, tau) = (rollout.dofs, out.steps, out.h, rollout.duration);
+        let inverse_tau = 1.0 / tau;
+        for values in [&mut out.y, &mut out.yd, &mut out.ydd] {
+            values.clear();
+            values.reserve((steps + 1) * dofs);
+        }
+        // No closures here: they would not inherit the AVX2 build and stay out-of-line calls.
+        let (y, v) = (rollout, field);
+        let mut k1 = self.derivative::<AVX2>(y, v, &state, &forcing[..dofs], scale, inverse_tau);
+        record(&state, &k1, dofs, tau, out);
         for step in 0..steps {
-            let k2 = derivative(&add(&state, &k1, 0.5 * h), at(2 * step + 1));
-            let k3 = derivative(&add(&state, &k2, 0.5 * h), at(2 * step + 1));
-            let k4 = derivative(&add(&state, &k3, h), at(2 * step + 2));
+            let middle = &forcing[(2 * step + 1) * lanes..(2 * step + 1) * lanes + dofs];
+            let end = &forcing[(2 * step + 2) * lanes..(2 * step + 2) * lanes + dofs];
+            let k2 =
+                self.derivative::<AVX2>(y, v, &advance(&state, &k1, 0.5 * h), middle, scale, inverse_tau);
+            let k3 =
+                self.derivative::<AVX2>(y, v, &advance(&state, &k2, 0.5 * h), middle, scale, inverse_tau);
+            let k4 = self.derivative::<AVX2>(y, v, &advance(&state, &k3, h), end, scale, inverse_tau);
             for i in 0..12 {
                 state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
             }
-            k1 = derivative(&state, at(2 * step + 2));
-            record(&state, &k1, out);
+            k1 = self.derivative::<AVX2>(y, v, &state, end, scale, inverse_tau);
+            record(&state, &k1, dofs, tau, out);
         }
-        out.forcing = forcing;
+    }
+
+    /// The forcing term at every half step and the exact integrator's per-step drive for
+    /// `steps` steps of `dofs` DoFs.
+    fn tables(&self, steps: usize, dofs: usize) -> Tables {
+        let lanes = padded_lanes(dofs);
+        let mut forcing = vec![0.0; (2 * steps + 1) * lanes];
+        for half in 0..=2 * steps {
+            let x = (-self.gains.alpha * half as f64 / (2 * steps) as f64).exp();
+            self.basis.forcing_many(
+                x,
+                &self.weights[..dofs],
+                &mut forcing[half * lanes..half * lanes + dofs],
+            );
+        }
+        // τ = 1 and h = 1/steps: the propagator depends on h/τ only.
+        let (phi, gamma0, gamma1) = propagator(self.gains.k, self.gains.d(), 1.0, 1.0 / steps as f64);
+        let (mut drive_y, mut drive_z) = (vec![0.0; steps * lanes], vec![0.0; steps * lanes]);
+        for step in 0..steps {
+            for dof in 0..dofs {
+                let (f0, f1) = (forcing[2 * step * lanes + dof], forcing[(2 * step + 2) * lanes + dof]);
+                drive_y[step * lanes + dof] = gamma0[0] * f0 + gamma1[0] * (f1 - f0);
+                drive_z[step * lanes + dof] = gamma0[1] * f0 + gamma1[1] * (f1 - f0);
+            }
+        }
+        Tables { key: (self.id, steps, dofs), lanes, forcing, drive_y, drive_z, phi, gamma0 }
     }
 
     /// d/dt of the state `[y, z]` with the tabulated forcing `forcing` (already scaled).
     #[inline(always)]
-    fn derivative(
+    fn derivative<const AVX2: bool>(
         &self,
         r: &Rollout<'_>,
         field: Option<&PreparedField<'_>>,
@@ -258,7 +311,7 @@ impl Dmp {
         {
             let y = [state[0], state[1], state[2]];
             let v = [state[6] * inverse_tau, state[7] * inverse_tau, state[8] * inverse_tau];
-            field.add_coupling(y, v, &mut coupling);
+            field.add_coupling_with::<AVX2>(y, v, &mut coupling);
         }
         let mut out = [0.0; 12];
         for dof in 0..dofs {
@@ -269,6 +322,194 @@ impl Dmp {
         }
         out
     }
+}
+
+/// `a + f k`, for the RK4 stages.
+#[inline(always)]
+fn advance(a: &[f64; 12], k: &[f64; 12], f: f64) -> [f64; 12] {
+    std::array::from_fn(|i| a[i] + f * k[i])
+}
+
+/// Appends one RK4 instant's state to `out`.
+#[inline(always)]
+fn record(state: &[f64; 12], derivative: &[f64; 12], dofs: usize, tau: f64, out: &mut Integration) {
+    for d in 0..dofs {
+        out.y.push(state[d]);
+        out.yd.push(state[6 + d] / tau);
+        out.ydd.push(derivative[6 + d] / tau);
+    }
+}
+
+/// Whether the AVX2 builds of the integration loops can run here (checked once).
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The exact-propagator integration loop, with everything it needs hoisted out of it.
+struct ExactStepper {
+    phi: [[f64; 2]; 2],
+    gamma0: [f64; 2],
+    k: f64,
+    d: f64,
+    inverse_tau: f64,
+    goal: [f64; 6],
+    scale: [f64; 6],
+}
+
+impl ExactStepper {
+    /// Steps from `state` through the tables, writing every instant's state into `out`
+    /// (already sized). Dispatches to an AVX2 build of the same loop where the CPU has it
+    /// (four DoFs or four spheres per register). Rust does not contract a·b + c into FMAs,
+    /// so both builds give bit-identical trajectories.
+    fn run(
+        &self,
+        state: [f64; 12],
+        field: Option<&PreparedField<'_>>,
+        tables: &Tables,
+        dofs: usize,
+        out: &mut Integration,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { self.run_avx2(state, field, tables, dofs, out) };
+            return;
+        }
+        self.run_any::<false>(state, field, tables, dofs, out);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn run_avx2(
+        &self,
+        state: [f64; 12],
+        field: Option<&PreparedField<'_>>,
+        tables: &Tables,
+        dofs: usize,
+        out: &mut Integration,
+    ) {
+        self.run_any::<true>(state, field, tables, dofs, out);
+    }
+
+    /// The DoF count as a constant `N`, padded to `P` lanes so that the state lives in
+    /// registers and each operation covers every DoF.
+    #[inline(always)]
+    fn run_any<const AVX2: bool>(
+        &self,
+        state: [f64; 12],
+        field: Option<&PreparedField<'_>>,
+        tables: &Tables,
+        dofs: usize,
+        out: &mut Integration,
+    ) {
+        match dofs {
+            1 => self.run_with::<1, 2, AVX2>(state, field, tables, out),
+            2 => self.run_with::<2, 2, AVX2>(state, field, tables, out),
+            3 => self.run_with::<3, 4, AVX2>(state, field, tables, out),
+            4 => self.run_with::<4, 4, AVX2>(state, field, tables, out),
+            5 => self.run_with::<5, 8, AVX2>(state, field, tables, out),
+            _ => self.run_with::<6, 8, AVX2>(state, field, tables, out),
+        }
+    }
+
+    #[inline(always)]
+    fn run_with<const N: usize, const P: usize, const AVX2: bool>(
+        &self,
+        state: [f64; 12],
+        field: Option<&PreparedField<'_>>,
+        tables: &Tables,
+        out: &mut Integration,
+    ) {
+        let (phi, gamma0) = (self.phi, self.gamma0);
+        let (k, d, inverse_tau) = (self.k, self.d, self.inverse_tau);
+        let inverse_tau2 = inverse_tau * inverse_tau;
+        let pad = |values: &[f64]| -> [f64; P] {
+            std::array::from_fn(|dof| if dof < N { values[dof] } else { 0.0 })
+        };
+        let mut y = pad(&state[..6]);
+        let mut z = pad(&state[6..]);
+        let scale = pad(&self.scale);
+        let k_goal: [f64; P] = pad(&self.goal).map(|g| k * g);
+        // Over step n the input is u = K g + s f(t) + φ, f linear in t and φ held, so
+        // s(n+1) = Φ s(n) + Γ0 (K g + φ) + s · drive[n] with drive = Γ0 f_n + Γ1 (f_{n+1} − f_n)
+        // tabulated: per step, the state's own chain is one multiply and two adds.
+        let held_goal = (k_goal.map(|kg| gamma0[0] * kg), k_goal.map(|kg| gamma0[1] * kg));
+        // The coupling of step n + 1 is evaluated at the start state of step n + 1 as step n
+        // would have produced it with step n − 1's coupling: Γ0 (φ_n − φ_{n−1}) from the true
+        // state, about (h/τ)²/2 · |Δφ| ≈ 1e-8 m at h = 1 ms. That makes step n + 1's coupling
+        // independent of step n's, so two evaluations overlap in the pipeline instead of the
+        // whole step waiting on one.
+        let mut push: [f64; P] = coupling_at::<P, AVX2>(field, &y, &z, inverse_tau);
+        let mut previous_push = push;
+        debug_assert_eq!(tables.lanes, P);
+        let row = |values: &[f64]| -> [f64; P] { std::array::from_fn(|lane| values[lane]) };
+        let forcing = tables.forcing.chunks_exact(P).step_by(2);
+        let drive = tables.drive_y.chunks_exact(P).zip(tables.drive_z.chunks_exact(P)).map(Some);
+        let rows = out.y.chunks_exact_mut(N).zip(out.yd.chunks_exact_mut(N)).zip(out.ydd.chunks_exact_mut(N));
+        for ((((y_out, yd_out), ydd_out), f), drive) in
+            rows.zip(forcing).zip(drive.chain(std::iter::once(None)))
+        {
+            let f = row(f);
+            let mut acceleration = [0.0; P];
+            for dof in 0..P {
+                acceleration[dof] =
+                    (k_goal[dof] + scale[dof] * f[dof] + push[dof] - k * y[dof] - d * z[dof]) * inverse_tau2;
+            }
+            y_out.copy_from_slice(&y[..N]);
+            yd_out.copy_from_slice(&z.map(|z| z * inverse_tau)[..N]);
+            ydd_out.copy_from_slice(&acceleration[..N]);
+            let Some((drive_y, drive_z)) = drive else { break };
+            let (drive_y, drive_z) = (row(drive_y), row(drive_z));
+            let mut linear = ([0.0; P], [0.0; P]);
+            let mut known = ([0.0; P], [0.0; P]);
+            for dof in 0..P {
+                linear.0[dof] = phi[0][0] * y[dof] + phi[0][1] * z[dof];
+                linear.1[dof] = phi[1][0] * y[dof] + phi[1][1] * z[dof];
+                known.0[dof] = held_goal.0[dof] + scale[dof] * drive_y[dof];
+                known.1[dof] = held_goal.1[dof] + scale[dof] * drive_z[dof];
+            }
+            let advance = |linear: &[f64; P], known: &[f64; P], gamma: f64, push: &[f64; P]| -> [f64; P] {
+                std::array::from_fn(|dof| linear[dof] + (known[dof] + gamma * push[dof]))
+            };
+            let next_push = if field.is_some() {
+                let predicted_y = advance(&linear.0, &known.0, gamma0[0], &previous_push);
+                let predicted_z = advance(&linear.1, &known.1, gamma0[1], &previous_push);
+                coupling_at::<P, AVX2>(field, &predicted_y, &predicted_z, inverse_tau)
+            } else {
+                [0.0; P]
+            };
+            y = advance(&linear.0, &known.0, gamma0[0], &push);
+            z = advance(&linear.1, &known.1, gamma0[1], &push);
+            (previous_push, push) = (push, next_push);
+        }
+    }
+}
+
+/// The obstacle coupling at positions `y` and τ-scaled velocities `z`, in the first three
+/// of `P` lanes (a function, not a closure, so that it inlines into the AVX2 build).
+#[inline(always)]
+fn coupling_at<const P: usize, const AVX2: bool>(
+    field: Option<&PreparedField<'_>>,
+    y: &[f64; P],
+    z: &[f64; P],
+    inverse_tau: f64,
+) -> [f64; P] {
+    let mut coupling = [0.0; P];
+    if P >= 3
+        && let Some(field) = field
+    {
+        let v = [z[0] * inverse_tau, z[1] * inverse_tau, z[2] * inverse_tau];
+        let mut sum = [0.0; 3];
+        field.add_coupling_with::<AVX2>([y[0], y[1], y[2]], v, &mut sum);
+        coupling[..3].copy_from_slice(&sum);
+    }
+    coupling
 }
 
 /// What to roll out.
@@ -300,7 +541,9 @@ pub enum Integrator {
     Rk4,
     /// Exact propagation of the linear spring-damper over each step (its matrix exponential),
     /// with the forcing term held linear over the step and the obstacle coupling held at its
-    /// value at the step's start: one coupling evaluation per step.
+    /// value at the step's start (evaluated at that start as predicted one step ahead, within
+    /// ~1e-8 m at h = 1 ms, so that consecutive evaluations overlap): one coupling evaluation
+    /// per step.
     Exact,
 }
 
@@ -343,8 +586,119 @@ pub struct Integration {
     pub yd: Vec<f64>,
     /// Accelerations.
     pub ydd: Vec<f64>,
-    /// The unscaled forcing term at every half step, `[half step][dof]`.
-    pub forcing: Vec<f64>,
-    /// `(steps, dofs)` the forcing table was built for.
-    pub forcing_key: (usize, usize),
+    /// Tables kept between rollouts of the same DMP and step count.
+    tables: Tables,
+}
+
+/// Lanes a row of `dofs` DoFs is padded to (matches [`ExactStepper`]'s `P`).
+fn padded_lanes(dofs: usize) -> usize {
+    match dofs {
+        0..=2 => 2,
+        3 | 4 => 4,
+        _ => 8,
+    }
+}
+
+/// What a rollout needs that depends on the DMP and the step count only.
+#[derive(Debug, Clone, Default)]
+struct Tables {
+    /// `(DMP id, steps, dofs)`; id 0 is never a DMP's, so a default table is never used.
+    key: (u64, usize, usize),
+    /// Row stride: the DoF count padded to a register width ([`padded_lanes`]), zeros beyond.
+    lanes: usize,
+    /// The unscaled forcing term at every half step, `[half step][lane]`.
+    forcing: Vec<f64>,
+    /// `[step][lane]`: Γ0 f_n + Γ1 (f_{n+1} − f_n) for y, the exact integrator's input.
+    drive_y: Vec<f64>,
+    /// The same for z.
+    drive_z: Vec<f64>,
+    /// The exact propagator Φ.
+    phi: [[f64; 2]; 2],
+    /// Its response to a held input, Γ0.
+    gamma0: [f64; 2],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::BasisKind;
+    use humotion_sdk::Obstacle;
+
+    #[test]
+    fn the_avx2_and_portable_exact_loops_agree_bit_for_bit() {
+        // A smooth 6-DoF demonstration; rollouts of 3 and 6 DoFs past six spheres and a box.
+        let t: Vec<f64> = (0..=400).map(|k| k as f64 * 0.005).collect();
+        let shape = |k: f64, scale: f64| scale * (1.0 - (std::f64::consts::PI * k / 2.0).cos()) / 2.0;
+        let y: Vec<Vec<f64>> =
+            (0..6).map(|d| t.iter().map(|&s| shape(s, 0.1 * (d as f64 + 1.0))).collect()).collect();
+        let recording = Recording { t, dofs: y };
+        let demo = Demonstration::from_positions(&recording, 400).unwrap();
+        let dmp = Dmp::learn(
+            &demo,
+            Gains { k: 1050.0, alpha: 4.0 },
+            PhaseBasis::new(BasisKind::Mollifier, 21, 4.0),
+        )
+        .unwrap();
+        let mut list: Vec<Obstacle> = (0..6)
+            .map(|i| Obstacle::Sphere {
+                center: [0.05 * i as f64 - 0.1, 0.04, 0.02 * i as f64],
+                radius: 0.03,
+            })
+            .collect();
+        list.push(Obstacle::Box { center: [0.2, 0.1, 0.1], half_extents: [0.02; 3], rotation_rpy: [0.0; 3] });
+        let obstacles = ObstacleSet::new(&list).unwrap();
+        let field = Field { lambda: 1.0, beta: 2.0, clearance: 0.02 };
+        for dofs in [3, 6] {
+            let start = [-0.2, -0.1, 0.0, 0.1, 0.0, -0.1];
+            let goal = [0.3, 0.2, 0.25, 0.4, 0.1, 0.2];
+            let rollout = Rollout {
+                dofs,
+                start: &start[..dofs],
+                start_velocity: &[0.0; 6][..dofs],
+                goal: &goal[..dofs],
+                duration: 1.5,
+                step: 1e-3,
+                integrator: Integrator::Exact,
+                field: Some((&field, &obstacles)),
+            };
+            let (mut simd, mut portable) = (Integration::default(), Integration::default());
+            dmp.rollout_with(&rollout, &mut simd, true);
+            dmp.rollout_with(&rollout, &mut portable, false);
+            assert_eq!(simd.y.len(), (simd.steps + 1) * dofs);
+            for (a, b) in [(&simd.y, &portable.y), (&simd.yd, &portable.yd), (&simd.ydd, &portable.ydd)] {
+                assert!(a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits()), "{dofs} DoFs differ");
+            }
+            let moved = simd.y[simd.steps * dofs] - start[0];
+            assert!(moved > 0.3, "the rollout went somewhere: {moved}");
+        }
+    }
+
+    #[test]
+    fn a_reused_integration_never_mixes_two_dmps_tables() {
+        let t: Vec<f64> = (0..=200).map(|k| k as f64 * 0.01).collect();
+        let learn = |bend: f64| {
+            let y = vec![t.iter().map(|&s| s * s * (1.0 + bend * (3.0 * s).sin())).collect()];
+            let demo = Demonstration::from_positions(&Recording { t: t.clone(), dofs: y }, 200).unwrap();
+            Dmp::learn(&demo, Gains { k: 400.0, alpha: 4.0 }, PhaseBasis::new(BasisKind::Gaussian, 15, 4.0))
+                .unwrap()
+        };
+        let (straight, bent) = (learn(0.0), learn(0.5));
+        let rollout = Rollout {
+            dofs: 1,
+            start: &[0.0],
+            start_velocity: &[0.0],
+            goal: &[1.0],
+            duration: 2.0,
+            step: 1e-3,
+            integrator: Integrator::Exact,
+            field: None,
+        };
+        let (mut shared, mut fresh) = (Integration::default(), Integration::default());
+        straight.rollout(&rollout, &mut shared);
+        bent.rollout(&rollout, &mut shared);
+        bent.rollout(&rollout, &mut fresh);
+        assert_eq!(shared.y, fresh.y);
+        straight.rollout(&rollout, &mut fresh);
+        assert_ne!(shared.y, fresh.y, "the two DMPs move differently");
+    }
 }
