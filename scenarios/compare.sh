@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Side by side, the paper's Tables 3 and 4: both planners on the four obstacle classes
 # (1000 random scenes each, clearance 0.2 m). fPC with 1000 samples on the published basis
-# (or the embedded one when the file is missing); DMP with its defaults.
+# (or the embedded one when the file is missing); the DMP with its defaults, and two
+# variants that separate the causes of its jerk: the field gain of Ginesi's reference code
+# (λ = 1) and Gaussian instead of mollifier basis functions.
 #
 # Usage: scenarios/compare.sh [COUNT] [BASIS]   (needs: cargo build --release)
 set -euo pipefail
@@ -12,6 +14,14 @@ bin=target/release/humotion
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 clearance=0.2
+# name|plugin|extra [planner.params] lines (separated by ';')
+variants=(
+  "fpc|fpc|"
+  "dmp|dmp|"
+  "dmp, λ = 1|dmp|lambda = 1.0"
+  "dmp, Gaussians|dmp|basis = \"gaussian\""
+)
+median() { sort -g | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
 echo "| class | planner | failed | enters clearance | touches obstacle | final error (mean ± sd) | median mean jerk | median plan time |"
 echo "|---|---|---|---|---|---|---|---|"
 for class in 1 2 3 4; do
@@ -19,14 +29,21 @@ for class in 1 2 3 4; do
   if [[ -f "$basis" ]]; then
     sed -i "s|^seed = 1$|seed = 1\nbasis = \"$(realpath "$basis")\"|" "$work/fpc.toml"
   fi
-  sed -e 's/^plugin = "fpc"/plugin = "dmp"/' -e '/^samples = /d' -e '/^seed = /d' -e '/^basis = /d' "$work/fpc.toml" > "$work/dmp.toml"
-  for planner in fpc dmp; do
-    "$bin" batch "$work/$planner.toml" --out "$work/$planner" >/dev/null
-    summary="$work/$planner/summary.csv"
-    median() { sort -g | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
+  for index in "${!variants[@]}"; do
+    IFS='|' read -r name plugin extra <<<"${variants[$index]}"
+    config="$work/$index.toml"
+    if [[ $plugin == fpc ]]; then
+      cp "$work/fpc.toml" "$config"
+    else
+      sed -e 's/^plugin = "fpc"/plugin = "dmp"/' -e '/^samples = /d' -e '/^seed = /d' -e '/^basis = /d' \
+        "$work/fpc.toml" | awk -v extra="$extra" '{ print } /^\[planner.params\]$/ && extra != "" {
+          n = split(extra, lines, ";"); for (i = 1; i <= n; i++) print lines[i] }' > "$config"
+    fi
+    "$bin" batch "$config" --out "$work/$index" >/dev/null
+    summary="$work/$index/summary.csv"
     jerk=$(awk -F, 'NR > 1 && $2 == "ok" { print $7 }' "$summary" | median)
     time=$(awk -F, 'NR > 1 && $2 == "ok" { print $3 }' "$summary" | median)
-    awk -F, -v class="$class" -v planner="$planner" -v c="$clearance" -v jerk="$jerk" -v time="$time" 'NR > 1 {
+    awk -F, -v class="$class" -v planner="$name" -v c="$clearance" -v jerk="$jerk" -v time="$time" 'NR > 1 {
         n++
         if ($2 != "ok") { failed++; next }
         ok++; e = $4; sum += e; sq += e * e

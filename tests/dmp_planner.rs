@@ -196,8 +196,9 @@ fn the_exact_and_runge_kutta_integrators_agree() {
     let mut free = PlanRequest::point_to_point([-0.3, 0.2, 0.1], [0.35, -0.25, -0.1], 2.5, 100.0);
     let mut around = free.clone();
     around.obstacles = vec![Obstacle::Sphere { center: [0.02, 0.0, 0.0], radius: 0.08 }];
-    // With the obstacle they differ by the exact integrator's held coupling (measured 9.0e-4 m).
-    for (request, tolerance) in [(&mut free, 1e-6), (&mut around, 2e-3)] {
+    // Around the obstacle the exact integrator ramps the coupling over each step (second order)
+    // where RK4 re-evaluates it: measured 1.9e-4 m apart (a held coupling: 2.8e-3 m).
+    for (request, tolerance) in [(&mut free, 1e-6), (&mut around, 1e-3)] {
         let exact = plan(&mut dmp("integrator = \"exact\"\nclearance = 0.05"), request);
         let rk4 = plan(&mut dmp("integrator = \"rk4\"\nclearance = 0.05"), request);
         let worst = exact
@@ -217,4 +218,36 @@ fn the_exact_and_runge_kutta_integrators_agree() {
             request.obstacles.len()
         );
     }
+}
+
+#[test]
+fn the_default_field_keeps_the_clearance_where_ginesis_gain_does_not() {
+    // The paper's class 2 (one sphere r = 0.2 m, 0.2 m clearance; every straight reach crosses
+    // the margin). With λ = 10 (the default) the DMP stays outside the margin; with the
+    // reference code's λ = 1 most reaches enter it and meet the field's near-surface pushes.
+    // (scenarios/compare.sh: 0.0 % against 60.8 % of 1000 scenes.)
+    let scenes = humotion_conformance::scenes::generate(
+        humotion_conformance::scenes::SceneClass::OneLarge,
+        40,
+        11,
+        0.2,
+        100.0,
+    );
+    let inside = |params: &str| {
+        let mut planner = dmp(params);
+        scenes
+            .iter()
+            .filter(|scene| {
+                let obstacles = ObstacleSet::new(&scene.obstacles).unwrap();
+                let samples = plan(&mut planner, scene);
+                let (distance, _) = obstacles.polyline_distance(
+                    samples.iter().map(|s| [s.position[0], s.position[1], s.position[2]]),
+                );
+                distance < 0.2 - 1e-6
+            })
+            .count()
+    };
+    let (default, reference) = (inside(""), inside("lambda = 1"));
+    assert!(default <= 1, "the default field lets {default} of 40 reaches into the margin");
+    assert!(reference >= 15, "λ = 1 lets only {reference} of 40 reaches into the margin");
 }

@@ -209,6 +209,49 @@ mod avx2 {
 
     use super::{MIN_DISTANCE, SphereLanes};
 
+    /// One group's terms, added lane-wise to `$acc` (a macro so the intrinsics can be swapped
+    /// for another width).
+    macro_rules! group_terms {
+        ($group:expr, $y:expr, $v:expr, $beta:expr, $acc:expr, $n:expr,
+         $load:ident, $set1:ident, $zero:ident, $sub:ident, $mul:ident, $add:ident, $sqrt:ident,
+         $max:ident, $div:ident, $and:ident, $cmp:ident, $movemask:ident) => {{
+            let group = $group;
+            // SAFETY: each load reads at most the 4 elements of one lane array.
+            let load = |lanes: &[f64; 4]| unsafe { $load(lanes.as_ptr()) };
+            let zero = $zero();
+            let minimum = $set1(MIN_DISTANCE);
+            let vv = [$set1($v[0]), $set1($v[1]), $set1($v[2])];
+            let r = [
+                $sub($set1($y[0]), load(&group.centre[0])),
+                $sub($set1($y[1]), load(&group.centre[1])),
+                $sub($set1($y[2]), load(&group.centre[2])),
+            ];
+            let along = $add($add($mul(vv[0], r[0]), $mul(vv[1], r[1])), $mul(vv[2], r[2]));
+            let towards = $cmp::<_CMP_LT_OQ>(along, zero);
+            let weight = load(&group.weight);
+            // Moving away from every sphere of the group: no push, no square root or division.
+            if $movemask($and(towards, $cmp::<_CMP_NEQ_OQ>(weight, zero))) != 0 {
+                let rho = $sqrt($add($add($mul(r[0], r[0]), $mul(r[1], r[1])), $mul(r[2], r[2])));
+                let p = $max($sub(rho, load(&group.grown)), minimum);
+                let q = $div($set1(1.0), $mul(rho, p));
+                let (u, w) = ($mul(p, q), $mul(rho, q));
+                let a = $mul($sub(zero, along), u);
+                let mut power = weight;
+                for _ in 0..$n {
+                    power = $mul(power, a);
+                }
+                let radial = $mul($mul($set1($beta), u), w);
+                let push = $and($cmp::<_CMP_GT_OQ>(p, minimum), $mul(w, w));
+                let active = $and(towards, $cmp::<_CMP_GT_OQ>(rho, zero));
+                for d in 0..3 {
+                    let an = $mul($mul(a, r[d]), u);
+                    let term = $mul(power, $add($mul($add(vv[d], an), radial), $mul(an, push)));
+                    $acc[d] = $add($acc[d], $and(active, term));
+                }
+            }
+        }};
+    }
+
     #[target_feature(enable = "avx2")]
     #[inline]
     pub(super) fn groups<const N: u32>(
@@ -217,54 +260,32 @@ mod avx2 {
         v: [f64; 3],
         beta: f64,
     ) -> [f64; 3] {
-        // SAFETY: each load reads one 4-element array.
-        let load = |lanes: &[f64; 4]| unsafe { _mm256_loadu_pd(lanes.as_ptr()) };
-        let zero = _mm256_setzero_pd();
-        let minimum = _mm256_set1_pd(MIN_DISTANCE);
-        let vv: [__m256d; 3] = std::array::from_fn(|d| _mm256_set1_pd(v[d]));
-        let yy: [__m256d; 3] = std::array::from_fn(|d| _mm256_set1_pd(y[d]));
-        let dot = |a: &[__m256d; 3], b: &[__m256d; 3]| {
-            _mm256_add_pd(
-                _mm256_add_pd(_mm256_mul_pd(a[0], b[0]), _mm256_mul_pd(a[1], b[1])),
-                _mm256_mul_pd(a[2], b[2]),
-            )
-        };
-        let mut accumulated = [zero; 3];
+        let mut wide = [_mm256_setzero_pd(); 3];
         for group in groups {
-            let r: [__m256d; 3] = std::array::from_fn(|d| _mm256_sub_pd(yy[d], load(&group.centre[d])));
-            let along = dot(&vv, &r);
-            let towards = _mm256_cmp_pd::<_CMP_LT_OQ>(along, zero);
-            if _mm256_movemask_pd(_mm256_and_pd(
-                towards,
-                _mm256_cmp_pd::<_CMP_NEQ_OQ>(load(&group.weight), zero),
-            )) == 0
-            {
-                continue; // moving away from all four: no push, no square root or division spent
-            }
-            let rho = _mm256_sqrt_pd(dot(&r, &r));
-            let p = _mm256_max_pd(_mm256_sub_pd(rho, load(&group.grown)), minimum);
-            let q = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_mul_pd(rho, p));
-            let (u, w) = (_mm256_mul_pd(p, q), _mm256_mul_pd(rho, q));
-            let a = _mm256_mul_pd(_mm256_sub_pd(zero, along), u);
-            let mut power = load(&group.weight);
-            for _ in 0..N {
-                power = _mm256_mul_pd(power, a);
-            }
-            let radial = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(beta), u), w);
-            let push = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(p, minimum), _mm256_mul_pd(w, w));
-            let active = _mm256_and_pd(towards, _mm256_cmp_pd::<_CMP_GT_OQ>(rho, zero));
-            for d in 0..3 {
-                let an = _mm256_mul_pd(_mm256_mul_pd(a, r[d]), u);
-                let term = _mm256_mul_pd(
-                    power,
-                    _mm256_add_pd(_mm256_mul_pd(_mm256_add_pd(vv[d], an), radial), _mm256_mul_pd(an, push)),
-                );
-                accumulated[d] = _mm256_add_pd(accumulated[d], _mm256_and_pd(active, term));
-            }
+            group_terms!(
+                group,
+                y,
+                v,
+                beta,
+                wide,
+                N,
+                _mm256_loadu_pd,
+                _mm256_set1_pd,
+                _mm256_setzero_pd,
+                _mm256_sub_pd,
+                _mm256_mul_pd,
+                _mm256_add_pd,
+                _mm256_sqrt_pd,
+                _mm256_max_pd,
+                _mm256_div_pd,
+                _mm256_and_pd,
+                _mm256_cmp_pd,
+                _mm256_movemask_pd
+            );
         }
         // (l0 + l1) + (l2 + l3), as the portable sum.
         std::array::from_fn(|d| {
-            let lanes = accumulated[d];
+            let lanes = wide[d];
             let pairs = _mm_hadd_pd(_mm256_castpd256_pd128(lanes), _mm256_extractf128_pd::<1>(lanes));
             _mm_cvtsd_f64(_mm_add_sd(pairs, _mm_unpackhi_pd(pairs, pairs)))
         })

@@ -180,6 +180,7 @@ impl Dmp {
             let stepper = ExactStepper {
                 phi: tables.phi,
                 gamma0: tables.gamma0,
+                gamma1: tables.gamma1,
                 k: self.gains.k,
                 d: self.gains.d(),
                 inverse_tau,
@@ -289,7 +290,7 @@ impl Dmp {
                 drive_z[step * lanes + dof] = gamma0[1] * f0 + gamma1[1] * (f1 - f0);
             }
         }
-        Tables { key: (self.id, steps, dofs), lanes, forcing, drive_y, drive_z, phi, gamma0 }
+        Tables { key: (self.id, steps, dofs), lanes, forcing, drive_y, drive_z, phi, gamma0, gamma1 }
     }
 
     /// d/dt of the state `[y, z]` with the tabulated forcing `forcing` (already scaled).
@@ -355,6 +356,7 @@ fn has_avx2() -> bool {
 struct ExactStepper {
     phi: [[f64; 2]; 2],
     gamma0: [f64; 2],
+    gamma1: [f64; 2],
     k: f64,
     d: f64,
     inverse_tau: f64,
@@ -418,6 +420,7 @@ impl ExactStepper {
         }
     }
 
+    /// Splits on whether there is a field, so that the free loop carries no coupling at all.
     #[inline(always)]
     fn run_with<const N: usize, const P: usize, const AVX2: bool>(
         &self,
@@ -426,7 +429,21 @@ impl ExactStepper {
         tables: &Tables,
         out: &mut Integration,
     ) {
-        let (phi, gamma0) = (self.phi, self.gamma0);
+        match field {
+            Some(_) => self.steps::<N, P, AVX2, true>(state, field, tables, out),
+            None => self.steps::<N, P, AVX2, false>(state, None, tables, out),
+        }
+    }
+
+    #[inline(always)]
+    fn steps<const N: usize, const P: usize, const AVX2: bool, const FIELD: bool>(
+        &self,
+        state: [f64; 12],
+        field: Option<&PreparedField<'_>>,
+        tables: &Tables,
+        out: &mut Integration,
+    ) {
+        let (phi, gamma0, gamma1) = (self.phi, self.gamma0, self.gamma1);
         let (k, d, inverse_tau) = (self.k, self.d, self.inverse_tau);
         let inverse_tau2 = inverse_tau * inverse_tau;
         let pad = |values: &[f64]| -> [f64; P] {
@@ -440,12 +457,14 @@ impl ExactStepper {
         // s(n+1) = Φ s(n) + Γ0 (K g + φ) + s · drive[n] with drive = Γ0 f_n + Γ1 (f_{n+1} − f_n)
         // tabulated: per step, the state's own chain is one multiply and two adds.
         let held_goal = (k_goal.map(|kg| gamma0[0] * kg), k_goal.map(|kg| gamma0[1] * kg));
+        let ramp_now = [gamma0[0] + gamma1[0], gamma0[1] + gamma1[1]];
         // The coupling of step n + 1 is evaluated at the start state of step n + 1 as step n
         // would have produced it with step n − 1's coupling: Γ0 (φ_n − φ_{n−1}) from the true
         // state, about (h/τ)²/2 · |Δφ| ≈ 1e-8 m at h = 1 ms. That makes step n + 1's coupling
         // independent of step n's, so two evaluations overlap in the pipeline instead of the
         // whole step waiting on one.
-        let mut push: [f64; P] = coupling_at::<P, AVX2>(field, &y, &z, inverse_tau);
+        let mut push: [f64; P] =
+            if FIELD { coupling_at::<P, AVX2>(field, &y, &z, inverse_tau) } else { [0.0; P] };
         let mut previous_push = push;
         debug_assert_eq!(tables.lanes, P);
         let row = |values: &[f64]| -> [f64; P] { std::array::from_fn(|lane| values[lane]) };
@@ -477,15 +496,28 @@ impl ExactStepper {
             let advance = |linear: &[f64; P], known: &[f64; P], gamma: f64, push: &[f64; P]| -> [f64; P] {
                 std::array::from_fn(|dof| linear[dof] + (known[dof] + gamma * push[dof]))
             };
-            let next_push = if field.is_some() {
+            let next_push = if FIELD {
                 let predicted_y = advance(&linear.0, &known.0, gamma0[0], &previous_push);
                 let predicted_z = advance(&linear.1, &known.1, gamma0[1], &previous_push);
                 coupling_at::<P, AVX2>(field, &predicted_y, &predicted_z, inverse_tau)
             } else {
                 [0.0; P]
             };
-            y = advance(&linear.0, &known.0, gamma0[0], &push);
-            z = advance(&linear.1, &known.1, gamma0[1], &push);
+            if FIELD {
+                // The coupling enters as a ramp from φ_n, extrapolated by φ_n − φ_{n−1} over
+                // the step (second order, like Adams-Bashforth 2; holding φ_n is first order
+                // and drifts 14 times further from RK4 around an obstacle).
+                // Γ0 φ_n + Γ1 (φ_n − φ_{n−1}) = (Γ0 + Γ1) φ_n − Γ1 φ_{n−1}.
+                let ramp = |i: usize| -> [f64; P] {
+                    std::array::from_fn(|dof| ramp_now[i] * push[dof] - gamma1[i] * previous_push[dof])
+                };
+                let (input_y, input_z) = (ramp(0), ramp(1));
+                y = std::array::from_fn(|dof| linear.0[dof] + (known.0[dof] + input_y[dof]));
+                z = std::array::from_fn(|dof| linear.1[dof] + (known.1[dof] + input_z[dof]));
+            } else {
+                y = std::array::from_fn(|dof| linear.0[dof] + known.0[dof]);
+                z = std::array::from_fn(|dof| linear.1[dof] + known.1[dof]);
+            }
             (previous_push, push) = (push, next_push);
         }
     }
@@ -540,10 +572,10 @@ pub enum Integrator {
     /// Classical fourth-order Runge-Kutta on the whole system (four coupling evaluations per step).
     Rk4,
     /// Exact propagation of the linear spring-damper over each step (its matrix exponential),
-    /// with the forcing term held linear over the step and the obstacle coupling held at its
-    /// value at the step's start (evaluated at that start as predicted one step ahead, within
-    /// ~1e-8 m at h = 1 ms, so that consecutive evaluations overlap): one coupling evaluation
-    /// per step.
+    /// with the forcing term linear over the step and the obstacle coupling a ramp from its
+    /// value at the step's start, extrapolated from the previous step (second order). The
+    /// coupling is evaluated at the step's start as predicted one step ahead (within ~1e-8 m
+    /// at h = 1 ms, so that consecutive evaluations overlap): one evaluation per step.
     Exact,
 }
 
@@ -616,6 +648,8 @@ struct Tables {
     phi: [[f64; 2]; 2],
     /// Its response to a held input, Γ0.
     gamma0: [f64; 2],
+    /// Its response to an input rising linearly over the step by one, Γ1.
+    gamma1: [f64; 2],
 }
 
 #[cfg(test)]

@@ -18,7 +18,7 @@
 //! | `alpha` | 4 | phase rate α |
 //! | `basis_functions` | 21 | number of basis functions (the paper's choice) |
 //! | `basis` | `"mollifier"` | `"mollifier"` or `"gaussian"` |
-//! | `lambda` | 1 | potential-field gain λ |
+//! | `lambda` | 10 | potential-field gain λ (Ginesi's code uses 1 for point obstacles; against surfaces grown by a 0.2 m clearance that lets 60 % of the paper's scenes into the margin, see BENCHMARKS.md) |
 //! | `beta` | 2 | potential-field exponent β (≥ 1) |
 //! | `clearance` | 0.2 | metres added to every obstacle surface in the field |
 //! | `step` | 0.001 | integration step (s) |
@@ -99,7 +99,7 @@ impl Default for DmpParams {
             alpha: 4.0,
             basis_functions: 21,
             basis: BasisKind::Mollifier,
-            lambda: 1.0,
+            lambda: 10.0,
             beta: 2.0,
             clearance: 0.2,
             step: 1e-3,
