@@ -240,9 +240,8 @@ fn the_default_field_keeps_the_clearance_where_ginesis_gain_does_not() {
             .filter(|scene| {
                 let obstacles = ObstacleSet::new(&scene.obstacles).unwrap();
                 let samples = plan(&mut planner, scene);
-                let (distance, _) = obstacles.polyline_distance(
-                    samples.iter().map(|s| [s.position[0], s.position[1], s.position[2]]),
-                );
+                let (distance, _) = obstacles
+                    .polyline_distance(samples.iter().map(|s| [s.position[0], s.position[1], s.position[2]]));
                 distance < 0.2 - 1e-6
             })
             .count()

@@ -103,22 +103,25 @@ impl PreparedField<'_> {
             return;
         }
         let mut sum = [0.0; 3];
-        match self.exponent {
+        let pushed = match self.exponent {
             Exponent::Integral(0) => self.lanes::<0, AVX2>(y, v, &mut sum),
             Exponent::Integral(1) => self.lanes::<1, AVX2>(y, v, &mut sum),
             Exponent::Integral(2) => self.lanes::<2, AVX2>(y, v, &mut sum),
-            _ => {}
-        }
-        // The sphere terms share the factor λ ‖v‖^(1−β), computed beside them, not before.
-        let factor = self.field.lambda
-            * match self.exponent {
-                Exponent::Integral(0) => 1.0,
-                Exponent::Integral(1) => 1.0 / speed2.sqrt(),
-                Exponent::Integral(2) => 1.0 / speed2,
-                _ => 0.0,
-            };
-        for d in 0..3 {
-            out[d] += factor * sum[d];
+            _ => false,
+        };
+        // The sphere terms share the factor λ ‖v‖^(1−β), computed beside them, not before, and
+        // not at all while the hand moves away from every sphere (half of a typical reach).
+        if pushed {
+            let factor = self.field.lambda
+                * match self.exponent {
+                    Exponent::Integral(0) => 1.0,
+                    Exponent::Integral(1) => 1.0 / speed2.sqrt(),
+                    Exponent::Integral(2) => 1.0 / speed2,
+                    _ => 0.0,
+                };
+            for d in 0..3 {
+                out[d] += factor * sum[d];
+            }
         }
         let speed = speed2.sqrt();
         if self.exponent == Exponent::General {
@@ -148,17 +151,19 @@ impl PreparedField<'_> {
     /// root and one division (q = 1/(ρ p), u = p q, w = ρ q), and four spheres share a
     /// register.
     #[inline(always)]
-    fn lanes<const N: u32, const AVX2: bool>(&self, y: [f64; 3], v: [f64; 3], sum: &mut [f64; 3]) {
+    /// Returns whether any sphere pushed (else `sum` is untouched).
+    fn lanes<const N: u32, const AVX2: bool>(&self, y: [f64; 3], v: [f64; 3], sum: &mut [f64; 3]) -> bool {
         let beta = self.field.beta;
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
             // SAFETY: `AVX2` is only set by callers that checked the CPU for AVX2.
-            let total = unsafe { avx2::groups::<N>(&self.lanes, y, v, beta) };
+            let Some(total) = (unsafe { avx2::groups::<N>(&self.lanes, y, v, beta) }) else { return false };
             for d in 0..3 {
                 sum[d] += total[d];
             }
-            return;
+            return true;
         }
+        let mut pushed = false;
         // Lane-wise accumulation over the groups, one horizontal sum at the end.
         let mut accumulated = [[0.0; LANES]; 3];
         for group in &self.lanes {
@@ -169,6 +174,7 @@ impl PreparedField<'_> {
             if !(0..LANES).any(towards) {
                 continue; // moving away from all four: no push (the AVX2 path skips them too)
             }
+            pushed = true;
             for lane in 0..LANES {
                 let r: [f64; 3] = std::array::from_fn(|d| y[d] - group.centre[d][lane]);
                 let along = dot(v, r);
@@ -193,10 +199,13 @@ impl PreparedField<'_> {
                 }
             }
         }
-        for d in 0..3 {
-            let lanes = &accumulated[d];
-            sum[d] += (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+        if pushed {
+            for d in 0..3 {
+                let lanes = &accumulated[d];
+                sum[d] += (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+            }
         }
+        pushed
     }
 }
 
@@ -209,49 +218,6 @@ mod avx2 {
 
     use super::{MIN_DISTANCE, SphereLanes};
 
-    /// One group's terms, added lane-wise to `$acc` (a macro so the intrinsics can be swapped
-    /// for another width).
-    macro_rules! group_terms {
-        ($group:expr, $y:expr, $v:expr, $beta:expr, $acc:expr, $n:expr,
-         $load:ident, $set1:ident, $zero:ident, $sub:ident, $mul:ident, $add:ident, $sqrt:ident,
-         $max:ident, $div:ident, $and:ident, $cmp:ident, $movemask:ident) => {{
-            let group = $group;
-            // SAFETY: each load reads at most the 4 elements of one lane array.
-            let load = |lanes: &[f64; 4]| unsafe { $load(lanes.as_ptr()) };
-            let zero = $zero();
-            let minimum = $set1(MIN_DISTANCE);
-            let vv = [$set1($v[0]), $set1($v[1]), $set1($v[2])];
-            let r = [
-                $sub($set1($y[0]), load(&group.centre[0])),
-                $sub($set1($y[1]), load(&group.centre[1])),
-                $sub($set1($y[2]), load(&group.centre[2])),
-            ];
-            let along = $add($add($mul(vv[0], r[0]), $mul(vv[1], r[1])), $mul(vv[2], r[2]));
-            let towards = $cmp::<_CMP_LT_OQ>(along, zero);
-            let weight = load(&group.weight);
-            // Moving away from every sphere of the group: no push, no square root or division.
-            if $movemask($and(towards, $cmp::<_CMP_NEQ_OQ>(weight, zero))) != 0 {
-                let rho = $sqrt($add($add($mul(r[0], r[0]), $mul(r[1], r[1])), $mul(r[2], r[2])));
-                let p = $max($sub(rho, load(&group.grown)), minimum);
-                let q = $div($set1(1.0), $mul(rho, p));
-                let (u, w) = ($mul(p, q), $mul(rho, q));
-                let a = $mul($sub(zero, along), u);
-                let mut power = weight;
-                for _ in 0..$n {
-                    power = $mul(power, a);
-                }
-                let radial = $mul($mul($set1($beta), u), w);
-                let push = $and($cmp::<_CMP_GT_OQ>(p, minimum), $mul(w, w));
-                let active = $and(towards, $cmp::<_CMP_GT_OQ>(rho, zero));
-                for d in 0..3 {
-                    let an = $mul($mul(a, r[d]), u);
-                    let term = $mul(power, $add($mul($add(vv[d], an), radial), $mul(an, push)));
-                    $acc[d] = $add($acc[d], $and(active, term));
-                }
-            }
-        }};
-    }
-
     #[target_feature(enable = "avx2")]
     #[inline]
     pub(super) fn groups<const N: u32>(
@@ -259,36 +225,57 @@ mod avx2 {
         y: [f64; 3],
         v: [f64; 3],
         beta: f64,
-    ) -> [f64; 3] {
-        let mut wide = [_mm256_setzero_pd(); 3];
+    ) -> Option<[f64; 3]> {
+        // SAFETY: each load reads the 4 elements of one lane array.
+        let load = |lanes: &[f64; 4]| unsafe { _mm256_loadu_pd(lanes.as_ptr()) };
+        let zero = _mm256_setzero_pd();
+        let minimum = _mm256_set1_pd(MIN_DISTANCE);
+        let vv = v.map(|x| _mm256_set1_pd(x));
+        let yy = y.map(|x| _mm256_set1_pd(x));
+        let mut accumulated = [zero; 3];
+        let mut pushed = false;
         for group in groups {
-            group_terms!(
-                group,
-                y,
-                v,
-                beta,
-                wide,
-                N,
-                _mm256_loadu_pd,
-                _mm256_set1_pd,
-                _mm256_setzero_pd,
-                _mm256_sub_pd,
-                _mm256_mul_pd,
-                _mm256_add_pd,
-                _mm256_sqrt_pd,
-                _mm256_max_pd,
-                _mm256_div_pd,
-                _mm256_and_pd,
-                _mm256_cmp_pd,
-                _mm256_movemask_pd
-            );
+            let r: [__m256d; 3] = std::array::from_fn(|d| _mm256_sub_pd(yy[d], load(&group.centre[d])));
+            let dot = |a: &[__m256d; 3], b: &[__m256d; 3]| {
+                let xy = _mm256_add_pd(_mm256_mul_pd(a[0], b[0]), _mm256_mul_pd(a[1], b[1]));
+                _mm256_add_pd(xy, _mm256_mul_pd(a[2], b[2]))
+            };
+            let along = dot(&vv, &r);
+            let towards = _mm256_cmp_pd::<_CMP_LT_OQ>(along, zero);
+            let weight = load(&group.weight);
+            if _mm256_movemask_pd(_mm256_and_pd(towards, _mm256_cmp_pd::<_CMP_NEQ_OQ>(weight, zero))) == 0 {
+                continue; // moving away from all four: no push, no square root or division
+            }
+            pushed = true;
+            let rho = _mm256_sqrt_pd(dot(&r, &r));
+            let p = _mm256_max_pd(_mm256_sub_pd(rho, load(&group.grown)), minimum);
+            let q = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_mul_pd(rho, p));
+            let (u, w) = (_mm256_mul_pd(p, q), _mm256_mul_pd(rho, q));
+            let a = _mm256_mul_pd(_mm256_sub_pd(zero, along), u);
+            let mut power = weight;
+            for _ in 0..N {
+                power = _mm256_mul_pd(power, a);
+            }
+            let radial = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(beta), u), w);
+            let push = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(p, minimum), _mm256_mul_pd(w, w));
+            let active = _mm256_and_pd(towards, _mm256_cmp_pd::<_CMP_GT_OQ>(rho, zero));
+            for d in 0..3 {
+                let an = _mm256_mul_pd(_mm256_mul_pd(a, r[d]), u);
+                let bracket =
+                    _mm256_add_pd(_mm256_mul_pd(_mm256_add_pd(vv[d], an), radial), _mm256_mul_pd(an, push));
+                let term = _mm256_mul_pd(power, bracket);
+                accumulated[d] = _mm256_add_pd(accumulated[d], _mm256_and_pd(active, term));
+            }
+        }
+        if !pushed {
+            return None;
         }
         // (l0 + l1) + (l2 + l3), as the portable sum.
-        std::array::from_fn(|d| {
-            let lanes = wide[d];
+        Some(std::array::from_fn(|d| {
+            let lanes = accumulated[d];
             let pairs = _mm_hadd_pd(_mm256_castpd256_pd128(lanes), _mm256_extractf128_pd::<1>(lanes));
             _mm_cvtsd_f64(_mm_add_sd(pairs, _mm_unpackhi_pd(pairs, pairs)))
-        })
+        }))
     }
 }
 
