@@ -214,6 +214,21 @@ impl DmpPlanner {
     }
 }
 
+/// Whether every value is finite: v − v is 0 for finite v and NaN otherwise, summed in four
+/// lanes so that the check vectorises (a per-element `is_finite` branch costs more than the
+/// 1 kHz rollout's bookkeeping).
+fn all_finite(values: &[f64]) -> bool {
+    let mut lanes = [0.0; 4];
+    let chunks = values.chunks_exact(4);
+    let tail = chunks.remainder();
+    for chunk in chunks {
+        for (lane, v) in lanes.iter_mut().zip(chunk) {
+            *lane += v - v;
+        }
+    }
+    lanes.iter().chain(tail).all(|v| v.is_finite())
+}
+
 /// Cubic Hermite interpolation of the integration states at the output times: positions and
 /// velocities from the Hermite cubic on (y, ẏ) at the neighbouring steps, accelerations
 /// linearly between the ODE's accelerations there.
@@ -297,7 +312,7 @@ impl Planner for DmpPlanner {
             field: (!obstacles.is_empty() && self.params.lambda > 0.0).then_some((&field, &obstacles)),
         };
         self.dmp.rollout(&rollout, &mut self.integration);
-        if self.integration.y.iter().any(|v| !v.is_finite()) {
+        if !all_finite(&self.integration.y) {
             return Err(PlanError::Internal("the DMP integration diverged (non-finite state)".into()));
         }
         let samples = output.allocate(request.sample_count())?;
@@ -329,3 +344,22 @@ impl PlannerPlugin for DmpPlanner {
 }
 
 humotion_sdk::export_planner!(DmpPlanner);
+
+#[cfg(test)]
+mod tests {
+    use super::all_finite;
+
+    #[test]
+    fn all_finite_finds_a_non_finite_value_anywhere() {
+        let mut values = vec![1.5; 11];
+        assert!(all_finite(&values));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for at in [0, 5, 10] {
+                let keep = values[at];
+                values[at] = bad;
+                assert!(!all_finite(&values), "{bad} at {at}");
+                values[at] = keep;
+            }
+        }
+    }
+}
