@@ -214,7 +214,7 @@ impl DmpPlanner {
     }
 }
 
-/// Whether every value is finite: v − v is 0 for finite v and NaN otherwise, summed in four
+/// Whether every value is finite: 0·v is ±0 for finite v and NaN otherwise, summed in four
 /// lanes so that the check vectorises (a per-element `is_finite` branch costs more than the
 /// 1 kHz rollout's bookkeeping).
 fn all_finite(values: &[f64]) -> bool {
@@ -223,7 +223,7 @@ fn all_finite(values: &[f64]) -> bool {
     let tail = chunks.remainder();
     for chunk in chunks {
         for (lane, v) in lanes.iter_mut().zip(chunk) {
-            *lane += v - v;
+            *lane += v * 0.0;
         }
     }
     lanes.iter().chain(tail).all(|v| v.is_finite())
