@@ -270,12 +270,12 @@ mod avx2 {
         if !pushed {
             return None;
         }
-        // (l0 + l1) + (l2 + l3), as the portable sum.
-        Some(std::array::from_fn(|d| {
-            let lanes = accumulated[d];
-            let pairs = _mm_hadd_pd(_mm256_castpd256_pd128(lanes), _mm256_extractf128_pd::<1>(lanes));
-            _mm_cvtsd_f64(_mm_add_sd(pairs, _mm_unpackhi_pd(pairs, pairs)))
-        }))
+        // (l0 + l1) + (l2 + l3), as the portable sum, for the three axes with two hadds.
+        let xy = _mm256_hadd_pd(accumulated[0], accumulated[1]);
+        let zz = _mm256_hadd_pd(accumulated[2], accumulated[2]);
+        let xy = _mm_add_pd(_mm256_castpd256_pd128(xy), _mm256_extractf128_pd::<1>(xy));
+        let zz = _mm_add_pd(_mm256_castpd256_pd128(zz), _mm256_extractf128_pd::<1>(zz));
+        Some([_mm_cvtsd_f64(xy), _mm_cvtsd_f64(_mm_unpackhi_pd(xy, xy)), _mm_cvtsd_f64(zz)])
     }
 }
 
