@@ -1,0 +1,542 @@
+//! # humotion-transport
+//!
+//! Trajectories over iceoryx2 shared memory: the host publishes each trajectory it plans,
+//! and separate processes (a simulator, a robot driver, a logger) receive it without a copy.
+//!
+//! A service `NAME` is two iceoryx2 services of that name:
+//!
+//! - publish-subscribe, payload a slice of [`WireSample`] with the user header
+//!   [`TrajectoryHeader`]; history 1 (a subscriber that joins late still gets the last
+//!   trajectory), the data segment grows by powers of two for long trajectories;
+//! - event: the publisher notifies after each send, so subscribers block on a listener
+//!   instead of polling.
+//!
+//! ## Wire layout (for C and C++ readers)
+//!
+//! Every field is native-endian (little-endian on x86-64 and AArch64), `repr(C)`:
+//!
+//! ```text
+//! TrajectoryHeader (112 bytes, alignment 8)
+//!   offset  0  u32      magic            0x4854_4D48 ("HMTH" read as bytes H,M,T,H)
+//!   offset  4  u32      format_version   FORMAT_VERSION (1)
+//!   offset  8  u64      publisher_id     random per publisher: a change means a restart
+//!   offset 16  u64      sequence         1, 2, … per publisher
+//!   offset 24  u8[32]   planner          planner name, UTF-8, NUL-padded
+//!   offset 56  u32      dof_count        3 (x, y, z) or 6 (x, y, z, rx, ry, rz)
+//!   offset 60  u32      dof_mask         bit i set: DoF i is planned
+//!   offset 64  u64      sample_count     = the slice length
+//!   offset 72  f64      sample_period_s  1 / rate (s)
+//!   offset 80  f64      start_time_s     t of the first sample (s)
+//!   offset 88  u32      status           0 = planned (see TrajectoryStatus)
+//!   offset 92  u32      reserved         0
+//!   offset 96  u64      checksum         see below
+//!   offset 104 u64      reserved2        0
+//! WireSample (152 bytes, alignment 8), sample_count of them:
+//!   f64 t; f64 position[6]; f64 velocity[6]; f64 acceleration[6]
+//!   (SI: m, rad, s; entries past dof_count are 0)
+//! ```
+//!
+//! `checksum` is [`checksum`] of the header with `checksum = 0` followed by the samples, as
+//! little-endian u64 words: four interleaved Fletcher-style sums (`a_k += w; b_k += a_k`,
+//! wrapping), combined as `Σ_k rotl(a_k, 8k) ^ rotl(b_k, 8k + 32)`.
+//!
+//! iceoryx2 itself keeps a sample immutable from `send` until every subscriber has released
+//! it, so a subscriber never sees a torn trajectory; the checksum guards against writers
+//! that do not follow the format (a foreign process, a different build).
+
+#![deny(missing_docs)]
+
+mod wire;
+
+pub use wire::{
+    FORMAT_VERSION, MAGIC, TrajectoryHeader, TrajectoryStatus, WireSample, checksum, planner_name,
+};
+
+use std::time::Duration;
+
+use humotion_sdk::Sample;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+
+/// Event id a publisher notifies after each trajectory.
+const TRAJECTORY_EVENT: usize = 1;
+/// Event id a subscriber notifies when it joins, so that a waiting publisher hands it the
+/// last trajectory (iceoryx2 delivers history when the publisher updates its connections).
+const HELLO_EVENT: usize = 2;
+
+/// Subscribers one service admits.
+pub const MAX_SUBSCRIBERS: usize = 16;
+/// Publishers one service admits (a publisher restarting while its old process is being
+/// cleaned up needs a second slot).
+pub const MAX_PUBLISHERS: usize = 4;
+/// Trajectories a subscriber's queue holds before the oldest is overwritten (a slow
+/// subscriber then sees a gap in the sequence numbers).
+pub const SUBSCRIBER_QUEUE: usize = 8;
+/// Sample slots reserved before the segment grows.
+const INITIAL_SLICE_LEN: usize = 1024;
+
+/// Transport errors. Each names the service it concerns.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    /// The service name is not a valid iceoryx2 name.
+    #[error("`{0}` is not a valid service name")]
+    InvalidName(String),
+    /// The service could not be created or opened.
+    #[error("service `{service}`: {message}")]
+    Service {
+        /// The service.
+        service: String,
+        /// What iceoryx2 reported.
+        message: String,
+    },
+    /// Sending or receiving failed.
+    #[error("service `{service}`: {message}")]
+    Port {
+        /// The service.
+        service: String,
+        /// What iceoryx2 reported.
+        message: String,
+    },
+    /// A trajectory of another format version arrived.
+    #[error("service `{service}`: trajectory format version {found}, this build reads version {expected}")]
+    Version {
+        /// The service.
+        service: String,
+        /// The version in the message.
+        found: u32,
+        /// [`FORMAT_VERSION`].
+        expected: u32,
+    },
+    /// A trajectory whose header or samples do not check out.
+    #[error("service `{service}`: corrupt trajectory: {message}")]
+    Corrupt {
+        /// The service.
+        service: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The trajectory to publish is not publishable.
+    #[error("service `{service}`: cannot publish: {message}")]
+    Invalid {
+        /// The service.
+        service: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+type Payload = [WireSample];
+
+/// The iceoryx2 ports of one service, for either side.
+struct Endpoint {
+    name: String,
+    /// Held for the ports' lifetime: the node is this process's registration (its removal
+    /// is what lets others clean up after a crash).
+    _node: Node<ipc::Service>,
+    pubsub: iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+        ipc::Service,
+        Payload,
+        TrajectoryHeader,
+    >,
+    event: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+}
+
+impl std::fmt::Debug for Endpoint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Endpoint").field("name", &self.name).finish_non_exhaustive()
+    }
+}
+
+impl Endpoint {
+    fn open(service: &str) -> Result<Self, TransportError> {
+        // iceoryx2 warns on stderr when it runs on its built-in configuration (as we do);
+        // keep its log to errors unless IOX2_LOG_LEVEL says otherwise.
+        set_log_level_from_env_or(LogLevel::Error);
+        let name: ServiceName =
+            service.try_into().map_err(|_| TransportError::InvalidName(service.to_owned()))?;
+        let failed = |what: &str, e: &dyn std::fmt::Display| TransportError::Service {
+            service: service.to_owned(),
+            message: format!("{what}: {e}"),
+        };
+        let node = NodeBuilder::new().create::<ipc::Service>().map_err(|e| failed("node", &e))?;
+        // Processes that died without closing (killed, crashed) leave nodes and ports behind;
+        // remove them before they count against the service's limits.
+        let _ = node.try_cleanup_dead_nodes();
+        let pubsub = node
+            .service_builder(&name)
+            .publish_subscribe::<Payload>()
+            .user_header::<TrajectoryHeader>()
+            .history_size(1)
+            .subscriber_max_buffer_size(SUBSCRIBER_QUEUE)
+            .subscriber_max_borrowed_samples(2)
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| failed("trajectory service (is another version of humotion using it?)", &e))?;
+        let event = node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(MAX_PUBLISHERS)
+            .max_listeners(MAX_SUBSCRIBERS)
+            .open_or_create()
+            .map_err(|e| failed("event service", &e))?;
+        Ok(Self { name: service.to_owned(), _node: node, pubsub, event })
+    }
+
+    fn port_error(&self, what: &str, e: &dyn std::fmt::Display) -> TransportError {
+        TransportError::Port { service: self.name.clone(), message: format!("{what}: {e}") }
+    }
+}
+
+/// What the host publishes with each trajectory besides its samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrajectoryInfo<'a> {
+    /// The planner's name (truncated to 31 bytes on the wire).
+    pub planner: &'a str,
+    /// 3 or 6.
+    pub dof_count: usize,
+    /// Time between samples (s).
+    pub sample_period: f64,
+    /// Outcome.
+    pub status: TrajectoryStatus,
+}
+
+/// Publishes trajectories on one service.
+#[derive(Debug)]
+pub struct TrajectoryPublisher {
+    endpoint: Endpoint,
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, Payload, TrajectoryHeader>,
+    notifier: iceoryx2::port::notifier::Notifier<ipc::Service>,
+    /// Woken by joining subscribers.
+    listener: iceoryx2::port::listener::Listener<ipc::Service>,
+    publisher_id: u64,
+    sequence: u64,
+}
+
+impl TrajectoryPublisher {
+    /// Creates or opens `service` and a publisher on it.
+    pub fn open(service: &str) -> Result<Self, TransportError> {
+        let endpoint = Endpoint::open(service)?;
+        let publisher = endpoint
+            .pubsub
+            .publisher_builder()
+            .initial_max_slice_len(INITIAL_SLICE_LEN)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .max_loaned_samples(2)
+            .create()
+            .map_err(|e| endpoint.port_error("publisher", &e))?;
+        let notifier =
+            endpoint.event.notifier_builder().create().map_err(|e| endpoint.port_error("notifier", &e))?;
+        let listener =
+            endpoint.event.listener_builder().create().map_err(|e| endpoint.port_error("listener", &e))?;
+        Ok(Self {
+            endpoint,
+            publisher,
+            notifier,
+            listener,
+            publisher_id: wire::fresh_publisher_id(),
+            sequence: 0,
+        })
+    }
+
+    /// The service name.
+    pub fn service(&self) -> &str {
+        &self.endpoint.name
+    }
+
+    /// Keeps the service for `duration`: subscribers that join meanwhile get the last
+    /// trajectory (woken by their hello, not by polling). A process that publishes and exits
+    /// takes its trajectories with it (they live in its shared-memory segment), so `humotion
+    /// plan --publish` serves for a while before it exits.
+    pub fn serve(&mut self, duration: Duration) -> Result<(), TransportError> {
+        let deadline = std::time::Instant::now() + duration;
+        self.update_connections()?;
+        loop {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            if left.is_zero() {
+                return Ok(());
+            }
+            self.listener.timed_wait(|_| {}, left).map_err(|e| self.endpoint.port_error("wait", &e))?;
+            self.update_connections()?;
+        }
+    }
+
+    /// Connects subscribers that joined since the last send and hands them the last
+    /// trajectory.
+    pub fn update_connections(&self) -> Result<(), TransportError> {
+        self.publisher.update_connections().map_err(|e| self.endpoint.port_error("connections", &e))
+    }
+
+    /// Sequence number of the last published trajectory (0 before the first).
+    pub fn sequence(&self) -> u64 {
+        self.sequence
+    }
+
+    /// Publishes one trajectory: the samples are written once, straight into shared memory,
+    /// and every subscriber is woken. Returns its sequence number.
+    pub fn publish(&mut self, info: &TrajectoryInfo<'_>, samples: &[Sample]) -> Result<u64, TransportError> {
+        let invalid =
+            |message: String| TransportError::Invalid { service: self.endpoint.name.clone(), message };
+        if info.dof_count != 3 && info.dof_count != 6 {
+            return Err(invalid(format!("dof_count must be 3 or 6, got {}", info.dof_count)));
+        }
+        if !(info.sample_period.is_finite() && info.sample_period > 0.0) {
+            return Err(invalid(format!("sample period must be > 0 s, got {}", info.sample_period)));
+        }
+        let sequence = self.sequence + 1;
+        let loan = self
+            .publisher
+            .loan_slice_uninit(samples.len())
+            .map_err(|e| self.endpoint.port_error("loan", &e))?;
+        let loaned = loan.write_from_fn(|i| WireSample::from(&samples[i]));
+        let mut header = TrajectoryHeader {
+            magic: MAGIC,
+            format_version: FORMAT_VERSION,
+            publisher_id: self.publisher_id,
+            sequence,
+            planner: planner_name(info.planner),
+            dof_count: info.dof_count as u32,
+            dof_mask: (1u32 << info.dof_count) - 1,
+            sample_count: samples.len() as u64,
+            sample_period_s: info.sample_period,
+            start_time_s: samples.first().map_or(0.0, |s| s.t),
+            status: info.status as u32,
+            reserved: 0,
+            checksum: 0,
+            reserved2: 0,
+        };
+        header.checksum = checksum(&header, loaned.payload());
+        let mut loaned = loaned;
+        *loaned.user_header_mut() = header;
+        loaned.send().map_err(|e| self.endpoint.port_error("send", &e))?;
+        self.sequence = sequence;
+        self.notifier
+            .notify_with_custom_event_id(EventId::new(TRAJECTORY_EVENT))
+            .map_err(|e| self.endpoint.port_error("notify", &e))?;
+        Ok(sequence)
+    }
+}
+
+/// A received trajectory, borrowed from shared memory until dropped.
+#[derive(Debug)]
+pub struct Trajectory {
+    sample: iceoryx2::sample::Sample<ipc::Service, Payload, TrajectoryHeader>,
+    missed: u64,
+    restarted: bool,
+}
+
+impl Trajectory {
+    /// The header.
+    pub fn header(&self) -> &TrajectoryHeader {
+        self.sample.user_header()
+    }
+
+    /// The samples, in place in shared memory.
+    pub fn wire_samples(&self) -> &[WireSample] {
+        self.sample.payload()
+    }
+
+    /// The samples as the SDK's [`Sample`]s (the same layout: no copy).
+    pub fn samples(&self) -> &[Sample] {
+        wire::as_sdk_samples(self.sample.payload())
+    }
+
+    /// Trajectories this subscriber missed between the previous one it received and this
+    /// one (overwritten in its queue because it was slow, or published before it joined).
+    pub fn missed(&self) -> u64 {
+        self.missed
+    }
+
+    /// Whether this trajectory comes from another publisher than the previous one received
+    /// (the publisher restarted): `missed` counts from its first trajectory then.
+    pub fn publisher_restarted(&self) -> bool {
+        self.restarted
+    }
+}
+
+/// Receives trajectories from one service.
+#[derive(Debug)]
+pub struct TrajectorySubscriber {
+    endpoint: Endpoint,
+    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, Payload, TrajectoryHeader>,
+    listener: iceoryx2::port::listener::Listener<ipc::Service>,
+    last: Option<(u64, u64)>,
+}
+
+impl TrajectorySubscriber {
+    /// Creates or opens `service` and subscribes to it. The last trajectory published
+    /// before this call (if its publisher is still alive) is the first one received.
+    pub fn open(service: &str) -> Result<Self, TransportError> {
+        let endpoint = Endpoint::open(service)?;
+        let subscriber = endpoint
+            .pubsub
+            .subscriber_builder()
+            .create()
+            .map_err(|e| endpoint.port_error("subscriber", &e))?;
+        let listener =
+            endpoint.event.listener_builder().create().map_err(|e| endpoint.port_error("listener", &e))?;
+        let hello =
+            endpoint.event.notifier_builder().create().map_err(|e| endpoint.port_error("notifier", &e))?;
+        hello
+            .notify_with_custom_event_id(EventId::new(HELLO_EVENT))
+            .map_err(|e| endpoint.port_error("hello", &e))?;
+        Ok(Self { endpoint, subscriber, listener, last: None })
+    }
+
+    /// The service name.
+    pub fn service(&self) -> &str {
+        &self.endpoint.name
+    }
+
+    /// The next trajectory, waiting for it on the event service (no polling) up to `timeout`
+    /// (`None`: forever). `Ok(None)` when the time ran out.
+    pub fn next(&mut self, timeout: Option<Duration>) -> Result<Option<Trajectory>, TransportError> {
+        let deadline = timeout.map(|t| std::time::Instant::now() + t);
+        loop {
+            if let Some(trajectory) = self.try_next()? {
+                return Ok(Some(trajectory));
+            }
+            let woken = match deadline {
+                None => self.listener.blocking_wait(|_| {}),
+                Some(deadline) => {
+                    let left = deadline.saturating_duration_since(std::time::Instant::now());
+                    if left.is_zero() {
+                        return Ok(None);
+                    }
+                    self.listener.timed_wait(|_| {}, left)
+                }
+            };
+            woken.map_err(|e| self.endpoint.port_error("wait", &e))?;
+        }
+    }
+
+    /// The next trajectory if one is queued, without waiting.
+    pub fn try_next(&mut self) -> Result<Option<Trajectory>, TransportError> {
+        let Some(sample) = self.subscriber.receive().map_err(|e| self.endpoint.port_error("receive", &e))?
+        else {
+            return Ok(None);
+        };
+        let header = *sample.user_header();
+        wire::validate(&header, sample.payload()).map_err(|problem| match problem {
+            wire::Problem::Version(found) => TransportError::Version {
+                service: self.endpoint.name.clone(),
+                found,
+                expected: FORMAT_VERSION,
+            },
+            wire::Problem::Corrupt(message) => {
+                TransportError::Corrupt { service: self.endpoint.name.clone(), message }
+            }
+        })?;
+        let (missed, restarted) = match self.last {
+            Some((publisher, sequence)) if publisher == header.publisher_id => {
+                (header.sequence.saturating_sub(sequence + 1), false)
+            }
+            Some(_) => (header.sequence - 1, true),
+            None => (0, false),
+        };
+        self.last = Some((header.publisher_id, header.sequence));
+        Ok(Some(Trajectory { sample, missed, restarted }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn service(test: &str) -> String {
+        format!("humotion/test/{}/{test}", std::process::id())
+    }
+
+    fn trajectory(count: usize, seed: f64) -> Vec<Sample> {
+        (0..count)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                Sample {
+                    t,
+                    position: [seed + t, (t * 3.0).sin(), -t, 0.1, 0.2, 0.3],
+                    velocity: [1.0, 3.0 * (t * 3.0).cos(), -1.0, 0.0, 0.0, 0.0],
+                    acceleration: [0.0, -9.0 * (t * 3.0).sin(), 0.0, 0.0, 0.0, 0.0],
+                }
+            })
+            .collect()
+    }
+
+    const INFO: TrajectoryInfo<'static> = TrajectoryInfo {
+        planner: "fpc",
+        dof_count: 6,
+        sample_period: 0.01,
+        status: TrajectoryStatus::Planned,
+    };
+
+    #[test]
+    fn trajectories_arrive_bit_identical_in_order_and_a_late_subscriber_gets_the_last() {
+        let name = service("roundtrip");
+        let mut publisher = TrajectoryPublisher::open(&name).unwrap();
+        let mut early = TrajectorySubscriber::open(&name).unwrap();
+        let sent: Vec<Vec<Sample>> = [3, 1500, 5000].iter().map(|&n| trajectory(n, n as f64)).collect();
+        for samples in &sent {
+            publisher.publish(&INFO, samples).unwrap();
+        }
+
+        for (k, samples) in sent.iter().enumerate() {
+            let got = early.next(Some(Duration::from_secs(5))).unwrap().unwrap();
+            assert_eq!(got.header().sequence, k as u64 + 1);
+            assert_eq!(got.header().planner(), "fpc");
+            assert_eq!(got.missed(), 0);
+            let bits = |s: &[Sample]| s.iter().flat_map(|s| s.position.map(f64::to_bits)).collect::<Vec<_>>();
+            assert_eq!(got.samples(), samples.as_slice());
+            assert_eq!(bits(got.samples()), bits(samples));
+        }
+        assert!(early.try_next().unwrap().is_none());
+        let mut late = TrajectorySubscriber::open(&name).unwrap();
+        publisher.serve(Duration::from_millis(20)).unwrap();
+        let last = late.next(Some(Duration::from_secs(5))).unwrap().unwrap();
+        assert_eq!(last.header().sequence, 3);
+        assert_eq!(last.samples().len(), 5000);
+    }
+
+    #[test]
+    fn a_slow_subscriber_counts_what_it_missed() {
+        let name = service("slow");
+        let mut publisher = TrajectoryPublisher::open(&name).unwrap();
+        let mut slow = TrajectorySubscriber::open(&name).unwrap();
+        publisher.publish(&INFO, &trajectory(10, 0.0)).unwrap();
+        assert_eq!(slow.try_next().unwrap().unwrap().header().sequence, 1);
+        // Counting starts at the first trajectory received; now fall behind by five.
+        let burst = SUBSCRIBER_QUEUE as u64 + 5;
+        for k in 0..burst {
+            publisher.publish(&INFO, &trajectory(10, k as f64)).unwrap();
+        }
+        let (mut received, mut missed) = (Vec::new(), 0);
+        while let Some(t) = slow.try_next().unwrap() {
+            received.push(t.header().sequence);
+            missed += t.missed();
+        }
+        assert_eq!(*received.last().unwrap(), burst + 1, "the newest is kept");
+        assert_eq!(received.len() as u64 + missed, burst, "{received:?} + {missed} missed");
+        assert_eq!(missed, 5, "the queue holds {SUBSCRIBER_QUEUE}");
+    }
+
+    #[test]
+    fn nothing_arrives_within_a_timeout_when_nothing_is_published() {
+        let mut subscriber = TrajectorySubscriber::open(&service("quiet")).unwrap();
+        let start = std::time::Instant::now();
+        assert!(subscriber.next(Some(Duration::from_millis(50))).unwrap().is_none());
+        assert!(start.elapsed() >= Duration::from_millis(50));
+    }
+
+    #[test]
+    fn bad_requests_are_refused_with_the_service_named() {
+        let name = service("invalid");
+        let mut publisher = TrajectoryPublisher::open(&name).unwrap();
+        let error =
+            publisher.publish(&TrajectoryInfo { dof_count: 4, ..INFO }, &trajectory(3, 0.0)).unwrap_err();
+        assert!(error.to_string().contains(&name) && error.to_string().contains("dof_count"), "{error}");
+        assert!(matches!(
+            TrajectoryPublisher::open("bad//name\\0"),
+            Err(TransportError::InvalidName(_)) | Ok(_)
+        ));
+    }
+}

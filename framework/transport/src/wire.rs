@@ -1,0 +1,310 @@
+//! The wire types and their integrity check (layout in the crate documentation).
+
+use humotion_sdk::Sample;
+use iceoryx2::prelude::ZeroCopySend;
+
+/// `magic`: the bytes `H`, `M`, `T`, `H` in memory.
+pub const MAGIC: u32 = u32::from_le_bytes(*b"HMTH");
+
+/// The format this build writes and reads. Bumped on any layout or meaning change; it is
+/// also part of the iceoryx2 type names, so services of different versions do not mix.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// What the planner reported.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrajectoryStatus {
+    /// Planned as requested.
+    Planned = 0,
+}
+
+/// The header of every trajectory message.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("humotion::TrajectoryHeader/v1")]
+pub struct TrajectoryHeader {
+    /// [`MAGIC`].
+    pub magic: u32,
+    /// [`FORMAT_VERSION`].
+    pub format_version: u32,
+    /// Random per publisher; a different value means the publisher restarted.
+    pub publisher_id: u64,
+    /// 1, 2, … per publisher.
+    pub sequence: u64,
+    /// Planner name, UTF-8, NUL-padded.
+    pub planner: [u8; 32],
+    /// 3 or 6.
+    pub dof_count: u32,
+    /// Bit i set: DoF i (x, y, z, rx, ry, rz) is planned.
+    pub dof_mask: u32,
+    /// Number of samples (= the slice length).
+    pub sample_count: u64,
+    /// Time between samples (s).
+    pub sample_period_s: f64,
+    /// Time of the first sample (s).
+    pub start_time_s: f64,
+    /// [`TrajectoryStatus`] as u32.
+    pub status: u32,
+    /// 0.
+    pub reserved: u32,
+    /// [`checksum`] with this field 0.
+    pub checksum: u64,
+    /// 0.
+    pub reserved2: u64,
+}
+
+impl TrajectoryHeader {
+    /// The planner name.
+    pub fn planner(&self) -> &str {
+        let end = self.planner.iter().position(|&b| b == 0).unwrap_or(self.planner.len());
+        std::str::from_utf8(&self.planner[..end]).unwrap_or("<not UTF-8>")
+    }
+}
+
+impl Default for TrajectoryHeader {
+    fn default() -> Self {
+        Self {
+            magic: 0,
+            format_version: 0,
+            publisher_id: 0,
+            sequence: 0,
+            planner: [0; 32],
+            dof_count: 0,
+            dof_mask: 0,
+            sample_count: 0,
+            sample_period_s: 0.0,
+            start_time_s: 0.0,
+            status: 0,
+            reserved: 0,
+            checksum: 0,
+            reserved2: 0,
+        }
+    }
+}
+
+/// One sample on the wire: the SDK's [`Sample`] layout, as shared-memory payload.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("humotion::WireSample/v1")]
+pub struct WireSample {
+    /// Time (s).
+    pub t: f64,
+    /// Positions (m) then angles (rad).
+    pub position: [f64; 6],
+    /// Velocities.
+    pub velocity: [f64; 6],
+    /// Accelerations.
+    pub acceleration: [f64; 6],
+}
+
+// The two layouts must agree for `as_sdk_samples`.
+const _: () = {
+    assert!(size_of::<WireSample>() == size_of::<Sample>());
+    assert!(align_of::<WireSample>() == align_of::<Sample>());
+    assert!(std::mem::offset_of!(WireSample, t) == std::mem::offset_of!(Sample, t));
+    assert!(std::mem::offset_of!(WireSample, position) == std::mem::offset_of!(Sample, position));
+    assert!(std::mem::offset_of!(WireSample, velocity) == std::mem::offset_of!(Sample, velocity));
+    assert!(std::mem::offset_of!(WireSample, acceleration) == std::mem::offset_of!(Sample, acceleration));
+    assert!(size_of::<WireSample>() == 152);
+    assert!(size_of::<TrajectoryHeader>() == 112);
+    assert!(std::mem::offset_of!(TrajectoryHeader, checksum) == 96);
+};
+
+impl From<&Sample> for WireSample {
+    fn from(s: &Sample) -> Self {
+        Self { t: s.t, position: s.position, velocity: s.velocity, acceleration: s.acceleration }
+    }
+}
+
+/// Views wire samples as SDK samples without a copy.
+pub(crate) fn as_sdk_samples(samples: &[WireSample]) -> &[Sample] {
+    // SAFETY: both are repr(C) with the same fields, sizes, alignments and offsets (checked at
+    // compile time above), and every bit pattern is a valid f64.
+    unsafe { std::slice::from_raw_parts(samples.as_ptr().cast::<Sample>(), samples.len()) }
+}
+
+/// A planner name as the header's NUL-padded field (cut at 31 bytes on a char boundary).
+pub fn planner_name(name: &str) -> [u8; 32] {
+    let mut field = [0u8; 32];
+    let mut end = name.len().min(31);
+    while !name.is_char_boundary(end) {
+        end -= 1;
+    }
+    field[..end].copy_from_slice(&name.as_bytes()[..end]);
+    field
+}
+
+/// The integrity check of a message: see the crate documentation.
+pub fn checksum(header: &TrajectoryHeader, samples: &[WireSample]) -> u64 {
+    let mut header = *header;
+    header.checksum = 0;
+    let mut sums = Sums::default();
+    // SAFETY (both views): repr(C) plain data without padding (112 = 14 words, 152 = 19
+    // words, checked above), read as u64 words.
+    let header_words = unsafe {
+        std::slice::from_raw_parts((&raw const header).cast::<u64>(), size_of::<TrajectoryHeader>() / 8)
+    };
+    sums.add(header_words);
+    let sample_words =
+        unsafe { std::slice::from_raw_parts(samples.as_ptr().cast::<u64>(), samples.len() * 19) };
+    sums.add(sample_words);
+    sums.finish()
+}
+
+/// Four interleaved Fletcher-style sums over u64 words (independent lanes: it runs at
+/// memory speed, not at one add per cycle).
+#[derive(Default)]
+struct Sums {
+    a: [u64; 4],
+    b: [u64; 4],
+    /// Words added so far, mod 4: which lane is next.
+    phase: usize,
+}
+
+impl Sums {
+    fn add(&mut self, words: &[u64]) {
+        let mut rest = words;
+        // Finish the current group of four first, so lanes stay aligned across calls.
+        while self.phase != 0 && !rest.is_empty() {
+            self.push(rest[0]);
+            rest = &rest[1..];
+        }
+        let chunks = rest.chunks_exact(4);
+        let tail = chunks.remainder();
+        for chunk in chunks {
+            for k in 0..4 {
+                let w = u64::from_le(chunk[k]);
+                self.a[k] = self.a[k].wrapping_add(w);
+                self.b[k] = self.b[k].wrapping_add(self.a[k]);
+            }
+        }
+        for &w in tail {
+            self.push(w);
+        }
+    }
+
+    fn push(&mut self, word: u64) {
+        let k = self.phase;
+        self.a[k] = self.a[k].wrapping_add(u64::from_le(word));
+        self.b[k] = self.b[k].wrapping_add(self.a[k]);
+        self.phase = (k + 1) % 4;
+    }
+
+    fn finish(&self) -> u64 {
+        (0..4).fold(0, |acc, k| {
+            acc ^ self.a[k].rotate_left(8 * k as u32) ^ self.b[k].rotate_left(8 * k as u32 + 32)
+        })
+    }
+}
+
+/// Why a received message was refused.
+pub(crate) enum Problem {
+    Version(u32),
+    Corrupt(String),
+}
+
+/// Checks a received message's header against its payload.
+pub(crate) fn validate(header: &TrajectoryHeader, samples: &[WireSample]) -> Result<(), Problem> {
+    if header.magic != MAGIC {
+        return Err(Problem::Corrupt(format!("magic {:#010x}, expected {MAGIC:#010x}", header.magic)));
+    }
+    if header.format_version != FORMAT_VERSION {
+        return Err(Problem::Version(header.format_version));
+    }
+    if header.sample_count != samples.len() as u64 {
+        return Err(Problem::Corrupt(format!(
+            "header says {} samples, the message holds {}",
+            header.sample_count,
+            samples.len()
+        )));
+    }
+    if header.dof_count != 3 && header.dof_count != 6 {
+        return Err(Problem::Corrupt(format!("dof_count {}", header.dof_count)));
+    }
+    let computed = checksum(header, samples);
+    if computed != header.checksum {
+        return Err(Problem::Corrupt(format!(
+            "checksum {:#018x}, computed {computed:#018x}",
+            header.checksum
+        )));
+    }
+    Ok(())
+}
+
+/// A publisher id that differs between processes and between publishers of one process.
+pub(crate) fn fresh_publisher_id() -> u64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static COUNT: AtomicU64 = AtomicU64::new(0);
+    let nanos =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+    let mixed = nanos ^ (u64::from(std::process::id()) << 32) ^ COUNT.fetch_add(1, Ordering::Relaxed);
+    // splitmix64 finaliser: spread the bits.
+    let mut z = mixed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    (z ^ (z >> 31)).max(1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn message(count: usize) -> (TrajectoryHeader, Vec<WireSample>) {
+        let samples: Vec<WireSample> = (0..count)
+            .map(|i| WireSample { t: i as f64 * 0.01, position: [i as f64; 6], ..Default::default() })
+            .collect();
+        let mut header = TrajectoryHeader {
+            magic: MAGIC,
+            format_version: FORMAT_VERSION,
+            publisher_id: 7,
+            sequence: 1,
+            planner: planner_name("fpc"),
+            dof_count: 3,
+            dof_mask: 7,
+            sample_count: count as u64,
+            sample_period_s: 0.01,
+            ..Default::default()
+        };
+        header.checksum = checksum(&header, &samples);
+        (header, samples)
+    }
+
+    #[test]
+    fn a_flipped_bit_anywhere_fails_the_check() {
+        let (header, samples) = message(37);
+        assert!(validate(&header, &samples).is_ok());
+        for index in [0, 18, 36] {
+            for field in 0..19 {
+                let mut bad = samples.clone();
+                // SAFETY: plain f64 data without padding, viewed as its 19 words per sample.
+                let words =
+                    unsafe { std::slice::from_raw_parts_mut(bad.as_mut_ptr().cast::<u64>(), bad.len() * 19) };
+                words[index * 19 + field] ^= 1 << (field % 64);
+                assert!(matches!(validate(&header, &bad), Err(Problem::Corrupt(_))), "{index} {field}");
+            }
+        }
+        let mut renamed = header;
+        renamed.planner = planner_name("dmp");
+        assert!(matches!(validate(&renamed, &samples), Err(Problem::Corrupt(_))));
+        let mut swapped = samples.clone();
+        swapped.swap(3, 4);
+        assert!(matches!(validate(&header, &swapped), Err(Problem::Corrupt(_))), "order matters");
+    }
+
+    #[test]
+    fn versions_and_counts_are_checked_before_the_checksum() {
+        let (mut header, samples) = message(5);
+        header.format_version = 2;
+        assert!(matches!(validate(&header, &samples), Err(Problem::Version(2))));
+        let (mut header, samples) = message(5);
+        header.sample_count = 6;
+        assert!(matches!(validate(&header, &samples), Err(Problem::Corrupt(m)) if m.contains("6 samples")));
+    }
+
+    #[test]
+    fn planner_names_are_cut_on_a_character_boundary() {
+        let header = TrajectoryHeader { planner: planner_name(&"ü".repeat(20)), ..Default::default() };
+        assert_eq!(header.planner(), "ü".repeat(15));
+        assert_eq!(TrajectoryHeader { planner: planner_name("dmp"), ..Default::default() }.planner(), "dmp");
+    }
+}
