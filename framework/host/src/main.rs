@@ -6,6 +6,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use humotion_basis::synthetic::{DEFAULT_COUNT, DEFAULT_SEED, ReachModel};
@@ -15,6 +16,9 @@ use humotion_host::output::{csv_field, trajectory_header, write_sample, write_tr
 use humotion_host::plugin::load_planner;
 use humotion_host::{PlanOutcome, plan_once};
 use humotion_sdk::{PlanError, Planner};
+use humotion_transport::{
+    TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus, TrajectorySubscriber, TransportError,
+};
 
 /// Exit status: the plan could not be found (e.g. no collision-free trajectory).
 const EXIT_PLAN_FAILED: u8 = 1;
@@ -48,6 +52,31 @@ enum Command {
         /// Write the trajectory to this CSV file.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Publish the trajectory on this iceoryx2 service (see `humotion listen`).
+        #[arg(long, value_name = "SERVICE")]
+        publish: Option<String>,
+        /// With --publish: keep serving for this long (s) so that listeners that join late
+        /// still get the trajectory (it lives in this process's shared memory).
+        #[arg(long, default_value_t = 1.0, value_name = "SECONDS")]
+        serve: f64,
+    },
+    /// Receive trajectories published on an iceoryx2 service and print or write them.
+    ///
+    /// Waits (woken by the publisher, no polling) for each trajectory; prints a line per
+    /// trajectory, or with --out writes it as `plan --out` does (the same bytes for the same
+    /// trajectory). Reports trajectories it missed.
+    Listen {
+        /// Service name, as given to `plan --publish`.
+        service: String,
+        /// Write each trajectory to this CSV file (the last one received stays).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Stop after this many trajectories (default: run until interrupted).
+        #[arg(long)]
+        count: Option<u64>,
+        /// Give up when nothing arrives for this long (s).
+        #[arg(long, value_name = "SECONDS")]
+        timeout: Option<f64>,
     },
     /// Plan many scenarios with one planner and write summary.csv and trajectories.csv.
     ///
@@ -153,6 +182,10 @@ impl Failure {
         Self::input(format!("{}: {error}", path.display()))
     }
 
+    fn transport(error: TransportError) -> Self {
+        Self { status: EXIT_PLUGIN, message: error.to_string() }
+    }
+
     fn from_plan(error: &PlanError) -> Self {
         match error {
             PlanError::NoSolution(m) => {
@@ -167,7 +200,10 @@ impl Failure {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Plan { config, out } => plan(&config, out.as_deref()),
+        Command::Plan { config, out, publish, serve } => {
+            plan(&config, out.as_deref(), publish.as_deref(), serve)
+        }
+        Command::Listen { service, out, count, timeout } => listen(&service, out.as_deref(), count, timeout),
         Command::Batch { scenarios, out } => batch(&scenarios, &out),
         Command::Fpca { recordings, out, components, samples, smoothing } => {
             extract(&recordings, &out, components, samples, smoothing)
@@ -186,8 +222,13 @@ fn main() -> ExitCode {
     }
 }
 
-fn plan(config_path: &Path, out: Option<&Path>) -> Result<(), Failure> {
+fn plan(config_path: &Path, out: Option<&Path>, publish: Option<&str>, serve: f64) -> Result<(), Failure> {
     let config = PlanConfig::load(config_path).map_err(Failure::input)?;
+    if !(serve.is_finite() && serve >= 0.0) {
+        return Err(Failure::input(format!("--serve must be a number of seconds ≥ 0, got {serve}")));
+    }
+    // Open the service before planning, so that a bad name fails before any work.
+    let mut publisher = publish.map(TrajectoryPublisher::open).transpose().map_err(Failure::transport)?;
     let mut planner =
         load_planner(&config.planner.plugin, &config.planner.params_toml, &config.planner.base_dir)
             .map_err(|e| Failure::plugin(format!("{}: [planner]: {e}", config_path.display())))?;
@@ -207,7 +248,72 @@ fn plan(config_path: &Path, out: Option<&Path>) -> Result<(), Failure> {
                 outcome.planning_time.as_secs_f64() * 1e6
             );
         }
-        None => print_summary(&planner, &config, &outcome),
+        None if publisher.is_none() => print_summary(&planner, &config, &outcome),
+        None => {}
+    }
+    if let Some(publisher) = publisher.as_mut() {
+        let name = planner.describe().name;
+        let info = TrajectoryInfo {
+            planner: &name,
+            dof_count: dofs,
+            sample_period: 1.0 / config.request.rate_hz,
+            status: TrajectoryStatus::Planned,
+        };
+        let sequence = publisher.publish(&info, &outcome.samples).map_err(Failure::transport)?;
+        eprintln!(
+            "humotion: published {} samples on `{}` (sequence {sequence}); serving for {serve} s",
+            outcome.samples.len(),
+            publisher.service()
+        );
+        publisher.serve(Duration::from_secs_f64(serve)).map_err(Failure::transport)?;
+    }
+    Ok(())
+}
+
+fn listen(
+    service: &str,
+    out: Option<&Path>,
+    count: Option<u64>,
+    timeout: Option<f64>,
+) -> Result<(), Failure> {
+    let timeout = match timeout {
+        Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
+        Some(t) => return Err(Failure::input(format!("--timeout must be a number of seconds > 0, got {t}"))),
+        None => None,
+    };
+    let mut subscriber = TrajectorySubscriber::open(service).map_err(Failure::transport)?;
+    let mut received = 0;
+    while count.is_none_or(|count| received < count) {
+        let Some(trajectory) = subscriber.next(timeout).map_err(Failure::transport)? else {
+            return Err(Failure::input(format!(
+                "service `{service}`: nothing arrived for {:.1} s ({received} trajectories received)",
+                timeout.map_or(0.0, |t| t.as_secs_f64())
+            )));
+        };
+        received += 1;
+        let header = trajectory.header();
+        let dofs = header.dof_count as usize;
+        if trajectory.missed() > 0 {
+            eprintln!(
+                "humotion: missed {} trajectories before sequence {}",
+                trajectory.missed(),
+                header.sequence
+            );
+        }
+        if let Some(path) = out {
+            let mut file = BufWriter::new(File::create(path).map_err(|e| Failure::io(path, e))?);
+            write_trajectory(&mut file, trajectory.samples(), dofs)
+                .and_then(|()| file.flush())
+                .map_err(|e| Failure::io(path, e))?;
+        }
+        println!(
+            "sequence {}: {} samples of {} DoFs from {}{}",
+            header.sequence,
+            header.sample_count,
+            dofs,
+            header.planner(),
+            if trajectory.publisher_restarted() { " (publisher restarted)" } else { "" }
+        );
     }
     Ok(())
 }

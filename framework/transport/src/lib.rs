@@ -257,8 +257,18 @@ impl TrajectoryPublisher {
             if left.is_zero() {
                 return Ok(());
             }
-            self.listener.timed_wait(|_| {}, left).map_err(|e| self.endpoint.port_error("wait", &e))?;
-            self.update_connections()?;
+            let mut hello = false;
+            self.listener
+                .timed_wait(|event| hello |= event.id.as_value() == HELLO_EVENT, left)
+                .map_err(|e| self.endpoint.port_error("wait", &e))?;
+            if hello && self.sequence > 0 {
+                // Hand the newcomer the last trajectory, then wake it: history arrives
+                // without an event of its own.
+                self.update_connections()?;
+                self.notifier
+                    .notify_with_custom_event_id(EventId::new(TRAJECTORY_EVENT))
+                    .map_err(|e| self.endpoint.port_error("notify", &e))?;
+            }
         }
     }
 
