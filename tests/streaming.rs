@@ -97,3 +97,96 @@ fn a_bad_service_name_fails_before_planning() {
     assert!(!output.status.success());
     assert!(stderr.contains("not a valid service name"), "{stderr}");
 }
+
+fn spawn_plan(service: &str, serve: &str) -> Child {
+    artifacts()
+        .command()
+        .arg("plan")
+        .arg(workspace_root().join("scenarios/demo.toml"))
+        .args(["--publish", service, "--serve", serve])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+#[test]
+fn a_batch_named_by_its_transport_section_streams_every_trajectory_in_order() {
+    let dir = scratch_dir("streaming-batch");
+    let service = service("batch");
+    let scenes = dir.join("scenes.toml");
+    let (output, _, stderr) = run(artifacts()
+        .command()
+        .args(["scenes", "--class", "2", "--count", "6", "--seed", "4", "--samples", "100", "--out"])
+        .arg(&scenes));
+    assert!(output.status.success(), "{stderr}");
+    let text = std::fs::read_to_string(&scenes).unwrap();
+    std::fs::write(&scenes, format!("[transport]\nservice = \"{service}\"\nserve = 2\n\n{text}")).unwrap();
+    let listener = artifacts()
+        .command()
+        .args(["listen", &service, "--count", "6", "--timeout", "20"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let (output, _, stderr) =
+        run(artifacts().command().arg("batch").arg(&scenes).arg("--out").arg(dir.join("out")));
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("published 6 trajectories"), "{stderr}");
+    let (ok, text) = finish(listener, Duration::from_secs(20));
+    assert!(ok, "{text}");
+    for k in 1..=6 {
+        assert!(text.contains(&format!("sequence {k}: 501 samples")), "{k}: {text}");
+    }
+    assert!(!text.contains("missed"), "{text}");
+}
+
+#[test]
+fn a_killed_listener_leaves_nothing_that_stops_the_next_one() {
+    let dir = scratch_dir("streaming-killed-listener");
+    let service = service("killed-listener");
+    // Several listeners die without closing their ports (SIGKILL) ...
+    for _ in 0..3 {
+        let mut doomed = listener(&service, &dir.join("doomed.csv"), 1);
+        std::thread::sleep(Duration::from_millis(200));
+        doomed.kill().unwrap();
+        doomed.wait().unwrap();
+    }
+    // ... and a restarted listener and a publisher work on the same service.
+    let received = dir.join("received.csv");
+    let restarted = listener(&service, &received, 1);
+    std::thread::sleep(Duration::from_millis(300));
+    let publisher = spawn_plan(&service, "2");
+    let (ok, text) = finish(restarted, Duration::from_secs(20));
+    assert!(ok, "{text}");
+    assert!(text.contains("sequence 1: 501 samples"), "{text}");
+    let (ok, text) = finish(publisher, Duration::from_secs(20));
+    assert!(ok, "{text}");
+}
+
+#[test]
+fn a_listener_keeps_working_across_a_publisher_restart_and_a_killed_publisher() {
+    let service = service("publisher-restart");
+    let listener = artifacts()
+        .command()
+        .args(["listen", &service, "--count", "3", "--timeout", "20"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    // A publisher that exits normally, one killed while it serves, and a third.
+    let (ok, text) = finish(spawn_plan(&service, "0.3"), Duration::from_secs(20));
+    assert!(ok, "{text}");
+    let mut killed = spawn_plan(&service, "30");
+    std::thread::sleep(Duration::from_millis(1500));
+    killed.kill().unwrap();
+    killed.wait().unwrap();
+    let (ok, text) = finish(spawn_plan(&service, "0.5"), Duration::from_secs(20));
+    assert!(ok, "{text}");
+    let (ok, text) = finish(listener, Duration::from_secs(20));
+    assert!(ok, "{text}");
+    assert_eq!(text.matches("sequence 1: 501 samples").count(), 3, "{text}");
+    assert_eq!(text.matches("(publisher restarted)").count(), 2, "{text}");
+}

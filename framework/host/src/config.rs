@@ -103,6 +103,8 @@ pub struct PlannerConfig {
 pub struct PlanConfig {
     /// The planner.
     pub planner: PlannerConfig,
+    /// `[transport]`: where to publish, when given.
+    pub transport: Option<TransportConfig>,
     /// The request built from `[task]` and `[[obstacles]]`.
     pub request: PlanRequest,
     /// Where it came from.
@@ -123,6 +125,8 @@ pub struct Scenario {
 pub struct BatchConfig {
     /// The planner.
     pub planner: PlannerConfig,
+    /// `[transport]`: where to publish, when given.
+    pub transport: Option<TransportConfig>,
     /// The scenarios, in file order; invalid ones carry their error.
     pub scenarios: Vec<Scenario>,
     /// Where it came from.
@@ -416,6 +420,41 @@ fn planner(source: &Source, table: &mut toml::Table) -> Result<PlannerConfig, Co
     Ok(PlannerConfig { plugin, params_toml, base_dir: source.base_dir() })
 }
 
+/// `[transport]`: the iceoryx2 service trajectories are published on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransportConfig {
+    /// Service name (`service = "..."`).
+    pub service: String,
+    /// Seconds a `plan` keeps serving late listeners (`serve = ...`, default 1).
+    pub serve: f64,
+}
+
+fn transport(source: &Source, table: &mut toml::Table) -> Result<Option<TransportConfig>, ConfigError> {
+    let Some(section) = table.remove("transport") else { return Ok(None) };
+    let toml::Value::Table(mut section) = section else {
+        return Err(source.error("transport", "expected a [transport] table"));
+    };
+    let service = match section.remove("service") {
+        Some(toml::Value::String(s)) if !s.is_empty() => s,
+        Some(_) => {
+            return Err(source.error("transport.service", "expected a service name such as \"humotion/arm\""));
+        }
+        None => return Err(source.error("transport", "missing `service = \"...\"`")),
+    };
+    let serve = match section.remove("serve") {
+        None => 1.0,
+        Some(value) => match value.as_float().or_else(|| value.as_integer().map(|i| i as f64)) {
+            Some(x) if x.is_finite() && x >= 0.0 => x,
+            _ => return Err(source.error("transport.serve", "expected a number of seconds ≥ 0")),
+        },
+    };
+    if let Some(key) = section.keys().next() {
+        return Err(source
+            .error(&format!("transport.{key}"), "unknown key in [transport]; expected `service`, `serve`"));
+    }
+    Ok(Some(TransportConfig { service, serve }))
+}
+
 fn take_array(source: &Source, table: &mut toml::Table, key: &str) -> Result<Vec<toml::Value>, ConfigError> {
     match table.remove(key) {
         None => Ok(Vec::new()),
@@ -434,12 +473,15 @@ impl PlanConfig {
     pub fn parse(source: Source) -> Result<Self, ConfigError> {
         let mut table = source.parse()?;
         let planner = planner(&source, &mut table)?;
+        let transport = transport(&source, &mut table)?;
         let task = table
             .remove("task")
             .ok_or_else(|| source.error("task", "missing [task] section (start, goal, duration, rate_hz)"))?;
         let obstacles = take_array(&source, &mut table, "obstacles")?;
         if let Some(key) = table.keys().next() {
-            return Err(source.error(key, "unknown section; expected [planner], [task], [[obstacles]]"));
+            return Err(
+                source.error(key, "unknown section; expected [planner], [task], [[obstacles]], [transport]")
+            );
         }
         if let toml::Value::Table(t) = &task {
             for key in ["id", "obstacles"] {
@@ -449,7 +491,7 @@ impl PlanConfig {
             }
         }
         let (_, request) = request(&source, "task", task, obstacles, "obstacles")?;
-        Ok(Self { planner, request, source })
+        Ok(Self { planner, transport, request, source })
     }
 }
 
@@ -464,9 +506,10 @@ impl BatchConfig {
     pub fn parse(source: Source) -> Result<Self, ConfigError> {
         let mut table = source.parse()?;
         let planner = planner(&source, &mut table)?;
+        let transport = transport(&source, &mut table)?;
         let raw = take_array(&source, &mut table, "scenario")?;
         if let Some(key) = table.keys().next() {
-            return Err(source.error(key, "unknown section; expected [planner], [[scenario]]"));
+            return Err(source.error(key, "unknown section; expected [planner], [[scenario]], [transport]"));
         }
         if raw.is_empty() {
             return Err(source.error("scenario", "no [[scenario]] entries"));
@@ -501,6 +544,6 @@ impl BatchConfig {
                 Scenario { id, request }
             })
             .collect();
-        Ok(Self { planner, scenarios, source })
+        Ok(Self { planner, transport, scenarios, source })
     }
 }

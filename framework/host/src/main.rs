@@ -55,10 +55,10 @@ enum Command {
         /// Publish the trajectory on this iceoryx2 service (see `humotion listen`).
         #[arg(long, value_name = "SERVICE")]
         publish: Option<String>,
-        /// With --publish: keep serving for this long (s) so that listeners that join late
-        /// still get the trajectory (it lives in this process's shared memory).
-        #[arg(long, default_value_t = 1.0, value_name = "SECONDS")]
-        serve: f64,
+        /// With --publish: keep serving for this long (s, default 1) so that listeners that
+        /// join late still get the trajectory (it lives in this process's shared memory).
+        #[arg(long, value_name = "SECONDS")]
+        serve: Option<f64>,
     },
     /// Receive trajectories published on an iceoryx2 service and print or write them.
     ///
@@ -90,6 +90,12 @@ enum Command {
         /// Output directory (created if missing).
         #[arg(long)]
         out: PathBuf,
+        /// Publish each trajectory on this iceoryx2 service as it is planned.
+        #[arg(long, value_name = "SERVICE")]
+        publish: Option<String>,
+        /// With --publish: keep serving the last trajectory for this long (s, default 1).
+        #[arg(long, value_name = "SECONDS")]
+        serve: Option<f64>,
     },
     /// Extract a functional basis (S0 and k components per DoF) from recorded trajectories.
     ///
@@ -204,7 +210,9 @@ fn main() -> ExitCode {
             plan(&config, out.as_deref(), publish.as_deref(), serve)
         }
         Command::Listen { service, out, count, timeout } => listen(&service, out.as_deref(), count, timeout),
-        Command::Batch { scenarios, out } => batch(&scenarios, &out),
+        Command::Batch { scenarios, out, publish, serve } => {
+            batch(&scenarios, &out, publish.as_deref(), serve)
+        }
         Command::Fpca { recordings, out, components, samples, smoothing } => {
             extract(&recordings, &out, components, samples, smoothing)
         }
@@ -222,8 +230,16 @@ fn main() -> ExitCode {
     }
 }
 
-fn plan(config_path: &Path, out: Option<&Path>, publish: Option<&str>, serve: f64) -> Result<(), Failure> {
+fn plan(
+    config_path: &Path,
+    out: Option<&Path>,
+    publish: Option<&str>,
+    serve: Option<f64>,
+) -> Result<(), Failure> {
     let config = PlanConfig::load(config_path).map_err(Failure::input)?;
+    // --publish and --serve override [transport].
+    let publish = publish.or(config.transport.as_ref().map(|t| t.service.as_str()));
+    let serve = serve.or(config.transport.as_ref().map(|t| t.serve)).unwrap_or(1.0);
     if !(serve.is_finite() && serve >= 0.0) {
         return Err(Failure::input(format!("--serve must be a number of seconds ≥ 0, got {serve}")));
     }
@@ -368,11 +384,18 @@ fn print_summary(planner: &dyn Planner, config: &PlanConfig, outcome: &PlanOutco
     println!("candidates:    {} trajectories checked", outcome.report.candidates_evaluated);
 }
 
-fn batch(path: &Path, out_dir: &Path) -> Result<(), Failure> {
+fn batch(path: &Path, out_dir: &Path, publish: Option<&str>, serve: Option<f64>) -> Result<(), Failure> {
     let config = BatchConfig::load(path).map_err(Failure::input)?;
+    let publish = publish.or(config.transport.as_ref().map(|t| t.service.as_str()));
+    let serve = serve.or(config.transport.as_ref().map(|t| t.serve)).unwrap_or(1.0);
+    if !(serve.is_finite() && serve >= 0.0) {
+        return Err(Failure::input(format!("--serve must be a number of seconds ≥ 0, got {serve}")));
+    }
+    let mut publisher = publish.map(TrajectoryPublisher::open).transpose().map_err(Failure::transport)?;
     let mut planner =
         load_planner(&config.planner.plugin, &config.planner.params_toml, &config.planner.base_dir)
             .map_err(|e| Failure::plugin(format!("{}: [planner]: {e}", path.display())))?;
+    let planner_name = planner.describe().name;
     std::fs::create_dir_all(out_dir).map_err(|e| Failure::io(out_dir, e))?;
     let summary_path = out_dir.join("summary.csv");
     let trajectories_path = out_dir.join("trajectories.csv");
@@ -438,6 +461,15 @@ fn batch(path: &Path, out_dir: &Path) -> Result<(), Failure> {
                     }
                     writeln!(trajectories).map_err(io(&trajectories_path))?;
                 }
+                if let Some(publisher) = publisher.as_mut() {
+                    let info = TrajectoryInfo {
+                        planner: &planner_name,
+                        dof_count: request.dof_count,
+                        sample_period: 1.0 / request.rate_hz,
+                        status: TrajectoryStatus::Planned,
+                    };
+                    publisher.publish(&info, &outcome.samples).map_err(Failure::transport)?;
+                }
             }
             Err((error, time)) => {
                 let status = if matches!(error, PlanError::NoSolution(_)) { "failed" } else { "error" };
@@ -459,6 +491,14 @@ fn batch(path: &Path, out_dir: &Path) -> Result<(), Failure> {
     progress.finish_and_clear();
     summary.flush().map_err(io(&summary_path))?;
     trajectories.flush().map_err(io(&trajectories_path))?;
+    if let Some(publisher) = publisher.as_mut() {
+        eprintln!(
+            "humotion: published {} trajectories on `{}`; serving for {serve} s",
+            publisher.sequence(),
+            publisher.service()
+        );
+        publisher.serve(Duration::from_secs_f64(serve)).map_err(Failure::transport)?;
+    }
     let median = |values: &mut Vec<f64>| {
         values.sort_by(f64::total_cmp);
         values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
