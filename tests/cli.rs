@@ -150,6 +150,18 @@ fn bad_configurations_are_rejected_naming_file_line_and_field() {
             vec!["bad.toml", "plugin `nope` not found", "libhumotion_nope"],
         ),
         (
+            "transport without a service",
+            format!("[transport]\nserve = 1\n\n{PLAN}"),
+            2,
+            vec!["bad.toml:1:", "transport", "missing `service"],
+        ),
+        (
+            "unknown transport key",
+            format!("[transport]\nservice = \"humotion/x\"\nrate = 3\n\n{PLAN}"),
+            2,
+            vec!["bad.toml:3:", "transport.rate", "unknown key in [transport]"],
+        ),
+        (
             "start inside an obstacle",
             PLAN.replace("center = [0.0, 0.0, 0.0]", "center = [-0.3, 0.5, 0.3]"),
             2,
@@ -353,7 +365,7 @@ fn fpca_recovers_a_known_basis_from_curves_synthesised_from_it() {
 fn every_command_explains_itself() {
     let (out, stdout, _) = run(artifacts().command().arg("--help"));
     assert!(out.status.success());
-    for command in ["plan", "batch", "fpca", "synth-reaches", "scenes"] {
+    for command in ["plan", "batch", "listen", "fpca", "synth-reaches", "scenes"] {
         assert!(stdout.contains(command), "--help lists {command}");
         let (out, help, _) = run(artifacts().command().args([command, "--help"]));
         assert!(out.status.success() && help.len() > 200, "{command} --help: {help}");
