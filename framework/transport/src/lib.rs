@@ -529,6 +529,71 @@ mod tests {
         assert_eq!(missed, 5, "the queue holds {SUBSCRIBER_QUEUE}");
     }
 
+    /// Sends a raw message on `name`'s service with `edit` applied to a valid header.
+    fn send_raw(name: &str, edit: impl Fn(&mut TrajectoryHeader), samples: &[Sample]) {
+        let endpoint = Endpoint::open(name).unwrap();
+        let publisher = endpoint.pubsub.publisher_builder().initial_max_slice_len(64).create().unwrap();
+        let notifier = endpoint.event.notifier_builder().create().unwrap();
+        let loan = publisher.loan_slice_uninit(samples.len()).unwrap();
+        let mut sample = loan.write_from_fn(|i| WireSample::from(&samples[i]));
+        let mut header = TrajectoryHeader {
+            magic: MAGIC,
+            format_version: FORMAT_VERSION,
+            publisher_id: 99,
+            sequence: 1,
+            planner: planner_name("raw"),
+            dof_count: 3,
+            dof_mask: 7,
+            sample_count: samples.len() as u64,
+            sample_period_s: 0.01,
+            ..Default::default()
+        };
+        header.checksum = checksum(&header, sample.payload());
+        edit(&mut header);
+        *sample.user_header_mut() = header;
+        sample.send().unwrap();
+        notifier.notify_with_custom_event_id(EventId::new(TRAJECTORY_EVENT)).unwrap();
+        // Keep the publisher (its segment holds the sample) until the subscriber has read.
+        std::thread::sleep(Duration::from_millis(300));
+    }
+
+    #[test]
+    fn other_format_versions_and_corrupt_messages_are_refused_by_name() {
+        for (test, edit, expect) in [
+            ("version", (|h: &mut TrajectoryHeader| h.format_version = 2) as fn(&mut TrajectoryHeader), "format version 2"),
+            ("checksum", |h: &mut TrajectoryHeader| h.checksum ^= 1, "checksum"),
+            ("magic", |h: &mut TrajectoryHeader| h.magic = 0, "magic"),
+        ] {
+            let name = service(test);
+            let mut subscriber = TrajectorySubscriber::open(&name).unwrap();
+            let sender = {
+                let name = name.clone();
+                std::thread::spawn(move || send_raw(&name, edit, &trajectory(4, 0.0)))
+            };
+            let error = subscriber.next(Some(Duration::from_secs(5))).unwrap_err();
+            let text = error.to_string();
+            assert!(text.contains(&name) && text.contains(expect), "{test}: {text}");
+            if test == "version" {
+                assert!(matches!(error, TransportError::Version { found: 2, expected: FORMAT_VERSION, .. }));
+            }
+            sender.join().unwrap();
+        }
+    }
+
+    #[test]
+    fn a_service_of_another_message_type_is_refused_at_open() {
+        let name = service("foreign");
+        let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+        let _foreign = node
+            .service_builder(&name.as_str().try_into().unwrap())
+            .publish_subscribe::<[u64]>()
+            .open_or_create()
+            .unwrap();
+        let error = TrajectorySubscriber::open(&name).unwrap_err();
+        assert!(matches!(error, TransportError::Service { .. }), "{error}");
+        assert!(error.to_string().contains(&name), "{error}");
+    }
+
     #[test]
     fn nothing_arrives_within_a_timeout_when_nothing_is_published() {
         let mut subscriber = TrajectorySubscriber::open(&service("quiet")).unwrap();
