@@ -190,3 +190,25 @@ fn a_listener_keeps_working_across_a_publisher_restart_and_a_killed_publisher() 
     assert_eq!(text.matches("sequence 1: 501 samples").count(), 3, "{text}");
     assert_eq!(text.matches("(publisher restarted)").count(), 2, "{text}");
 }
+
+#[test]
+fn the_readmes_robot_side_example_receives_a_published_plan() {
+    let service = service("robot-side");
+    let robot = std::process::Command::new(artifacts().robot_side_example())
+        .args([service.as_str(), "1"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the example");
+    std::thread::sleep(Duration::from_millis(300));
+    let publisher = spawn_plan(&service, "2");
+    let (ok, text) = finish(robot, Duration::from_secs(20));
+    assert!(ok, "{text}");
+    // The demo ends at its goal, [0.30, -0.50, -0.30].
+    assert!(
+        text.contains("trajectory 1 from fpc: 501 samples at 100 Hz, ends at [0.3000, -0.5000, -0.3000] m"),
+        "{text}"
+    );
+    let (ok, text) = finish(publisher, Duration::from_secs(20));
+    assert!(ok, "{text}");
+}

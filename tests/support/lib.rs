@@ -36,6 +36,11 @@ impl Artifacts {
         self.dir.join(humotion_host::plugin::library_file_name(name))
     }
 
+    /// The robot-side example of `humotion-transport`.
+    pub fn robot_side_example(&self) -> PathBuf {
+        self.dir.join("examples").join(format!("robot_side{}", std::env::consts::EXE_SUFFIX))
+    }
+
     /// A `humotion` command with a clean plugin path.
     pub fn command(&self) -> Command {
         let mut command = Command::new(self.humotion());
@@ -79,6 +84,25 @@ pub fn artifacts() -> &'static Artifacts {
         assert!(
             output.status.success(),
             "building the test artifacts failed:\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        // The README's robot-side example, run by the streaming tests.
+        let mut example = Command::new(env!("CARGO"));
+        example.args(["build", "--quiet", "-p", "humotion-transport", "--example", "robot_side"]);
+        example.arg("--target-dir").arg(&target).current_dir(workspace_root());
+        match profile.as_str() {
+            "debug" => {}
+            "release" => {
+                example.arg("--release");
+            }
+            other => {
+                example.args(["--profile", other]);
+            }
+        }
+        let output = example.output().expect("run cargo build");
+        assert!(
+            output.status.success(),
+            "building the robot-side example failed:\n{}",
             String::from_utf8_lossy(&output.stderr)
         );
         Artifacts { dir }

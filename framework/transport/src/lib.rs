@@ -560,7 +560,11 @@ mod tests {
     #[test]
     fn other_format_versions_and_corrupt_messages_are_refused_by_name() {
         for (test, edit, expect) in [
-            ("version", (|h: &mut TrajectoryHeader| h.format_version = 2) as fn(&mut TrajectoryHeader), "format version 2"),
+            (
+                "version",
+                (|h: &mut TrajectoryHeader| h.format_version = 2) as fn(&mut TrajectoryHeader),
+                "format version 2",
+            ),
             ("checksum", |h: &mut TrajectoryHeader| h.checksum ^= 1, "checksum"),
             ("magic", |h: &mut TrajectoryHeader| h.magic = 0, "magic"),
         ] {
