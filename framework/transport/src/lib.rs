@@ -30,13 +30,13 @@
 //!   offset 88  u32      status           0 = planned (see TrajectoryStatus)
 //!   offset 92  u32      reserved         0
 //!   offset 96  u64      checksum         see below
-//!   offset 104 u64      reserved2        0
+//!   offset 104 u64      send_time_ns     CLOCK_REALTIME at send (ns); not in the checksum
 //! WireSample (152 bytes, alignment 8), sample_count of them:
 //!   f64 t; f64 position[6]; f64 velocity[6]; f64 acceleration[6]
 //!   (SI: m, rad, s; entries past dof_count are 0)
 //! ```
 //!
-//! `checksum` is [`checksum`] of the header with `checksum = 0` followed by the samples, as
+//! `checksum` is [`checksum`] of the header with `checksum = send_time_ns = 0` followed by the samples, as
 //! little-endian u64 words: four interleaved Fletcher-style sums (`a_k += w; b_k += a_k`,
 //! wrapping), combined as `Σ_k rotl(a_k, 8k) ^ rotl(b_k, 8k + 32)`.
 //!
@@ -49,7 +49,7 @@
 mod wire;
 
 pub use wire::{
-    FORMAT_VERSION, MAGIC, TrajectoryHeader, TrajectoryStatus, WireSample, checksum, planner_name,
+    FORMAT_VERSION, MAGIC, TrajectoryHeader, TrajectoryStatus, WireSample, checksum, now_ns, planner_name,
 };
 
 use std::time::Duration;
@@ -286,6 +286,17 @@ impl TrajectoryPublisher {
     /// Publishes one trajectory: the samples are written once, straight into shared memory,
     /// and every subscriber is woken. Returns its sequence number.
     pub fn publish(&mut self, info: &TrajectoryInfo<'_>, samples: &[Sample]) -> Result<u64, TransportError> {
+        self.prepare(info, samples)?.send()
+    }
+
+    /// Writes a trajectory into shared memory and seals it (header, checksum) without sending
+    /// it yet: [`PreparedTrajectory::send`] then only hands it over. Latency-critical callers
+    /// prepare ahead; [`Self::publish`] does both.
+    pub fn prepare(
+        &mut self,
+        info: &TrajectoryInfo<'_>,
+        samples: &[Sample],
+    ) -> Result<PreparedTrajectory<'_>, TransportError> {
         let invalid =
             |message: String| TransportError::Invalid { service: self.endpoint.name.clone(), message };
         if info.dof_count != 3 && info.dof_count != 6 {
@@ -299,7 +310,7 @@ impl TrajectoryPublisher {
             .publisher
             .loan_slice_uninit(samples.len())
             .map_err(|e| self.endpoint.port_error("loan", &e))?;
-        let loaned = loan.write_from_fn(|i| WireSample::from(&samples[i]));
+        let mut sample = loan.write_from_fn(|i| WireSample::from(&samples[i]));
         let mut header = TrajectoryHeader {
             magic: MAGIC,
             format_version: FORMAT_VERSION,
@@ -314,17 +325,41 @@ impl TrajectoryPublisher {
             status: info.status as u32,
             reserved: 0,
             checksum: 0,
-            reserved2: 0,
+            send_time_ns: 0,
         };
-        header.checksum = checksum(&header, loaned.payload());
-        let mut loaned = loaned;
-        *loaned.user_header_mut() = header;
-        loaned.send().map_err(|e| self.endpoint.port_error("send", &e))?;
-        self.sequence = sequence;
-        self.notifier
+        header.checksum = checksum(&header, sample.payload());
+        *sample.user_header_mut() = header;
+        Ok(PreparedTrajectory { publisher: self, sample, sequence })
+    }
+}
+
+/// A trajectory written and sealed in shared memory, not yet sent (see
+/// [`TrajectoryPublisher::prepare`]). Dropping it discards it.
+pub struct PreparedTrajectory<'a> {
+    publisher: &'a mut TrajectoryPublisher,
+    sample: iceoryx2::sample_mut::SampleMut<ipc::Service, Payload, TrajectoryHeader>,
+    sequence: u64,
+}
+
+impl std::fmt::Debug for PreparedTrajectory<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PreparedTrajectory").field("sequence", &self.sequence).finish_non_exhaustive()
+    }
+}
+
+impl PreparedTrajectory<'_> {
+    /// Stamps the send time, hands the trajectory to every subscriber and wakes them.
+    /// Returns its sequence number.
+    pub fn send(mut self) -> Result<u64, TransportError> {
+        self.sample.user_header_mut().send_time_ns = wire::now_ns();
+        let publisher = self.publisher;
+        self.sample.send().map_err(|e| publisher.endpoint.port_error("send", &e))?;
+        publisher.sequence = self.sequence;
+        publisher
+            .notifier
             .notify_with_custom_event_id(EventId::new(TRAJECTORY_EVENT))
-            .map_err(|e| self.endpoint.port_error("notify", &e))?;
-        Ok(sequence)
+            .map_err(|e| publisher.endpoint.port_error("notify", &e))?;
+        Ok(self.sequence)
     }
 }
 
@@ -372,6 +407,7 @@ pub struct TrajectorySubscriber {
     subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, Payload, TrajectoryHeader>,
     listener: iceoryx2::port::listener::Listener<ipc::Service>,
     last: Option<(u64, u64)>,
+    verify: bool,
 }
 
 impl TrajectorySubscriber {
@@ -391,12 +427,20 @@ impl TrajectorySubscriber {
         hello
             .notify_with_custom_event_id(EventId::new(HELLO_EVENT))
             .map_err(|e| endpoint.port_error("hello", &e))?;
-        Ok(Self { endpoint, subscriber, listener, last: None })
+        Ok(Self { endpoint, subscriber, listener, last: None, verify: true })
     }
 
     /// The service name.
     pub fn service(&self) -> &str {
         &self.endpoint.name
+    }
+
+    /// Whether received trajectories' checksums are verified (default: yes). The header
+    /// checks (magic, version, counts) always run; the checksum reads every byte, so a
+    /// latency-critical subscriber next to a trusted publisher may skip it (iceoryx2 keeps a
+    /// sent sample immutable; the checksum guards against foreign or broken writers).
+    pub fn verify_checksums(&mut self, verify: bool) {
+        self.verify = verify;
     }
 
     /// The next trajectory, waiting for it on the event service (no polling) up to `timeout`
@@ -428,7 +472,7 @@ impl TrajectorySubscriber {
             return Ok(None);
         };
         let header = *sample.user_header();
-        wire::validate(&header, sample.payload()).map_err(|problem| match problem {
+        wire::validate(&header, sample.payload(), self.verify).map_err(|problem| match problem {
             wire::Problem::Version(found) => TransportError::Version {
                 service: self.endpoint.name.clone(),
                 found,

@@ -47,10 +47,11 @@ pub struct TrajectoryHeader {
     pub status: u32,
     /// 0.
     pub reserved: u32,
-    /// [`checksum`] with this field 0.
+    /// [`checksum`] with this field and `send_time_ns` 0.
     pub checksum: u64,
-    /// 0.
-    pub reserved2: u64,
+    /// Wall-clock time at send (ns since the Unix epoch, CLOCK_REALTIME): with the
+    /// subscriber's clock, the transport latency. Set after the checksum.
+    pub send_time_ns: u64,
 }
 
 impl TrajectoryHeader {
@@ -77,7 +78,7 @@ impl Default for TrajectoryHeader {
             status: 0,
             reserved: 0,
             checksum: 0,
-            reserved2: 0,
+            send_time_ns: 0,
         }
     }
 }
@@ -138,6 +139,7 @@ pub fn planner_name(name: &str) -> [u8; 32] {
 pub fn checksum(header: &TrajectoryHeader, samples: &[WireSample]) -> u64 {
     let mut header = *header;
     header.checksum = 0;
+    header.send_time_ns = 0;
     let mut sums = Sums::default();
     // SAFETY (both views): repr(C) plain data without padding (112 = 14 words, 152 = 19
     // words, checked above), read as u64 words.
@@ -204,7 +206,11 @@ pub(crate) enum Problem {
 }
 
 /// Checks a received message's header against its payload.
-pub(crate) fn validate(header: &TrajectoryHeader, samples: &[WireSample]) -> Result<(), Problem> {
+pub(crate) fn validate(
+    header: &TrajectoryHeader,
+    samples: &[WireSample],
+    verify: bool,
+) -> Result<(), Problem> {
     if header.magic != MAGIC {
         return Err(Problem::Corrupt(format!("magic {:#010x}, expected {MAGIC:#010x}", header.magic)));
     }
@@ -221,6 +227,9 @@ pub(crate) fn validate(header: &TrajectoryHeader, samples: &[WireSample]) -> Res
     if header.dof_count != 3 && header.dof_count != 6 {
         return Err(Problem::Corrupt(format!("dof_count {}", header.dof_count)));
     }
+    if !verify {
+        return Ok(());
+    }
     let computed = checksum(header, samples);
     if computed != header.checksum {
         return Err(Problem::Corrupt(format!(
@@ -229,6 +238,11 @@ pub(crate) fn validate(header: &TrajectoryHeader, samples: &[WireSample]) -> Res
         )));
     }
     Ok(())
+}
+
+/// Nanoseconds since the Unix epoch.
+pub fn now_ns() -> u64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
 }
 
 /// A publisher id that differs between processes and between publishers of one process.
@@ -272,7 +286,7 @@ mod tests {
     #[test]
     fn a_flipped_bit_anywhere_fails_the_check() {
         let (header, samples) = message(37);
-        assert!(validate(&header, &samples).is_ok());
+        assert!(validate(&header, &samples, true).is_ok());
         for index in [0, 18, 36] {
             for field in 0..19 {
                 let mut bad = samples.clone();
@@ -280,25 +294,27 @@ mod tests {
                 let words =
                     unsafe { std::slice::from_raw_parts_mut(bad.as_mut_ptr().cast::<u64>(), bad.len() * 19) };
                 words[index * 19 + field] ^= 1 << (field % 64);
-                assert!(matches!(validate(&header, &bad), Err(Problem::Corrupt(_))), "{index} {field}");
+                assert!(matches!(validate(&header, &bad, true), Err(Problem::Corrupt(_))), "{index} {field}");
             }
         }
         let mut renamed = header;
         renamed.planner = planner_name("dmp");
-        assert!(matches!(validate(&renamed, &samples), Err(Problem::Corrupt(_))));
+        assert!(matches!(validate(&renamed, &samples, true), Err(Problem::Corrupt(_))));
         let mut swapped = samples.clone();
         swapped.swap(3, 4);
-        assert!(matches!(validate(&header, &swapped), Err(Problem::Corrupt(_))), "order matters");
+        assert!(matches!(validate(&header, &swapped, true), Err(Problem::Corrupt(_))), "order matters");
     }
 
     #[test]
     fn versions_and_counts_are_checked_before_the_checksum() {
         let (mut header, samples) = message(5);
         header.format_version = 2;
-        assert!(matches!(validate(&header, &samples), Err(Problem::Version(2))));
+        assert!(matches!(validate(&header, &samples, true), Err(Problem::Version(2))));
         let (mut header, samples) = message(5);
         header.sample_count = 6;
-        assert!(matches!(validate(&header, &samples), Err(Problem::Corrupt(m)) if m.contains("6 samples")));
+        assert!(
+            matches!(validate(&header, &samples, true), Err(Problem::Corrupt(m)) if m.contains("6 samples"))
+        );
     }
 
     #[test]
