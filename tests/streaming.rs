@@ -212,3 +212,47 @@ fn the_readmes_robot_side_example_receives_a_published_plan() {
     let (ok, text) = finish(publisher, Duration::from_secs(20));
     assert!(ok, "{text}");
 }
+
+#[test]
+fn a_listener_killed_mid_stream_is_replaced_by_one_that_gets_the_latest() {
+    let dir = scratch_dir("streaming-mid-stream");
+    let service = service("mid-stream");
+    let scenes = dir.join("scenes.toml");
+    let (output, _, stderr) = run(artifacts()
+        .command()
+        .args(["scenes", "--class", "1", "--count", "4", "--seed", "8", "--samples", "100", "--out"])
+        .arg(&scenes));
+    assert!(output.status.success(), "{stderr}");
+    // The first listener wants more than the batch sends, so it is still running (and has
+    // received some) when it is killed.
+    let mut first = artifacts()
+        .command()
+        .args(["listen", &service, "--count", "100", "--timeout", "30"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let batch = artifacts()
+        .command()
+        .arg("batch")
+        .arg(&scenes)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .args(["--publish", &service, "--serve", "4"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1200));
+    first.kill().unwrap();
+    let output = first.wait_with_output().unwrap();
+    let heard = String::from_utf8_lossy(&output.stdout);
+    assert!(heard.contains("sequence 1:"), "the first listener heard the stream: {heard}");
+    // Its replacement, started while the batch still serves, gets the latest trajectory.
+    let (ok, text) = finish(listener(&service, &dir.join("latest.csv"), 1), Duration::from_secs(20));
+    assert!(ok, "{text}");
+    assert!(text.contains("sequence 4: 501 samples"), "{text}");
+    let (ok, text) = finish(batch, Duration::from_secs(30));
+    assert!(ok, "{text}");
+}
