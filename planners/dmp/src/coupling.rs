@@ -455,8 +455,15 @@ mod tests {
 
     #[test]
     fn the_prepared_lanes_agree_with_the_per_obstacle_formula() {
-        // Six spheres (a full lane group and a padded one) and a box (numeric path).
-        let mut list: Vec<Obstacle> = (0..6)
+        // 1, 5 and 6 spheres (a padded group, a full group and one nearly empty, a full group
+        // and a half-full one) and a box (numeric path).
+        for spheres in [1, 5, 6] {
+            agree_with_the_formula(spheres);
+        }
+    }
+
+    fn agree_with_the_formula(spheres: usize) {
+        let mut list: Vec<Obstacle> = (0..spheres)
             .map(|i| {
                 let a = i as f64;
                 Obstacle::Sphere {
@@ -502,7 +509,7 @@ mod tests {
                 }
             }
         }
-        assert!(pushed > 400, "most probes are pushed: {pushed}");
+        assert!(pushed > 200, "{spheres} spheres: most probes are pushed: {pushed}");
     }
 
     #[test]
