@@ -142,11 +142,12 @@ impl Dmp {
     /// coupling on the first three DoFs when `field` is given, writing the states at the
     /// integration instants into `out`.
     pub fn rollout(&self, rollout: &Rollout<'_>, out: &mut Integration) {
-        self.rollout_with(rollout, out, true);
+        self.rollout_with(rollout, out, Build::Best);
     }
 
-    /// [`Self::rollout`], with the AVX2 build of the exact loop allowed or not (tests compare).
-    fn rollout_with(&self, rollout: &Rollout<'_>, out: &mut Integration, simd: bool) {
+    /// [`Self::rollout`] with a chosen build of the loops (tests compare them).
+    fn rollout_with(&self, rollout: &Rollout<'_>, out: &mut Integration, build: Build) {
+        let simd = build != Build::Portable;
         let dofs = rollout.dofs;
         let steps = ((rollout.duration / rollout.step).ceil() as usize).max(1);
         let h = rollout.duration / steps as f64;
@@ -192,10 +193,12 @@ impl Dmp {
                 values.resize((steps + 1) * dofs, 0.0);
             }
             let coupled = spheres.as_ref().filter(|_| dofs >= 3);
-            if simd {
-                stepper.run(state, coupled, &tables, dofs, out);
-            } else {
-                stepper.run_any::<false>(state, coupled, &tables, dofs, out);
+            match build {
+                Build::Best => stepper.run(state, coupled, &tables, dofs, out),
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: only requested (by the tests) where the CPU has AVX2.
+                Build::Avx2 if has_avx2() => unsafe { stepper.run_avx2(state, coupled, &tables, dofs, out) },
+                _ => stepper.run_any::<false>(state, coupled, &tables, dofs, out),
             }
             out.tables = tables;
             return;
@@ -341,6 +344,31 @@ fn record(state: &[f64; 12], derivative: &[f64; 12], dofs: usize, tau: f64, out:
     }
 }
 
+/// Which build of the integration loops to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Build {
+    /// The fastest the CPU supports.
+    Best,
+    /// The AVX2 build (portable where the CPU lacks AVX2).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Avx2,
+    /// No SIMD builds.
+    Portable,
+}
+
+/// Whether the AVX-512 (F and VL) build of the exact loop can run here (checked once).
+fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        static AVX512: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *AVX512.get_or_init(|| {
+            std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl")
+        })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
 /// Whether the AVX2 builds of the integration loops can run here (checked once).
 fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -378,12 +406,33 @@ impl ExactStepper {
         out: &mut Integration,
     ) {
         #[cfg(target_arch = "x86_64")]
+        if has_avx512() {
+            // SAFETY: the CPU supports AVX-512F and VL (checked just above).
+            unsafe { self.run_avx512(state, field, tables, dofs, out) };
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU supports AVX2 (checked just above).
             unsafe { self.run_avx2(state, field, tables, dofs, out) };
             return;
         }
         self.run_any::<false>(state, field, tables, dofs, out);
+    }
+
+    /// The AVX2 loop compiled with AVX-512's 32 vector registers: the same operations (so
+    /// the same results), without the spills of the 16-register build.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl")]
+    fn run_avx512(
+        &self,
+        state: [f64; 12],
+        field: Option<&PreparedField<'_>>,
+        tables: &Tables,
+        dofs: usize,
+        out: &mut Integration,
+    ) {
+        self.run_any::<true>(state, field, tables, dofs, out);
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -659,7 +708,7 @@ mod tests {
     use humotion_sdk::Obstacle;
 
     #[test]
-    fn the_avx2_and_portable_exact_loops_agree_bit_for_bit() {
+    fn the_avx512_avx2_and_portable_exact_loops_agree_bit_for_bit() {
         // A smooth 6-DoF demonstration; rollouts of 3 and 6 DoFs past six spheres and a box.
         let t: Vec<f64> = (0..=400).map(|k| k as f64 * 0.005).collect();
         let shape = |k: f64, scale: f64| scale * (1.0 - (std::f64::consts::PI * k / 2.0).cos()) / 2.0;
@@ -695,12 +744,18 @@ mod tests {
                 integrator: Integrator::Exact,
                 field: Some((&field, &obstacles)),
             };
-            let (mut simd, mut portable) = (Integration::default(), Integration::default());
-            dmp.rollout_with(&rollout, &mut simd, true);
-            dmp.rollout_with(&rollout, &mut portable, false);
+            let (mut simd, mut avx2, mut portable) =
+                (Integration::default(), Integration::default(), Integration::default());
+            dmp.rollout_with(&rollout, &mut simd, Build::Best);
+            dmp.rollout_with(&rollout, &mut avx2, Build::Avx2);
+            dmp.rollout_with(&rollout, &mut portable, Build::Portable);
             assert_eq!(simd.y.len(), (simd.steps + 1) * dofs);
-            for (a, b) in [(&simd.y, &portable.y), (&simd.yd, &portable.yd), (&simd.ydd, &portable.ydd)] {
-                assert!(a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits()), "{dofs} DoFs differ");
+            for other in [&avx2, &simd] {
+                for (a, b) in
+                    [(&other.y, &portable.y), (&other.yd, &portable.yd), (&other.ydd, &portable.ydd)]
+                {
+                    assert!(a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits()), "{dofs} DoFs differ");
+                }
             }
             let moved = simd.y[simd.steps * dofs] - start[0];
             assert!(moved > 0.3, "the rollout went somewhere: {moved}");
