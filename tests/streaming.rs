@@ -3,6 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+use std::io::{BufRead, BufReader};
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
@@ -14,14 +15,33 @@ fn service(test: &str) -> String {
 }
 
 fn listener(service: &str, out: &std::path::Path, count: u64) -> Child {
-    artifacts()
+    let child = artifacts()
         .command()
         .args(["listen", service, "--count", &count.to_string(), "--timeout", "20", "--out"])
         .arg(out)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("start listener")
+        .expect("start listener");
+    subscribed(child)
+}
+
+/// Waits until a `listen` process says it is subscribed (on a loaded machine a fixed sleep
+/// is not enough), then forwards the rest of its stderr to the test's.
+fn subscribed(mut child: Child) -> Child {
+    let stderr = child.stderr.take().expect("piped stderr");
+    let (ready, signal) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains("listening on") {
+                let _ = ready.send(());
+            } else {
+                eprintln!("listener: {line}");
+            }
+        }
+    });
+    signal.recv_timeout(Duration::from_secs(20)).expect("the listener subscribes");
+    child
 }
 
 /// Waits for `child`, killing it after `limit`, and returns its stdout and stderr.
@@ -54,8 +74,7 @@ fn plan_out_and_listen_out_write_identical_files_for_several_listeners_and_a_lat
         .map(|k| dir.join(format!("early{k}.csv")))
         .map(|path| (listener(&service, &path, 1), path))
         .collect();
-    // Listeners subscribe before the plan is published (give them a moment to start).
-    std::thread::sleep(Duration::from_millis(300));
+    // Both are subscribed (`listener` waits for it) before the plan is published.
     let planned = dir.join("planned.csv");
     let publisher = artifacts()
         .command()
@@ -122,14 +141,15 @@ fn a_batch_named_by_its_transport_section_streams_every_trajectory_in_order() {
     assert!(output.status.success(), "{stderr}");
     let text = std::fs::read_to_string(&scenes).unwrap();
     std::fs::write(&scenes, format!("[transport]\nservice = \"{service}\"\nserve = 2\n\n{text}")).unwrap();
-    let listener = artifacts()
-        .command()
-        .args(["listen", &service, "--count", "6", "--timeout", "20"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    let listener = subscribed(
+        artifacts()
+            .command()
+            .args(["listen", &service, "--count", "6", "--timeout", "20"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     let (output, _, stderr) =
         run(artifacts().command().arg("batch").arg(&scenes).arg("--out").arg(dir.join("out")));
     assert!(output.status.success(), "{stderr}");
@@ -156,7 +176,6 @@ fn a_killed_listener_leaves_nothing_that_stops_the_next_one() {
     // ... and a restarted listener and a publisher work on the same service.
     let received = dir.join("received.csv");
     let restarted = listener(&service, &received, 1);
-    std::thread::sleep(Duration::from_millis(300));
     let publisher = spawn_plan(&service, "2");
     let (ok, text) = finish(restarted, Duration::from_secs(20));
     assert!(ok, "{text}");
@@ -168,14 +187,15 @@ fn a_killed_listener_leaves_nothing_that_stops_the_next_one() {
 #[test]
 fn a_listener_keeps_working_across_a_publisher_restart_and_a_killed_publisher() {
     let service = service("publisher-restart");
-    let listener = artifacts()
-        .command()
-        .args(["listen", &service, "--count", "3", "--timeout", "20"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    let listener = subscribed(
+        artifacts()
+            .command()
+            .args(["listen", &service, "--count", "3", "--timeout", "20"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     // A publisher that exits normally, one killed while it serves, and a third.
     let (ok, text) = finish(spawn_plan(&service, "0.3"), Duration::from_secs(20));
     assert!(ok, "{text}");
@@ -225,26 +245,27 @@ fn a_listener_killed_mid_stream_is_replaced_by_one_that_gets_the_latest() {
     assert!(output.status.success(), "{stderr}");
     // The first listener wants more than the batch sends, so it is still running (and has
     // received some) when it is killed.
-    let mut first = artifacts()
-        .command()
-        .args(["listen", &service, "--count", "100", "--timeout", "30"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    let mut first = subscribed(
+        artifacts()
+            .command()
+            .args(["listen", &service, "--count", "100", "--timeout", "30"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     let batch = artifacts()
         .command()
         .arg("batch")
         .arg(&scenes)
         .arg("--out")
         .arg(dir.join("out"))
-        .args(["--publish", &service, "--serve", "4"])
+        .args(["--publish", &service, "--serve", "8"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(1200));
+    std::thread::sleep(Duration::from_millis(2500));
     first.kill().unwrap();
     let output = first.wait_with_output().unwrap();
     let heard = String::from_utf8_lossy(&output.stdout);

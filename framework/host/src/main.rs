@@ -298,6 +298,8 @@ fn listen(
         None => None,
     };
     let mut subscriber = TrajectorySubscriber::open(service).map_err(Failure::transport)?;
+    // Subscribed from here on: scripts (and the tests) wait for this line before publishing.
+    eprintln!("humotion: listening on `{service}`");
     let mut received = 0;
     while count.is_none_or(|count| received < count) {
         let Some(trajectory) = subscriber.next(timeout).map_err(Failure::transport)? else {
