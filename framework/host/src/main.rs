@@ -11,11 +11,11 @@ use std::time::Duration;
 use clap::{Parser, Subcommand};
 use humotion_basis::synthetic::{DEFAULT_COUNT, DEFAULT_SEED, ReachModel};
 use humotion_basis::{DOF_NAMES, Recording, fpca};
-use humotion_host::config::{BatchConfig, PlanConfig};
+use humotion_host::config::{BatchConfig, PlanConfig, TransportConfig};
 use humotion_host::output::{csv_field, trajectory_header, write_sample, write_trajectory};
 use humotion_host::plugin::load_planner;
 use humotion_host::{PlanOutcome, plan_once};
-use humotion_sdk::{PlanError, Planner};
+use humotion_sdk::{PlanError, PlanRequest, Planner, Sample};
 use humotion_transport::{
     TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus, TrajectorySubscriber, TransportError,
 };
@@ -237,14 +237,7 @@ fn plan(
     serve: Option<f64>,
 ) -> Result<(), Failure> {
     let config = PlanConfig::load(config_path).map_err(Failure::input)?;
-    // --publish and --serve override [transport].
-    let publish = publish.or(config.transport.as_ref().map(|t| t.service.as_str()));
-    let serve = serve.or(config.transport.as_ref().map(|t| t.serve)).unwrap_or(1.0);
-    if !(serve.is_finite() && serve >= 0.0) {
-        return Err(Failure::input(format!("--serve must be a number of seconds ≥ 0, got {serve}")));
-    }
-    // Open the service before planning, so that a bad name fails before any work.
-    let mut publisher = publish.map(TrajectoryPublisher::open).transpose().map_err(Failure::transport)?;
+    let (mut publisher, serve) = open_publisher(publish, serve, config.transport.as_ref())?;
     let mut planner =
         load_planner(&config.planner.plugin, &config.planner.params_toml, &config.planner.base_dir)
             .map_err(|e| Failure::plugin(format!("{}: [planner]: {e}", config_path.display())))?;
@@ -268,14 +261,8 @@ fn plan(
         None => {}
     }
     if let Some(publisher) = publisher.as_mut() {
-        let name = planner.describe().name;
-        let info = TrajectoryInfo {
-            planner: &name,
-            dof_count: dofs,
-            sample_period: 1.0 / config.request.rate_hz,
-            status: TrajectoryStatus::Planned,
-        };
-        let sequence = publisher.publish(&info, &outcome.samples).map_err(Failure::transport)?;
+        let sequence =
+            publish_outcome(publisher, &planner.describe().name, &config.request, &outcome.samples)?;
         eprintln!(
             "humotion: published {} samples on `{}` (sequence {sequence}); serving for {serve} s",
             outcome.samples.len(),
@@ -284,6 +271,38 @@ fn plan(
         publisher.serve(Duration::from_secs_f64(serve)).map_err(Failure::transport)?;
     }
     Ok(())
+}
+
+/// The publisher `--publish` or `[transport]` asks for (the flags win), opened before any
+/// planning so that a bad service name fails first, and the seconds to serve after.
+fn open_publisher(
+    publish: Option<&str>,
+    serve: Option<f64>,
+    transport: Option<&TransportConfig>,
+) -> Result<(Option<TrajectoryPublisher>, f64), Failure> {
+    let service = publish.or(transport.map(|t| t.service.as_str()));
+    let serve = serve.or(transport.map(|t| t.serve)).unwrap_or(1.0);
+    if !(serve.is_finite() && serve >= 0.0) {
+        return Err(Failure::input(format!("--serve must be a number of seconds ≥ 0, got {serve}")));
+    }
+    let publisher = service.map(TrajectoryPublisher::open).transpose().map_err(Failure::transport)?;
+    Ok((publisher, serve))
+}
+
+/// Publishes one planned trajectory of `request`; returns its sequence number.
+fn publish_outcome(
+    publisher: &mut TrajectoryPublisher,
+    planner: &str,
+    request: &PlanRequest,
+    samples: &[Sample],
+) -> Result<u64, Failure> {
+    let info = TrajectoryInfo {
+        planner,
+        dof_count: request.dof_count,
+        sample_period: 1.0 / request.rate_hz,
+        status: TrajectoryStatus::Planned,
+    };
+    publisher.publish(&info, samples).map_err(Failure::transport)
 }
 
 fn listen(
@@ -388,12 +407,7 @@ fn print_summary(planner: &dyn Planner, config: &PlanConfig, outcome: &PlanOutco
 
 fn batch(path: &Path, out_dir: &Path, publish: Option<&str>, serve: Option<f64>) -> Result<(), Failure> {
     let config = BatchConfig::load(path).map_err(Failure::input)?;
-    let publish = publish.or(config.transport.as_ref().map(|t| t.service.as_str()));
-    let serve = serve.or(config.transport.as_ref().map(|t| t.serve)).unwrap_or(1.0);
-    if !(serve.is_finite() && serve >= 0.0) {
-        return Err(Failure::input(format!("--serve must be a number of seconds ≥ 0, got {serve}")));
-    }
-    let mut publisher = publish.map(TrajectoryPublisher::open).transpose().map_err(Failure::transport)?;
+    let (mut publisher, serve) = open_publisher(publish, serve, config.transport.as_ref())?;
     let mut planner =
         load_planner(&config.planner.plugin, &config.planner.params_toml, &config.planner.base_dir)
             .map_err(|e| Failure::plugin(format!("{}: [planner]: {e}", path.display())))?;
@@ -464,13 +478,7 @@ fn batch(path: &Path, out_dir: &Path, publish: Option<&str>, serve: Option<f64>)
                     writeln!(trajectories).map_err(io(&trajectories_path))?;
                 }
                 if let Some(publisher) = publisher.as_mut() {
-                    let info = TrajectoryInfo {
-                        planner: &planner_name,
-                        dof_count: request.dof_count,
-                        sample_period: 1.0 / request.rate_hz,
-                        status: TrajectoryStatus::Planned,
-                    };
-                    publisher.publish(&info, &outcome.samples).map_err(Failure::transport)?;
+                    publish_outcome(publisher, &planner_name, request, &outcome.samples)?;
                 }
             }
             Err((error, time)) => {

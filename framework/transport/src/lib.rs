@@ -657,9 +657,8 @@ mod tests {
         let error =
             publisher.publish(&TrajectoryInfo { dof_count: 4, ..INFO }, &trajectory(3, 0.0)).unwrap_err();
         assert!(error.to_string().contains(&name) && error.to_string().contains("dof_count"), "{error}");
-        assert!(matches!(
-            TrajectoryPublisher::open("bad//name\\0"),
-            Err(TransportError::InvalidName(_)) | Ok(_)
-        ));
+        assert!(
+            matches!(TrajectoryPublisher::open(""), Err(TransportError::InvalidName(name)) if name.is_empty())
+        );
     }
 }

@@ -20,7 +20,7 @@ pub enum TrajectoryStatus {
 
 /// The header of every trajectory message.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("humotion::TrajectoryHeader/v1")]
 pub struct TrajectoryHeader {
     /// [`MAGIC`].
@@ -59,27 +59,6 @@ impl TrajectoryHeader {
     pub fn planner(&self) -> &str {
         let end = self.planner.iter().position(|&b| b == 0).unwrap_or(self.planner.len());
         std::str::from_utf8(&self.planner[..end]).unwrap_or("<not UTF-8>")
-    }
-}
-
-impl Default for TrajectoryHeader {
-    fn default() -> Self {
-        Self {
-            magic: 0,
-            format_version: 0,
-            publisher_id: 0,
-            sequence: 0,
-            planner: [0; 32],
-            dof_count: 0,
-            dof_mask: 0,
-            sample_count: 0,
-            sample_period_s: 0.0,
-            start_time_s: 0.0,
-            status: 0,
-            reserved: 0,
-            checksum: 0,
-            send_time_ns: 0,
-        }
     }
 }
 
