@@ -1,0 +1,546 @@
+//! Kinematics and dynamics of a [`Chain`], Pinocchio-style: the chain is the model, a
+//! [`Workspace`] holds everything an algorithm computes, allocated once.
+//!
+//! All quantities are in the base frame, about the base origin where a reference point is
+//! needed. This keeps every algorithm a plain loop over the chain with 3-vector algebra
+//! (no 6×6 spatial matrices), which is what makes a 7-DoF RNEA or CRBA well under a
+//! microsecond.
+
+use nalgebra::{
+    DMatrix, Isometry3, Matrix3, Matrix6xX, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6,
+};
+
+use crate::ModelError;
+use crate::chain::{Chain, Frame, JointKind};
+
+/// Buffers for one chain's algorithms; create once with [`Workspace::new`], reuse every step.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    n: usize,
+    /// World rotation of each body frame.
+    rot: Vec<Matrix3<f64>>,
+    /// World position of each body frame origin (on the joint axis for revolute joints).
+    pos: Vec<Vector3<f64>>,
+    /// World joint axes.
+    axis: Vec<Vector3<f64>>,
+    /// World centres of mass.
+    com: Vec<Vector3<f64>>,
+    /// World inertias about the centres of mass.
+    inertia: Vec<Matrix3<f64>>,
+    /// Angular velocity of each body.
+    omega: Vec<Vector3<f64>>,
+    /// Velocity of each body frame origin.
+    vel: Vec<Vector3<f64>>,
+    /// Velocity-product accelerations (q̈ = 0, no gravity): angular and of the frame origin.
+    bias_domega: Vec<Vector3<f64>>,
+    bias_acc: Vec<Vector3<f64>>,
+    qd: Vec<f64>,
+    // RNEA scratch.
+    force: Vec<Vector3<f64>>,
+    moment: Vec<Vector3<f64>>,
+    /// The joint-space mass matrix after [`Chain::mass_matrix`].
+    pub mass_matrix: DMatrix<f64>,
+    factor: DMatrix<f64>,
+    rhs: Vec<f64>,
+    has_state: bool,
+}
+
+impl Workspace {
+    /// Buffers sized for `chain`.
+    pub fn new(chain: &Chain) -> Self {
+        let n = chain.dof();
+        let v = vec![Vector3::zeros(); n];
+        let m = vec![Matrix3::zeros(); n];
+        Self {
+            n,
+            rot: m.clone(),
+            pos: v.clone(),
+            axis: v.clone(),
+            com: v.clone(),
+            inertia: m,
+            omega: v.clone(),
+            vel: v.clone(),
+            bias_domega: v.clone(),
+            bias_acc: v.clone(),
+            qd: vec![0.0; n],
+            force: v.clone(),
+            moment: v,
+            mass_matrix: DMatrix::zeros(n, n),
+            factor: DMatrix::zeros(n, n),
+            rhs: vec![0.0; n],
+            has_state: false,
+        }
+    }
+}
+
+#[inline]
+fn rotation_about(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
+    // Rodrigues; `axis` is a unit vector.
+    let (s, c) = angle.sin_cos();
+    let k = axis.cross_matrix();
+    Matrix3::identity() + k * s + k * k * (1.0 - c)
+}
+
+impl Chain {
+    fn check(&self, ws: &Workspace, values: &[f64], what: &str) -> Result<(), ModelError> {
+        if ws.n != self.dof() {
+            return Err(ModelError::Dimension(format!(
+                "workspace built for {} joints used with a {}-joint chain",
+                ws.n,
+                self.dof()
+            )));
+        }
+        if values.len() != self.dof() {
+            return Err(ModelError::Dimension(format!(
+                "{what} has {} entries, the chain {} joints",
+                values.len(),
+                self.dof()
+            )));
+        }
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(ModelError::NotFinite(format!(
+                "{what}[{i}] (joint `{}`) is {}",
+                self.joints[i].name, values[i]
+            )));
+        }
+        Ok(())
+    }
+
+    /// Forward kinematics and velocities at (q, q̇): body poses, world inertias, body
+    /// velocities and the velocity-product accelerations every later query uses.
+    pub fn update(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<(), ModelError> {
+        self.check(ws, q, "q")?;
+        self.check(ws, qd, "q̇")?;
+        self.update_unchecked(ws, q, qd);
+        Ok(())
+    }
+
+    /// [`Chain::update`] without the size and finiteness checks (hot loops that checked once).
+    pub fn update_unchecked(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) {
+        debug_assert!(q.len() == self.dof() && qd.len() == self.dof() && ws.n == self.dof());
+        let mut r_prev = Matrix3::identity();
+        let mut p_prev = Vector3::zeros();
+        let mut w_prev = Vector3::zeros();
+        let mut v_prev = Vector3::zeros();
+        let mut dw_prev = Vector3::zeros();
+        let mut a_prev = Vector3::zeros();
+        for (i, joint) in self.joints.iter().enumerate() {
+            let r_origin = r_prev * joint.origin.rotation.to_rotation_matrix().matrix();
+            let p_origin = p_prev + r_prev * joint.origin.translation.vector;
+            let z = r_origin * joint.axis;
+            let (rot, pos, omega, dw) = match joint.kind {
+                JointKind::Revolute => (
+                    r_origin * rotation_about(&joint.axis, q[i]),
+                    p_origin,
+                    w_prev + z * qd[i],
+                    dw_prev + w_prev.cross(&z) * qd[i],
+                ),
+                JointKind::Prismatic => (r_origin, p_origin + z * q[i], w_prev, dw_prev),
+            };
+            let r = pos - p_prev;
+            let mut vel = v_prev + w_prev.cross(&r);
+            let mut acc = a_prev + dw_prev.cross(&r) + w_prev.cross(&w_prev.cross(&r));
+            if joint.kind == JointKind::Prismatic {
+                vel += z * qd[i];
+                acc += w_prev.cross(&z) * (2.0 * qd[i]);
+            }
+            let body = &self.bodies[i];
+            ws.rot[i] = rot;
+            ws.pos[i] = pos;
+            ws.axis[i] = z;
+            ws.com[i] = pos + rot * body.com;
+            ws.inertia[i] = rot * body.inertia * rot.transpose();
+            ws.omega[i] = omega;
+            ws.vel[i] = vel;
+            ws.bias_domega[i] = dw;
+            ws.bias_acc[i] = acc;
+            ws.qd[i] = qd[i];
+            (r_prev, p_prev, w_prev, v_prev, dw_prev, a_prev) = (rot, pos, omega, vel, dw, acc);
+        }
+        ws.has_state = true;
+    }
+
+    fn body_pose(&self, ws: &Workspace, body: Option<usize>) -> (Matrix3<f64>, Vector3<f64>) {
+        match body {
+            Some(b) => (ws.rot[b], ws.pos[b]),
+            None => (Matrix3::identity(), Vector3::zeros()),
+        }
+    }
+
+    /// Pose of `frame` in the base frame (after [`Chain::update`]).
+    pub fn frame_pose(&self, ws: &Workspace, frame: &Frame) -> Isometry3<f64> {
+        let (r, p) = self.body_pose(ws, frame.body);
+        let rotation = r * frame.offset.rotation.to_rotation_matrix().matrix();
+        let translation = p + r * frame.offset.translation.vector;
+        Isometry3::from_parts(
+            Translation3::from(translation),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rotation)),
+        )
+    }
+
+    /// Rotation matrix and position of `frame` (cheaper than [`Chain::frame_pose`]).
+    pub fn frame_rotation_position(&self, ws: &Workspace, frame: &Frame) -> (Matrix3<f64>, Vector3<f64>) {
+        let (r, p) = self.body_pose(ws, frame.body);
+        (r * frame.offset.rotation.to_rotation_matrix().matrix(), p + r * frame.offset.translation.vector)
+    }
+
+    /// World position of a point given in `frame`'s coordinates.
+    pub fn point_position(&self, ws: &Workspace, frame: &Frame, local: &Vector3<f64>) -> Vector3<f64> {
+        let (r, p) = self.frame_rotation_position(ws, frame);
+        p + r * local
+    }
+
+    /// Geometric Jacobian (rows: linear velocity, angular velocity) of the world point `point`
+    /// moving with `body`. Columns of joints after the body are zero.
+    pub fn point_jacobian(
+        &self,
+        ws: &Workspace,
+        body: Option<usize>,
+        point: &Vector3<f64>,
+        out: &mut Matrix6xX<f64>,
+    ) {
+        debug_assert_eq!(out.ncols(), self.dof());
+        out.fill(0.0);
+        let Some(last) = body else { return };
+        for j in 0..=last {
+            let z = ws.axis[j];
+            let (linear, angular) = match self.joints[j].kind {
+                JointKind::Revolute => (z.cross(&(point - ws.pos[j])), z),
+                JointKind::Prismatic => (z, Vector3::zeros()),
+            };
+            out.fixed_view_mut::<3, 1>(0, j).copy_from(&linear);
+            out.fixed_view_mut::<3, 1>(3, j).copy_from(&angular);
+        }
+    }
+
+    /// Geometric Jacobian of `frame`'s origin and orientation.
+    pub fn frame_jacobian(&self, ws: &Workspace, frame: &Frame, out: &mut Matrix6xX<f64>) {
+        let (_, p) = self.frame_rotation_position(ws, frame);
+        self.point_jacobian(ws, frame.body, &p, out);
+    }
+
+    /// Twist (linear velocity of the point, angular velocity) of a world point moving with `body`.
+    pub fn point_velocity(&self, ws: &Workspace, body: Option<usize>, point: &Vector3<f64>) -> Vector6<f64> {
+        let Some(b) = body else { return Vector6::zeros() };
+        let v = ws.vel[b] + ws.omega[b].cross(&(point - ws.pos[b]));
+        Vector6::new(v.x, v.y, v.z, ws.omega[b].x, ws.omega[b].y, ws.omega[b].z)
+    }
+
+    /// J̇ q̇ of a world point moving with `body`: its acceleration when q̈ = 0 (no gravity).
+    pub fn point_bias_acceleration(
+        &self,
+        ws: &Workspace,
+        body: Option<usize>,
+        point: &Vector3<f64>,
+    ) -> Vector6<f64> {
+        let Some(b) = body else { return Vector6::zeros() };
+        let d = point - ws.pos[b];
+        let w = ws.omega[b];
+        let a = ws.bias_acc[b] + ws.bias_domega[b].cross(&d) + w.cross(&w.cross(&d));
+        let dw = ws.bias_domega[b];
+        Vector6::new(a.x, a.y, a.z, dw.x, dw.y, dw.z)
+    }
+
+    /// Twist of `frame`.
+    pub fn frame_velocity(&self, ws: &Workspace, frame: &Frame) -> Vector6<f64> {
+        let (_, p) = self.frame_rotation_position(ws, frame);
+        self.point_velocity(ws, frame.body, &p)
+    }
+
+    /// J̇ q̇ of `frame`.
+    pub fn frame_bias_acceleration(&self, ws: &Workspace, frame: &Frame) -> Vector6<f64> {
+        let (_, p) = self.frame_rotation_position(ws, frame);
+        self.point_bias_acceleration(ws, frame.body, &p)
+    }
+
+    /// Recursive Newton-Euler at the workspace's (q, q̇): τ = M q̈ + C q̇ + g, with `qdd = None`
+    /// meaning q̈ = 0, `velocity = false` meaning q̇ taken as 0, and gravity optional.
+    fn rnea_pass(
+        &self,
+        ws: &mut Workspace,
+        qdd: Option<&[f64]>,
+        velocity: bool,
+        gravity: bool,
+        tau: &mut [f64],
+    ) {
+        debug_assert!(ws.has_state && tau.len() == self.dof());
+        let mut p_prev = Vector3::zeros();
+        let mut w_prev = Vector3::zeros();
+        let mut dw_prev = Vector3::zeros();
+        let mut a_prev = if gravity { -self.gravity } else { Vector3::zeros() };
+        let zero = Vector3::zeros();
+        for i in 0..self.dof() {
+            let z = ws.axis[i];
+            let qd = if velocity { ws.qd[i] } else { 0.0 };
+            let qdd = qdd.map_or(0.0, |a| a[i]);
+            let omega = if velocity { ws.omega[i] } else { zero };
+            let r = ws.pos[i] - p_prev;
+            let mut acc = a_prev + dw_prev.cross(&r) + w_prev.cross(&w_prev.cross(&r));
+            let dw = match self.joints[i].kind {
+                JointKind::Revolute => dw_prev + w_prev.cross(&z) * qd + z * qdd,
+                JointKind::Prismatic => {
+                    acc += w_prev.cross(&z) * (2.0 * qd) + z * qdd;
+                    dw_prev
+                }
+            };
+            let d = ws.com[i] - ws.pos[i];
+            let a_com = acc + dw.cross(&d) + omega.cross(&omega.cross(&d));
+            let inertia = &ws.inertia[i];
+            ws.force[i] = a_com * self.bodies[i].mass;
+            ws.moment[i] = inertia * dw + omega.cross(&(inertia * omega)) + d.cross(&ws.force[i]);
+            (p_prev, w_prev, dw_prev, a_prev) = (ws.pos[i], omega, dw, acc);
+        }
+        let mut f_next = Vector3::zeros();
+        let mut n_next = Vector3::zeros();
+        let mut p_next = Vector3::zeros();
+        for i in (0..self.dof()).rev() {
+            let n = ws.moment[i] + n_next + (p_next - ws.pos[i]).cross(&f_next);
+            let f = ws.force[i] + f_next;
+            tau[i] = match self.joints[i].kind {
+                JointKind::Revolute => ws.axis[i].dot(&n),
+                JointKind::Prismatic => ws.axis[i].dot(&f),
+            };
+            (f_next, n_next, p_next) = (f, n, ws.pos[i]);
+        }
+    }
+
+    /// Inverse dynamics (recursive Newton-Euler) at the workspace's state: the joint
+    /// torques that produce `qdd` under gravity.
+    pub fn inverse_dynamics(&self, ws: &mut Workspace, qdd: &[f64], tau: &mut [f64]) {
+        self.rnea_pass(ws, Some(qdd), true, true, tau);
+    }
+
+    /// Inverse dynamics from scratch: [`Chain::update`] then [`Chain::inverse_dynamics`].
+    pub fn rnea(
+        &self,
+        ws: &mut Workspace,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        tau: &mut [f64],
+    ) -> Result<(), ModelError> {
+        self.update(ws, q, qd)?;
+        self.check(ws, qdd, "q̈")?;
+        if tau.len() != self.dof() {
+            return Err(ModelError::Dimension(format!(
+                "τ has {} entries, the chain {} joints",
+                tau.len(),
+                self.dof()
+            )));
+        }
+        self.inverse_dynamics(ws, qdd, tau);
+        Ok(())
+    }
+
+    /// h(q, q̇) = C(q, q̇) q̇ + g(q) at the workspace's state.
+    pub fn nonlinear_effects(&self, ws: &mut Workspace, h: &mut [f64]) {
+        self.rnea_pass(ws, None, true, true, h);
+    }
+
+    /// Gravity torques g(q) at the workspace's configuration.
+    pub fn gravity_torques(&self, ws: &mut Workspace, g: &mut [f64]) {
+        self.rnea_pass(ws, None, false, true, g);
+    }
+
+    /// Coriolis and centrifugal torques C(q, q̇) q̇ (no gravity).
+    pub fn coriolis_torques(&self, ws: &mut Workspace, c: &mut [f64]) {
+        self.rnea_pass(ws, None, true, false, c);
+    }
+
+    /// Joint-space mass matrix by the composite-rigid-body algorithm, into
+    /// `ws.mass_matrix` (after [`Chain::update`]).
+    pub fn mass_matrix<'w>(&self, ws: &'w mut Workspace) -> &'w DMatrix<f64> {
+        debug_assert!(ws.has_state);
+        let n = self.dof();
+        // Composite inertia of bodies i..n about the base origin: mass, first moment, and the
+        // rotational inertia Ī = Σ I_c + m(|c|² 1 − c cᵀ).
+        let mut mass = 0.0;
+        let mut first = Vector3::zeros();
+        let mut rotational = Matrix3::zeros();
+        for i in (0..n).rev() {
+            let m = self.bodies[i].mass;
+            let c = ws.com[i];
+            mass += m;
+            first += c * m;
+            rotational += ws.inertia[i] + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * m;
+            // Motion subspace of joint i as a twist at the base origin.
+            let z = ws.axis[i];
+            let (w, v) = match self.joints[i].kind {
+                JointKind::Revolute => (z, ws.pos[i].cross(&z)),
+                JointKind::Prismatic => (Vector3::zeros(), z),
+            };
+            // Momentum of the composite moving with that twist.
+            let angular = rotational * w + first.cross(&v);
+            let linear = v * mass + w.cross(&first);
+            for j in 0..=i {
+                let zj = ws.axis[j];
+                let value = match self.joints[j].kind {
+                    JointKind::Revolute => zj.dot(&angular) + ws.pos[j].cross(&zj).dot(&linear),
+                    JointKind::Prismatic => zj.dot(&linear),
+                };
+                ws.mass_matrix[(i, j)] = value;
+                ws.mass_matrix[(j, i)] = value;
+            }
+        }
+        &ws.mass_matrix
+    }
+
+    /// The Coriolis matrix C(q, q̇) in the Christoffel-consistent factorisation (Ṁ − 2C is
+    /// skew-symmetric), into `out` (after [`Chain::update`]). O(n³); for analysis and
+    /// tests — controllers use [`Chain::nonlinear_effects`].
+    pub fn coriolis_matrix(&self, ws: &Workspace, out: &mut DMatrix<f64>) {
+        let n = self.dof();
+        out.fill(0.0);
+        let mut jv = Matrix6xX::<f64>::zeros(n);
+        let mut jv_dot = Matrix6xX::<f64>::zeros(n);
+        for k in 0..n {
+            let c = ws.com[k];
+            let w = ws.omega[k];
+            let v_com = ws.vel[k] + w.cross(&(c - ws.pos[k]));
+            jv.fill(0.0);
+            jv_dot.fill(0.0);
+            for j in 0..=k {
+                let z = ws.axis[j];
+                let z_dot = ws.omega[j].cross(&z);
+                let (lin, ang, lin_dot, ang_dot) = match self.joints[j].kind {
+                    JointKind::Revolute => {
+                        let r = c - ws.pos[j];
+                        (z.cross(&r), z, z_dot.cross(&r) + z.cross(&(v_com - ws.vel[j])), z_dot)
+                    }
+                    JointKind::Prismatic => (z, Vector3::zeros(), z_dot, Vector3::zeros()),
+                };
+                jv.fixed_view_mut::<3, 1>(0, j).copy_from(&lin);
+                jv.fixed_view_mut::<3, 1>(3, j).copy_from(&ang);
+                jv_dot.fixed_view_mut::<3, 1>(0, j).copy_from(&lin_dot);
+                jv_dot.fixed_view_mut::<3, 1>(3, j).copy_from(&ang_dot);
+            }
+            let m = self.bodies[k].mass;
+            let inertia = ws.inertia[k];
+            let (jl, ja) = (jv.fixed_rows::<3>(0), jv.fixed_rows::<3>(3));
+            let (jl_dot, ja_dot) = (jv_dot.fixed_rows::<3>(0), jv_dot.fixed_rows::<3>(3));
+            *out += jl.transpose() * jl_dot * m
+                + ja.transpose() * (inertia * ja_dot)
+                + ja.transpose() * (w.cross_matrix() * inertia) * ja;
+        }
+    }
+
+    /// Kinetic energy at the workspace's state (J).
+    pub fn kinetic_energy(&self, ws: &Workspace) -> f64 {
+        (0..self.dof())
+            .map(|k| {
+                let w = ws.omega[k];
+                let v = ws.vel[k] + w.cross(&(ws.com[k] - ws.pos[k]));
+                0.5 * self.bodies[k].mass * v.norm_squared() + 0.5 * w.dot(&(ws.inertia[k] * w))
+            })
+            .sum()
+    }
+
+    /// Potential energy in gravity at the workspace's configuration (J, zero at the base origin).
+    pub fn potential_energy(&self, ws: &Workspace) -> f64 {
+        (0..self.dof()).map(|k| -self.bodies[k].mass * self.gravity.dot(&ws.com[k])).sum()
+    }
+
+    /// Forward dynamics at the workspace's state: q̈ = M⁻¹ (τ − h(q, q̇) − D q̇), with D the
+    /// URDF joint damping. Allocation-free; fails only when M is not positive definite (a
+    /// joint that moves no mass).
+    pub fn forward_dynamics(
+        &self,
+        ws: &mut Workspace,
+        tau: &[f64],
+        qdd: &mut [f64],
+    ) -> Result<(), ModelError> {
+        let n = self.dof();
+        debug_assert!(tau.len() == n && qdd.len() == n);
+        self.nonlinear_effects(ws, qdd);
+        for i in 0..n {
+            qdd[i] = tau[i] - qdd[i] - self.joints[i].damping * ws.qd[i];
+        }
+        self.mass_matrix(ws);
+        ws.factor.copy_from(&ws.mass_matrix);
+        cholesky_in_place(&mut ws.factor).map_err(|i| {
+            ModelError::Singular(format!(
+                "the mass matrix is not positive definite at joint `{}`",
+                self.joints[i].name
+            ))
+        })?;
+        cholesky_solve(&ws.factor, qdd);
+        Ok(())
+    }
+
+    /// Solves M x = b in place with the factor of the last [`Chain::forward_dynamics`] or
+    /// [`Chain::factor_mass_matrix`].
+    pub fn solve_mass_matrix(&self, ws: &Workspace, b: &mut [f64]) {
+        cholesky_solve(&ws.factor, b);
+    }
+
+    /// Computes and factors M at the workspace's state (for repeated M⁻¹ solves).
+    pub fn factor_mass_matrix(&self, ws: &mut Workspace) -> Result<(), ModelError> {
+        self.mass_matrix(ws);
+        ws.factor.copy_from(&ws.mass_matrix);
+        cholesky_in_place(&mut ws.factor).map_err(|i| {
+            ModelError::Singular(format!(
+                "the mass matrix is not positive definite at joint `{}`",
+                self.joints[i].name
+            ))
+        })
+    }
+
+    /// Joint velocities last passed to [`Chain::update`].
+    pub fn velocities<'w>(&self, ws: &'w Workspace) -> &'w [f64] {
+        &ws.qd
+    }
+
+    /// World position of body `i`'s frame origin (its joint, for a revolute joint).
+    pub fn body_origin(&self, ws: &Workspace, i: usize) -> Vector3<f64> {
+        ws.pos[i]
+    }
+
+    /// Scratch vector of the workspace's size, for callers that want one without allocating.
+    pub fn scratch<'w>(&self, ws: &'w mut Workspace) -> &'w mut [f64] {
+        &mut ws.rhs
+    }
+}
+
+/// Lower Cholesky factor L (M = L Lᵀ) in place; the upper triangle is left as is. Returns the
+/// first pivot index that is not positive.
+pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return Err(j);
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / d;
+        }
+    }
+    Ok(())
+}
+
+/// Solves L Lᵀ x = b in place, with L from [`cholesky_in_place`].
+pub fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}

@@ -1,0 +1,124 @@
+//! # humotion-model
+//!
+//! Kinematics and rigid-body dynamics of serial robot chains loaded from URDF, for the arm
+//! simulator and the controller plugins.
+//!
+//! - [`Chain`]: joints (revolute, continuous, prismatic) with limits, and rigid bodies with
+//!   every fixed link folded in, extracted from a URDF between a base and a tip link.
+//! - [`Workspace`]: every buffer an algorithm writes, allocated once; nothing allocates per
+//!   control step.
+//! - Algorithms on a chain and a workspace: forward kinematics of any link ([`Chain::frame_pose`]),
+//!   the geometric Jacobian, J̇q̇, inverse dynamics by recursive Newton-Euler, the mass matrix
+//!   by the composite-rigid-body algorithm, Coriolis/centrifugal and gravity torques, the
+//!   Christoffel-consistent Coriolis matrix, forward dynamics, energies, and an
+//!   inverse-kinematics solve for an initial posture ([`Chain::inverse_kinematics`]).
+//! - [`human_arm`]: humotion's default 7-DoF human arm (de Leva 1996 anthropometrics),
+//!   based at the chest centre like the planners' basis.
+//!
+//! ```
+//! use humotion_model::{Workspace, human_arm};
+//! let arm = human_arm();
+//! let mut ws = Workspace::new(&arm);
+//! let q = [0.0; 7];
+//! arm.update(&mut ws, &q, &[0.0; 7]).unwrap();
+//! // Hanging straight down, the hand is one arm's length below the shoulder.
+//! let hand = arm.frame_pose(&ws, &arm.tip());
+//! assert!((hand.translation.z - (0.10 - 0.2817 - 0.2689 - 0.0862)).abs() < 1e-12);
+//! // Holding the arm still takes torque at the shoulder only once it is raised.
+//! let mut g = [0.0; 7];
+//! arm.gravity_torques(&mut ws, &mut g);
+//! assert!(g[0].abs() < 1e-9);
+//! ```
+#![deny(missing_docs)]
+
+mod chain;
+mod dynamics;
+mod ik;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+pub use chain::{Body, Chain, Frame, Joint, JointKind};
+pub use dynamics::{Workspace, cholesky_in_place, cholesky_solve};
+pub use ik::{IkOptions, pose_error};
+pub use nalgebra;
+
+/// URDF text of humotion's default arm (`robots/human_arm.urdf`; sources in its header).
+pub const HUMAN_ARM_URDF: &str = include_str!("../robots/human_arm.urdf");
+
+/// Errors of model loading and of the algorithms' input checks.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ModelError {
+    /// The URDF text could not be parsed.
+    #[error("URDF: {0}")]
+    Parse(String),
+    /// The URDF does not form a usable serial chain.
+    #[error("URDF: {0}")]
+    Structure(String),
+    /// A link name that the URDF does not define (or that is not on the chain).
+    #[error("URDF: no link `{0}` on the chain")]
+    UnknownLink(String),
+    /// Physically impossible inertial parameters.
+    #[error("URDF: link `{link}`: {reason}")]
+    Inertia {
+        /// The link.
+        link: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// An argument of the wrong size.
+    #[error("{0}")]
+    Dimension(String),
+    /// A NaN or infinite input.
+    #[error("{0}")]
+    NotFinite(String),
+    /// The mass matrix could not be factored.
+    #[error("{0}")]
+    Singular(String),
+    /// Inverse kinematics did not reach the target.
+    #[error(
+        "inverse kinematics did not reach the target pose within the joint limits (remaining error {position_error:.4} m, {orientation_error:.4} rad)"
+    )]
+    Unreachable {
+        /// Remaining position error (m).
+        position_error: f64,
+        /// Remaining orientation error (rad).
+        orientation_error: f64,
+    },
+}
+
+impl ModelError {
+    /// Prefixes a parse or structure error with the file it came from.
+    pub fn in_file(self, path: &std::path::Path) -> Self {
+        match self {
+            ModelError::Parse(m) => ModelError::Parse(format!("{}: {m}", path.display())),
+            ModelError::Structure(m) => ModelError::Structure(format!("{}: {m}", path.display())),
+            other => other,
+        }
+    }
+}
+
+/// humotion's default arm: 7 DoFs, base `chest`, tip `hand`. Infallible: the embedded URDF
+/// is checked by the tests.
+pub fn human_arm() -> Chain {
+    match Chain::from_urdf_str(HUMAN_ARM_URDF, Some("chest"), Some("hand")) {
+        Ok(chain) => chain,
+        // The embedded file is fixed at compile time and parsed by every test run.
+        Err(e) => unreachable!("embedded human arm URDF is invalid: {e}"),
+    }
+}
+
+/// Orientation as fixed-axis roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)), the
+/// convention of humotion's hand-orientation DoFs.
+pub fn rpy_of(rotation: &UnitQuaternion<f64>) -> [f64; 3] {
+    let (r, p, y) = rotation.euler_angles();
+    [r, p, y]
+}
+
+/// A pose from a position and roll, pitch, yaw.
+pub fn pose_from_rpy(position: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(position[0], position[1], position[2]),
+        UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+    )
+}
