@@ -22,6 +22,8 @@ pub struct IkOptions {
     pub rest_gain: f64,
     /// Largest joint step per iteration (rad or m).
     pub max_step: f64,
+    /// Match the position only, leaving the orientation to the redundancy.
+    pub position_only: bool,
 }
 
 impl Default for IkOptions {
@@ -33,6 +35,7 @@ impl Default for IkOptions {
             damping: 1e-3,
             rest_gain: 0.2,
             max_step: 0.2,
+            position_only: false,
         }
     }
 }
@@ -106,7 +109,10 @@ impl Chain {
             let rest_gain = if iteration < options.max_iterations / 2 { options.rest_gain } else { 0.0 };
             self.update_unchecked(ws, &q, &zeros);
             let pose = self.frame_pose(ws, frame);
-            let error = pose_error(&pose, target);
+            let mut error = pose_error(&pose, target);
+            if options.position_only {
+                error.fixed_rows_mut::<3>(3).fill(0.0);
+            }
             errors = (error.fixed_rows::<3>(0).norm(), error.fixed_rows::<3>(3).norm());
             let converged = errors.0 < options.position_tolerance && errors.1 < options.orientation_tolerance;
             if converged && rest_gain == 0.0 {
@@ -119,6 +125,9 @@ impl Chain {
             // taken out of the Jacobian.
             for _ in 0..2 {
                 let mut j = DMatrix::from_iterator(6, n, jacobian.iter().copied());
+                if options.position_only {
+                    j.rows_mut(3, 3).fill(0.0);
+                }
                 for (i, l) in locked.iter().enumerate() {
                     if *l {
                         j.column_mut(i).fill(0.0);

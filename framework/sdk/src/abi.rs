@@ -375,7 +375,25 @@ pub unsafe fn decode_request(raw: &HmPlanRequest) -> Result<PlanRequest, String>
     // SAFETY: guaranteed by the caller.
     let via_points = unsafe { slice_or_empty(raw.via_points, raw.via_point_count) }?.to_vec();
     // SAFETY: guaranteed by the caller.
-    let raw_obstacles = unsafe { slice_or_empty(raw.obstacles, raw.obstacle_count) }?;
+    let obstacles = unsafe { decode_obstacles(raw.obstacles, raw.obstacle_count) }?;
+    Ok(PlanRequest {
+        dof_count: raw.dof_count as usize,
+        start: raw.start,
+        goal: raw.goal,
+        duration: raw.duration,
+        rate_hz: raw.rate_hz,
+        via_points,
+        obstacles,
+    })
+}
+
+/// Decodes plain-data obstacles into owned [`Obstacle`]s.
+///
+/// # Safety
+/// When `count > 0`, `ptr` must point to `count` valid obstacles whose hull pointers are valid.
+pub unsafe fn decode_obstacles(ptr: *const HmObstacle, count: usize) -> Result<Vec<Obstacle>, String> {
+    // SAFETY: guaranteed by the caller.
+    let raw_obstacles = unsafe { slice_or_empty(ptr, count) }?;
     let mut obstacles = Vec::with_capacity(raw_obstacles.len());
     for (i, o) in raw_obstacles.iter().enumerate() {
         obstacles.push(match o.kind {
@@ -391,13 +409,129 @@ pub unsafe fn decode_request(raw: &HmPlanRequest) -> Result<PlanRequest, String>
             other => return Err(format!("obstacles[{i}] has unknown shape code {other}")),
         });
     }
-    Ok(PlanRequest {
-        dof_count: raw.dof_count as usize,
-        start: raw.start,
-        goal: raw.goal,
-        duration: raw.duration,
-        rate_hz: raw.rate_hz,
-        via_points,
-        obstacles,
-    })
+    Ok(obstacles)
 }
+
+/// Encodes obstacles for the ABI; the result borrows hull points from `obstacles`.
+pub fn encode_obstacles(obstacles: &[Obstacle]) -> Vec<HmObstacle> {
+    obstacles.iter().map(encode_obstacle).collect()
+}
+
+// ---------------------------------------------------------------------------------------
+// Controller plugins. Same layout rules as planners: versioned entry symbol, `struct_size`
+// first, strings as pointer + length, host-owned output buffers, panics caught.
+
+/// Version of the controller ABI.
+pub const CONTROLLER_ABI_VERSION: u32 = 1;
+/// Name of the versioned controller entry symbol, NUL-terminated.
+pub const CONTROLLER_ENTRY_SYMBOL: &[u8] = b"humotion_controller_v1\0";
+/// Name of the version-agnostic symbol returning the controller ABI version.
+pub const CONTROLLER_ABI_VERSION_SYMBOL: &[u8] = b"humotion_controller_abi_version\0";
+
+/// Arguments of [`HmControllerVTable::configure`].
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct HmControllerSetup {
+    /// `size_of::<HmControllerSetup>()` as built by the host.
+    pub struct_size: usize,
+    /// The `[controller.params]` table as TOML text.
+    pub params_toml: HmStr,
+    /// Directory for relative paths in the parameters.
+    pub base_dir: HmStr,
+    /// Robot model, URDF text.
+    pub urdf: HmStr,
+    /// Base link name.
+    pub base_link: HmStr,
+    /// Tip link name.
+    pub tip_link: HmStr,
+    /// Rest posture, one value per joint.
+    pub rest_posture: *const f64,
+    /// Entries of `rest_posture`.
+    pub rest_posture_count: usize,
+    /// Obstacles in the base frame.
+    pub obstacles: *const HmObstacle,
+    /// Number of obstacles.
+    pub obstacle_count: usize,
+}
+
+/// Joint state as plain data.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct HmJointState {
+    /// Number of joints in both arrays.
+    pub dof_count: usize,
+    /// Positions.
+    pub position: *const f64,
+    /// Velocities.
+    pub velocity: *const f64,
+}
+
+/// One control period's input as plain data.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct HmControlInput {
+    /// `size_of::<HmControlInput>()` as built by the host.
+    pub struct_size: usize,
+    /// Seconds since activation.
+    pub time: f64,
+    /// Control period (s).
+    pub period: f64,
+    /// Measured state.
+    pub state: HmJointState,
+    /// Reference hand state.
+    pub reference: Sample,
+    /// Meaningful DoFs of `reference` (3 or 6).
+    pub reference_dofs: u32,
+}
+
+/// A controller's self-description as plain data.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct HmControllerInfo {
+    /// `size_of::<HmControllerInfo>()` as built by the host.
+    pub struct_size: usize,
+    /// One human-readable line.
+    pub description: HmMessage,
+}
+
+/// The table a controller plugin exports.
+#[repr(C)]
+#[derive(Debug)]
+pub struct HmControllerVTable {
+    /// `size_of::<HmControllerVTable>()` as built by the plugin.
+    pub struct_size: usize,
+    /// [`CONTROLLER_ABI_VERSION`] the plugin was built with.
+    pub abi_version: u32,
+    /// Plugin name (static).
+    pub name: HmStr,
+    /// Plugin version (static).
+    pub version: HmStr,
+    /// Builds an instance; on failure writes `error` and returns non-zero.
+    pub configure: unsafe extern "C" fn(
+        setup: *const HmControllerSetup,
+        instance: *mut *mut c_void,
+        error: *mut HmMessage,
+    ) -> i32,
+    /// Frees an instance.
+    pub destroy: unsafe extern "C" fn(instance: *mut c_void),
+    /// Fills `info`.
+    pub describe: unsafe extern "C" fn(instance: *mut c_void, info: *mut HmControllerInfo) -> i32,
+    /// Starts control from a state.
+    pub activate: unsafe extern "C" fn(instance: *mut c_void, state: *const HmJointState, error: *mut HmMessage) -> i32,
+    /// One control period: writes `torque_count` torques.
+    pub update: unsafe extern "C" fn(
+        instance: *mut c_void,
+        input: *const HmControlInput,
+        torques: *mut f64,
+        torque_count: usize,
+        error: *mut HmMessage,
+    ) -> i32,
+    /// Stops control.
+    pub deactivate: unsafe extern "C" fn(instance: *mut c_void),
+}
+
+// SAFETY: the table only holds pointers to static strings and functions.
+unsafe impl Sync for HmControllerVTable {}
+
+/// Signature of the exported controller entry symbol.
+pub type HmControllerEntry = unsafe extern "C" fn() -> *const HmControllerVTable;

@@ -5,7 +5,8 @@
 //! the versioned C ABI ([`abi`]) and the [`export_planner!`] macro that generates the C shims.
 //!
 //! A plugin implements [`Planner`] and [`PlannerPlugin`] and calls `export_planner!` once;
-//! the host loads the resulting `cdylib` and sees the same [`Planner`] trait.
+//! the host loads the resulting `cdylib` and sees the same [`Planner`] trait. Controller
+//! plugins do the same with [`Controller`], [`ControllerPlugin`] and [`export_controller!`].
 //!
 //! ```
 //! use humotion_sdk::{PlanError, PlanReport, PlanRequest, Planner, PlannerInfo, SampleBuffer};
@@ -42,10 +43,12 @@
 #![deny(missing_docs)]
 
 pub mod abi;
+mod controller;
 pub mod export;
 mod planner;
 mod types;
 
+pub use controller::{ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState};
 pub use planner::{Capabilities, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
 pub use types::{
     BoundaryState, MAX_DOFS, Obstacle, PlanReport, PlanRequest, PlanStage, Sample, Trajectory, ViaPoint,

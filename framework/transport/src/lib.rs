@@ -46,6 +46,7 @@
 
 #![deny(missing_docs)]
 
+pub mod arm_state;
 mod wire;
 
 pub use wire::{

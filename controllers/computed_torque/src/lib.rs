@@ -1,0 +1,434 @@
+//! # humotion-computed-torque
+//!
+//! The Cartesian computed-torque controller of the paper (eq. 14) on the 6-D hand pose,
+//! with the arm's redundancy used in the null space for obstacle repulsion on points of the
+//! upper arm, elbow and forearm (eqs. 15–16) and a joint impedance towards the rest posture
+//! (eq. 17), as a controller plugin (`libhumotion_computed_torque.so`).
+//!
+//! τ = Jᵀ Λ (ẍ_d + K_d ė + K_p e − J̇ q̇) + h(q, q̇) + Nᵀ (τ_obs + τ_posture)
+//!
+//! with Λ = (J M⁻¹ Jᵀ)⁻¹, e = [x_d − x; log(R_d Rᵀ)], and Nᵀ = I − Jᵀ J̄ᵀ, J̄ = M⁻¹ Jᵀ Λ.
+//!
+//! **The null-space projector differs from the paper's.** The paper writes P = I − J Jᵀ.
+//! That is a projector only when J has orthonormal rows, which an arm's Jacobian (metres in
+//! three rows, radians in three, configuration-dependent) never has: torques P τ₀ still
+//! accelerate the hand (J M⁻¹ P τ₀ ≠ 0) and fight the tracking task. The dynamically
+//! consistent projector Nᵀ (Khatib 1987) is the one for which J M⁻¹ Nᵀ τ₀ = 0 for every τ₀:
+//! obstacle and posture torques move the elbow but never the hand. `null_space = "paper"`
+//! selects the paper's P for comparison.
+//!
+//! Reference orientation: the three angle DoFs of a trajectory are roll, pitch, yaw about
+//! fixed x, y, z (humotion's convention); their rates are mapped to angular velocity and
+//! acceleration exactly (ω = E(φ) φ̇, ω̇ = E φ̈ + Ė φ̇).
+//!
+//! ```
+//! use humotion_computed_torque::ComputedTorque;
+//! use humotion_sdk::{ControlInput, Controller, ControllerPlugin, ControllerSetup, JointState, Sample};
+//! let rest = [0.2, 0.15, 0.2, 1.4, 0.0, 0.0, 0.0];
+//! let setup = ControllerSetup {
+//!     params_toml: "", base_dir: ".", urdf: humotion_model::HUMAN_ARM_URDF,
+//!     base_link: "chest", tip_link: "hand", rest_posture: &rest, obstacles: &[],
+//! };
+//! let mut controller = ComputedTorque::configure(&setup).unwrap();
+//! let state = JointState { position: &rest, velocity: &[0.0; 7] };
+//! controller.activate(&state).unwrap();
+//! // Hold the hand where it is: the torques are the gravity torques.
+//! let mut reference = Sample::default();
+//! reference.position[..3].copy_from_slice(&controller.hand_pose(&rest).0);
+//! let input = ControlInput { time: 0.0, period: 1e-3, state, reference: &reference, reference_dofs: 3 };
+//! let mut torques = [0.0; 7];
+//! controller.update(&input, &mut torques).unwrap();
+//! assert!(torques[3] > 0.5, "the elbow holds the forearm up: {torques:?}");
+//! ```
+#![deny(missing_docs)]
+
+use humotion_geometry::ObstacleSet;
+use humotion_model::nalgebra::{Cholesky, Matrix3, Matrix6, Matrix6xX, UnitQuaternion, Vector3, Vector6};
+use humotion_model::{Chain, Frame, Workspace};
+use humotion_sdk::{
+    ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState, Obstacle,
+};
+use serde::Deserialize;
+
+/// Which null-space projector shapes τ_obs + τ_posture.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum NullSpace {
+    /// Nᵀ = I − Jᵀ J̄ᵀ: null-space torques never accelerate the hand (default).
+    #[default]
+    DynamicallyConsistent,
+    /// The paper's P = I − J Jᵀ (for comparison; it disturbs the hand).
+    Paper,
+}
+
+/// A point of the arm that obstacles repel: a link frame and an offset in it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RepulsionPoint {
+    /// URDF link name.
+    pub link: String,
+    /// Offset in the link frame (m).
+    #[serde(default)]
+    pub offset: [f64; 3],
+}
+
+/// `[controller.params]` of the computed-torque plugin.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// K_p on the hand position (1/s²).
+    pub position_stiffness: f64,
+    /// K_d on the hand velocity (1/s).
+    pub position_damping: f64,
+    /// K_p on the hand orientation (1/s²).
+    pub orientation_stiffness: f64,
+    /// K_d on the hand angular velocity (1/s).
+    pub orientation_damping: f64,
+    /// Joint stiffness towards the rest posture, eq. 17 (N·m/rad).
+    pub posture_stiffness: f64,
+    /// Joint damping of eq. 17 (N·m·s/rad).
+    pub posture_damping: f64,
+    /// Gain k of the repulsive force F = k (x − x_obs)/‖x − x_obs‖ · 1/d, eq. 16 (N·m);
+    /// the paper's force is k = 1. Zero switches repulsion off.
+    pub repulsion_gain: f64,
+    /// Points repelled by obstacles; by default the human arm's mid upper arm, elbow and
+    /// mid forearm (eq. 15).
+    pub repulsion_points: Vec<RepulsionPoint>,
+    /// Null-space projector.
+    pub null_space: NullSpace,
+    /// Tikhonov damping added to J M⁻¹ Jᵀ before inversion (keeps Λ bounded near
+    /// singular postures).
+    pub singularity_damping: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            // ω_n = 20 rad/s, critically damped: tracks a human reach (peak accelerations of
+            // a few m/s²) to well under a millimetre.
+            position_stiffness: 400.0,
+            position_damping: 40.0,
+            orientation_stiffness: 400.0,
+            orientation_damping: 40.0,
+            posture_stiffness: 2.0,
+            posture_damping: 0.5,
+            repulsion_gain: 1.0,
+            repulsion_points: vec![
+                RepulsionPoint { link: "upper_arm".into(), offset: [0.0, 0.0, -0.14] },
+                RepulsionPoint { link: "elbow_link".into(), offset: [0.0; 3] },
+                RepulsionPoint { link: "forearm".into(), offset: [0.0, 0.0, -0.134] },
+            ],
+            null_space: NullSpace::DynamicallyConsistent,
+            singularity_damping: 1e-8,
+        }
+    }
+}
+
+impl Params {
+    fn validate(&self) -> Result<(), String> {
+        let gains = [
+            ("position_stiffness", self.position_stiffness),
+            ("position_damping", self.position_damping),
+            ("orientation_stiffness", self.orientation_stiffness),
+            ("orientation_damping", self.orientation_damping),
+            ("posture_stiffness", self.posture_stiffness),
+            ("posture_damping", self.posture_damping),
+            ("repulsion_gain", self.repulsion_gain),
+            ("singularity_damping", self.singularity_damping),
+        ];
+        for (name, value) in gains {
+            if !value.is_finite() || value < 0.0 {
+                return Err(format!("`{name}` = {value}: expected a finite number ≥ 0"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// ω = E(φ) φ̇ for φ = (roll, pitch, yaw) about fixed axes, and Ė φ̇.
+fn euler_rate_maps(rpy: [f64; 3], rate: [f64; 3]) -> (Matrix3<f64>, Vector3<f64>) {
+    let (sp, cp) = rpy[1].sin_cos();
+    let (sy, cy) = rpy[2].sin_cos();
+    let e = Matrix3::new(cy * cp, -sy, 0.0, sy * cp, cy, 0.0, -sp, 0.0, 1.0);
+    let (dr, dp, dy) = (rate[0], rate[1], rate[2]);
+    let column_roll_dot = Vector3::new(-sy * dy * cp - cy * sp * dp, cy * dy * cp - sy * sp * dp, -cp * dp);
+    let column_pitch_dot = Vector3::new(-cy * dy, -sy * dy, 0.0);
+    (e, column_roll_dot * dr + column_pitch_dot * dp)
+}
+
+/// The controller. All buffers are allocated at configure time.
+#[derive(Debug)]
+pub struct ComputedTorque {
+    chain: Chain,
+    ws: Workspace,
+    params: Params,
+    tip: Frame,
+    rest: Vec<f64>,
+    points: Vec<(Frame, Vector3<f64>)>,
+    obstacles: ObstacleSet,
+    jacobian: Matrix6xX<f64>,
+    point_jacobian: Matrix6xX<f64>,
+    /// M⁻¹ Jᵀ, column-major n × 6.
+    minv_jt: Vec<f64>,
+    h: Vec<f64>,
+    null_torque: Vec<f64>,
+    scratch: Vec<f64>,
+    held_orientation: Option<UnitQuaternion<f64>>,
+    active: bool,
+}
+
+impl ComputedTorque {
+    /// Builds the controller from a parsed chain and parameters.
+    pub fn new(chain: Chain, params: Params, rest: &[f64], obstacles: &[Obstacle]) -> Result<Self, ControlError> {
+        params.validate().map_err(ControlError::InvalidConfig)?;
+        let n = chain.dof();
+        if rest.len() != n || rest.iter().any(|v| !v.is_finite()) {
+            return Err(ControlError::InvalidConfig(format!(
+                "rest posture has {} finite entries, the chain {n} joints",
+                rest.iter().filter(|v| v.is_finite()).count()
+            )));
+        }
+        let points = if params.repulsion_gain > 0.0 {
+            params
+                .repulsion_points
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    chain.frame(&p.link).map(|f| (f, Vector3::from(p.offset))).map_err(|e| {
+                        ControlError::InvalidConfig(format!(
+                            "repulsion_points[{i}]: {e}; this robot's links: {}",
+                            chain.link_names().collect::<Vec<_>>().join(", ")
+                        ))
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()?
+        } else {
+            Vec::new()
+        };
+        let obstacles = ObstacleSet::new(obstacles).map_err(ControlError::InvalidConfig)?;
+        Ok(Self {
+            ws: Workspace::new(&chain),
+            tip: chain.tip(),
+            jacobian: Matrix6xX::zeros(n),
+            point_jacobian: Matrix6xX::zeros(n),
+            minv_jt: vec![0.0; n * 6],
+            h: vec![0.0; n],
+            null_torque: vec![0.0; n],
+            scratch: vec![0.0; n],
+            rest: rest.to_vec(),
+            points,
+            obstacles,
+            params,
+            chain,
+            held_orientation: None,
+            active: false,
+        })
+    }
+
+    /// The robot model.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// Hand position and roll, pitch, yaw at posture `q` (for setting references).
+    pub fn hand_pose(&mut self, q: &[f64]) -> ([f64; 3], [f64; 3]) {
+        let zeros = vec![0.0; self.chain.dof()];
+        if self.chain.update(&mut self.ws, q, &zeros).is_err() {
+            return ([f64::NAN; 3], [f64::NAN; 3]);
+        }
+        let pose = self.chain.frame_pose(&self.ws, &self.tip);
+        (pose.translation.vector.into(), humotion_model::rpy_of(&pose.rotation))
+    }
+
+    /// Adds the torque of force `force` (base frame) applied at `point` on `frame`'s body.
+    fn apply_point_force(&mut self, frame: &Frame, point: &Vector3<f64>, force: &Vector3<f64>) {
+        self.chain.point_jacobian(&self.ws, frame.body, point, &mut self.point_jacobian);
+        for j in 0..self.chain.dof() {
+            let column = self.point_jacobian.fixed_view::<3, 1>(0, j);
+            self.null_torque[j] += column.dot(force);
+        }
+    }
+
+    /// τ_obs of eqs. 15–16 into `null_torque` (added).
+    fn add_repulsion(&mut self) {
+        let gain = self.params.repulsion_gain;
+        for p in 0..self.points.len() {
+            let (frame, offset) = self.points[p];
+            let x = self.chain.point_position(&self.ws, &frame, &offset);
+            for o in 0..self.obstacles.len() {
+                // The paper's d_i: distance to the obstacle's centre (spheres); other shapes
+                // push from their closest surface point.
+                let (from, inside) = match self.obstacles.sphere(o) {
+                    Some((center, _)) => (Vector3::from(center), false),
+                    None => {
+                        let (closest, inside) = self.obstacles.closest_point(o, x.into());
+                        (Vector3::from(closest), inside)
+                    }
+                };
+                let away = x - from;
+                let d = away.norm();
+                if d < 1e-9 {
+                    continue;
+                }
+                let direction = if inside { -away / d } else { away / d };
+                let force = direction * (gain / d);
+                self.apply_point_force(&frame, &x, &force);
+            }
+        }
+    }
+}
+
+impl Controller for ComputedTorque {
+    fn describe(&self) -> ControllerInfo {
+        ControllerInfo {
+            name: Self::NAME.into(),
+            version: Self::VERSION.into(),
+            description: format!(
+                "Cartesian computed torque on `{}` ({} joints), Kp {}/{}, {} repulsion points, {:?} null space",
+                self.chain.tip_link(),
+                self.chain.dof(),
+                self.params.position_stiffness,
+                self.params.orientation_stiffness,
+                self.points.len(),
+                self.params.null_space
+            ),
+        }
+    }
+
+    fn activate(&mut self, state: &JointState<'_>) -> Result<(), ControlError> {
+        self.chain.update(&mut self.ws, state.position, state.velocity).map_err(|e| ControlError::InvalidInput(e.to_string()))?;
+        self.held_orientation = Some(self.chain.frame_pose(&self.ws, &self.tip).rotation);
+        self.active = true;
+        Ok(())
+    }
+
+    fn update(&mut self, input: &ControlInput<'_>, torques: &mut [f64]) -> Result<(), ControlError> {
+        let n = self.chain.dof();
+        let Some(held) = self.held_orientation.filter(|_| self.active) else {
+            return Err(ControlError::NotActive("update called before activate".into()));
+        };
+        if torques.len() != n {
+            return Err(ControlError::InvalidInput(format!("{} torque slots for {n} joints", torques.len())));
+        }
+        let reference = input.reference;
+        let dofs = input.reference_dofs;
+        if dofs != 3 && dofs != 6 {
+            return Err(ControlError::InvalidInput(format!("reference has {dofs} DoFs; expected 3 or 6")));
+        }
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !finite(&reference.position[..dofs]) || !finite(&reference.velocity[..dofs]) || !finite(&reference.acceleration[..dofs]) {
+            return Err(ControlError::InvalidInput(format!("reference at t = {} s is not finite", reference.t)));
+        }
+        self.chain
+            .update(&mut self.ws, input.state.position, input.state.velocity)
+            .map_err(|e| ControlError::InvalidInput(e.to_string()))?;
+        let q = input.state.position;
+        let qd = input.state.velocity;
+
+        // Task-space state and reference.
+        let pose = self.chain.frame_pose(&self.ws, &self.tip);
+        let position = pose.translation.vector;
+        let twist = self.chain.frame_velocity(&self.ws, &self.tip);
+        let bias = self.chain.frame_bias_acceleration(&self.ws, &self.tip);
+        self.chain.frame_jacobian(&self.ws, &self.tip, &mut self.jacobian);
+        let p = &reference.position;
+        let v = &reference.velocity;
+        let a = &reference.acceleration;
+        let (desired_rotation, omega_d, alpha_d) = if dofs == 6 {
+            let rpy = [p[3], p[4], p[5]];
+            let (e, e_dot_rate) = euler_rate_maps(rpy, [v[3], v[4], v[5]]);
+            let rate = Vector3::new(v[3], v[4], v[5]);
+            let rate_dot = Vector3::new(a[3], a[4], a[5]);
+            (UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]), e * rate, e * rate_dot + e_dot_rate)
+        } else {
+            (held, Vector3::zeros(), Vector3::zeros())
+        };
+        let position_error = Vector3::new(p[0], p[1], p[2]) - position;
+        // Quaternion logarithm: robust near zero error, where acos of a rotation matrix's trace is not.
+        let orientation_error = (desired_rotation * pose.rotation.inverse()).scaled_axis();
+        let velocity_error = Vector3::new(v[0], v[1], v[2]) - twist.fixed_rows::<3>(0);
+        let omega_error = omega_d - twist.fixed_rows::<3>(3);
+        let pk = &self.params;
+        let linear = Vector3::new(a[0], a[1], a[2]) + velocity_error * pk.position_damping + position_error * pk.position_stiffness;
+        let angular = alpha_d + omega_error * pk.orientation_damping + orientation_error * pk.orientation_stiffness;
+        let task_acceleration = Vector6::new(linear.x, linear.y, linear.z, angular.x, angular.y, angular.z) - bias;
+
+        // Λ = (J M⁻¹ Jᵀ)⁻¹.
+        self.chain.factor_mass_matrix(&mut self.ws).map_err(|e| ControlError::Failed(e.to_string()))?;
+        for r in 0..6 {
+            for j in 0..n {
+                self.scratch[j] = self.jacobian[(r, j)];
+            }
+            self.chain.solve_mass_matrix(&self.ws, &mut self.scratch);
+            self.minv_jt[r * n..(r + 1) * n].copy_from_slice(&self.scratch);
+        }
+        let mut inverse_inertia = Matrix6::zeros();
+        for r in 0..6 {
+            for c in 0..6 {
+                let column = &self.minv_jt[c * n..(c + 1) * n];
+                inverse_inertia[(r, c)] = (0..n).map(|j| self.jacobian[(r, j)] * column[j]).sum();
+            }
+        }
+        inverse_inertia += Matrix6::identity() * self.params.singularity_damping;
+        let Some(factor) = Cholesky::new(inverse_inertia) else {
+            return Err(ControlError::Failed(format!("task-space inertia is singular at t = {} s", input.time)));
+        };
+        let force = factor.solve(&task_acceleration);
+        self.chain.nonlinear_effects(&mut self.ws, &mut self.h);
+        for j in 0..n {
+            torques[j] = self.jacobian.column(j).dot(&force) + self.h[j];
+        }
+
+        // Null space: repulsion (eqs. 15–16) and posture (eq. 17), projected.
+        for j in 0..n {
+            self.null_torque[j] = -self.params.posture_damping * qd[j] + self.params.posture_stiffness * (self.rest[j] - q[j]);
+        }
+        if self.params.repulsion_gain > 0.0 && !self.obstacles.is_empty() {
+            self.add_repulsion();
+        }
+        match self.params.null_space {
+            NullSpace::DynamicallyConsistent => {
+                // Nᵀ τ₀ = τ₀ − Jᵀ Λ J M⁻¹ τ₀.
+                self.scratch.copy_from_slice(&self.null_torque);
+                self.chain.solve_mass_matrix(&self.ws, &mut self.scratch);
+                let mut hand = Vector6::zeros();
+                for r in 0..6 {
+                    hand[r] = (0..n).map(|j| self.jacobian[(r, j)] * self.scratch[j]).sum();
+                }
+                let reaction = factor.solve(&hand);
+                for j in 0..n {
+                    torques[j] += self.null_torque[j] - self.jacobian.column(j).dot(&reaction);
+                }
+            }
+            NullSpace::Paper => {
+                // P τ₀ = τ₀ − Jᵀ (J τ₀).
+                let mut hand = Vector6::zeros();
+                for r in 0..6 {
+                    hand[r] = (0..n).map(|j| self.jacobian[(r, j)] * self.null_torque[j]).sum();
+                }
+                for j in 0..n {
+                    torques[j] += self.null_torque[j] - self.jacobian.column(j).dot(&hand);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn deactivate(&mut self) {
+        self.active = false;
+    }
+}
+
+impl ControllerPlugin for ComputedTorque {
+    const NAME: &'static str = "computed_torque";
+    const VERSION: &'static str = env!("CARGO_PKG_VERSION");
+
+    fn configure(setup: &ControllerSetup<'_>) -> Result<Self, ControlError> {
+        let params: Params = toml::from_str(setup.params_toml).map_err(|e| ControlError::InvalidConfig(e.to_string()))?;
+        let chain = Chain::from_urdf_str(setup.urdf, Some(setup.base_link), Some(setup.tip_link))
+            .map_err(|e| ControlError::InvalidConfig(e.to_string()))?;
+        Self::new(chain, params, setup.rest_posture, setup.obstacles)
+    }
+}
+
+humotion_sdk::export_controller!(ComputedTorque);
