@@ -24,6 +24,10 @@
   wrist flexion -70..75, radial deviation -35..20). Positive angles: shoulder flexion,
   abduction, internal rotation; elbow flexion; pronation; wrist flexion; radial deviation.
   No joint damping: the simulator adds none unless a model says so.
+  The massless intermediate links of the shoulder, elbow and wrist (a ball joint modelled as
+  revolute joints in series) carry a rotor-like 1e-4 kg m^2 so that the mass matrix stays
+  positive definite when two of their axes align (gimbal lock); that is 8 % of the hand's
+  smallest principal inertia and 1 % of the upper arm's.
 -->
 <robot name="humotion_human_arm_right">
   <link name="chest"/>
@@ -35,7 +39,7 @@
     <axis xyz="0 -1 0"/>
     <limit lower="-1.0472" upper="3.1416" effort="90" velocity="6"/>
   </joint>
-  <link name="shoulder_flexion_link"/>
+  <link name="shoulder_flexion_link"><inertial><mass value="0"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>
 
   <joint name="shoulder_abduction" type="revolute">
     <parent link="shoulder_flexion_link"/>
@@ -44,7 +48,7 @@
     <axis xyz="-1 0 0"/>
     <limit lower="-0.5236" upper="3.1416" effort="90" velocity="6"/>
   </joint>
-  <link name="shoulder_abduction_link"/>
+  <link name="shoulder_abduction_link"><inertial><mass value="0"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>
 
   <joint name="shoulder_rotation" type="revolute">
     <parent link="shoulder_abduction_link"/>
@@ -68,7 +72,7 @@
     <axis xyz="0 -1 0"/>
     <limit lower="0.0" upper="2.6180" effort="70" velocity="8"/>
   </joint>
-  <link name="elbow_link"/>
+  <link name="elbow_link"><inertial><mass value="0"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>
 
   <joint name="pronation" type="revolute">
     <parent link="elbow_link"/>
@@ -92,7 +96,7 @@
     <axis xyz="1 0 0"/>
     <limit lower="-1.2217" upper="1.3090" effort="10" velocity="10"/>
   </joint>
-  <link name="wrist_link"/>
+  <link name="wrist_link"><inertial><mass value="0"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>
 
   <joint name="wrist_deviation" type="revolute">
     <parent link="wrist_link"/>

@@ -13,8 +13,11 @@
 //! - The reference between trajectory samples is the quintic Hermite interpolant of their
 //!   positions, velocities and accelerations (C², so the controller sees no steps at the
 //!   planner's sample rate).
-//! - Integrators: semi-implicit (symplectic) Euler, the default — one dynamics evaluation per
-//!   step, bounded energy error without drift — and RK4 with the torque held over the step.
+//! - Integrators: RK4 with the torque held over the step (the default: energy kept to about
+//!   1e-7 of the motion's kinetic energy over 5 s at 1 kHz for a freely swinging arm), and
+//!   semi-implicit Euler (one dynamics evaluation per step; first order: about 2 % energy
+//!   error on the same swing, growing slowly, because with a configuration-dependent mass
+//!   matrix it is not symplectic in (q, q̇)).
 //!
 //! ```
 //! use humotion_computed_torque::{ComputedTorque, Params};
@@ -99,10 +102,11 @@ impl ArmSpec {
 /// Fixed-step integrators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Integrator {
-    /// q̇ += h q̈(q, q̇); q += h q̇ — symplectic, one dynamics evaluation per step.
-    #[default]
+    /// q̇ += h q̈(q, q̇); q += h q̇ — one dynamics evaluation per step, first-order energy error.
     SemiImplicitEuler,
-    /// Classical Runge-Kutta on (q, q̇) with the torque held over the step.
+    /// Classical Runge-Kutta on (q, q̇) with the torque held over the step (zero-order hold,
+    /// as a real torque interface applies it).
+    #[default]
     Rk4,
 }
 
@@ -119,7 +123,7 @@ pub struct SimSettings {
 
 impl Default for SimSettings {
     fn default() -> Self {
-        Self { rate_hz: 1000.0, integrator: Integrator::SemiImplicitEuler, torque_limits: true }
+        Self { rate_hz: 1000.0, integrator: Integrator::Rk4, torque_limits: true }
     }
 }
 
@@ -197,6 +201,8 @@ pub struct SimSummary {
     pub min_clearance: f64,
     /// The capsule and obstacle of the smallest clearance.
     pub closest: Option<(String, usize)>,
+    /// When the smallest clearance occurred (s).
+    pub min_clearance_time: f64,
     /// First contact of any link with any obstacle: (time, capsule, obstacle index).
     pub first_collision: Option<(f64, String, usize)>,
     /// Steps at which a torque hit its effort limit.
@@ -411,6 +417,7 @@ impl Simulator {
             mean_jerk_joints: 0.0,
             min_clearance: f64::INFINITY,
             closest: None,
+            min_clearance_time: 0.0,
             first_collision: None,
             saturated_steps: 0,
             max_limit_excursion: 0.0,
@@ -446,6 +453,7 @@ impl Simulator {
                 if *d < summary.min_clearance {
                     summary.min_clearance = *d;
                     summary.closest = Some((self.capsules[capsule].0.clone(), obstacle));
+                    summary.min_clearance_time = t;
                 }
                 if *d < 0.0 && summary.first_collision.is_none() {
                     summary.first_collision = Some((t, self.capsules[capsule].0.clone(), obstacle));

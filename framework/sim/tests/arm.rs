@@ -1,0 +1,287 @@
+//! The simulated arm under the computed-torque controller: tracking, whole-arm obstacle
+//! avoidance through the null space, the projector, the integrators' energy behaviour, the
+//! reference interpolation and the capsule distances.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use humotion_computed_torque::{ComputedTorque, Params};
+use humotion_model::nalgebra::{DVector, Matrix6xX, Vector3};
+use humotion_model::{Workspace, human_arm};
+use humotion_sdk::{ControlError, ControlInput, Controller, JointState, Obstacle, Sample};
+use humotion_sim::{ArmSpec, Integrator, SimError, SimSettings, SimSummary, Simulator, reference_at};
+
+/// A 5 s minimum-jerk reach at 100 Hz from `start` by `delta` (a quintic in time).
+fn reach(start: [f64; 3], delta: [f64; 3]) -> Vec<Sample> {
+    (0..=500)
+        .map(|i| {
+            let t = i as f64 * 0.01;
+            let s = t / 5.0;
+            let (p, v, a) = (
+                10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5),
+                (30.0 * s.powi(2) - 60.0 * s.powi(3) + 30.0 * s.powi(4)) / 5.0,
+                (60.0 * s - 180.0 * s.powi(2) + 120.0 * s.powi(3)) / 25.0,
+            );
+            let mut sample = Sample { t, ..Sample::default() };
+            for d in 0..3 {
+                sample.position[d] = start[d] + delta[d] * p;
+                sample.velocity[d] = delta[d] * v;
+                sample.acceleration[d] = delta[d] * a;
+            }
+            sample
+        })
+        .collect()
+}
+
+struct Setup {
+    sim: Simulator,
+    spec: ArmSpec,
+    trajectory: Vec<Sample>,
+}
+
+/// The reach of these tests: 0.15 m forward, 0.05 m in, 0.20 m up from the rest hand position.
+fn setup() -> Setup {
+    let spec = ArmSpec::human();
+    let mut sim = Simulator::new(spec.clone(), SimSettings::default()).unwrap();
+    let start = sim.hand_pose(&spec.rest_posture).unwrap().translation.vector;
+    let trajectory = reach([start.x, start.y, start.z], [0.15, 0.05, 0.20]);
+    Setup { sim, spec, trajectory }
+}
+
+fn controller(spec: &ArmSpec, params: &str, obstacles: &[Obstacle]) -> ComputedTorque {
+    let params: Params = toml::from_str(params).unwrap();
+    ComputedTorque::new(human_arm(), params, &spec.rest_posture, obstacles).unwrap()
+}
+
+/// A sphere beside the elbow's path: 6.5 cm out and 2 cm up from where the elbow is at
+/// mid-reach without obstacles, radius 3 cm (the upper-arm capsule needs 8 cm).
+fn elbow_obstacle(s: &mut Setup) -> Obstacle {
+    let mut mid = Vec::new();
+    let mut plain = controller(&s.spec, "", &[]);
+    s.sim
+        .run(&mut plain, &s.trajectory, 3, &[], 0.0, |row| {
+            if (row.t - 2.5).abs() < 1e-9 {
+                mid = row.q.to_vec();
+            }
+        })
+        .unwrap();
+    let arm = human_arm();
+    let mut ws = Workspace::new(&arm);
+    arm.update(&mut ws, &mid, &[0.0; 7]).unwrap();
+    let elbow = arm.point_position(&ws, &arm.frame("elbow_link").unwrap(), &Vector3::zeros());
+    Obstacle::Sphere { center: [elbow.x, elbow.y - 0.065, elbow.z + 0.02], radius: 0.03 }
+}
+
+#[test]
+fn the_arm_tracks_a_reach_to_micrometres() {
+    let mut s = setup();
+    let mut c = controller(&s.spec, "", &[]);
+    let summary = s.sim.run(&mut c, &s.trajectory, 3, &[], 0.5, |_| {}).unwrap();
+    // Measured: final 5.6e-7 m, RMS 2.2e-6 m, max 3.0e-6 m.
+    assert!(summary.final_position_error < 1e-5, "{summary:?}");
+    assert!(summary.tracking_rms_position < 1e-5, "{summary:?}");
+    assert!(summary.max_position_error < 2e-5, "{summary:?}");
+    assert!(summary.settled_position_error < 1e-6, "{summary:?}");
+    assert!(summary.tracking_rms_orientation < 1e-5, "the held orientation: {summary:?}");
+    assert_eq!(summary.steps, 5501);
+    assert_eq!(summary.saturated_steps, 0);
+    assert_eq!(summary.max_limit_excursion, 0.0);
+    assert!(summary.mean_jerk_translation > 0.0 && summary.mean_jerk_translation < 0.2, "{summary:?}");
+}
+
+#[test]
+fn null_space_repulsion_keeps_the_arm_clear_where_the_plain_controller_collides() {
+    let mut s = setup();
+    let obstacle = elbow_obstacle(&mut s);
+    let run = |s: &mut Setup, params: &str| -> SimSummary {
+        let mut c = controller(&s.spec, params, std::slice::from_ref(&obstacle));
+        s.sim.run(&mut c, &s.trajectory, 3, std::slice::from_ref(&obstacle), 0.0, |_| {}).unwrap()
+    };
+    let plain = run(&mut s, "repulsion_gain = 0.0");
+    let (_, link, _) = plain.first_collision.clone().expect("without repulsion the upper arm hits the sphere");
+    assert_eq!(link, "upper_arm");
+    assert!(plain.min_clearance < -0.005, "{plain:?}");
+    let repelled = run(&mut s, "");
+    assert!(repelled.first_collision.is_none(), "{repelled:?}");
+    assert!(repelled.min_clearance > 0.005, "{repelled:?}");
+    // The hand does not feel the elbow being pushed: the projector is dynamically consistent.
+    assert!(repelled.tracking_rms_position < 2e-5, "{repelled:?}");
+    assert!(repelled.final_position_error < 1e-5, "{repelled:?}");
+}
+
+#[test]
+fn null_space_torques_do_not_accelerate_the_hand_with_the_consistent_projector_only() {
+    let spec = ArmSpec::human();
+    let q = [0.4, 0.3, 0.1, 1.1, 0.2, 0.1, -0.1];
+    let qd = [0.0; 7];
+    let arm = human_arm();
+    let mut ws = Workspace::new(&arm);
+    arm.update(&mut ws, &q, &qd).unwrap();
+    arm.factor_mass_matrix(&mut ws).unwrap();
+    let mut jacobian = Matrix6xX::zeros(7);
+    arm.frame_jacobian(&ws, &arm.tip(), &mut jacobian);
+    let mut reference = Sample::default();
+    let hand = arm.frame_pose(&ws, &arm.tip());
+    reference.position[..3].copy_from_slice(hand.translation.vector.as_slice());
+    reference.position[3..6].copy_from_slice(&humotion_model::rpy_of(&hand.rotation));
+    // Two controllers that differ only in posture stiffness: the difference of their torques
+    // is a pure null-space torque.
+    let hand_acceleration = |projector: &str| {
+        let mut torques = [[0.0; 7]; 2];
+        for (k, stiffness) in [0.0, 20.0].iter().enumerate() {
+            let mut c =
+                controller(&spec, &format!("posture_stiffness = {stiffness:.1}\nnull_space = \"{projector}\""), &[]);
+            let state = JointState { position: &q, velocity: &qd };
+            c.activate(&state).unwrap();
+            let input = ControlInput { time: 0.0, period: 1e-3, state, reference: &reference, reference_dofs: 6 };
+            c.update(&input, &mut torques[k]).unwrap();
+        }
+        let mut difference: Vec<f64> = (0..7).map(|i| torques[1][i] - torques[0][i]).collect();
+        let size = difference.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!(size > 0.1, "the posture term must act: {size}");
+        arm.solve_mass_matrix(&ws, &mut difference);
+        (&jacobian * DVector::from_vec(difference)).norm()
+    };
+    let consistent = hand_acceleration("dynamically_consistent");
+    let paper = hand_acceleration("paper");
+    // The consistent projector leaves only the residue of Λ's 1e-8 Tikhonov damping.
+    assert!(consistent < 1e-5, "consistent projector moves the hand: {consistent:e}");
+    assert!(paper > 1e-2 && paper > 1e4 * consistent, "the paper's P = I - JJᵀ should leak into the hand: {paper:e}");
+}
+
+/// A controller that applies no torque: the arm falls and swings freely.
+struct Limp;
+impl Controller for Limp {
+    fn activate(&mut self, _: &JointState<'_>) -> Result<(), ControlError> {
+        Ok(())
+    }
+    fn update(&mut self, _: &ControlInput<'_>, torques: &mut [f64]) -> Result<(), ControlError> {
+        torques.fill(0.0);
+        Ok(())
+    }
+}
+
+#[test]
+fn the_integrators_keep_energy_without_torque_or_friction() {
+    let spec = ArmSpec::human();
+    let arm = human_arm();
+    let mut ws = Workspace::new(&arm);
+    let mut energy_swing = |integrator: Integrator| {
+        let settings = SimSettings { integrator, ..SimSettings::default() };
+        let mut sim = Simulator::new(spec.clone(), settings).unwrap();
+        // From rest with the arm raised forward: it swings down and back for 5 s.
+        let raised = [0.6, 0.1, 0.0, 0.3, 0.0, 0.0, 0.0];
+        let mut start = Sample::default();
+        start.position[..3].copy_from_slice(sim.hand_pose(&raised).unwrap().translation.vector.as_slice());
+        let (mut e0, mut worst, mut early, mut kinetic_max) = (f64::NAN, 0.0f64, 0.0, 0.0f64);
+        sim.run(&mut Limp, &[start], 3, &[], 5.0, |row| {
+            arm.update(&mut ws, row.q, row.qd).unwrap();
+            let kinetic = arm.kinetic_energy(&ws);
+            let e = kinetic + arm.potential_energy(&ws);
+            if e0.is_nan() {
+                e0 = e;
+            }
+            worst = worst.max((e - e0).abs());
+            kinetic_max = kinetic_max.max(kinetic);
+            if row.t <= 2.5 {
+                early = worst;
+            }
+        })
+        .unwrap();
+        (worst, early, kinetic_max)
+    };
+    let (worst, _, kinetic) = energy_swing(Integrator::Rk4);
+    assert!(kinetic > 1.0, "the arm must swing: {kinetic} J");
+    assert!(worst < 1e-6 * kinetic, "RK4 energy error {worst:e} J");
+    let (worst, early, kinetic) = energy_swing(Integrator::SemiImplicitEuler);
+    // First order: about 2 % after 2.5 s, 5 % after 5 s on this swing (measured 2.2e-2 and
+    // 5.2e-2 J of 2.5 J) — usable for quick runs, which is why RK4 is the default.
+    assert!(worst < 4e-2 * kinetic, "semi-implicit Euler energy error {worst:e} J of {kinetic} J");
+    assert!(early < 2e-2 * kinetic, "semi-implicit Euler energy error {early:e} J after 2.5 s");
+}
+
+#[test]
+fn the_reference_interpolant_reproduces_a_quintic_between_samples() {
+    let delta = [0.3, -0.2, 0.1];
+    let trajectory = reach([0.1, 0.2, 0.3], delta);
+    for t in [0.0, 0.013, 1.2345, 2.5, 4.999, 5.0] {
+        let r = reference_at(&trajectory, 3, t);
+        let s = t / 5.0;
+        let p = 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+        let v = (30.0 * s.powi(2) - 60.0 * s.powi(3) + 30.0 * s.powi(4)) / 5.0;
+        let a = (60.0 * s - 180.0 * s.powi(2) + 120.0 * s.powi(3)) / 25.0;
+        for d in 0..3 {
+            assert!((r.position[d] - (trajectory[0].position[d] + delta[d] * p)).abs() < 1e-12, "t {t}");
+            assert!((r.velocity[d] - delta[d] * v).abs() < 1e-10, "t {t}");
+            assert!((r.acceleration[d] - delta[d] * a).abs() < 1e-8, "t {t}");
+        }
+    }
+    // After the end it holds the goal at rest.
+    let after = reference_at(&trajectory, 3, 7.0);
+    assert_eq!(after.position, trajectory[500].position);
+    assert_eq!(after.velocity, [0.0; 6]);
+}
+
+#[test]
+fn link_clearances_agree_with_parry_capsules() {
+    use parry3d_f64::math::{Pose, Vector};
+    use parry3d_f64::shape::{Ball, Capsule};
+    let mut s = setup();
+    let obstacles = [
+        Obstacle::Sphere { center: [0.25, -0.3, -0.1], radius: 0.05 },
+        Obstacle::Sphere { center: [0.1, -0.1, -0.3], radius: 0.08 },
+    ];
+    let spec = ArmSpec::human();
+    let arm = human_arm();
+    let mut ws = Workspace::new(&arm);
+    let mut c = controller(&s.spec, "repulsion_gain = 0.0", &obstacles);
+    let mut checked = 0;
+    s.sim
+        .run(&mut c, &s.trajectory, 3, &obstacles, 0.0, |row| {
+            if (row.t * 1000.0).round() as usize % 100 != 0 {
+                return;
+            }
+            arm.update(&mut ws, row.q, row.qd).unwrap();
+            for (k, capsule) in spec.capsules.iter().enumerate() {
+                let end = |link: &str| arm.point_position(&ws, &arm.frame(link).unwrap(), &Vector3::zeros());
+                let (a, b) = (end(&capsule.from), end(&capsule.to));
+                let shape = Capsule::new(Vector::new(a.x, a.y, a.z), Vector::new(b.x, b.y, b.z), capsule.radius);
+                for (o, obstacle) in obstacles.iter().enumerate() {
+                    let Obstacle::Sphere { center, radius } = obstacle else { unreachable!() };
+                    let ball_pose = Pose::from_translation(Vector::new(center[0], center[1], center[2]));
+                    let expected =
+                        parry3d_f64::query::distance(&Pose::IDENTITY, &shape, &ball_pose, &Ball::new(*radius)).unwrap().distance;
+                    let ours = row.distances[k * obstacles.len() + o];
+                    if expected > 0.0 {
+                        assert!((ours - expected).abs() < 1e-12, "{ours} vs parry {expected}");
+                    } else {
+                        assert!(ours <= 1e-12);
+                    }
+                }
+            }
+            checked += 1;
+        })
+        .unwrap();
+    assert_eq!(checked, 51);
+}
+
+#[test]
+fn bad_trajectories_and_arms_are_refused_with_the_reason() {
+    let mut s = setup();
+    let mut c = controller(&s.spec, "", &[]);
+    let mut bad = s.trajectory.clone();
+    bad[10].position[1] = f64::NAN;
+    let error = s.sim.run(&mut c, &bad, 3, &[], 0.0, |_| {}).unwrap_err();
+    assert!(matches!(error, SimError::Trajectory(ref m) if m.contains("t = 0.1")), "{error}");
+    let far = reach([1.5, 0.0, 0.0], [0.1, 0.0, 0.0]);
+    let error = s.sim.run(&mut c, &far, 3, &[], 0.0, |_| {}).unwrap_err().to_string();
+    assert!(error.contains("start pose") && error.contains("inverse kinematics"), "{error}");
+    assert!(s.sim.run(&mut c, &[], 3, &[], 0.0, |_| {}).is_err());
+
+    let mut spec = ArmSpec::human();
+    spec.capsules[0].to = "elbow".into();
+    let error = Simulator::new(spec, SimSettings::default()).unwrap_err().to_string();
+    assert!(error.contains("capsule `upper_arm`") && error.contains("`elbow`"), "{error}");
+    let mut spec = ArmSpec::human();
+    spec.rest_posture[3] = -1.0;
+    let error = Simulator::new(spec, SimSettings::default()).unwrap_err().to_string();
+    assert!(error.contains("elbow_flexion"), "{error}");
+}
