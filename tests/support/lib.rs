@@ -13,6 +13,7 @@ const PACKAGES: &[&str] = &[
     "humotion",
     "humotion-fpc",
     "humotion-dmp",
+    "humotion-computed-torque",
     "humotion-test-misbehaving",
     "humotion-test-wrong-abi",
     "humotion-test-no-entry",

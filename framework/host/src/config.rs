@@ -547,3 +547,217 @@ impl BatchConfig {
         Ok(Self { planner, transport, scenarios, source })
     }
 }
+
+/// The `[controller]` section of a simulation file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerConfig {
+    /// Plugin name (`computed_torque`) or path to a library.
+    pub plugin: String,
+    /// `[controller.params]` as TOML text, handed to the plugin.
+    pub params_toml: String,
+    /// Directory for relative paths (the configuration file's).
+    pub base_dir: PathBuf,
+}
+
+/// The `[arm]` section: the simulated robot and how it is integrated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmConfig {
+    /// The robot (default: humotion's human arm).
+    pub spec: humotion_sim::ArmSpec,
+    /// Rate, integrator, torque limits.
+    pub settings: humotion_sim::SimSettings,
+    /// Seconds simulated after the trajectory's end (default 0.5).
+    pub settle: f64,
+}
+
+/// A simulation file: a planner and task (for `humotion sim FILE --out DIR`), the scene,
+/// the controller and the arm. `[planner]` and `[task]` may be left out by a file that is
+/// only used with `--subscribe`.
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    /// `[planner]`, when given.
+    pub planner: Option<PlannerConfig>,
+    /// The request from `[task]` and `[[obstacles]]`, when `[task]` is given.
+    pub request: Option<PlanRequest>,
+    /// The obstacles (also inside `request`).
+    pub obstacles: Vec<Obstacle>,
+    /// `[controller]`.
+    pub controller: ControllerConfig,
+    /// `[arm]`.
+    pub arm: ArmConfig,
+    /// `[transport]`, when given (the service `plan --publish` uses).
+    pub transport: Option<TransportConfig>,
+    /// Where it came from.
+    pub source: Source,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ArmSection {
+    urdf: Option<String>,
+    base_link: Option<String>,
+    tip_link: Option<String>,
+    rest_posture: Option<Vec<f64>>,
+    rate_hz: Option<f64>,
+    integrator: Option<String>,
+    settle: Option<f64>,
+    torque_limits: Option<bool>,
+    capsules: Option<Vec<CapsuleSpec>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CapsuleSpec {
+    name: String,
+    from: String,
+    to: String,
+    radius: f64,
+}
+
+fn plugin_section(source: &Source, table: &mut toml::Table, section_name: &str, example: &str) -> Result<(String, String), ConfigError> {
+    let section = table
+        .remove(section_name)
+        .ok_or_else(|| source.error(section_name, format!("missing [{section_name}] section with `plugin = \"{example}\"`")))?;
+    let toml::Value::Table(mut section) = section else {
+        return Err(source.error(section_name, format!("`{section_name}` must be a table")));
+    };
+    let plugin = match section.remove("plugin") {
+        Some(toml::Value::String(s)) if !s.trim().is_empty() => s,
+        _ => {
+            return Err(source.error(
+                &format!("{section_name}.plugin"),
+                format!("expected a plugin name such as \"{example}\" or a path to a library"),
+            ));
+        }
+    };
+    let params = match section.remove("params") {
+        Some(toml::Value::Table(t)) => t,
+        Some(_) => return Err(source.error(&format!("{section_name}.params"), "expected a table of parameters")),
+        None => toml::Table::new(),
+    };
+    if let Some(key) = section.keys().next() {
+        return Err(source.error(
+            &format!("{section_name}.{key}"),
+            format!("unknown key in [{section_name}]; expected `plugin` and `[{section_name}.params]`"),
+        ));
+    }
+    let params_toml = toml::to_string(&params).map_err(|e| source.error(&format!("{section_name}.params"), e.to_string()))?;
+    Ok((plugin, params_toml))
+}
+
+fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigError> {
+    let mut config = ArmConfig {
+        spec: humotion_sim::ArmSpec::human(),
+        settings: humotion_sim::SimSettings::default(),
+        settle: 0.5,
+    };
+    let Some(section) = table.remove("arm") else { return Ok(config) };
+    let spec: ArmSection = deserialize(source, "arm", section)?;
+    if let Some(urdf) = &spec.urdf {
+        let path = source.base_dir().join(urdf);
+        config.spec.urdf = std::fs::read_to_string(&path)
+            .map_err(|e| source.error("arm.urdf", format!("cannot read {}: {e}", path.display())))?;
+        // Another robot: its links and posture are not the human arm's.
+        config.spec.capsules.clear();
+        let rest = spec.rest_posture.as_ref().ok_or_else(|| source.error("arm", "an [arm] with its own `urdf` needs `rest_posture`"))?;
+        config.spec.rest_posture = rest.clone();
+        for key in ["base_link", "tip_link"] {
+            let given = if key == "base_link" { &spec.base_link } else { &spec.tip_link };
+            if given.is_none() {
+                return Err(source.error("arm", format!("an [arm] with its own `urdf` needs `{key}`")));
+            }
+        }
+    }
+    if let Some(base) = spec.base_link {
+        config.spec.base_link = base;
+    }
+    if let Some(tip) = spec.tip_link {
+        config.spec.tip_link = tip;
+    }
+    if let Some(rest) = spec.rest_posture {
+        if let Some(i) = rest.iter().position(|v| !v.is_finite()) {
+            return Err(source.error("arm.rest_posture", format!("entry {i} is not a finite number")));
+        }
+        config.spec.rest_posture = rest;
+    }
+    if let Some(rate) = spec.rate_hz {
+        config.settings.rate_hz = positive(source, "arm.rate_hz", rate, "hertz")?;
+    }
+    if let Some(integrator) = spec.integrator {
+        config.settings.integrator = match integrator.as_str() {
+            "rk4" => humotion_sim::Integrator::Rk4,
+            "semi_implicit_euler" => humotion_sim::Integrator::SemiImplicitEuler,
+            other => {
+                return Err(source.error("arm.integrator", format!("unknown integrator `{other}`; expected \"rk4\" or \"semi_implicit_euler\"")));
+            }
+        };
+    }
+    if let Some(settle) = spec.settle {
+        if !(settle.is_finite() && settle >= 0.0) {
+            return Err(source.error("arm.settle", format!("{settle} is not accepted: expected seconds ≥ 0")));
+        }
+        config.settle = settle;
+    }
+    if let Some(limits) = spec.torque_limits {
+        config.settings.torque_limits = limits;
+    }
+    if let Some(capsules) = spec.capsules {
+        config.spec.capsules = capsules
+            .into_iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let radius = if c.radius.is_finite() && c.radius >= 0.0 {
+                    c.radius
+                } else {
+                    return Err(source.error(&format!("arm.capsules[{i}].radius"), "expected a length ≥ 0 in metres"));
+                };
+                Ok(humotion_sim::Capsule { name: c.name, from: c.from, to: c.to, radius })
+            })
+            .collect::<Result<_, _>>()?;
+    }
+    Ok(config)
+}
+
+impl SimConfig {
+    /// Reads and validates a simulation file.
+    pub fn load(file: &Path) -> Result<Self, ConfigError> {
+        Self::parse(Source::read(file)?)
+    }
+
+    /// Parses and validates `source`.
+    pub fn parse(source: Source) -> Result<Self, ConfigError> {
+        let mut table = source.parse()?;
+        let planner = if table.contains_key("planner") { Some(planner(&source, &mut table)?) } else { None };
+        let transport = transport(&source, &mut table)?;
+        let (plugin, params_toml) = plugin_section(&source, &mut table, "controller", "computed_torque")?;
+        let controller = ControllerConfig { plugin, params_toml, base_dir: source.base_dir() };
+        let arm = arm(&source, &mut table)?;
+        let task = table.remove("task");
+        let raw_obstacles = take_array(&source, &mut table, "obstacles")?;
+        if let Some(key) = table.keys().next() {
+            return Err(source.error(
+                key,
+                "unknown section; expected [planner], [task], [[obstacles]], [controller], [arm], [transport]",
+            ));
+        }
+        let (request, obstacles) = match task {
+            Some(task) => {
+                let (_, request) = request(&source, "task", task, raw_obstacles, "obstacles")?;
+                let obstacles = request.obstacles.clone();
+                (Some(request), obstacles)
+            }
+            None => {
+                let obstacles = raw_obstacles
+                    .into_iter()
+                    .enumerate()
+                    .map(|(i, value)| obstacle(&source, &format!("obstacles[{i}]"), value))
+                    .collect::<Result<Vec<_>, _>>()?;
+                (None, obstacles)
+            }
+        };
+        if request.is_some() && planner.is_none() {
+            return Err(source.error("task", "a [task] needs a [planner] to plan it"));
+        }
+        Ok(Self { planner, request, obstacles, controller, arm, transport, source })
+    }
+}

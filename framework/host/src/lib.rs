@@ -15,6 +15,7 @@
 #![deny(missing_docs)]
 
 pub mod config;
+pub mod controller;
 pub mod locate;
 pub mod metrics;
 pub mod output;

@@ -9,6 +9,8 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
+
+mod simulate;
 use humotion_basis::synthetic::{DEFAULT_COUNT, DEFAULT_SEED, ReachModel};
 use humotion_basis::{DOF_NAMES, Recording, fpca};
 use humotion_host::config::{BatchConfig, PlanConfig, TransportConfig};
@@ -96,6 +98,34 @@ enum Command {
         /// With --publish: keep serving the last trajectory for this long (s, default 1).
         #[arg(long, value_name = "SECONDS")]
         serve: Option<f64>,
+    },
+    /// Simulate the arm executing a plan under a controller plugin.
+    ///
+    /// Plans with the configured planner, finds the arm's initial posture by inverse
+    /// kinematics, and integrates the arm's dynamics at [arm] rate_hz (default 1 kHz) under the
+    /// [controller] plugin. Prints the summary; with --out writes DIR/arm.csv (time, joint
+    /// positions, velocities and torques, hand and reference pose, link-obstacle distances)
+    /// and DIR/summary.toml. With --subscribe, runs as a long-lived process instead: executes
+    /// every trajectory published on SERVICE and publishes the arm state on
+    /// SERVICE/arm_state (or --state-service).
+    Sim {
+        /// Simulation configuration ([planner], [task], [[obstacles]], [controller], [arm]).
+        config: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Execute trajectories from this iceoryx2 service instead of planning.
+        #[arg(long, value_name = "SERVICE")]
+        subscribe: Option<String>,
+        /// With --subscribe: publish the arm state here (default SERVICE/arm_state).
+        #[arg(long, value_name = "SERVICE", requires = "subscribe")]
+        state_service: Option<String>,
+        /// With --subscribe: stop after this many trajectories.
+        #[arg(long, requires = "subscribe")]
+        count: Option<u64>,
+        /// With --subscribe: give up when nothing arrives for this long (s).
+        #[arg(long, value_name = "SECONDS", requires = "subscribe")]
+        timeout: Option<f64>,
     },
     /// Extract a functional basis (S0 and k components per DoF) from recorded trajectories.
     ///
@@ -217,6 +247,10 @@ fn main() -> ExitCode {
             extract(&recordings, &out, components, samples, smoothing)
         }
         Command::SynthReaches { out, count, seed } => synth_reaches(&out, count, seed),
+        Command::Sim { config, out, subscribe, state_service, count, timeout } => match subscribe {
+            Some(service) => simulate::serve(&config, &service, state_service.as_deref(), out.as_deref(), count, timeout),
+            None => simulate::simulate(&config, out.as_deref()),
+        },
         Command::Scenes { class, count, seed, plugin, samples, clearance, rate_hz, out } => {
             write_scenes(class, count, seed, &plugin, samples, clearance, rate_hz, &out)
         }

@@ -42,10 +42,12 @@ pub enum LoadError {
         reason: String,
     },
     /// The library has no humotion entry point.
-    #[error("{}: not a humotion planner plugin: no `{symbol}` symbol", path.display())]
+    #[error("{}: not a humotion {kind} plugin: no `{symbol}` symbol", path.display())]
     MissingEntry {
         /// The library.
         path: PathBuf,
+        /// `planner` or `controller`.
+        kind: &'static str,
         /// The symbol looked for.
         symbol: String,
     },
@@ -138,6 +140,29 @@ pub struct PluginLibrary {
     vtable: &'static HmPlannerVTable,
 }
 
+/// Opens a dynamic library once per process (planner and controller tables share it).
+fn open_library(path: &Path, key: &Path) -> Result<&'static libloading::Library, LoadError> {
+    static OPENED: OnceLock<Mutex<HashMap<PathBuf, &'static libloading::Library>>> = OnceLock::new();
+    let mut opened = OPENED.get_or_init(Default::default).lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some(library) = opened.get(key) {
+        return Ok(library);
+    }
+    // SAFETY: loading a library runs its initialisers; plugins are trusted code chosen by
+    // the user's configuration, which is the documented contract.
+    let library = unsafe { libloading::Library::new(path) }
+        .map_err(|e| LoadError::Open { path: path.into(), reason: e.to_string() })?;
+    // Never unloaded (see the module documentation).
+    let library: &'static libloading::Library = Box::leak(Box::new(library));
+    opened.insert(key.to_path_buf(), library);
+    Ok(library)
+}
+
+/// [`open_library`] for other plugin kinds of this crate.
+pub(crate) fn open_shared(path: &Path) -> Result<&'static libloading::Library, LoadError> {
+    let key = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    open_library(path, &key)
+}
+
 fn libraries() -> &'static Mutex<HashMap<PathBuf, PluginLibrary>> {
     static LIBRARIES: OnceLock<Mutex<HashMap<PathBuf, PluginLibrary>>> = OnceLock::new();
     LIBRARIES.get_or_init(Default::default)
@@ -154,12 +179,7 @@ impl PluginLibrary {
         if let Some(library) = cache.get(&key) {
             return Ok(*library);
         }
-        // SAFETY: loading a library runs its initialisers; plugins are trusted code chosen
-        // by the user's configuration, which is the documented contract.
-        let library = unsafe { libloading::Library::new(path) }
-            .map_err(|e| LoadError::Open { path: path.into(), reason: e.to_string() })?;
-        // Never unloaded (see the module documentation).
-        let library: &'static libloading::Library = Box::leak(Box::new(library));
+        let library = open_library(path, &key)?;
         let name_of = |symbol: &[u8]| String::from_utf8_lossy(&symbol[..symbol.len() - 1]).into_owned();
         // SAFETY: the symbol's type is fixed by the ABI.
         let entry = match unsafe { library.get::<HmPlannerEntry>(PLANNER_ENTRY_SYMBOL) } {
@@ -175,7 +195,11 @@ impl PluginLibrary {
                         expected: PLANNER_ABI_VERSION,
                     },
                     Err(_) => {
-                        LoadError::MissingEntry { path: path.into(), symbol: name_of(PLANNER_ENTRY_SYMBOL) }
+                        LoadError::MissingEntry {
+                            path: path.into(),
+                            kind: "planner",
+                            symbol: name_of(PLANNER_ENTRY_SYMBOL),
+                        }
                     }
                 });
             }

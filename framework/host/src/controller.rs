@@ -1,0 +1,197 @@
+//! Loading controller plugins behind the safe [`Controller`] trait; the same library rules
+//! as planners ([`crate::plugin`]): versioned entry symbol, opened once, never unloaded.
+
+use std::ffi::c_void;
+use std::path::Path;
+
+use humotion_sdk::abi::*;
+use humotion_sdk::{ControlError, ControlInput, Controller, ControllerInfo, ControllerSetup, JointState};
+
+use crate::plugin::{LoadError, resolve};
+
+/// An opened controller library.
+#[derive(Debug, Clone, Copy)]
+pub struct ControllerLibrary {
+    path: &'static Path,
+    vtable: &'static HmControllerVTable,
+}
+
+impl ControllerLibrary {
+    /// Opens the library at `path` and checks its controller entry point and ABI version.
+    pub fn open(path: &Path) -> Result<Self, LoadError> {
+        if !path.is_file() {
+            return Err(LoadError::Open { path: path.into(), reason: "no such file".into() });
+        }
+        let library = crate::plugin::open_shared(path)?;
+        let name_of = |symbol: &[u8]| String::from_utf8_lossy(&symbol[..symbol.len() - 1]).into_owned();
+        // SAFETY: the symbol's type is fixed by the ABI.
+        let entry = match unsafe { library.get::<HmControllerEntry>(CONTROLLER_ENTRY_SYMBOL) } {
+            Ok(entry) => *entry,
+            Err(_) => {
+                // SAFETY: the version symbol's type is stable across ABI versions.
+                let version = unsafe { library.get::<HmAbiVersionFn>(CONTROLLER_ABI_VERSION_SYMBOL) };
+                return Err(match version {
+                    Ok(version) => LoadError::AbiMismatch {
+                        path: path.into(),
+                        // SAFETY: a plain function without arguments.
+                        found: unsafe { version() },
+                        expected: CONTROLLER_ABI_VERSION,
+                    },
+                    Err(_) => LoadError::MissingEntry {
+                        path: path.into(),
+                        kind: "controller",
+                        symbol: name_of(CONTROLLER_ENTRY_SYMBOL),
+                    },
+                });
+            }
+        };
+        // SAFETY: the entry point returns a pointer to a static table (ABI contract).
+        let table = unsafe { entry() };
+        if table.is_null() {
+            return Err(LoadError::BadTable { path: path.into(), reason: "entry point returned null".into() });
+        }
+        // SAFETY: non-null and static per the ABI.
+        let vtable: &'static HmControllerVTable = unsafe { &*table };
+        if vtable.abi_version != CONTROLLER_ABI_VERSION {
+            return Err(LoadError::AbiMismatch {
+                path: path.into(),
+                found: vtable.abi_version,
+                expected: CONTROLLER_ABI_VERSION,
+            });
+        }
+        if vtable.struct_size < size_of::<HmControllerVTable>() {
+            return Err(LoadError::BadTable {
+                path: path.into(),
+                reason: format!("controller table of {} bytes, ABI v{CONTROLLER_ABI_VERSION} needs {}", vtable.struct_size, size_of::<HmControllerVTable>()),
+            });
+        }
+        // SAFETY: static strings per the ABI.
+        if unsafe { vtable.name.as_str() }.is_err() || unsafe { vtable.version.as_str() }.is_err() {
+            return Err(LoadError::BadTable { path: path.into(), reason: "name or version is not UTF-8".into() });
+        }
+        Ok(Self { path: Box::leak(path.to_path_buf().into_boxed_path()), vtable })
+    }
+
+    /// The plugin's name.
+    pub fn name(&self) -> &'static str {
+        // SAFETY: validated as UTF-8 static data in `open`.
+        unsafe { self.vtable.name.as_str() }.unwrap_or("?")
+    }
+
+    /// Configures a controller instance.
+    pub fn configure(&self, setup: &ControllerSetup<'_>) -> Result<PluginController, LoadError> {
+        let obstacles = encode_obstacles(setup.obstacles);
+        let raw = HmControllerSetup {
+            struct_size: size_of::<HmControllerSetup>(),
+            params_toml: HmStr::new(setup.params_toml),
+            base_dir: HmStr::new(setup.base_dir),
+            urdf: HmStr::new(setup.urdf),
+            base_link: HmStr::new(setup.base_link),
+            tip_link: HmStr::new(setup.tip_link),
+            rest_posture: setup.rest_posture.as_ptr(),
+            rest_posture_count: setup.rest_posture.len(),
+            obstacles: obstacles.as_ptr(),
+            obstacle_count: obstacles.len(),
+        };
+        let mut instance: *mut c_void = std::ptr::null_mut();
+        let mut message = Box::<HmMessage>::default();
+        // SAFETY: valid arguments for the duration of the call; the shim catches panics.
+        let status = unsafe { (self.vtable.configure)(&raw, &mut instance, &mut *message) };
+        match status {
+            STATUS_OK if !instance.is_null() => Ok(PluginController { library: *self, instance, message }),
+            STATUS_INVALID_CONFIG => Err(LoadError::InvalidParams {
+                path: self.path.into(),
+                plugin: self.name().into(),
+                message: message.text(),
+            }),
+            status => Err(LoadError::CreateFailed {
+                path: self.path.into(),
+                plugin: self.name().into(),
+                status,
+                message: if instance.is_null() && status == STATUS_OK { "no instance returned".into() } else { message.text() },
+            }),
+        }
+    }
+}
+
+/// Loads controller plugin `plugin` (a name or a path, as for planners) and configures it.
+pub fn load_controller(plugin: &str, base_dir: &Path, setup: &ControllerSetup<'_>) -> Result<PluginController, LoadError> {
+    ControllerLibrary::open(&resolve(plugin, base_dir)?)?.configure(setup)
+}
+
+/// A controller instance living in a plugin.
+#[derive(Debug)]
+pub struct PluginController {
+    library: ControllerLibrary,
+    instance: *mut c_void,
+    /// Preallocated so that `update` never allocates.
+    message: Box<HmMessage>,
+}
+
+// SAFETY: an instance is used through `&mut self` from one thread at a time (ABI contract).
+unsafe impl Send for PluginController {}
+
+impl Drop for PluginController {
+    fn drop(&mut self) {
+        // SAFETY: the instance came from this library's `configure` and is destroyed once.
+        unsafe { (self.library.vtable.destroy)(self.instance) };
+    }
+}
+
+fn control_error(status: i32, message: String) -> ControlError {
+    match status {
+        STATUS_INVALID_CONFIG => ControlError::InvalidConfig(message),
+        STATUS_INVALID_REQUEST => ControlError::InvalidInput(message),
+        STATUS_PANIC => ControlError::Panicked(message),
+        _ => ControlError::Failed(format!("status {status}: {message}")),
+    }
+}
+
+impl Controller for PluginController {
+    fn describe(&self) -> ControllerInfo {
+        let mut info = HmControllerInfo { struct_size: size_of::<HmControllerInfo>(), description: HmMessage::default() };
+        // SAFETY: a live instance and a valid info slot.
+        let status = unsafe { (self.library.vtable.describe)(self.instance, &mut info) };
+        ControllerInfo {
+            name: self.library.name().into(),
+            // SAFETY: validated as UTF-8 static data in `open`.
+            version: unsafe { self.library.vtable.version.as_str() }.unwrap_or("?").into(),
+            description: if status == STATUS_OK { info.description.text() } else { String::new() },
+        }
+    }
+
+    fn activate(&mut self, state: &JointState<'_>) -> Result<(), ControlError> {
+        if state.position.len() != state.velocity.len() {
+            return Err(ControlError::InvalidInput("position and velocity of different lengths".into()));
+        }
+        let raw = HmJointState { dof_count: state.position.len(), position: state.position.as_ptr(), velocity: state.velocity.as_ptr() };
+        // SAFETY: a live instance; arrays valid for the call.
+        let status = unsafe { (self.library.vtable.activate)(self.instance, &raw, &mut *self.message) };
+        if status == STATUS_OK { Ok(()) } else { Err(control_error(status, self.message.text())) }
+    }
+
+    fn update(&mut self, input: &ControlInput<'_>, torques: &mut [f64]) -> Result<(), ControlError> {
+        let state = &input.state;
+        if state.position.len() != state.velocity.len() {
+            return Err(ControlError::InvalidInput("position and velocity of different lengths".into()));
+        }
+        let raw = HmControlInput {
+            struct_size: size_of::<HmControlInput>(),
+            time: input.time,
+            period: input.period,
+            state: HmJointState { dof_count: state.position.len(), position: state.position.as_ptr(), velocity: state.velocity.as_ptr() },
+            reference: *input.reference,
+            reference_dofs: input.reference_dofs as u32,
+        };
+        // SAFETY: a live instance; arrays valid for the call; `torques` exclusively borrowed.
+        let status = unsafe {
+            (self.library.vtable.update)(self.instance, &raw, torques.as_mut_ptr(), torques.len(), &mut *self.message)
+        };
+        if status == STATUS_OK { Ok(()) } else { Err(control_error(status, self.message.text())) }
+    }
+
+    fn deactivate(&mut self) {
+        // SAFETY: a live instance.
+        unsafe { (self.library.vtable.deactivate)(self.instance) };
+    }
+}
