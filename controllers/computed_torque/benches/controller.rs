@@ -17,8 +17,11 @@ fn update(c: &mut Criterion) {
         Obstacle::Sphere { center: [0.0, -0.4, -0.15], radius: 0.05 },
     ];
     let mut group = c.benchmark_group("computed-torque update, 7-DoF human arm");
-    for (label, scene) in [("no obstacles", &obstacles[..0]), ("2 obstacles, 3 repulsion points", &obstacles[..])] {
-        let mut controller = ComputedTorque::new(humotion_model::human_arm(), Params::default(), &rest, scene).unwrap();
+    for (label, scene) in
+        [("no obstacles", &obstacles[..0]), ("2 obstacles, 3 repulsion points", &obstacles[..])]
+    {
+        let mut controller =
+            ComputedTorque::new(humotion_model::human_arm(), Params::default(), &rest, scene).unwrap();
         let (position, rpy) = controller.hand_pose(&q);
         controller.activate(&JointState { position: &q, velocity: &qd }).unwrap();
         let mut reference = Sample::default();

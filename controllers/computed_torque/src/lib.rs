@@ -46,7 +46,8 @@ use humotion_geometry::ObstacleSet;
 use humotion_model::nalgebra::{Cholesky, Matrix3, Matrix6, Matrix6xX, UnitQuaternion, Vector3, Vector6};
 use humotion_model::{Chain, Frame, Workspace};
 use humotion_sdk::{
-    ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState, Obstacle,
+    ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
+    Obstacle,
 };
 use serde::Deserialize;
 
@@ -179,7 +180,12 @@ pub struct ComputedTorque {
 
 impl ComputedTorque {
     /// Builds the controller from a parsed chain and parameters.
-    pub fn new(chain: Chain, params: Params, rest: &[f64], obstacles: &[Obstacle]) -> Result<Self, ControlError> {
+    pub fn new(
+        chain: Chain,
+        params: Params,
+        rest: &[f64],
+        obstacles: &[Obstacle],
+    ) -> Result<Self, ControlError> {
         params.validate().map_err(ControlError::InvalidConfig)?;
         let n = chain.dof();
         if rest.len() != n || rest.iter().any(|v| !v.is_finite()) {
@@ -296,7 +302,9 @@ impl Controller for ComputedTorque {
     }
 
     fn activate(&mut self, state: &JointState<'_>) -> Result<(), ControlError> {
-        self.chain.update(&mut self.ws, state.position, state.velocity).map_err(|e| ControlError::InvalidInput(e.to_string()))?;
+        self.chain
+            .update(&mut self.ws, state.position, state.velocity)
+            .map_err(|e| ControlError::InvalidInput(e.to_string()))?;
         self.held_orientation = Some(self.chain.frame_pose(&self.ws, &self.tip).rotation);
         self.active = true;
         Ok(())
@@ -316,8 +324,14 @@ impl Controller for ComputedTorque {
             return Err(ControlError::InvalidInput(format!("reference has {dofs} DoFs; expected 3 or 6")));
         }
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if !finite(&reference.position[..dofs]) || !finite(&reference.velocity[..dofs]) || !finite(&reference.acceleration[..dofs]) {
-            return Err(ControlError::InvalidInput(format!("reference at t = {} s is not finite", reference.t)));
+        if !finite(&reference.position[..dofs])
+            || !finite(&reference.velocity[..dofs])
+            || !finite(&reference.acceleration[..dofs])
+        {
+            return Err(ControlError::InvalidInput(format!(
+                "reference at t = {} s is not finite",
+                reference.t
+            )));
         }
         self.chain
             .update(&mut self.ws, input.state.position, input.state.velocity)
@@ -349,9 +363,13 @@ impl Controller for ComputedTorque {
         let velocity_error = Vector3::new(v[0], v[1], v[2]) - twist.fixed_rows::<3>(0);
         let omega_error = omega_d - twist.fixed_rows::<3>(3);
         let pk = &self.params;
-        let linear = Vector3::new(a[0], a[1], a[2]) + velocity_error * pk.position_damping + position_error * pk.position_stiffness;
-        let angular = alpha_d + omega_error * pk.orientation_damping + orientation_error * pk.orientation_stiffness;
-        let task_acceleration = Vector6::new(linear.x, linear.y, linear.z, angular.x, angular.y, angular.z) - bias;
+        let linear = Vector3::new(a[0], a[1], a[2])
+            + velocity_error * pk.position_damping
+            + position_error * pk.position_stiffness;
+        let angular =
+            alpha_d + omega_error * pk.orientation_damping + orientation_error * pk.orientation_stiffness;
+        let task_acceleration =
+            Vector6::new(linear.x, linear.y, linear.z, angular.x, angular.y, angular.z) - bias;
 
         // Λ = (J M⁻¹ Jᵀ)⁻¹.
         self.chain.factor_mass_matrix(&mut self.ws).map_err(|e| ControlError::Failed(e.to_string()))?;
@@ -371,7 +389,10 @@ impl Controller for ComputedTorque {
         }
         inverse_inertia += Matrix6::identity() * self.params.singularity_damping;
         let Some(factor) = Cholesky::new(inverse_inertia) else {
-            return Err(ControlError::Failed(format!("task-space inertia is singular at t = {} s", input.time)));
+            return Err(ControlError::Failed(format!(
+                "task-space inertia is singular at t = {} s",
+                input.time
+            )));
         };
         let force = factor.solve(&task_acceleration);
         self.chain.nonlinear_effects(&mut self.ws, &mut self.h);
@@ -381,7 +402,8 @@ impl Controller for ComputedTorque {
 
         // Null space: repulsion (eqs. 15–16) and posture (eq. 17), projected.
         for j in 0..n {
-            self.null_torque[j] = -self.params.posture_damping * qd[j] + self.params.posture_stiffness * (self.rest[j] - q[j]);
+            self.null_torque[j] =
+                -self.params.posture_damping * qd[j] + self.params.posture_stiffness * (self.rest[j] - q[j]);
         }
         if self.params.repulsion_gain > 0.0 && !self.obstacles.is_empty() {
             self.add_repulsion();
@@ -424,7 +446,8 @@ impl ControllerPlugin for ComputedTorque {
     const VERSION: &'static str = env!("CARGO_PKG_VERSION");
 
     fn configure(setup: &ControllerSetup<'_>) -> Result<Self, ControlError> {
-        let params: Params = toml::from_str(setup.params_toml).map_err(|e| ControlError::InvalidConfig(e.to_string()))?;
+        let params: Params =
+            toml::from_str(setup.params_toml).map_err(|e| ControlError::InvalidConfig(e.to_string()))?;
         let chain = Chain::from_urdf_str(setup.urdf, Some(setup.base_link), Some(setup.tip_link))
             .map_err(|e| ControlError::InvalidConfig(e.to_string()))?;
         Self::new(chain, params, setup.rest_posture, setup.obstacles)

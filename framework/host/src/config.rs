@@ -478,10 +478,20 @@ impl PlanConfig {
             .remove("task")
             .ok_or_else(|| source.error("task", "missing [task] section (start, goal, duration, rate_hz)"))?;
         let obstacles = take_array(&source, &mut table, "obstacles")?;
+        // A simulation file is also a plan file: its [controller] and [arm] are the
+        // simulator's business (checked by `humotion sim`), so `plan --publish` can read it.
+        for section in ["controller", "arm"] {
+            if let Some(value) = table.remove(section) {
+                if !value.is_table() {
+                    return Err(source.error(section, format!("`{section}` must be a table")));
+                }
+            }
+        }
         if let Some(key) = table.keys().next() {
-            return Err(
-                source.error(key, "unknown section; expected [planner], [task], [[obstacles]], [transport]")
-            );
+            return Err(source.error(
+                key,
+                "unknown section; expected [planner], [task], [[obstacles]], [transport] (and [controller], [arm] of a simulation file)",
+            ));
         }
         if let toml::Value::Table(t) = &task {
             for key in ["id", "obstacles"] {
@@ -614,10 +624,15 @@ struct CapsuleSpec {
     radius: f64,
 }
 
-fn plugin_section(source: &Source, table: &mut toml::Table, section_name: &str, example: &str) -> Result<(String, String), ConfigError> {
-    let section = table
-        .remove(section_name)
-        .ok_or_else(|| source.error(section_name, format!("missing [{section_name}] section with `plugin = \"{example}\"`")))?;
+fn plugin_section(
+    source: &Source,
+    table: &mut toml::Table,
+    section_name: &str,
+    example: &str,
+) -> Result<(String, String), ConfigError> {
+    let section = table.remove(section_name).ok_or_else(|| {
+        source.error(section_name, format!("missing [{section_name}] section with `plugin = \"{example}\"`"))
+    })?;
     let toml::Value::Table(mut section) = section else {
         return Err(source.error(section_name, format!("`{section_name}` must be a table")));
     };
@@ -632,7 +647,9 @@ fn plugin_section(source: &Source, table: &mut toml::Table, section_name: &str, 
     };
     let params = match section.remove("params") {
         Some(toml::Value::Table(t)) => t,
-        Some(_) => return Err(source.error(&format!("{section_name}.params"), "expected a table of parameters")),
+        Some(_) => {
+            return Err(source.error(&format!("{section_name}.params"), "expected a table of parameters"));
+        }
         None => toml::Table::new(),
     };
     if let Some(key) = section.keys().next() {
@@ -641,7 +658,8 @@ fn plugin_section(source: &Source, table: &mut toml::Table, section_name: &str, 
             format!("unknown key in [{section_name}]; expected `plugin` and `[{section_name}.params]`"),
         ));
     }
-    let params_toml = toml::to_string(&params).map_err(|e| source.error(&format!("{section_name}.params"), e.to_string()))?;
+    let params_toml = toml::to_string(&params)
+        .map_err(|e| source.error(&format!("{section_name}.params"), e.to_string()))?;
     Ok((plugin, params_toml))
 }
 
@@ -659,7 +677,10 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
             .map_err(|e| source.error("arm.urdf", format!("cannot read {}: {e}", path.display())))?;
         // Another robot: its links and posture are not the human arm's.
         config.spec.capsules.clear();
-        let rest = spec.rest_posture.as_ref().ok_or_else(|| source.error("arm", "an [arm] with its own `urdf` needs `rest_posture`"))?;
+        let rest = spec
+            .rest_posture
+            .as_ref()
+            .ok_or_else(|| source.error("arm", "an [arm] with its own `urdf` needs `rest_posture`"))?;
         config.spec.rest_posture = rest.clone();
         for key in ["base_link", "tip_link"] {
             let given = if key == "base_link" { &spec.base_link } else { &spec.tip_link };
@@ -688,7 +709,10 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
             "rk4" => humotion_sim::Integrator::Rk4,
             "semi_implicit_euler" => humotion_sim::Integrator::SemiImplicitEuler,
             other => {
-                return Err(source.error("arm.integrator", format!("unknown integrator `{other}`; expected \"rk4\" or \"semi_implicit_euler\"")));
+                return Err(source.error(
+                    "arm.integrator",
+                    format!("unknown integrator `{other}`; expected \"rk4\" or \"semi_implicit_euler\""),
+                ));
             }
         };
     }
@@ -709,7 +733,9 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
                 let radius = if c.radius.is_finite() && c.radius >= 0.0 {
                     c.radius
                 } else {
-                    return Err(source.error(&format!("arm.capsules[{i}].radius"), "expected a length ≥ 0 in metres"));
+                    return Err(
+                        source.error(&format!("arm.capsules[{i}].radius"), "expected a length ≥ 0 in metres")
+                    );
                 };
                 Ok(humotion_sim::Capsule { name: c.name, from: c.from, to: c.to, radius })
             })

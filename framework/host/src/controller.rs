@@ -48,7 +48,10 @@ impl ControllerLibrary {
         // SAFETY: the entry point returns a pointer to a static table (ABI contract).
         let table = unsafe { entry() };
         if table.is_null() {
-            return Err(LoadError::BadTable { path: path.into(), reason: "entry point returned null".into() });
+            return Err(LoadError::BadTable {
+                path: path.into(),
+                reason: "entry point returned null".into(),
+            });
         }
         // SAFETY: non-null and static per the ABI.
         let vtable: &'static HmControllerVTable = unsafe { &*table };
@@ -62,12 +65,19 @@ impl ControllerLibrary {
         if vtable.struct_size < size_of::<HmControllerVTable>() {
             return Err(LoadError::BadTable {
                 path: path.into(),
-                reason: format!("controller table of {} bytes, ABI v{CONTROLLER_ABI_VERSION} needs {}", vtable.struct_size, size_of::<HmControllerVTable>()),
+                reason: format!(
+                    "controller table of {} bytes, ABI v{CONTROLLER_ABI_VERSION} needs {}",
+                    vtable.struct_size,
+                    size_of::<HmControllerVTable>()
+                ),
             });
         }
         // SAFETY: static strings per the ABI.
         if unsafe { vtable.name.as_str() }.is_err() || unsafe { vtable.version.as_str() }.is_err() {
-            return Err(LoadError::BadTable { path: path.into(), reason: "name or version is not UTF-8".into() });
+            return Err(LoadError::BadTable {
+                path: path.into(),
+                reason: "name or version is not UTF-8".into(),
+            });
         }
         Ok(Self { path: Box::leak(path.to_path_buf().into_boxed_path()), vtable })
     }
@@ -108,14 +118,22 @@ impl ControllerLibrary {
                 path: self.path.into(),
                 plugin: self.name().into(),
                 status,
-                message: if instance.is_null() && status == STATUS_OK { "no instance returned".into() } else { message.text() },
+                message: if instance.is_null() && status == STATUS_OK {
+                    "no instance returned".into()
+                } else {
+                    message.text()
+                },
             }),
         }
     }
 }
 
 /// Loads controller plugin `plugin` (a name or a path, as for planners) and configures it.
-pub fn load_controller(plugin: &str, base_dir: &Path, setup: &ControllerSetup<'_>) -> Result<PluginController, LoadError> {
+pub fn load_controller(
+    plugin: &str,
+    base_dir: &Path,
+    setup: &ControllerSetup<'_>,
+) -> Result<PluginController, LoadError> {
     ControllerLibrary::open(&resolve(plugin, base_dir)?)?.configure(setup)
 }
 
@@ -149,7 +167,10 @@ fn control_error(status: i32, message: String) -> ControlError {
 
 impl Controller for PluginController {
     fn describe(&self) -> ControllerInfo {
-        let mut info = HmControllerInfo { struct_size: size_of::<HmControllerInfo>(), description: HmMessage::default() };
+        let mut info = HmControllerInfo {
+            struct_size: size_of::<HmControllerInfo>(),
+            description: HmMessage::default(),
+        };
         // SAFETY: a live instance and a valid info slot.
         let status = unsafe { (self.library.vtable.describe)(self.instance, &mut info) };
         ControllerInfo {
@@ -164,7 +185,11 @@ impl Controller for PluginController {
         if state.position.len() != state.velocity.len() {
             return Err(ControlError::InvalidInput("position and velocity of different lengths".into()));
         }
-        let raw = HmJointState { dof_count: state.position.len(), position: state.position.as_ptr(), velocity: state.velocity.as_ptr() };
+        let raw = HmJointState {
+            dof_count: state.position.len(),
+            position: state.position.as_ptr(),
+            velocity: state.velocity.as_ptr(),
+        };
         // SAFETY: a live instance; arrays valid for the call.
         let status = unsafe { (self.library.vtable.activate)(self.instance, &raw, &mut *self.message) };
         if status == STATUS_OK { Ok(()) } else { Err(control_error(status, self.message.text())) }
@@ -179,13 +204,23 @@ impl Controller for PluginController {
             struct_size: size_of::<HmControlInput>(),
             time: input.time,
             period: input.period,
-            state: HmJointState { dof_count: state.position.len(), position: state.position.as_ptr(), velocity: state.velocity.as_ptr() },
+            state: HmJointState {
+                dof_count: state.position.len(),
+                position: state.position.as_ptr(),
+                velocity: state.velocity.as_ptr(),
+            },
             reference: *input.reference,
             reference_dofs: input.reference_dofs as u32,
         };
         // SAFETY: a live instance; arrays valid for the call; `torques` exclusively borrowed.
         let status = unsafe {
-            (self.library.vtable.update)(self.instance, &raw, torques.as_mut_ptr(), torques.len(), &mut *self.message)
+            (self.library.vtable.update)(
+                self.instance,
+                &raw,
+                torques.as_mut_ptr(),
+                torques.len(),
+                &mut *self.message,
+            )
         };
         if status == STATUS_OK { Ok(()) } else { Err(control_error(status, self.message.text())) }
     }

@@ -248,7 +248,9 @@ fn main() -> ExitCode {
         }
         Command::SynthReaches { out, count, seed } => synth_reaches(&out, count, seed),
         Command::Sim { config, out, subscribe, state_service, count, timeout } => match subscribe {
-            Some(service) => simulate::serve(&config, &service, state_service.as_deref(), out.as_deref(), count, timeout),
+            Some(service) => {
+                simulate::serve(&config, &service, state_service.as_deref(), out.as_deref(), count, timeout)
+            }
             None => simulate::simulate(&config, out.as_deref()),
         },
         Command::Scenes { class, count, seed, plugin, samples, clearance, rate_hz, out } => {

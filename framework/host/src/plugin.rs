@@ -143,7 +143,8 @@ pub struct PluginLibrary {
 /// Opens a dynamic library once per process (planner and controller tables share it).
 fn open_library(path: &Path, key: &Path) -> Result<&'static libloading::Library, LoadError> {
     static OPENED: OnceLock<Mutex<HashMap<PathBuf, &'static libloading::Library>>> = OnceLock::new();
-    let mut opened = OPENED.get_or_init(Default::default).lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let mut opened =
+        OPENED.get_or_init(Default::default).lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     if let Some(library) = opened.get(key) {
         return Ok(library);
     }
@@ -194,13 +195,11 @@ impl PluginLibrary {
                         found: unsafe { version() },
                         expected: PLANNER_ABI_VERSION,
                     },
-                    Err(_) => {
-                        LoadError::MissingEntry {
-                            path: path.into(),
-                            kind: "planner",
-                            symbol: name_of(PLANNER_ENTRY_SYMBOL),
-                        }
-                    }
+                    Err(_) => LoadError::MissingEntry {
+                        path: path.into(),
+                        kind: "planner",
+                        symbol: name_of(PLANNER_ENTRY_SYMBOL),
+                    },
                 });
             }
         };

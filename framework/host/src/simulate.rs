@@ -63,14 +63,27 @@ impl Recorder {
 
     fn record(&mut self, row: &ArmRow<'_>) {
         let mut line = format!("{}", row.t);
-        for value in row.q.iter().chain(row.qd).chain(row.tau).chain(&row.hand).chain(&row.reference).chain(row.distances) {
+        for value in row
+            .q
+            .iter()
+            .chain(row.qd)
+            .chain(row.tau)
+            .chain(&row.hand)
+            .chain(&row.reference)
+            .chain(row.distances)
+        {
             line.push(',');
             line.push_str(&format!("{value}"));
         }
         line.push('\n');
         self.csv.extend_from_slice(line.as_bytes());
         if self.keep_states {
-            let mut state = ArmStateSample { t: row.t, hand: row.hand, reference: row.reference, ..ArmStateSample::default() };
+            let mut state = ArmStateSample {
+                t: row.t,
+                hand: row.hand,
+                reference: row.reference,
+                ..ArmStateSample::default()
+            };
             let n = row.q.len().min(MAX_JOINTS);
             state.position[..n].copy_from_slice(&row.q[..n]);
             state.velocity[..n].copy_from_slice(&row.qd[..n]);
@@ -85,7 +98,15 @@ fn summary_toml(summary: &SimSummary, extra: &[(&str, String)]) -> String {
     for (key, value) in extra {
         out.push_str(&format!("{key} = {value}\n"));
     }
-    let number = |x: f64| if x.is_finite() { format!("{x:e}") } else if x > 0.0 { "inf".into() } else { "nan".into() };
+    let number = |x: f64| {
+        if x.is_finite() {
+            format!("{x:e}")
+        } else if x > 0.0 {
+            "inf".into()
+        } else {
+            "nan".into()
+        }
+    };
     let fields = [
         ("final_position_error_m", summary.final_position_error),
         ("final_orientation_error_rad", summary.final_orientation_error),
@@ -109,7 +130,9 @@ fn summary_toml(summary: &SimSummary, extra: &[(&str, String)]) -> String {
         out.push_str(&format!("closest_link = \"{capsule}\"\nclosest_obstacle = {obstacle}\n"));
     }
     if let Some((t, capsule, obstacle)) = &summary.first_collision {
-        out.push_str(&format!("first_collision = {{ t = {t}, link = \"{capsule}\", obstacle = {obstacle} }}\n"));
+        out.push_str(&format!(
+            "first_collision = {{ t = {t}, link = \"{capsule}\", obstacle = {obstacle} }}\n"
+        ));
     }
     out
 }
@@ -155,13 +178,21 @@ pub fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     };
     let mut sim = simulator(&config)?;
     let mut controller = controller_for(&config, path)?;
-    let mut planner = load_planner(&planner_config.plugin, &planner_config.params_toml, &planner_config.base_dir)
-        .map_err(|e| Failure::plugin(format!("{}: [planner]: {e}", path.display())))?;
+    let mut planner =
+        load_planner(&planner_config.plugin, &planner_config.params_toml, &planner_config.base_dir)
+            .map_err(|e| Failure::plugin(format!("{}: [planner]: {e}", path.display())))?;
     let outcome = plan_once(&mut planner, request).map_err(|(e, _)| Failure::from_plan(&e))?;
     let mut recorder = Recorder::new(&sim, config.obstacles.len(), false);
     let started = Instant::now();
     let summary = sim
-        .run(&mut controller, &outcome.samples, request.dof_count, &config.obstacles, config.arm.settle, |row| recorder.record(row))
+        .run(
+            &mut controller,
+            &outcome.samples,
+            request.dof_count,
+            &config.obstacles,
+            config.arm.settle,
+            |row| recorder.record(row),
+        )
         .map_err(|e| Failure::input(format!("{}: simulation: {e}", path.display())))?;
     let elapsed = started.elapsed();
     let extra = [
@@ -174,14 +205,27 @@ pub fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     let text = summary_toml(&summary, &extra);
     if let Some(dir) = out {
         write_outputs(dir, &recorder, &text)?;
-        eprintln!("humotion: simulated {} steps in {:.1} ms; wrote {} and {}", summary.steps, elapsed.as_secs_f64() * 1e3, dir.join("arm.csv").display(), dir.join("summary.toml").display());
+        eprintln!(
+            "humotion: simulated {} steps in {:.1} ms; wrote {} and {}",
+            summary.steps,
+            elapsed.as_secs_f64() * 1e3,
+            dir.join("arm.csv").display(),
+            dir.join("summary.toml").display()
+        );
     }
     print_summary(&summary);
     Ok(())
 }
 
 /// `humotion sim CONFIG --subscribe SERVICE`.
-pub fn serve(path: &Path, service: &str, state_service: Option<&str>, out: Option<&Path>, count: Option<u64>, timeout: Option<f64>) -> Result<(), Failure> {
+pub fn serve(
+    path: &Path,
+    service: &str,
+    state_service: Option<&str>,
+    out: Option<&Path>,
+    count: Option<u64>,
+    timeout: Option<f64>,
+) -> Result<(), Failure> {
     let config = SimConfig::load(path).map_err(Failure::input)?;
     let timeout = match timeout {
         Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
@@ -190,7 +234,10 @@ pub fn serve(path: &Path, service: &str, state_service: Option<&str>, out: Optio
     };
     let mut sim = simulator(&config)?;
     if sim.chain().dof() > MAX_JOINTS {
-        return Err(Failure::input(format!("the arm has {} joints; the arm-state format carries {MAX_JOINTS}", sim.chain().dof())));
+        return Err(Failure::input(format!(
+            "the arm has {} joints; the arm-state format carries {MAX_JOINTS}",
+            sim.chain().dof()
+        )));
     }
     let mut controller = controller_for(&config, path)?;
     let state_service = state_service.map_or_else(|| format!("{service}/arm_state"), str::to_owned);
@@ -210,7 +257,14 @@ pub fn serve(path: &Path, service: &str, state_service: Option<&str>, out: Optio
         let samples: Vec<Sample> = trajectory.samples().to_vec();
         drop(trajectory);
         let mut recorder = Recorder::new(&sim, config.obstacles.len(), true);
-        let result = sim.run(&mut controller, &samples, header.dof_count as usize, &config.obstacles, config.arm.settle, |row| recorder.record(row));
+        let result = sim.run(
+            &mut controller,
+            &samples,
+            header.dof_count as usize,
+            &config.obstacles,
+            config.arm.settle,
+            |row| recorder.record(row),
+        );
         let mut state = ArmStateHeader {
             joint_count: sim.chain().dof() as u32,
             trajectory_sequence: header.sequence,
@@ -235,8 +289,15 @@ pub fn serve(path: &Path, service: &str, state_service: Option<&str>, out: Optio
         }
         publisher.publish(state, &recorder.states).map_err(Failure::transport)?;
         if let (Some(dir), Ok(summary)) = (out, &result) {
-            write_outputs(dir, &recorder, &summary_toml(summary, &[("trajectory_sequence", header.sequence.to_string())]))?;
+            write_outputs(
+                dir,
+                &recorder,
+                &summary_toml(summary, &[("trajectory_sequence", header.sequence.to_string())]),
+            )?;
         }
     }
+    // The last arm state lives in this process's shared memory: stay a moment so that its
+    // subscribers can read it before the segment goes with the process (as `plan --serve`).
+    std::thread::sleep(Duration::from_secs(1));
     Ok(())
 }

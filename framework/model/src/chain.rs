@@ -184,7 +184,9 @@ impl Chain {
                 match roots.as_slice() {
                     [root] => *root,
                     _ => {
-                        return Err(ModelError::Structure(format!("expected one root link, found {roots:?}")));
+                        return Err(ModelError::Structure(format!(
+                            "expected one root link, found {roots:?}"
+                        )));
                     }
                 }
             }

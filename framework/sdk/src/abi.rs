@@ -517,7 +517,8 @@ pub struct HmControllerVTable {
     /// Fills `info`.
     pub describe: unsafe extern "C" fn(instance: *mut c_void, info: *mut HmControllerInfo) -> i32,
     /// Starts control from a state.
-    pub activate: unsafe extern "C" fn(instance: *mut c_void, state: *const HmJointState, error: *mut HmMessage) -> i32,
+    pub activate:
+        unsafe extern "C" fn(instance: *mut c_void, state: *const HmJointState, error: *mut HmMessage) -> i32,
     /// One control period: writes `torque_count` torques.
     pub update: unsafe extern "C" fn(
         instance: *mut c_void,

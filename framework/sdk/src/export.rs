@@ -316,7 +316,13 @@ unsafe extern "C" fn controller_configure<C: ControllerPlugin>(
         }
         // SAFETY: the host passes strings valid for the call.
         let strings = unsafe {
-            (raw.params_toml.as_str(), raw.base_dir.as_str(), raw.urdf.as_str(), raw.base_link.as_str(), raw.tip_link.as_str())
+            (
+                raw.params_toml.as_str(),
+                raw.base_dir.as_str(),
+                raw.urdf.as_str(),
+                raw.base_link.as_str(),
+                raw.tip_link.as_str(),
+            )
         };
         let (Ok(params_toml), Ok(base_dir), Ok(urdf), Ok(base_link), Ok(tip_link)) = strings else {
             write_message(error, "a setup string is not valid UTF-8");
@@ -335,7 +341,15 @@ unsafe extern "C" fn controller_configure<C: ControllerPlugin>(
                 return STATUS_INVALID_CONFIG;
             }
         };
-        let setup = ControllerSetup { params_toml, base_dir, urdf, base_link, tip_link, rest_posture, obstacles: &obstacles };
+        let setup = ControllerSetup {
+            params_toml,
+            base_dir,
+            urdf,
+            base_link,
+            tip_link,
+            rest_posture,
+            obstacles: &obstacles,
+        };
         match C::configure(&setup) {
             Ok(controller) => {
                 // SAFETY: `instance` is non-null and writable.
@@ -360,7 +374,10 @@ unsafe extern "C" fn controller_destroy<C: ControllerPlugin>(instance: *mut c_vo
     }));
 }
 
-unsafe extern "C" fn controller_describe<C: ControllerPlugin>(instance: *mut c_void, info: *mut HmControllerInfo) -> i32 {
+unsafe extern "C" fn controller_describe<C: ControllerPlugin>(
+    instance: *mut c_void,
+    info: *mut HmControllerInfo,
+) -> i32 {
     if instance.is_null() || info.is_null() {
         return STATUS_INTERNAL;
     }

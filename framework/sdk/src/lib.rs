@@ -48,7 +48,9 @@ pub mod export;
 mod planner;
 mod types;
 
-pub use controller::{ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState};
+pub use controller::{
+    ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
+};
 pub use planner::{Capabilities, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
 pub use types::{
     BoundaryState, MAX_DOFS, Obstacle, PlanReport, PlanRequest, PlanStage, Sample, Trajectory, ViaPoint,

@@ -41,7 +41,9 @@ fn simulation(c: &mut Criterion) {
         Obstacle::Sphere { center: [0.1, -0.45, -0.2], radius: 0.05 },
         Obstacle::Sphere { center: [0.6, 0.2, 0.3], radius: 0.05 },
     ];
-    let mut controller = ComputedTorque::new(humotion_model::human_arm(), Params::default(), &spec.rest_posture, &obstacles).unwrap();
+    let mut controller =
+        ComputedTorque::new(humotion_model::human_arm(), Params::default(), &spec.rest_posture, &obstacles)
+            .unwrap();
     let mut group = c.benchmark_group("arm simulation");
     group.sample_size(20);
     group.bench_function("5 s at 1 kHz, computed torque, 2 obstacles", |b| {

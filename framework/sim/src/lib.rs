@@ -246,22 +246,39 @@ pub fn reference_at(trajectory: &[Sample], dofs: usize, t: f64) -> Sample {
     let (s2, s3) = (s * s, s * s * s);
     let (s4, s5) = (s3 * s, s3 * s2);
     // Quintic Hermite basis and its derivatives in s.
-    let h0 = [1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5, -30.0 * s2 + 60.0 * s3 - 30.0 * s4, -60.0 * s + 180.0 * s2 - 120.0 * s3];
-    let h1 = [s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5, 1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4, -36.0 * s + 96.0 * s2 - 60.0 * s3];
+    let h0 = [
+        1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5,
+        -30.0 * s2 + 60.0 * s3 - 30.0 * s4,
+        -60.0 * s + 180.0 * s2 - 120.0 * s3,
+    ];
+    let h1 = [
+        s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5,
+        1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4,
+        -36.0 * s + 96.0 * s2 - 60.0 * s3,
+    ];
     let h2 = [
         0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5,
         s - 4.5 * s2 + 6.0 * s3 - 2.5 * s4,
         1.0 - 9.0 * s + 18.0 * s2 - 10.0 * s3,
     ];
-    let h5 = [10.0 * s3 - 15.0 * s4 + 6.0 * s5, 30.0 * s2 - 60.0 * s3 + 30.0 * s4, 60.0 * s - 180.0 * s2 + 120.0 * s3];
-    let h4 = [-4.0 * s3 + 7.0 * s4 - 3.0 * s5, -12.0 * s2 + 28.0 * s3 - 15.0 * s4, -24.0 * s + 84.0 * s2 - 60.0 * s3];
+    let h5 = [
+        10.0 * s3 - 15.0 * s4 + 6.0 * s5,
+        30.0 * s2 - 60.0 * s3 + 30.0 * s4,
+        60.0 * s - 180.0 * s2 + 120.0 * s3,
+    ];
+    let h4 = [
+        -4.0 * s3 + 7.0 * s4 - 3.0 * s5,
+        -12.0 * s2 + 28.0 * s3 - 15.0 * s4,
+        -24.0 * s + 84.0 * s2 - 60.0 * s3,
+    ];
     let h3 = [0.5 * s3 - s4 + 0.5 * s5, 1.5 * s2 - 4.0 * s3 + 2.5 * s4, 3.0 * s - 12.0 * s2 + 10.0 * s3];
     let scale = [1.0, 1.0 / h, 1.0 / (h * h)];
     for d in 0..dofs.min(6) {
         let (p0, v0, a0) = (a.position[d], a.velocity[d] * h, a.acceleration[d] * h * h);
         let (p1, v1, a1) = (b.position[d], b.velocity[d] * h, b.acceleration[d] * h * h);
-        let value =
-            |k: usize| (h0[k] * p0 + h1[k] * v0 + h2[k] * a0 + h5[k] * p1 + h4[k] * v1 + h3[k] * a1) * scale[k];
+        let value = |k: usize| {
+            (h0[k] * p0 + h1[k] * v0 + h2[k] * a0 + h5[k] * p1 + h4[k] * v1 + h3[k] * a1) * scale[k]
+        };
         out.position[d] = value(0);
         out.velocity[d] = value(1);
         out.acceleration[d] = value(2);
@@ -296,7 +313,9 @@ impl Simulator {
             )));
         }
         if let Some((i, joint)) = chain.limit_violation(&spec.rest_posture, 1e-9) {
-            return Err(SimError::Arm(format!("rest posture is outside the limits of joint {i} (`{joint}`)")));
+            return Err(SimError::Arm(format!(
+                "rest posture is outside the limits of joint {i} (`{joint}`)"
+            )));
         }
         let mut capsules = Vec::with_capacity(spec.capsules.len());
         for c in &spec.capsules {
@@ -304,7 +323,10 @@ impl Simulator {
                 chain.frame(link).map_err(|e| SimError::Arm(format!("capsule `{}`: {e}", c.name)))
             };
             if !(c.radius.is_finite() && c.radius >= 0.0) {
-                return Err(SimError::Arm(format!("capsule `{}`: radius {} is not a length ≥ 0", c.name, c.radius)));
+                return Err(SimError::Arm(format!(
+                    "capsule `{}`: radius {} is not a length ≥ 0",
+                    c.name, c.radius
+                )));
             }
             capsules.push((c.name.clone(), frame(&c.from)?, frame(&c.to)?, c.radius));
         }
@@ -338,7 +360,11 @@ impl Simulator {
     pub fn initial_posture(&mut self, start: &Sample, dofs: usize) -> Result<Vec<f64>, SimError> {
         let rest = self.spec.rest_posture.clone();
         let rest_pose = self.hand_pose(&rest)?;
-        let rpy = if dofs == 6 { [start.position[3], start.position[4], start.position[5]] } else { rpy_of(&rest_pose.rotation) };
+        let rpy = if dofs == 6 {
+            [start.position[3], start.position[4], start.position[5]]
+        } else {
+            rpy_of(&rest_pose.rotation)
+        };
         let target = pose_from_rpy([start.position[0], start.position[1], start.position[2]], rpy);
         let mut options = IkOptions::default();
         options.position_only = dofs != 6;
@@ -375,7 +401,14 @@ impl Simulator {
         if dofs != 3 && dofs != 6 {
             return Err(SimError::Trajectory(format!("{dofs} DoFs; expected 3 or 6")));
         }
-        if let Some(s) = trajectory.iter().find(|s| s.position[..dofs].iter().chain(&s.velocity[..dofs]).chain(&s.acceleration[..dofs]).any(|v| !v.is_finite()) || !s.t.is_finite()) {
+        if let Some(s) = trajectory.iter().find(|s| {
+            s.position[..dofs]
+                .iter()
+                .chain(&s.velocity[..dofs])
+                .chain(&s.acceleration[..dofs])
+                .any(|v| !v.is_finite())
+                || !s.t.is_finite()
+        }) {
             return Err(SimError::Trajectory(format!("sample at t = {} s is not finite", s.t)));
         }
         if !(settle.is_finite() && settle >= 0.0) {
@@ -430,9 +463,15 @@ impl Simulator {
             let pose = self.chain.frame_pose(&self.ws, &tip);
             let twist = self.chain.frame_velocity(&self.ws, &tip);
             let reference = reference_at(trajectory, dofs, t0 + t);
-            let reference_rpy =
-                if dofs == 6 { [reference.position[3], reference.position[4], reference.position[5]] } else { hold_rpy };
-            let target = pose_from_rpy([reference.position[0], reference.position[1], reference.position[2]], reference_rpy);
+            let reference_rpy = if dofs == 6 {
+                [reference.position[3], reference.position[4], reference.position[5]]
+            } else {
+                hold_rpy
+            };
+            let target = pose_from_rpy(
+                [reference.position[0], reference.position[1], reference.position[2]],
+                reference_rpy,
+            );
             let error = pose_error(&pose, &target);
             let (ep, eo) = (error.fixed_rows::<3>(0).norm(), error.fixed_rows::<3>(3).norm());
             if k < track_steps {
@@ -470,11 +509,16 @@ impl Simulator {
                 reference: &reference,
                 reference_dofs: dofs,
             };
-            controller.update(&input, &mut tau).map_err(|e| SimError::Controller { time: t, message: e.to_string() })?;
+            controller
+                .update(&input, &mut tau)
+                .map_err(|e| SimError::Controller { time: t, message: e.to_string() })?;
             let mut saturated = false;
             for (i, joint) in self.chain.joints().iter().enumerate() {
                 if !tau[i].is_finite() {
-                    return Err(SimError::Controller { time: t, message: format!("torque of joint `{}` is {}", joint.name, tau[i]) });
+                    return Err(SimError::Controller {
+                        time: t,
+                        message: format!("torque of joint `{}` is {}", joint.name, tau[i]),
+                    });
                 }
                 if self.settings.torque_limits && tau[i].abs() > joint.effort_limit {
                     tau[i] = tau[i].clamp(-joint.effort_limit, joint.effort_limit);
@@ -488,7 +532,15 @@ impl Simulator {
             let mut reference_pose = [0.0; 6];
             reference_pose[..3].copy_from_slice(&reference.position[..3]);
             reference_pose[3..].copy_from_slice(&reference_rpy);
-            on_step(&ArmRow { t, q: &q, qd: &qd, tau: &tau, hand, reference: reference_pose, distances: &distances });
+            on_step(&ArmRow {
+                t,
+                q: &q,
+                qd: &qd,
+                tau: &tau,
+                hand,
+                reference: reference_pose,
+                distances: &distances,
+            });
             if k + 1 == steps {
                 break;
             }
@@ -502,10 +554,15 @@ impl Simulator {
                         q[i] += dt * qd[i];
                     }
                 }
-                Integrator::Rk4 => rk.step(&self.chain, &mut self.ws, &mut q, &mut qd, &tau, dt).map_err(failed)?,
+                Integrator::Rk4 => {
+                    rk.step(&self.chain, &mut self.ws, &mut q, &mut qd, &tau, dt).map_err(failed)?
+                }
             }
             if let Some(i) = q.iter().chain(&qd).position(|v| !v.is_finite()) {
-                return Err(SimError::Diverged { time: t + dt, joint: self.chain.joints()[i % n].name.clone() });
+                return Err(SimError::Diverged {
+                    time: t + dt,
+                    joint: self.chain.joints()[i % n].name.clone(),
+                });
             }
         }
         controller.deactivate();
@@ -546,7 +603,12 @@ struct RkScratch {
 impl RkScratch {
     fn new(n: usize) -> Self {
         let v = vec![0.0; n];
-        Self { k: std::array::from_fn(|_| v.clone()), kq: std::array::from_fn(|_| v.clone()), q: v.clone(), qd: v }
+        Self {
+            k: std::array::from_fn(|_| v.clone()),
+            kq: std::array::from_fn(|_| v.clone()),
+            q: v.clone(),
+            qd: v,
+        }
     }
 
     fn step(
@@ -563,7 +625,8 @@ impl RkScratch {
         for stage in 0..4 {
             for i in 0..n {
                 let w = weights[stage] * dt;
-                let (dq, dv) = if stage == 0 { (0.0, 0.0) } else { (self.kq[stage - 1][i], self.k[stage - 1][i]) };
+                let (dq, dv) =
+                    if stage == 0 { (0.0, 0.0) } else { (self.kq[stage - 1][i], self.k[stage - 1][i]) };
                 self.q[i] = q[i] + w * dq;
                 self.qd[i] = qd[i] + w * dv;
             }

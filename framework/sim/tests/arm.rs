@@ -96,7 +96,8 @@ fn null_space_repulsion_keeps_the_arm_clear_where_the_plain_controller_collides(
         s.sim.run(&mut c, &s.trajectory, 3, std::slice::from_ref(&obstacle), 0.0, |_| {}).unwrap()
     };
     let plain = run(&mut s, "repulsion_gain = 0.0");
-    let (_, link, _) = plain.first_collision.clone().expect("without repulsion the upper arm hits the sphere");
+    let (_, link, _) =
+        plain.first_collision.clone().expect("without repulsion the upper arm hits the sphere");
     assert_eq!(link, "upper_arm");
     assert!(plain.min_clearance < -0.005, "{plain:?}");
     let repelled = run(&mut s, "");
@@ -127,11 +128,15 @@ fn null_space_torques_do_not_accelerate_the_hand_with_the_consistent_projector_o
     let hand_acceleration = |projector: &str| {
         let mut torques = [[0.0; 7]; 2];
         for (k, stiffness) in [0.0, 20.0].iter().enumerate() {
-            let mut c =
-                controller(&spec, &format!("posture_stiffness = {stiffness:.1}\nnull_space = \"{projector}\""), &[]);
+            let mut c = controller(
+                &spec,
+                &format!("posture_stiffness = {stiffness:.1}\nnull_space = \"{projector}\""),
+                &[],
+            );
             let state = JointState { position: &q, velocity: &qd };
             c.activate(&state).unwrap();
-            let input = ControlInput { time: 0.0, period: 1e-3, state, reference: &reference, reference_dofs: 6 };
+            let input =
+                ControlInput { time: 0.0, period: 1e-3, state, reference: &reference, reference_dofs: 6 };
             c.update(&input, &mut torques[k]).unwrap();
         }
         let mut difference: Vec<f64> = (0..7).map(|i| torques[1][i] - torques[0][i]).collect();
@@ -144,7 +149,10 @@ fn null_space_torques_do_not_accelerate_the_hand_with_the_consistent_projector_o
     let paper = hand_acceleration("paper");
     // The consistent projector leaves only the residue of Λ's 1e-8 Tikhonov damping.
     assert!(consistent < 1e-5, "consistent projector moves the hand: {consistent:e}");
-    assert!(paper > 1e-2 && paper > 1e4 * consistent, "the paper's P = I - JJᵀ should leak into the hand: {paper:e}");
+    assert!(
+        paper > 1e-2 && paper > 1e4 * consistent,
+        "the paper's P = I - JJᵀ should leak into the hand: {paper:e}"
+    );
 }
 
 /// A controller that applies no torque: the arm falls and swings freely.
@@ -243,12 +251,19 @@ fn link_clearances_agree_with_parry_capsules() {
             for (k, capsule) in spec.capsules.iter().enumerate() {
                 let end = |link: &str| arm.point_position(&ws, &arm.frame(link).unwrap(), &Vector3::zeros());
                 let (a, b) = (end(&capsule.from), end(&capsule.to));
-                let shape = Capsule::new(Vector::new(a.x, a.y, a.z), Vector::new(b.x, b.y, b.z), capsule.radius);
+                let shape =
+                    Capsule::new(Vector::new(a.x, a.y, a.z), Vector::new(b.x, b.y, b.z), capsule.radius);
                 for (o, obstacle) in obstacles.iter().enumerate() {
                     let Obstacle::Sphere { center, radius } = obstacle else { unreachable!() };
                     let ball_pose = Pose::from_translation(Vector::new(center[0], center[1], center[2]));
-                    let expected =
-                        parry3d_f64::query::distance(&Pose::IDENTITY, &shape, &ball_pose, &Ball::new(*radius)).unwrap().distance;
+                    let expected = parry3d_f64::query::distance(
+                        &Pose::IDENTITY,
+                        &shape,
+                        &ball_pose,
+                        &Ball::new(*radius),
+                    )
+                    .unwrap()
+                    .distance;
                     let ours = row.distances[k * obstacles.len() + o];
                     if expected > 0.0 {
                         assert!((ours - expected).abs() < 1e-12, "{ours} vs parry {expected}");

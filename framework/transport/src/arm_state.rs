@@ -70,14 +70,19 @@ type Payload = [ArmStateSample];
 struct Ports {
     _node: Node<ipc::Service>,
     name: String,
-    pubsub: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, Payload, ArmStateHeader>,
+    pubsub: iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+        ipc::Service,
+        Payload,
+        ArmStateHeader,
+    >,
     event: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
 }
 
 impl Ports {
     fn open(service: &str) -> Result<Self, TransportError> {
         set_log_level_from_env_or(LogLevel::Error);
-        let name: ServiceName = service.try_into().map_err(|_| TransportError::InvalidName(service.to_owned()))?;
+        let name: ServiceName =
+            service.try_into().map_err(|_| TransportError::InvalidName(service.to_owned()))?;
         let failed = |what: &str, e: &dyn std::fmt::Display| TransportError::Service {
             service: service.to_owned(),
             message: format!("{what}: {e}"),
@@ -135,16 +140,24 @@ impl ArmStatePublisher {
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
             .map_err(|e| ports.port_error("publisher", &e))?;
-        let notifier = ports.event.notifier_builder().create().map_err(|e| ports.port_error("notifier", &e))?;
+        let notifier =
+            ports.event.notifier_builder().create().map_err(|e| ports.port_error("notifier", &e))?;
         Ok(Self { ports, publisher, notifier, sequence: 0 })
     }
 
     /// Publishes one execution; `header`'s magic, sequence and sample count are filled in.
-    pub fn publish(&mut self, mut header: ArmStateHeader, samples: &[ArmStateSample]) -> Result<u64, TransportError> {
+    pub fn publish(
+        &mut self,
+        mut header: ArmStateHeader,
+        samples: &[ArmStateSample],
+    ) -> Result<u64, TransportError> {
         if header.joint_count as usize > MAX_JOINTS {
             return Err(TransportError::Invalid {
                 service: self.ports.name.clone(),
-                message: format!("{} joints; the arm-state format carries at most {MAX_JOINTS}", header.joint_count),
+                message: format!(
+                    "{} joints; the arm-state format carries at most {MAX_JOINTS}",
+                    header.joint_count
+                ),
             });
         }
         self.publisher.update_connections().map_err(|e| self.ports.port_error("connections", &e))?;
@@ -152,10 +165,8 @@ impl ArmStatePublisher {
         header.magic = ARM_STATE_MAGIC;
         header.sequence = self.sequence;
         header.sample_count = samples.len() as u64;
-        let mut sample = self
-            .publisher
-            .loan_slice_uninit(samples.len())
-            .map_err(|e| self.ports.port_error("loan", &e))?;
+        let mut sample =
+            self.publisher.loan_slice_uninit(samples.len()).map_err(|e| self.ports.port_error("loan", &e))?;
         *sample.user_header_mut() = header;
         let sample = sample.write_from_slice(samples);
         sample.send().map_err(|e| self.ports.port_error("send", &e))?;
@@ -208,9 +219,12 @@ impl ArmStateSubscriber {
         let ports = Ports::open(service)?;
         let subscriber =
             ports.pubsub.subscriber_builder().create().map_err(|e| ports.port_error("subscriber", &e))?;
-        let listener = ports.event.listener_builder().create().map_err(|e| ports.port_error("listener", &e))?;
+        let listener =
+            ports.event.listener_builder().create().map_err(|e| ports.port_error("listener", &e))?;
         let hello = ports.event.notifier_builder().create().map_err(|e| ports.port_error("notifier", &e))?;
-        hello.notify_with_custom_event_id(EventId::new(HELLO_EVENT)).map_err(|e| ports.port_error("hello", &e))?;
+        hello
+            .notify_with_custom_event_id(EventId::new(HELLO_EVENT))
+            .map_err(|e| ports.port_error("hello", &e))?;
         Ok(Self { ports, subscriber, listener })
     }
 
@@ -218,7 +232,9 @@ impl ArmStateSubscriber {
     pub fn next(&mut self, timeout: Duration) -> Result<Option<ArmState>, TransportError> {
         let deadline = std::time::Instant::now() + timeout;
         loop {
-            if let Some(sample) = self.subscriber.receive().map_err(|e| self.ports.port_error("receive", &e))? {
+            if let Some(sample) =
+                self.subscriber.receive().map_err(|e| self.ports.port_error("receive", &e))?
+            {
                 let header = sample.user_header();
                 if header.magic != ARM_STATE_MAGIC
                     || header.sample_count != sample.payload().len() as u64

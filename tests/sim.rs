@@ -1,0 +1,180 @@
+//! `humotion sim` end to end: the real binary plans with the fPC plugin, loads the
+//! computed-torque controller plugin and simulates the arm; and the two-process path, where
+//! `sim --subscribe` executes what `plan --publish` sends over iceoryx2 and publishes the
+//! arm state back.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::Stdio;
+use std::time::Duration;
+
+use humotion_tests::{artifacts, run, scratch_dir};
+use humotion_transport::arm_state::ArmStateSubscriber;
+
+/// A 3 s reach from the rest hand position (the arm's IK start) forward and up.
+const REACH: &str = r#"
+[planner]
+plugin = "fpc"
+[planner.params]
+samples = 200
+clearance = 0.1
+seed = 3
+[task]
+start = [0.4054, -0.1624, -0.1735]
+goal = [0.55, -0.1, 0.05]
+duration = 3.0
+rate_hz = 100
+[controller]
+plugin = "computed_torque"
+"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn summary(dir: &Path) -> toml::Table {
+    std::fs::read_to_string(dir.join("summary.toml")).unwrap().parse().unwrap()
+}
+
+fn number(table: &toml::Table, key: &str) -> f64 {
+    table[key].as_float().unwrap_or_else(|| panic!("{key} in {table:?}"))
+}
+
+#[test]
+fn sim_tracks_a_planned_reach_and_writes_the_arm_and_its_summary() {
+    let dir = scratch_dir("sim-reach");
+    let config = write(&dir, "reach.toml", REACH);
+    let out = dir.join("out");
+    let (output, stdout, stderr) = run(artifacts().command().arg("sim").arg(&config).arg("--out").arg(&out));
+    assert!(output.status.success(), "{stderr}");
+    assert!(stdout.contains("final hand error"), "{stdout}");
+    let s = summary(&out);
+    // Measured: final 4.1e-7 m, RMS 3.7e-6 m.
+    assert!(number(&s, "final_position_error_m") < 1e-5, "{s:?}");
+    assert!(number(&s, "tracking_rms_position_m") < 2e-5, "{s:?}");
+    assert_eq!(s["collided"].as_bool(), Some(false));
+    assert_eq!(s["steps"].as_integer(), Some(3501), "3 s + 0.5 s settling at 1 kHz");
+    assert_eq!(s["planner"].as_str(), Some("fpc"));
+    let csv = std::fs::read_to_string(out.join("arm.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 1 + 3 * 7 + 12, "{header:?}");
+    assert_eq!(header[1], "q_shoulder_flexion");
+    assert_eq!(header[header.len() - 1], "ref_yaw");
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 3501);
+    // At t = 3 s the hand is at the goal; the reference column says the same.
+    let at_goal = &rows[3000];
+    let hand = &at_goal[22..25];
+    let reference = &at_goal[28..31];
+    for (h, (r, g)) in hand.iter().zip(reference.iter().zip([0.55, -0.1, 0.05])) {
+        assert!((h - g).abs() < 1e-4 && (r - g).abs() < 1e-9, "{hand:?} {reference:?}");
+    }
+}
+
+#[test]
+fn an_obstacle_by_the_elbow_is_kept_clear_only_with_null_space_repulsion() {
+    let dir = scratch_dir("sim-elbow");
+    // The fPC planner keeps the hand 0.1 m from the sphere; the sphere sits where the upper
+    // arm passes on this reach.
+    let scene = "\n[[obstacles]]\nshape = \"sphere\"\ncenter = [0.12, -0.27, -0.10]\nradius = 0.03\n";
+    let run_with = |name: &str, params: &str| {
+        let config = write(&dir, &format!("{name}.toml"), &format!("{REACH}{params}{scene}"));
+        let out = dir.join(name);
+        let (output, _, stderr) = run(artifacts().command().arg("sim").arg(&config).arg("--out").arg(&out));
+        assert!(output.status.success(), "{stderr}");
+        summary(&out)
+    };
+    let plain = run_with("plain", "[controller.params]\nrepulsion_gain = 0.0\n");
+    let repelled = run_with("repelled", "");
+    assert_eq!(plain["collided"].as_bool(), Some(true), "{plain:?}");
+    assert_eq!(repelled["collided"].as_bool(), Some(false), "{repelled:?}");
+    assert!(number(&repelled, "min_clearance_m") > 0.0);
+    assert!(number(&repelled, "tracking_rms_position_m") < 1e-4, "{repelled:?}");
+}
+
+#[test]
+fn sim_subscribe_executes_a_published_plan_and_publishes_the_arm_state() {
+    let dir = scratch_dir("sim-two-process");
+    let config = write(&dir, "reach.toml", REACH);
+    let service = format!("humotion/tests/{}/sim", std::process::id());
+    let mut states = ArmStateSubscriber::open(&format!("{service}/arm_state")).unwrap();
+    let mut sim = artifacts()
+        .command()
+        .arg("sim")
+        .arg(&config)
+        .args(["--subscribe", &service, "--count", "1", "--timeout", "60"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the simulator is subscribed.
+    let stderr = sim.stderr.take().unwrap();
+    let (ready, signal) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains("simulating trajectories from") {
+                let _ = ready.send(());
+            } else {
+                eprintln!("sim: {line}");
+            }
+        }
+    });
+    signal.recv_timeout(Duration::from_secs(30)).expect("the simulator subscribes");
+    let (output, _, stderr) =
+        run(artifacts().command().arg("plan").arg(&config).args(["--publish", &service, "--serve", "0.5"]));
+    assert!(output.status.success(), "{stderr}");
+    let state = states.next(Duration::from_secs(60)).unwrap().expect("an arm state arrives");
+    let header = *state.header();
+    assert_eq!(header.trajectory_sequence, 1);
+    assert_eq!(header.status, 0);
+    assert_eq!(header.joint_count, 7);
+    assert_eq!(header.sample_count, 3501);
+    assert!(header.final_position_error < 1e-5, "{header:?}");
+    assert!(header.tracking_rms < 2e-5, "{header:?}");
+    let last = state.samples()[3000];
+    assert!((last.hand[0] - 0.55).abs() < 1e-4 && (last.hand[2] - 0.05).abs() < 1e-4, "{last:?}");
+    assert!((last.t - 3.0).abs() < 1e-9);
+    drop(state);
+    let status = sim.wait().unwrap();
+    assert!(status.success());
+}
+
+#[test]
+fn bad_simulation_files_name_the_problem() {
+    let dir = scratch_dir("sim-errors");
+    let cases = [
+        ("no-controller", REACH.replace("[controller]\nplugin = \"computed_torque\"\n", ""), "[controller]"),
+        ("unknown-controller", REACH.replace("\"computed_torque\"", "\"pid\""), "plugin `pid` not found"),
+        (
+            "planner-as-controller",
+            REACH.replace("\"computed_torque\"", "\"fpc\""),
+            "not a humotion controller plugin",
+        ),
+        (
+            "bad-gain",
+            format!("{REACH}[controller.params]\nposition_stiffness = -1.0\n"),
+            "position_stiffness",
+        ),
+        ("bad-arm-key", format!("{REACH}[arm]\nrate = 1000\n"), "arm.rate"),
+        ("bad-integrator", format!("{REACH}[arm]\nintegrator = \"euler\"\n"), "rk4"),
+        (
+            "unreachable",
+            REACH
+                .replace("goal = [0.55, -0.1, 0.05]", "goal = [0.55, -0.1, 0.05]")
+                .replace("start = [0.4054, -0.1624, -0.1735]", "start = [1.4, -0.16, -0.17]"),
+            "start pose",
+        ),
+    ];
+    for (name, text, expected) in cases {
+        let config = write(&dir, &format!("{name}.toml"), &text);
+        let (output, _, stderr) = run(artifacts().command().arg("sim").arg(&config));
+        assert!(!output.status.success(), "{name} should fail");
+        assert!(stderr.contains(expected), "{name}: expected `{expected}` in: {stderr}");
+        assert!(!stderr.contains("panicked"), "{name}: {stderr}");
+    }
+}
