@@ -164,9 +164,7 @@ fn bad_simulation_files_name_the_problem() {
         ("bad-integrator", format!("{REACH}[arm]\nintegrator = \"euler\"\n"), "rk4"),
         (
             "unreachable",
-            REACH
-                .replace("goal = [0.55, -0.1, 0.05]", "goal = [0.55, -0.1, 0.05]")
-                .replace("start = [0.4054, -0.1624, -0.1735]", "start = [1.4, -0.16, -0.17]"),
+            REACH.replace("start = [0.4054, -0.1624, -0.1735]", "start = [1.4, -0.16, -0.17]"),
             "start pose",
         ),
     ];

@@ -481,10 +481,10 @@ impl PlanConfig {
         // A simulation file is also a plan file: its [controller] and [arm] are the
         // simulator's business (checked by `humotion sim`), so `plan --publish` can read it.
         for section in ["controller", "arm"] {
-            if let Some(value) = table.remove(section) {
-                if !value.is_table() {
-                    return Err(source.error(section, format!("`{section}` must be a table")));
-                }
+            if let Some(value) = table.remove(section)
+                && !value.is_table()
+            {
+                return Err(source.error(section, format!("`{section}` must be a table")));
             }
         }
         if let Some(key) = table.keys().next() {

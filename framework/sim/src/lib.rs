@@ -366,8 +366,7 @@ impl Simulator {
             rpy_of(&rest_pose.rotation)
         };
         let target = pose_from_rpy([start.position[0], start.position[1], start.position[2]], rpy);
-        let mut options = IkOptions::default();
-        options.position_only = dofs != 6;
+        let options = IkOptions { position_only: dofs != 6, ..IkOptions::default() };
         self.chain
             .inverse_kinematics(&self.chain.tip(), &target, &rest, &options)
             .map_err(|e| SimError::Trajectory(format!("start pose: {e}")))

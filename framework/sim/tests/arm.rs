@@ -244,7 +244,7 @@ fn link_clearances_agree_with_parry_capsules() {
     let mut checked = 0;
     s.sim
         .run(&mut c, &s.trajectory, 3, &obstacles, 0.0, |row| {
-            if (row.t * 1000.0).round() as usize % 100 != 0 {
+            if !((row.t * 1000.0).round() as usize).is_multiple_of(100) {
                 return;
             }
             arm.update(&mut ws, row.q, row.qd).unwrap();
