@@ -176,3 +176,53 @@ fn bad_simulation_files_name_the_problem() {
         assert!(!stderr.contains("panicked"), "{name}: {stderr}");
     }
 }
+
+#[test]
+fn the_controller_plugin_through_the_c_abi_gives_the_in_process_torques_bit_for_bit() {
+    use humotion_computed_torque::ComputedTorque;
+    use humotion_host::controller::ControllerLibrary;
+    use humotion_sdk::{
+        ControlInput, Controller, ControllerPlugin, ControllerSetup, JointState, Obstacle, Sample,
+    };
+    let rest = [0.2, 0.15, 0.2, 1.4, 0.0, 0.0, 0.0];
+    let obstacles = [Obstacle::Sphere { center: [0.3, -0.3, -0.1], radius: 0.05 }];
+    let setup = ControllerSetup {
+        params_toml: "position_stiffness = 300.0\nrepulsion_gain = 2.0\n",
+        base_dir: ".",
+        urdf: humotion_model::HUMAN_ARM_URDF,
+        base_link: "chest",
+        tip_link: "hand",
+        rest_posture: &rest,
+        obstacles: &obstacles,
+    };
+    let library = ControllerLibrary::open(&artifacts().plugin("computed_torque")).unwrap();
+    assert_eq!(library.name(), "computed_torque");
+    let mut plugin = library.configure(&setup).unwrap();
+    let mut local = ComputedTorque::configure(&setup).unwrap();
+    assert!(plugin.describe().description.contains("3 repulsion points"), "{:?}", plugin.describe());
+    let q = [0.3, 0.2, 0.1, 1.2, 0.3, 0.1, -0.1];
+    let qd = [0.5, -0.4, 0.3, 0.8, -0.2, 0.4, 0.1];
+    let state = JointState { position: &q, velocity: &qd };
+    // Update before activate is refused by both.
+    let mut reference = Sample { t: 0.2, ..Sample::default() };
+    reference.position[..6].copy_from_slice(&[0.4, -0.15, -0.1, 1.5, 0.1, 1.5]);
+    reference.velocity[..3].copy_from_slice(&[0.1, 0.0, 0.05]);
+    let input = ControlInput { time: 0.2, period: 1e-3, state, reference: &reference, reference_dofs: 6 };
+    let mut torques = [[0.0; 7]; 2];
+    assert!(plugin.update(&input, &mut torques[0]).is_err());
+    plugin.activate(&state).unwrap();
+    local.activate(&state).unwrap();
+    plugin.update(&input, &mut torques[0]).unwrap();
+    local.update(&input, &mut torques[1]).unwrap();
+    assert_eq!(torques[0], torques[1]);
+    assert!(torques[0].iter().any(|t| t.abs() > 0.1));
+    // Bad input crosses the boundary as a typed error naming the problem.
+    let nan = [f64::NAN; 7];
+    let bad = ControlInput { state: JointState { position: &nan, velocity: &qd }, ..input };
+    let error = plugin.update(&bad, &mut torques[0]).unwrap_err().to_string();
+    assert!(error.contains("shoulder_flexion"), "{error}");
+    // Bad parameters are refused at configure time with the key named.
+    let wrong = ControllerSetup { params_toml: "posture_stifness = 1.0", ..setup };
+    let error = library.configure(&wrong).unwrap_err().to_string();
+    assert!(error.contains("posture_stifness"), "{error}");
+}

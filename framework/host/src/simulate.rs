@@ -117,6 +117,8 @@ fn summary_toml(summary: &SimSummary, extra: &[(&str, String)]) -> String {
         ("mean_jerk_translation_m_s3", summary.mean_jerk_translation),
         ("mean_jerk_orientation_rad_s3", summary.mean_jerk_orientation),
         ("mean_jerk_joints_rad_s3", summary.mean_jerk_joints),
+        ("reference_jerk_translation_m_s3", summary.reference_jerk_translation),
+        ("reference_jerk_orientation_rad_s3", summary.reference_jerk_orientation),
         ("min_clearance_m", summary.min_clearance),
         ("min_clearance_time_s", summary.min_clearance_time),
         ("max_limit_excursion", summary.max_limit_excursion),
@@ -199,6 +201,10 @@ pub fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
         ("planner", format!("\"{}\"", planner.describe().name)),
         ("controller", format!("\"{}\"", config.controller.plugin)),
         ("planning_time_us", format!("{:.1}", outcome.planning_time.as_secs_f64() * 1e6)),
+        // The plan's own distance from the goal at the final time (the paper's planner
+        // error); `final_position_error_m` is the arm's distance from the plan.
+        ("plan_final_error_m", format!("{:e}", outcome.metrics.final_error_m)),
+        ("hand_clearance_m", format!("{:e}", outcome.metrics.min_clearance_m)),
         ("simulation_time_ms", format!("{:.2}", elapsed.as_secs_f64() * 1e3)),
         ("rate_hz", format!("{}", config.arm.settings.rate_hz)),
     ];

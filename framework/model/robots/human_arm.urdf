@@ -15,7 +15,11 @@
     hand       0.0862 m (wrist - 3rd metacarpale)     0.61    79.00                62.8  51.3    40.1
   giving masses 1.978 / 1.183 / 0.445 kg, CoMs 0.1626 / 0.1230 / 0.0681 m below the proximal
   joint, and principal inertias m (r L)^2 about the sagittal (x), transverse (y) and long (z)
-  axes. The hand frame (the end effector) is the 3rd metacarpale head, de Leva's hand endpoint.
+  axes. The hand frame (the end effector) is the 3rd metacarpale head, de Leva's hand endpoint,
+  with x along the palm normal (out of the palm), y towards the thumb and z along the
+  fingers. Roll-pitch-yaw, the convention of the planners' angle DoFs, is singular when the
+  frame's x axis is vertical; with x on the palm normal that is a palm facing up or down,
+  which none of the paper's daily-living gestures needs (the rest pose is at pitch 0).
 
   Shoulder joint centre: 0.18 m to the right of and 0.10 m above the chest centre (assumed:
   half a 0.41 m biacromial breadth less 2.5 cm to the joint centre; the chest centre at mid
@@ -116,7 +120,7 @@
   <joint name="hand_frame" type="fixed">
     <parent link="hand_link"/>
     <child link="hand"/>
-    <origin xyz="0 0 -0.0862" rpy="0 0 0"/>
+    <origin xyz="0 0 -0.0862" rpy="3.141592653589793 0 1.5707963267948966"/>
   </joint>
   <link name="hand"/>
 </robot>

@@ -197,6 +197,11 @@ pub struct SimSummary {
     pub mean_jerk_orientation: f64,
     /// Mean absolute joint jerk, averaged over joints (rad/s³).
     pub mean_jerk_joints: f64,
+    /// The same translational measure on the reference the controller was given (m/s³).
+    pub reference_jerk_translation: f64,
+    /// The same angular measure on the reference (rad/s³; its angular velocity is taken from
+    /// consecutive reference orientations).
+    pub reference_jerk_orientation: f64,
     /// Smallest capsule clearance from any obstacle surface (m; +inf without obstacles).
     pub min_clearance: f64,
     /// The capsule and obstacle of the smallest clearance.
@@ -435,6 +440,8 @@ impl Simulator {
         // Velocity histories for jerk (second differences of velocity).
         let mut hand_velocity: Vec<[f64; 6]> = Vec::with_capacity(track_steps);
         let mut joint_velocity: Vec<f64> = Vec::with_capacity(track_steps * n);
+        let mut reference_velocity: Vec<[f64; 6]> = Vec::with_capacity(track_steps);
+        let mut previous_target: Option<humotion_model::nalgebra::UnitQuaternion<f64>> = None;
         let mut rk = RkScratch::new(n);
         let mut summary = SimSummary {
             steps,
@@ -447,6 +454,8 @@ impl Simulator {
             mean_jerk_translation: 0.0,
             mean_jerk_orientation: 0.0,
             mean_jerk_joints: 0.0,
+            reference_jerk_translation: 0.0,
+            reference_jerk_orientation: 0.0,
             min_clearance: f64::INFINITY,
             closest: None,
             min_clearance_time: 0.0,
@@ -479,6 +488,11 @@ impl Simulator {
                 summary.max_position_error = summary.max_position_error.max(ep);
                 hand_velocity.push([twist[0], twist[1], twist[2], twist[3], twist[4], twist[5]]);
                 joint_velocity.extend_from_slice(&qd);
+                let omega = previous_target
+                    .map_or(Vector3::zeros(), |p| (target.rotation * p.inverse()).scaled_axis() / dt);
+                previous_target = Some(target.rotation);
+                let v = &reference.velocity;
+                reference_velocity.push([v[0], v[1], v[2], omega.x, omega.y, omega.z]);
             }
             if k + 1 == track_steps {
                 summary.final_position_error = ep;
@@ -581,7 +595,18 @@ impl Simulator {
                     jj += ((v(k + 1) - 2.0 * v(k) + v(k - 1)) * inv).abs();
                 }
             }
+            let (mut rt, mut ro) = (0.0, 0.0);
+            // The reference's angular velocity starts at its second step (a difference).
+            for k in 2..samples - 1 {
+                let (a, b, c) =
+                    (&reference_velocity[k - 1], &reference_velocity[k], &reference_velocity[k + 1]);
+                let second = |i: usize| (c[i] - 2.0 * b[i] + a[i]) * inv;
+                rt += (second(0).powi(2) + second(1).powi(2) + second(2).powi(2)).sqrt();
+                ro += (second(3).powi(2) + second(4).powi(2) + second(5).powi(2)).sqrt();
+            }
             let count = (samples - 2) as f64;
+            summary.reference_jerk_translation = rt / (count - 1.0).max(1.0);
+            summary.reference_jerk_orientation = ro / (count - 1.0).max(1.0);
             summary.mean_jerk_translation = jt / count;
             summary.mean_jerk_orientation = jo / count;
             summary.mean_jerk_joints = jj / (count * n as f64);
