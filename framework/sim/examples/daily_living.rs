@@ -28,9 +28,12 @@ use humotion_model::{Workspace, human_arm, rpy_of};
 use humotion_sdk::{BoundaryState, Obstacle, PlanRequest, Planner, PlannerPlugin};
 use humotion_sim::{ArmSpec, HUMAN_REST_POSTURE, SimSettings, Simulator};
 
+/// Shoulder, elbow and wrist positions.
+type ArmPoints = (Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
 /// Where the elbow obstacle goes for a task planned around `obstacles` (see the module docs).
 fn elbow_obstacle(
-    points: &mut impl FnMut(&[f64]) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>),
+    points: &mut impl FnMut(&[f64]) -> ArmPoints,
     start: Vector3<f64>,
     start_rpy: [f64; 3],
     goal: Vector3<f64>,
@@ -76,16 +79,13 @@ fn elbow_obstacle(
     }
     // Not touching the arm where the movement starts or ends: slide it along the tangent
     // until upper arm and forearm clear it by 1 cm in both postures.
-    let clear_of =
-        |q: &[f64],
-         p: Vector3<f64>,
-         points: &mut dyn FnMut(&[f64]) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>)| {
-            let (s, e, w) = points(q);
-            let d = |a: Vector3<f64>, b: Vector3<f64>| {
-                humotion_geometry::point_segment_distance(p.into(), a.into(), b.into())
-            };
-            d(s, e) - 0.05 - 0.03 > 0.01 && d(e, w) - 0.04 - 0.03 > 0.01
+    let clear_of = |q: &[f64], p: Vector3<f64>, points: &mut dyn FnMut(&[f64]) -> ArmPoints| {
+        let (s, e, w) = points(q);
+        let d = |a: Vector3<f64>, b: Vector3<f64>| {
+            humotion_geometry::point_segment_distance(p.into(), a.into(), b.into())
         };
+        d(s, e) - 0.05 - 0.03 > 0.01 && d(e, w) - 0.04 - 0.03 > 0.01
+    };
     let mut offset = 0.065;
     let mut center = elbow + tangent * offset;
     while !(clear_of(&first, center, points) && clear_of(&last, center, points)) && offset < 0.3 {
