@@ -7,7 +7,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use humotion_computed_torque::{ComputedTorque, Params};
 use humotion_sdk::{Obstacle, Sample};
-use humotion_sim::{ArmSpec, SimSettings, Simulator};
+use humotion_sim::{ArmSpec, Integrator, SimSettings, Simulator};
 
 /// A minimum-jerk reach of 5 s at 100 Hz from the rest hand position, 0.25 m forward and up.
 fn reach(start: [f64; 3]) -> Vec<Sample> {
@@ -34,24 +34,31 @@ fn reach(start: [f64; 3]) -> Vec<Sample> {
 
 fn simulation(c: &mut Criterion) {
     let spec = ArmSpec::human();
-    let mut sim = Simulator::new(spec.clone(), SimSettings::default()).unwrap();
-    let start = sim.hand_pose(&spec.rest_posture).unwrap().translation.vector;
-    let trajectory = reach([start.x, start.y, start.z]);
-    let obstacles = [
-        Obstacle::Sphere { center: [0.1, -0.45, -0.2], radius: 0.05 },
-        Obstacle::Sphere { center: [0.6, 0.2, 0.3], radius: 0.05 },
-    ];
-    let mut controller =
-        ComputedTorque::new(humotion_model::human_arm(), Params::default(), &spec.rest_posture, &obstacles)
-            .unwrap();
     let mut group = c.benchmark_group("arm simulation");
     group.sample_size(20);
-    group.bench_function("5 s at 1 kHz, computed torque, 2 obstacles", |b| {
-        b.iter(|| {
-            let summary = sim.run(&mut controller, &trajectory, 3, &obstacles, 0.0, |_| {}).unwrap();
-            black_box(summary.final_position_error)
-        })
-    });
+    for integrator in [Integrator::Rk4, Integrator::SemiImplicitEuler] {
+        let mut sim =
+            Simulator::new(spec.clone(), SimSettings { integrator, ..SimSettings::default() }).unwrap();
+        let start = sim.hand_pose(&spec.rest_posture).unwrap().translation.vector;
+        let trajectory = reach([start.x, start.y, start.z]);
+        let obstacles = [
+            Obstacle::Sphere { center: [0.1, -0.45, -0.2], radius: 0.05 },
+            Obstacle::Sphere { center: [0.6, 0.2, 0.3], radius: 0.05 },
+        ];
+        let mut controller = ComputedTorque::new(
+            humotion_model::human_arm(),
+            Params::default(),
+            &spec.rest_posture,
+            &obstacles,
+        )
+        .unwrap();
+        group.bench_function(format!("5 s at 1 kHz, computed torque, 2 obstacles, {integrator:?}"), |b| {
+            b.iter(|| {
+                let summary = sim.run(&mut controller, &trajectory, 3, &obstacles, 0.0, |_| {}).unwrap();
+                black_box(summary.final_position_error)
+            })
+        });
+    }
     group.finish();
 }
 
