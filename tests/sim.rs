@@ -226,3 +226,58 @@ fn the_controller_plugin_through_the_c_abi_gives_the_in_process_torques_bit_for_
     let error = library.configure(&wrong).unwrap_err().to_string();
     assert!(error.contains("posture_stifness"), "{error}");
 }
+
+#[test]
+fn sim_subscribe_reports_a_trajectory_it_cannot_execute_and_goes_on() {
+    let dir = scratch_dir("sim-unreachable");
+    let reachable = write(&dir, "reach.toml", REACH);
+    // Planned fine, but its start is 1 m beyond the arm's reach.
+    let unreachable = write(
+        &dir,
+        "far.toml",
+        &REACH.replace("start = [0.4054, -0.1624, -0.1735]", "start = [1.4, -0.16, -0.17]"),
+    );
+    let service = format!("humotion/tests/{}/sim-unreachable", std::process::id());
+    let mut states = ArmStateSubscriber::open(&format!("{service}/arm_state")).unwrap();
+    let mut sim = artifacts()
+        .command()
+        .arg("sim")
+        .arg(&reachable)
+        .args(["--subscribe", &service, "--count", "2", "--timeout", "60"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = sim.stderr.take().unwrap();
+    let (ready, signal) = std::sync::mpsc::channel();
+    let (lines_out, lines) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains("simulating trajectories from") {
+                let _ = ready.send(());
+            } else {
+                let _ = lines_out.send(line);
+            }
+        }
+    });
+    signal.recv_timeout(Duration::from_secs(30)).expect("the simulator subscribes");
+    for (config, status) in [(&unreachable, 1), (&reachable, 0)] {
+        let (output, _, stderr) = run(artifacts().command().arg("plan").arg(config).args([
+            "--publish",
+            &service,
+            "--serve",
+            "0.5",
+        ]));
+        assert!(output.status.success(), "{stderr}");
+        let state = states.next(Duration::from_secs(60)).unwrap().expect("an arm state arrives");
+        assert_eq!(state.header().status, status, "{:?}", state.header());
+        if status == 1 {
+            assert!(state.header().final_position_error.is_nan());
+        } else {
+            assert!(state.header().final_position_error < 1e-5);
+        }
+    }
+    assert!(sim.wait().unwrap().success());
+    let messages: Vec<String> = lines.try_iter().collect();
+    assert!(messages.iter().any(|l| l.contains("start pose")), "{messages:?}");
+}
