@@ -281,3 +281,40 @@ fn sim_subscribe_reports_a_trajectory_it_cannot_execute_and_goes_on() {
     let messages: Vec<String> = lines.try_iter().collect();
     assert!(messages.iter().any(|l| l.contains("start pose")), "{messages:?}");
 }
+
+#[test]
+fn sim_drives_another_robot_from_its_own_urdf() {
+    // The KUKA iiwa of pybullet_data (vendored in framework/model/robots), with its joint
+    // damping: the same host, planner and controller, configured by [arm].
+    let urdf = humotion_tests::workspace_root().join("framework/model/robots/kuka_iiwa.urdf");
+    let rest = [0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0];
+    let arm = humotion_model::Chain::from_urdf_file(&urdf, Some("lbr_iiwa_link_0"), Some("lbr_iiwa_link_7"))
+        .unwrap();
+    let mut ws = humotion_model::Workspace::new(&arm);
+    arm.update(&mut ws, &rest, &[0.0; 7]).unwrap();
+    let start = arm.frame_pose(&ws, &arm.tip()).translation.vector;
+    let goal = start + humotion_model::nalgebra::Vector3::new(0.1, 0.15, -0.1);
+    let config = format!(
+        "[planner]\nplugin = \"fpc\"\n[task]\nstart = [{}, {}, {}]\ngoal = [{}, {}, {}]\nduration = 3.0\nrate_hz = 100\n\
+         [controller]\nplugin = \"computed_torque\"\n[arm]\nurdf = \"{}\"\nbase_link = \"lbr_iiwa_link_0\"\n\
+         tip_link = \"lbr_iiwa_link_7\"\nrest_posture = {rest:?}\n\
+         [[arm.capsules]]\nname = \"elbow_to_wrist\"\nfrom = \"lbr_iiwa_link_4\"\nto = \"lbr_iiwa_link_6\"\nradius = 0.07\n",
+        start.x,
+        start.y,
+        start.z,
+        goal.x,
+        goal.y,
+        goal.z,
+        urdf.display()
+    );
+    let dir = scratch_dir("sim-iiwa");
+    let path = write(&dir, "iiwa.toml", &config);
+    let out = dir.join("out");
+    let (output, _, stderr) = run(artifacts().command().arg("sim").arg(&path).arg("--out").arg(&out));
+    assert!(output.status.success(), "{stderr}");
+    let s = summary(&out);
+    assert!(number(&s, "final_position_error_m") < 1e-4, "{s:?}");
+    assert!(number(&s, "tracking_rms_position_m") < 1e-4, "{s:?}");
+    let header = std::fs::read_to_string(out.join("arm.csv")).unwrap();
+    assert!(header.lines().next().unwrap().starts_with("t,q_lbr_iiwa_joint_1,"));
+}

@@ -194,7 +194,9 @@ impl ComputedTorque {
                 rest.iter().filter(|v| v.is_finite()).count()
             )));
         }
-        let points = if params.repulsion_gain > 0.0 {
+        // Points are only needed against obstacles; a robot without the human arm's link
+        // names then runs without naming its own.
+        let points = if params.repulsion_gain > 0.0 && !obstacles.is_empty() {
             params
                 .repulsion_points
                 .iter()
@@ -397,7 +399,9 @@ impl Controller for ComputedTorque {
         let force = factor.solve(&task_acceleration);
         self.chain.nonlinear_effects(&mut self.ws, &mut self.h);
         for j in 0..n {
-            torques[j] = self.jacobian.column(j).dot(&force) + self.h[j];
+            // h(q, q̇) plus the model's viscous joint damping (zero for the human arm).
+            let damping = self.chain.joints()[j].damping * qd[j];
+            torques[j] = self.jacobian.column(j).dot(&force) + self.h[j] + damping;
         }
 
         // Null space: repulsion (eqs. 15–16) and posture (eq. 17), projected.
