@@ -5,9 +5,10 @@
 //! upper arm, elbow and forearm (eqs. 15–16) and a joint impedance towards the rest posture
 //! (eq. 17), as a controller plugin (`libhumotion_computed_torque.so`).
 //!
-//! τ = Jᵀ Λ (ẍ_d + K_d ė + K_p e − J̇ q̇) + h(q, q̇) + Nᵀ (τ_obs + τ_posture)
+//! τ = Jᵀ Λ (ẍ_d + K_d ė + K_p e − J̇ q̇) + h(q, q̇) + D q̇ + Nᵀ (τ_obs + τ_posture)
 //!
-//! with Λ = (J M⁻¹ Jᵀ)⁻¹, e = [x_d − x; log(R_d Rᵀ)], and Nᵀ = I − Jᵀ J̄ᵀ, J̄ = M⁻¹ Jᵀ Λ.
+//! with Λ = (J M⁻¹ Jᵀ)⁻¹, e = [x_d − x; log(R_d Rᵀ)], D the model's viscous joint damping
+//! (zero for the human arm), and Nᵀ = I − Jᵀ J̄ᵀ, J̄ = M⁻¹ Jᵀ Λ.
 //!
 //! **The null-space projector differs from the paper's.** The paper writes P = I − J Jᵀ.
 //! That is a projector only when J has orthonormal rows, which an arm's Jacobian (metres in
