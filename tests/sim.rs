@@ -5,12 +5,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::Stdio;
 use std::time::Duration;
 
-use humotion_tests::{artifacts, run, scratch_dir};
+use humotion_tests::{artifacts, await_stderr_line, run, scratch_dir};
 use humotion_transport::arm_state::ArmStateSubscriber;
 
 /// A 3 s reach from the rest hand position (the arm's IK start) forward and up.
@@ -112,19 +111,7 @@ fn sim_subscribe_executes_a_published_plan_and_publishes_the_arm_state() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait until the simulator is subscribed.
-    let stderr = sim.stderr.take().unwrap();
-    let (ready, signal) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if line.contains("simulating trajectories from") {
-                let _ = ready.send(());
-            } else {
-                eprintln!("sim: {line}");
-            }
-        }
-    });
-    signal.recv_timeout(Duration::from_secs(30)).expect("the simulator subscribes");
+    await_stderr_line(&mut sim, "simulating trajectories from", "sim");
     let (output, _, stderr) =
         run(artifacts().command().arg("plan").arg(&config).args(["--publish", &service, "--serve", "0.5"]));
     assert!(output.status.success(), "{stderr}");
@@ -248,19 +235,7 @@ fn sim_subscribe_reports_a_trajectory_it_cannot_execute_and_goes_on() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let stderr = sim.stderr.take().unwrap();
-    let (ready, signal) = std::sync::mpsc::channel();
-    let (lines_out, lines) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if line.contains("simulating trajectories from") {
-                let _ = ready.send(());
-            } else {
-                let _ = lines_out.send(line);
-            }
-        }
-    });
-    signal.recv_timeout(Duration::from_secs(30)).expect("the simulator subscribes");
+    let lines = await_stderr_line(&mut sim, "simulating trajectories from", "sim");
     for (config, status) in [(&unreachable, 1), (&reachable, 0)] {
         let (output, _, stderr) = run(artifacts().command().arg("plan").arg(config).args([
             "--publish",

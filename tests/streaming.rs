@@ -3,11 +3,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::io::{BufRead, BufReader};
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use humotion_tests::{artifacts, run, scratch_dir, workspace_root};
+use humotion_tests::{artifacts, await_stderr_line, run, scratch_dir, workspace_root};
 
 /// A service name no other test run uses (process id and test name).
 fn service(test: &str) -> String {
@@ -26,21 +25,9 @@ fn listener(service: &str, out: &std::path::Path, count: u64) -> Child {
     subscribed(child)
 }
 
-/// Waits until a `listen` process says it is subscribed (on a loaded machine a fixed sleep
-/// is not enough), then forwards the rest of its stderr to the test's.
+/// Waits until a `listen` process says it is subscribed.
 fn subscribed(mut child: Child) -> Child {
-    let stderr = child.stderr.take().expect("piped stderr");
-    let (ready, signal) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if line.contains("listening on") {
-                let _ = ready.send(());
-            } else {
-                eprintln!("listener: {line}");
-            }
-        }
-    });
-    signal.recv_timeout(Duration::from_secs(20)).expect("the listener subscribes");
+    await_stderr_line(&mut child, "listening on", "listener");
     child
 }
 

@@ -149,3 +149,32 @@ pub fn run(command: &mut Command) -> (Output, String, String) {
 pub fn norm3(v: &[f64]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
+
+/// Waits until `child` (spawned with piped stderr) writes a stderr line containing
+/// `marker` — how the long-running commands say they are subscribed; on a loaded machine a
+/// fixed sleep is not enough. Every other line is echoed to the test's stderr as
+/// `label: line` and sent on the returned channel, for tests that assert on messages.
+pub fn await_stderr_line(
+    child: &mut std::process::Child,
+    marker: &'static str,
+    label: &'static str,
+) -> std::sync::mpsc::Receiver<String> {
+    use std::io::{BufRead, BufReader};
+    let stderr = child.stderr.take().expect("piped stderr");
+    let (ready, signal) = std::sync::mpsc::channel();
+    let (lines_out, lines) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains(marker) {
+                let _ = ready.send(());
+            } else {
+                eprintln!("{label}: {line}");
+                let _ = lines_out.send(line);
+            }
+        }
+    });
+    signal
+        .recv_timeout(std::time::Duration::from_secs(30))
+        .unwrap_or_else(|_| panic!("{label} did not print `{marker}` within 30 s"));
+    lines
+}

@@ -175,8 +175,8 @@ pub struct ComputedTorque {
     h: Vec<f64>,
     null_torque: Vec<f64>,
     scratch: Vec<f64>,
+    /// The hand orientation latched at activation; `None` while inactive.
     held_orientation: Option<UnitQuaternion<f64>>,
-    active: bool,
 }
 
 impl ComputedTorque {
@@ -230,7 +230,6 @@ impl ComputedTorque {
             params,
             chain,
             held_orientation: None,
-            active: false,
         })
     }
 
@@ -309,13 +308,12 @@ impl Controller for ComputedTorque {
             .update(&mut self.ws, state.position, state.velocity)
             .map_err(|e| ControlError::InvalidInput(e.to_string()))?;
         self.held_orientation = Some(self.chain.frame_pose(&self.ws, &self.tip).rotation);
-        self.active = true;
         Ok(())
     }
 
     fn update(&mut self, input: &ControlInput<'_>, torques: &mut [f64]) -> Result<(), ControlError> {
         let n = self.chain.dof();
-        let Some(held) = self.held_orientation.filter(|_| self.active) else {
+        let Some(held) = self.held_orientation else {
             return Err(ControlError::NotActive("update called before activate".into()));
         };
         if torques.len() != n {
@@ -345,9 +343,10 @@ impl Controller for ComputedTorque {
         // Task-space state and reference.
         let pose = self.chain.frame_pose(&self.ws, &self.tip);
         let position = pose.translation.vector;
-        let twist = self.chain.frame_velocity(&self.ws, &self.tip);
-        let bias = self.chain.frame_bias_acceleration(&self.ws, &self.tip);
-        self.chain.frame_jacobian(&self.ws, &self.tip, &mut self.jacobian);
+        // The point queries take the hand position found once above.
+        let twist = self.chain.point_velocity(&self.ws, self.tip.body, &position);
+        let bias = self.chain.point_bias_acceleration(&self.ws, self.tip.body, &position);
+        self.chain.point_jacobian(&self.ws, self.tip.body, &position, &mut self.jacobian);
         let p = &reference.position;
         let v = &reference.velocity;
         let a = &reference.acceleration;
@@ -442,7 +441,7 @@ impl Controller for ComputedTorque {
     }
 
     fn deactivate(&mut self) {
-        self.active = false;
+        self.held_orientation = None;
     }
 }
 

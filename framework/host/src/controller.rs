@@ -7,7 +7,7 @@ use std::path::Path;
 use humotion_sdk::abi::*;
 use humotion_sdk::{ControlError, ControlInput, Controller, ControllerInfo, ControllerSetup, JointState};
 
-use crate::plugin::{LoadError, resolve};
+use crate::plugin::{LoadError, open_table, resolve};
 
 /// An opened controller library.
 #[derive(Debug, Clone, Copy)]
@@ -19,67 +19,8 @@ pub struct ControllerLibrary {
 impl ControllerLibrary {
     /// Opens the library at `path` and checks its controller entry point and ABI version.
     pub fn open(path: &Path) -> Result<Self, LoadError> {
-        if !path.is_file() {
-            return Err(LoadError::Open { path: path.into(), reason: "no such file".into() });
-        }
-        let library = crate::plugin::open_shared(path)?;
-        let name_of = |symbol: &[u8]| String::from_utf8_lossy(&symbol[..symbol.len() - 1]).into_owned();
-        // SAFETY: the symbol's type is fixed by the ABI.
-        let entry = match unsafe { library.get::<HmControllerEntry>(CONTROLLER_ENTRY_SYMBOL) } {
-            Ok(entry) => *entry,
-            Err(_) => {
-                // SAFETY: the version symbol's type is stable across ABI versions.
-                let version = unsafe { library.get::<HmAbiVersionFn>(CONTROLLER_ABI_VERSION_SYMBOL) };
-                return Err(match version {
-                    Ok(version) => LoadError::AbiMismatch {
-                        path: path.into(),
-                        // SAFETY: a plain function without arguments.
-                        found: unsafe { version() },
-                        expected: CONTROLLER_ABI_VERSION,
-                    },
-                    Err(_) => LoadError::MissingEntry {
-                        path: path.into(),
-                        kind: "controller",
-                        symbol: name_of(CONTROLLER_ENTRY_SYMBOL),
-                    },
-                });
-            }
-        };
-        // SAFETY: the entry point returns a pointer to a static table (ABI contract).
-        let table = unsafe { entry() };
-        if table.is_null() {
-            return Err(LoadError::BadTable {
-                path: path.into(),
-                reason: "entry point returned null".into(),
-            });
-        }
-        // SAFETY: non-null and static per the ABI.
-        let vtable: &'static HmControllerVTable = unsafe { &*table };
-        if vtable.abi_version != CONTROLLER_ABI_VERSION {
-            return Err(LoadError::AbiMismatch {
-                path: path.into(),
-                found: vtable.abi_version,
-                expected: CONTROLLER_ABI_VERSION,
-            });
-        }
-        if vtable.struct_size < size_of::<HmControllerVTable>() {
-            return Err(LoadError::BadTable {
-                path: path.into(),
-                reason: format!(
-                    "controller table of {} bytes, ABI v{CONTROLLER_ABI_VERSION} needs {}",
-                    vtable.struct_size,
-                    size_of::<HmControllerVTable>()
-                ),
-            });
-        }
-        // SAFETY: static strings per the ABI.
-        if unsafe { vtable.name.as_str() }.is_err() || unsafe { vtable.version.as_str() }.is_err() {
-            return Err(LoadError::BadTable {
-                path: path.into(),
-                reason: "name or version is not UTF-8".into(),
-            });
-        }
-        Ok(Self { path: Box::leak(path.to_path_buf().into_boxed_path()), vtable })
+        let (vtable, path) = open_table::<HmControllerVTable>(path)?;
+        Ok(Self { path, vtable })
     }
 
     /// The plugin's name.

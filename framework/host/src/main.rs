@@ -347,11 +347,7 @@ fn listen(
     count: Option<u64>,
     timeout: Option<f64>,
 ) -> Result<(), Failure> {
-    let timeout = match timeout {
-        Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
-        Some(t) => return Err(Failure::input(format!("--timeout must be a number of seconds > 0, got {t}"))),
-        None => None,
-    };
+    let timeout = timeout_flag(timeout)?;
     let mut subscriber = TrajectorySubscriber::open(service).map_err(Failure::transport)?;
     // Subscribed from here on: scripts (and the tests) wait for this line before publishing.
     eprintln!("humotion: listening on `{service}`");
@@ -389,6 +385,15 @@ fn listen(
         );
     }
     Ok(())
+}
+
+/// `--timeout SECONDS` of the commands that wait on a service.
+fn timeout_flag(seconds: Option<f64>) -> Result<Option<Duration>, Failure> {
+    match seconds {
+        Some(t) if t.is_finite() && t > 0.0 => Ok(Some(Duration::from_secs_f64(t))),
+        Some(t) => Err(Failure::input(format!("--timeout must be a number of seconds > 0, got {t}"))),
+        None => Ok(None),
+    }
 }
 
 fn print_summary(planner: &dyn Planner, config: &PlanConfig, outcome: &PlanOutcome) {

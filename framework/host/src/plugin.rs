@@ -140,13 +140,19 @@ pub struct PluginLibrary {
     vtable: &'static HmPlannerVTable,
 }
 
-/// Opens a dynamic library once per process (planner and controller tables share it).
-fn open_library(path: &Path, key: &Path) -> Result<&'static libloading::Library, LoadError> {
-    static OPENED: OnceLock<Mutex<HashMap<PathBuf, &'static libloading::Library>>> = OnceLock::new();
+/// Opens a dynamic library once per process (planner and controller tables share it);
+/// returns it with its path, both kept for the process's lifetime.
+fn open_library(path: &Path) -> Result<(&'static libloading::Library, &'static Path), LoadError> {
+    type Opened = HashMap<PathBuf, (&'static libloading::Library, &'static Path)>;
+    static OPENED: OnceLock<Mutex<Opened>> = OnceLock::new();
+    if !path.is_file() {
+        return Err(LoadError::Open { path: path.into(), reason: "no such file".into() });
+    }
+    let key = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
     let mut opened =
         OPENED.get_or_init(Default::default).lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    if let Some(library) = opened.get(key) {
-        return Ok(library);
+    if let Some(library) = opened.get(&key) {
+        return Ok(*library);
     }
     // SAFETY: loading a library runs its initialisers; plugins are trusted code chosen by
     // the user's configuration, which is the documented contract.
@@ -154,93 +160,109 @@ fn open_library(path: &Path, key: &Path) -> Result<&'static libloading::Library,
         .map_err(|e| LoadError::Open { path: path.into(), reason: e.to_string() })?;
     // Never unloaded (see the module documentation).
     let library: &'static libloading::Library = Box::leak(Box::new(library));
-    opened.insert(key.to_path_buf(), library);
-    Ok(library)
+    let path: &'static Path = Box::leak(path.to_path_buf().into_boxed_path());
+    opened.insert(key, (library, path));
+    Ok((library, path))
 }
 
-/// [`open_library`] for other plugin kinds of this crate.
-pub(crate) fn open_shared(path: &Path) -> Result<&'static libloading::Library, LoadError> {
-    let key = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
-    open_library(path, &key)
+/// The head every plugin table starts with, and where each kind's table is found.
+pub(crate) trait PluginTable: Sync + 'static {
+    /// `planner` or `controller`, for messages.
+    const KIND: &'static str;
+    /// The versioned entry symbol, NUL-terminated.
+    const ENTRY_SYMBOL: &'static [u8];
+    /// The version-agnostic symbol returning the ABI version, NUL-terminated.
+    const VERSION_SYMBOL: &'static [u8];
+    /// The ABI version this host reads.
+    const ABI_VERSION: u32;
+    /// `struct_size`, `abi_version`, `name`, `version`.
+    fn head(&self) -> (usize, u32, HmStr, HmStr);
 }
 
-fn libraries() -> &'static Mutex<HashMap<PathBuf, PluginLibrary>> {
-    static LIBRARIES: OnceLock<Mutex<HashMap<PathBuf, PluginLibrary>>> = OnceLock::new();
-    LIBRARIES.get_or_init(Default::default)
+impl PluginTable for HmPlannerVTable {
+    const KIND: &'static str = "planner";
+    const ENTRY_SYMBOL: &'static [u8] = PLANNER_ENTRY_SYMBOL;
+    const VERSION_SYMBOL: &'static [u8] = ABI_VERSION_SYMBOL;
+    const ABI_VERSION: u32 = PLANNER_ABI_VERSION;
+    fn head(&self) -> (usize, u32, HmStr, HmStr) {
+        (self.struct_size, self.abi_version, self.name, self.version)
+    }
+}
+
+impl PluginTable for HmControllerVTable {
+    const KIND: &'static str = "controller";
+    const ENTRY_SYMBOL: &'static [u8] = CONTROLLER_ENTRY_SYMBOL;
+    const VERSION_SYMBOL: &'static [u8] = CONTROLLER_ABI_VERSION_SYMBOL;
+    const ABI_VERSION: u32 = CONTROLLER_ABI_VERSION;
+    fn head(&self) -> (usize, u32, HmStr, HmStr) {
+        (self.struct_size, self.abi_version, self.name, self.version)
+    }
+}
+
+/// Opens the library at `path` and returns its table of kind `T`, with the entry point, ABI
+/// version, table size and strings checked.
+pub(crate) fn open_table<T: PluginTable>(path: &Path) -> Result<(&'static T, &'static Path), LoadError> {
+    let (library, path) = open_library(path)?;
+    let name_of = |symbol: &[u8]| String::from_utf8_lossy(&symbol[..symbol.len() - 1]).into_owned();
+    // SAFETY: the symbol's type is fixed by the ABI of kind `T`.
+    let entry = match unsafe { library.get::<unsafe extern "C" fn() -> *const T>(T::ENTRY_SYMBOL) } {
+        Ok(entry) => *entry,
+        Err(_) => {
+            // SAFETY: the version symbol's type is stable across ABI versions.
+            let version = unsafe { library.get::<HmAbiVersionFn>(T::VERSION_SYMBOL) };
+            return Err(match version {
+                Ok(version) => LoadError::AbiMismatch {
+                    path: path.into(),
+                    // SAFETY: a plain function without arguments.
+                    found: unsafe { version() },
+                    expected: T::ABI_VERSION,
+                },
+                Err(_) => LoadError::MissingEntry {
+                    path: path.into(),
+                    kind: T::KIND,
+                    symbol: name_of(T::ENTRY_SYMBOL),
+                },
+            });
+        }
+    };
+    // SAFETY: the entry point returns a pointer to a static table (ABI contract).
+    let table = unsafe { entry() };
+    if table.is_null() {
+        return Err(LoadError::BadTable { path: path.into(), reason: "entry point returned null".into() });
+    }
+    // SAFETY: non-null and static per the ABI.
+    let vtable: &'static T = unsafe { &*table };
+    let (struct_size, abi_version, name, version) = vtable.head();
+    if abi_version != T::ABI_VERSION {
+        return Err(LoadError::AbiMismatch {
+            path: path.into(),
+            found: abi_version,
+            expected: T::ABI_VERSION,
+        });
+    }
+    if struct_size < size_of::<T>() {
+        return Err(LoadError::BadTable {
+            path: path.into(),
+            reason: format!(
+                "{} table of {struct_size} bytes, ABI v{} needs {}",
+                T::KIND,
+                T::ABI_VERSION,
+                size_of::<T>()
+            ),
+        });
+    }
+    // SAFETY: static strings per the ABI.
+    if unsafe { name.as_str() }.is_err() || unsafe { version.as_str() }.is_err() {
+        return Err(LoadError::BadTable { path: path.into(), reason: "name or version is not UTF-8".into() });
+    }
+    Ok((vtable, path))
 }
 
 impl PluginLibrary {
     /// Opens the library at `path` and checks its entry point and ABI version.
     pub fn open(path: &Path) -> Result<Self, LoadError> {
-        if !path.is_file() {
-            return Err(LoadError::Open { path: path.into(), reason: "no such file".into() });
-        }
-        let key = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
-        let mut cache = libraries().lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        if let Some(library) = cache.get(&key) {
-            return Ok(*library);
-        }
-        let library = open_library(path, &key)?;
-        let name_of = |symbol: &[u8]| String::from_utf8_lossy(&symbol[..symbol.len() - 1]).into_owned();
-        // SAFETY: the symbol's type is fixed by the ABI.
-        let entry = match unsafe { library.get::<HmPlannerEntry>(PLANNER_ENTRY_SYMBOL) } {
-            Ok(entry) => *entry,
-            Err(_) => {
-                // SAFETY: the version symbol's type is stable across ABI versions.
-                let version = unsafe { library.get::<HmAbiVersionFn>(ABI_VERSION_SYMBOL) };
-                return Err(match version {
-                    Ok(version) => LoadError::AbiMismatch {
-                        path: path.into(),
-                        // SAFETY: a plain function without arguments.
-                        found: unsafe { version() },
-                        expected: PLANNER_ABI_VERSION,
-                    },
-                    Err(_) => LoadError::MissingEntry {
-                        path: path.into(),
-                        kind: "planner",
-                        symbol: name_of(PLANNER_ENTRY_SYMBOL),
-                    },
-                });
-            }
-        };
-        // SAFETY: the entry point returns a pointer to a static table (ABI contract).
-        let table = unsafe { entry() };
-        if table.is_null() {
-            return Err(LoadError::BadTable {
-                path: path.into(),
-                reason: "entry point returned null".into(),
-            });
-        }
-        // SAFETY: non-null and static per the ABI.
-        let vtable: &'static HmPlannerVTable = unsafe { &*table };
-        if vtable.abi_version != PLANNER_ABI_VERSION {
-            return Err(LoadError::AbiMismatch {
-                path: path.into(),
-                found: vtable.abi_version,
-                expected: PLANNER_ABI_VERSION,
-            });
-        }
-        if vtable.struct_size < size_of::<HmPlannerVTable>() {
-            return Err(LoadError::BadTable {
-                path: path.into(),
-                reason: format!(
-                    "table of {} bytes, ABI v{PLANNER_ABI_VERSION} needs {}",
-                    vtable.struct_size,
-                    size_of::<HmPlannerVTable>()
-                ),
-            });
-        }
-        // SAFETY: static strings per the ABI.
-        if unsafe { vtable.name.as_str() }.is_err() || unsafe { vtable.version.as_str() }.is_err() {
-            return Err(LoadError::BadTable {
-                path: path.into(),
-                reason: "name or version is not UTF-8".into(),
-            });
-        }
-        let path: &'static Path = Box::leak(path.to_path_buf().into_boxed_path());
-        let opened = Self { path, vtable };
-        cache.insert(key, opened);
-        Ok(opened)
+        let (vtable, path) = open_table::<HmPlannerVTable>(path)?;
+        Ok(Self { path, vtable })
     }
 
     /// The library file.

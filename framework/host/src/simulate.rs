@@ -62,7 +62,8 @@ impl Recorder {
     }
 
     fn record(&mut self, row: &ArmRow<'_>) {
-        let mut line = format!("{}", row.t);
+        // Writing into a Vec<u8> cannot fail.
+        let _ = write!(self.csv, "{}", row.t);
         for value in row
             .q
             .iter()
@@ -72,11 +73,9 @@ impl Recorder {
             .chain(&row.reference)
             .chain(row.distances)
         {
-            line.push(',');
-            line.push_str(&format!("{value}"));
+            let _ = write!(self.csv, ",{value}");
         }
-        line.push('\n');
-        self.csv.extend_from_slice(line.as_bytes());
+        self.csv.push(b'\n');
         if self.keep_states {
             let mut state = ArmStateSample {
                 t: row.t,
@@ -233,11 +232,7 @@ pub fn serve(
     timeout: Option<f64>,
 ) -> Result<(), Failure> {
     let config = SimConfig::load(path).map_err(Failure::input)?;
-    let timeout = match timeout {
-        Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
-        Some(t) => return Err(Failure::input(format!("--timeout must be a number of seconds > 0, got {t}"))),
-        None => None,
-    };
+    let timeout = super::timeout_flag(timeout)?;
     let mut sim = simulator(&config)?;
     if sim.chain().dof() > MAX_JOINTS {
         return Err(Failure::input(format!(
@@ -260,6 +255,8 @@ pub fn serve(
         };
         executed += 1;
         let header = *trajectory.header();
+        // Copied out so that the shared-memory sample goes back to the publisher before the
+        // (comparatively long) simulation.
         let samples: Vec<Sample> = trajectory.samples().to_vec();
         drop(trajectory);
         let mut recorder = Recorder::new(&sim, config.obstacles.len(), true);

@@ -41,7 +41,6 @@ pub struct Workspace {
     /// The joint-space mass matrix after [`Chain::mass_matrix`].
     pub mass_matrix: DMatrix<f64>,
     factor: DMatrix<f64>,
-    rhs: Vec<f64>,
     has_state: bool,
 }
 
@@ -67,7 +66,6 @@ impl Workspace {
             moment: v,
             mass_matrix: DMatrix::zeros(n, n),
             factor: DMatrix::zeros(n, n),
-            rhs: vec![0.0; n],
             has_state: false,
         }
     }
@@ -455,14 +453,7 @@ impl Chain {
         for i in 0..n {
             qdd[i] = tau[i] - qdd[i] - self.joints[i].damping * ws.qd[i];
         }
-        self.mass_matrix(ws);
-        ws.factor.copy_from(&ws.mass_matrix);
-        cholesky_in_place(&mut ws.factor).map_err(|i| {
-            ModelError::Singular(format!(
-                "the mass matrix is not positive definite at joint `{}`",
-                self.joints[i].name
-            ))
-        })?;
+        self.factor_mass_matrix(ws)?;
         cholesky_solve(&ws.factor, qdd);
         Ok(())
     }
@@ -493,11 +484,6 @@ impl Chain {
     /// World position of body `i`'s frame origin (its joint, for a revolute joint).
     pub fn body_origin(&self, ws: &Workspace, i: usize) -> Vector3<f64> {
         ws.pos[i]
-    }
-
-    /// Scratch vector of the workspace's size, for callers that want one without allocating.
-    pub fn scratch<'w>(&self, ws: &'w mut Workspace) -> &'w mut [f64] {
-        &mut ws.rhs
     }
 }
 

@@ -635,6 +635,7 @@ impl RkScratch {
         }
     }
 
+    /// One step from (q, q̇), which `ws` must hold (after [`Chain::update_unchecked`]).
     fn step(
         &mut self,
         chain: &Chain,
@@ -654,7 +655,10 @@ impl RkScratch {
                 self.q[i] = q[i] + w * dq;
                 self.qd[i] = qd[i] + w * dv;
             }
-            chain.update_unchecked(ws, &self.q, &self.qd);
+            // Stage 0 is the state the caller's `ws` already holds.
+            if stage > 0 {
+                chain.update_unchecked(ws, &self.q, &self.qd);
+            }
             chain.forward_dynamics(ws, tau, &mut self.k[stage])?;
             self.kq[stage].copy_from_slice(&self.qd);
         }

@@ -10,7 +10,7 @@ use std::time::Duration;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
-use crate::{HELLO_EVENT, MAX_PUBLISHERS, MAX_SUBSCRIBERS, TRAJECTORY_EVENT, TransportError};
+use crate::{Endpoint, HELLO_EVENT, TRAJECTORY_EVENT, TransportError};
 
 /// Most joints an arm state carries.
 pub const MAX_JOINTS: usize = 12;
@@ -67,53 +67,7 @@ pub struct ArmStateSample {
 
 type Payload = [ArmStateSample];
 
-struct Ports {
-    _node: Node<ipc::Service>,
-    name: String,
-    pubsub: iceoryx2::service::port_factory::publish_subscribe::PortFactory<
-        ipc::Service,
-        Payload,
-        ArmStateHeader,
-    >,
-    event: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
-}
-
-impl Ports {
-    fn open(service: &str) -> Result<Self, TransportError> {
-        set_log_level_from_env_or(LogLevel::Error);
-        let name: ServiceName =
-            service.try_into().map_err(|_| TransportError::InvalidName(service.to_owned()))?;
-        let failed = |what: &str, e: &dyn std::fmt::Display| TransportError::Service {
-            service: service.to_owned(),
-            message: format!("{what}: {e}"),
-        };
-        let node = NodeBuilder::new().create::<ipc::Service>().map_err(|e| failed("node", &e))?;
-        let _ = node.try_cleanup_dead_nodes();
-        let pubsub = node
-            .service_builder(&name)
-            .publish_subscribe::<Payload>()
-            .user_header::<ArmStateHeader>()
-            .history_size(1)
-            .subscriber_max_buffer_size(crate::SUBSCRIBER_QUEUE)
-            .max_publishers(MAX_PUBLISHERS)
-            .max_subscribers(MAX_SUBSCRIBERS)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| failed("arm-state service (is another version of humotion using it?)", &e))?;
-        let event = node
-            .service_builder(&name)
-            .event()
-            .max_notifiers(MAX_PUBLISHERS)
-            .max_listeners(MAX_SUBSCRIBERS)
-            .open_or_create()
-            .map_err(|e| failed("event service", &e))?;
-        Ok(Self { _node: node, name: service.to_owned(), pubsub, event })
-    }
-
-    fn port_error(&self, what: &str, e: &dyn std::fmt::Display) -> TransportError {
-        TransportError::Port { service: self.name.clone(), message: format!("{what}: {e}") }
-    }
-}
+type Ports = Endpoint<ArmStateSample, ArmStateHeader>;
 
 /// Publishes executed trajectories' arm states.
 pub struct ArmStatePublisher {
@@ -132,7 +86,7 @@ impl std::fmt::Debug for ArmStatePublisher {
 impl ArmStatePublisher {
     /// Creates or opens `service` and a publisher on it.
     pub fn open(service: &str) -> Result<Self, TransportError> {
-        let ports = Ports::open(service)?;
+        let ports = Ports::open(service, "arm-state")?;
         let publisher = ports
             .pubsub
             .publisher_builder()
@@ -216,7 +170,7 @@ impl std::fmt::Debug for ArmStateSubscriber {
 impl ArmStateSubscriber {
     /// Creates or opens `service` and subscribes to it.
     pub fn open(service: &str) -> Result<Self, TransportError> {
-        let ports = Ports::open(service)?;
+        let ports = Ports::open(service, "arm-state")?;
         let subscriber =
             ports.pubsub.subscriber_builder().create().map_err(|e| ports.port_error("subscriber", &e))?;
         let listener =

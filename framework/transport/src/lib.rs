@@ -128,28 +128,39 @@ pub enum TransportError {
 
 type Payload = [WireSample];
 
-/// The iceoryx2 ports of one service, for either side.
-struct Endpoint {
-    name: String,
+/// The iceoryx2 ports of one service, for either side: a publish-subscribe service of
+/// `[S]` slices with user header `H` (history 1, a bounded queue with safe overflow), and an
+/// event service of the same name. Trajectories and arm states use it alike.
+pub(crate) struct Endpoint<S, H>
+where
+    S: std::fmt::Debug + ZeroCopySend,
+    H: std::fmt::Debug + ZeroCopySend,
+{
+    pub(crate) name: String,
     /// Held for the ports' lifetime: the node is this process's registration (its removal
     /// is what lets others clean up after a crash).
     _node: Node<ipc::Service>,
-    pubsub: iceoryx2::service::port_factory::publish_subscribe::PortFactory<
-        ipc::Service,
-        Payload,
-        TrajectoryHeader,
-    >,
-    event: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+    pub(crate) pubsub: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [S], H>,
+    pub(crate) event: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
 }
 
-impl std::fmt::Debug for Endpoint {
+impl<S, H> std::fmt::Debug for Endpoint<S, H>
+where
+    S: std::fmt::Debug + ZeroCopySend,
+    H: std::fmt::Debug + ZeroCopySend,
+{
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Endpoint").field("name", &self.name).finish_non_exhaustive()
     }
 }
 
-impl Endpoint {
-    fn open(service: &str) -> Result<Self, TransportError> {
+impl<S, H> Endpoint<S, H>
+where
+    S: std::fmt::Debug + ZeroCopySend,
+    H: std::fmt::Debug + ZeroCopySend,
+{
+    /// Opens or creates `service`; `kind` ("trajectory", "arm-state") names it in errors.
+    pub(crate) fn open(service: &str, kind: &str) -> Result<Self, TransportError> {
         // iceoryx2 warns on stderr when it runs on its built-in configuration (as we do);
         // keep its log to errors unless IOX2_LOG_LEVEL says otherwise.
         set_log_level_from_env_or(LogLevel::Error);
@@ -165,8 +176,8 @@ impl Endpoint {
         let _ = node.try_cleanup_dead_nodes();
         let pubsub = node
             .service_builder(&name)
-            .publish_subscribe::<Payload>()
-            .user_header::<TrajectoryHeader>()
+            .publish_subscribe::<[S]>()
+            .user_header::<H>()
             .history_size(1)
             .subscriber_max_buffer_size(SUBSCRIBER_QUEUE)
             .subscriber_max_borrowed_samples(2)
@@ -174,7 +185,7 @@ impl Endpoint {
             .max_subscribers(MAX_SUBSCRIBERS)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| failed("trajectory service (is another version of humotion using it?)", &e))?;
+            .map_err(|e| failed(&format!("{kind} service (is another version of humotion using it?)"), &e))?;
         let event = node
             .service_builder(&name)
             .event()
@@ -185,10 +196,13 @@ impl Endpoint {
         Ok(Self { name: service.to_owned(), _node: node, pubsub, event })
     }
 
-    fn port_error(&self, what: &str, e: &dyn std::fmt::Display) -> TransportError {
+    pub(crate) fn port_error(&self, what: &str, e: &dyn std::fmt::Display) -> TransportError {
         TransportError::Port { service: self.name.clone(), message: format!("{what}: {e}") }
     }
 }
+
+/// The trajectory service's ports.
+type TrajectoryEndpoint = Endpoint<WireSample, TrajectoryHeader>;
 
 /// What the host publishes with each trajectory besides its samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -206,7 +220,7 @@ pub struct TrajectoryInfo<'a> {
 /// Publishes trajectories on one service.
 #[derive(Debug)]
 pub struct TrajectoryPublisher {
-    endpoint: Endpoint,
+    endpoint: TrajectoryEndpoint,
     publisher: iceoryx2::port::publisher::Publisher<ipc::Service, Payload, TrajectoryHeader>,
     notifier: iceoryx2::port::notifier::Notifier<ipc::Service>,
     /// Woken by joining subscribers.
@@ -218,7 +232,7 @@ pub struct TrajectoryPublisher {
 impl TrajectoryPublisher {
     /// Creates or opens `service` and a publisher on it.
     pub fn open(service: &str) -> Result<Self, TransportError> {
-        let endpoint = Endpoint::open(service)?;
+        let endpoint = TrajectoryEndpoint::open(service, "trajectory")?;
         let publisher = endpoint
             .pubsub
             .publisher_builder()
@@ -404,7 +418,7 @@ impl Trajectory {
 /// Receives trajectories from one service.
 #[derive(Debug)]
 pub struct TrajectorySubscriber {
-    endpoint: Endpoint,
+    endpoint: TrajectoryEndpoint,
     subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, Payload, TrajectoryHeader>,
     listener: iceoryx2::port::listener::Listener<ipc::Service>,
     last: Option<(u64, u64)>,
@@ -415,7 +429,7 @@ impl TrajectorySubscriber {
     /// Creates or opens `service` and subscribes to it. The last trajectory published
     /// before this call (if its publisher is still alive) is the first one received.
     pub fn open(service: &str) -> Result<Self, TransportError> {
-        let endpoint = Endpoint::open(service)?;
+        let endpoint = TrajectoryEndpoint::open(service, "trajectory")?;
         let subscriber = endpoint
             .pubsub
             .subscriber_builder()
@@ -576,7 +590,7 @@ mod tests {
 
     /// Sends a raw message on `name`'s service with `edit` applied to a valid header.
     fn send_raw(name: &str, edit: impl Fn(&mut TrajectoryHeader), samples: &[Sample]) {
-        let endpoint = Endpoint::open(name).unwrap();
+        let endpoint = TrajectoryEndpoint::open(name, "trajectory").unwrap();
         let publisher = endpoint.pubsub.publisher_builder().initial_max_slice_len(64).create().unwrap();
         let notifier = endpoint.event.notifier_builder().create().unwrap();
         let loan = publisher.loan_slice_uninit(samples.len()).unwrap();
