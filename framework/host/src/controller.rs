@@ -7,7 +7,7 @@ use std::path::Path;
 use humotion_sdk::abi::*;
 use humotion_sdk::{ControlError, ControlInput, Controller, ControllerInfo, ControllerSetup, JointState};
 
-use crate::plugin::{LoadError, open_table, resolve};
+use crate::plugin::{LoadError, created, open_table, resolve};
 
 /// An opened controller library.
 #[derive(Debug, Clone, Copy)]
@@ -48,24 +48,8 @@ impl ControllerLibrary {
         let mut message = Box::<HmMessage>::default();
         // SAFETY: valid arguments for the duration of the call; the shim catches panics.
         let status = unsafe { (self.vtable.configure)(&raw, &mut instance, &mut *message) };
-        match status {
-            STATUS_OK if !instance.is_null() => Ok(PluginController { library: *self, instance, message }),
-            STATUS_INVALID_CONFIG => Err(LoadError::InvalidParams {
-                path: self.path.into(),
-                plugin: self.name().into(),
-                message: message.text(),
-            }),
-            status => Err(LoadError::CreateFailed {
-                path: self.path.into(),
-                plugin: self.name().into(),
-                status,
-                message: if instance.is_null() && status == STATUS_OK {
-                    "no instance returned".into()
-                } else {
-                    message.text()
-                },
-            }),
-        }
+        let instance = created(status, instance, &message, self.path, self.name())?;
+        Ok(PluginController { library: *self, instance, message })
     }
 }
 

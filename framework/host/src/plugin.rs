@@ -294,24 +294,36 @@ impl PluginLibrary {
         let mut message = Box::<HmMessage>::default();
         // SAFETY: valid arguments for the duration of the call; the shim catches panics.
         let status = unsafe { (self.vtable.create)(&args, &mut instance, &mut *message) };
-        match status {
-            STATUS_OK if !instance.is_null() => Ok(PluginPlanner { library: *self, instance }),
-            STATUS_INVALID_CONFIG => Err(LoadError::InvalidParams {
-                path: self.path.into(),
-                plugin: self.name().into(),
-                message: message.text(),
-            }),
-            status => Err(LoadError::CreateFailed {
-                path: self.path.into(),
-                plugin: self.name().into(),
-                status,
-                message: if instance.is_null() && status == STATUS_OK {
-                    "no instance returned".into()
-                } else {
-                    message.text()
-                },
-            }),
-        }
+        let instance = created(status, instance, &message, self.path, self.name())?;
+        Ok(PluginPlanner { library: *self, instance })
+    }
+}
+
+/// The instance a plugin's create/configure call returned, or the typed error for its status.
+pub(crate) fn created(
+    status: i32,
+    instance: *mut c_void,
+    message: &HmMessage,
+    path: &Path,
+    plugin: &str,
+) -> Result<*mut c_void, LoadError> {
+    match status {
+        STATUS_OK if !instance.is_null() => Ok(instance),
+        STATUS_INVALID_CONFIG => Err(LoadError::InvalidParams {
+            path: path.into(),
+            plugin: plugin.into(),
+            message: message.text(),
+        }),
+        status => Err(LoadError::CreateFailed {
+            path: path.into(),
+            plugin: plugin.into(),
+            status,
+            message: if instance.is_null() && status == STATUS_OK {
+                "no instance returned".into()
+            } else {
+                message.text()
+            },
+        }),
     }
 }
 
