@@ -4,7 +4,7 @@
 // Test helpers outside #[test] functions fail loudly too.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use humotion_conformance::scenes::{SceneClass, generate};
+use humotion_scenes::{SceneClass, generate};
 use humotion_geometry::ObstacleSet;
 use humotion_host::plugin::{PluginLibrary, PluginPlanner};
 use humotion_sdk::{Obstacle, PlanError, PlanRequest, PlanStage, Planner, Sample, ViaPoint};

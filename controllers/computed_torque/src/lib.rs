@@ -48,7 +48,7 @@ use humotion_model::nalgebra::{Cholesky, Matrix3, Matrix6, Matrix6xX, UnitQuater
 use humotion_model::{Chain, Frame, Workspace};
 use humotion_sdk::{
     ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
-    Obstacle,
+    Obstacle, ParamError, params,
 };
 use serde::Deserialize;
 
@@ -127,7 +127,7 @@ impl Default for Params {
 }
 
 impl Params {
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), ParamError> {
         let gains = [
             ("position_stiffness", self.position_stiffness),
             ("position_damping", self.position_damping),
@@ -140,7 +140,7 @@ impl Params {
         ];
         for (name, value) in gains {
             if !value.is_finite() || value < 0.0 {
-                return Err(format!("`{name}` = {value}: expected a finite number ≥ 0"));
+                return Err(ParamError::at(name, format!("{value} is not accepted: expected a finite number ≥ 0")));
             }
         }
         Ok(())
@@ -187,7 +187,7 @@ impl ComputedTorque {
         rest: &[f64],
         obstacles: &[Obstacle],
     ) -> Result<Self, ControlError> {
-        params.validate().map_err(ControlError::InvalidConfig)?;
+        params.validate().map_err(ControlError::InvalidParams)?;
         let n = chain.dof();
         if rest.len() != n || rest.iter().any(|v| !v.is_finite()) {
             return Err(ControlError::InvalidConfig(format!(
@@ -204,9 +204,12 @@ impl ComputedTorque {
                 .enumerate()
                 .map(|(i, p)| {
                     chain.frame(&p.link).map(|f| (f, Vector3::from(p.offset))).map_err(|e| {
-                        ControlError::InvalidConfig(format!(
-                            "repulsion_points[{i}]: {e}; this robot's links: {}",
-                            chain.link_names().collect::<Vec<_>>().join(", ")
+                        ControlError::InvalidParams(ParamError::at(
+                            format!("repulsion_points[{i}].link"),
+                            format!(
+                                "{e}; this robot's links: {}",
+                                chain.link_names().collect::<Vec<_>>().join(", ")
+                            ),
                         ))
                     })
                 })
@@ -450,8 +453,7 @@ impl ControllerPlugin for ComputedTorque {
     const VERSION: &'static str = env!("CARGO_PKG_VERSION");
 
     fn configure(setup: &ControllerSetup<'_>) -> Result<Self, ControlError> {
-        let params: Params =
-            toml::from_str(setup.params_toml).map_err(|e| ControlError::InvalidConfig(e.to_string()))?;
+        let params: Params = params::parse(setup.params_toml).map_err(ControlError::InvalidParams)?;
         let chain = Chain::from_urdf_str(setup.urdf, Some(setup.base_link), Some(setup.tip_link))
             .map_err(|e| ControlError::InvalidConfig(e.to_string()))?;
         Self::new(chain, params, setup.rest_posture, setup.obstacles)

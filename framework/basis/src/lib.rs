@@ -6,10 +6,11 @@
 //!   metres) or humotion's text format ([`Basis::from_text`], [`Basis::to_text`]).
 //! - [`CubicSpline`]: the not-a-knot cubic interpolant that turns grid samples into a
 //!   continuous, twice-differentiable function.
-//! - [`fpca::extract`]: fPCA of recorded trajectories ([`Recording`]).
-//! - [`synthetic::ReachModel`]: the seeded model of human reaching behind the embedded
-//!   default basis ([`Basis::embedded_default`]). The default is synthetic; load the
-//!   published human basis for the paper's behaviour.
+//! - [`Recording`]: recorded trajectories in CSV (`t,x,y,z[,roll,pitch,yaw]`), the input of
+//!   fPCA and of the DMP's demonstration.
+//! - [`Basis::embedded_default`]: the embedded default basis. It is synthetic (made by the
+//!   `humotion-fpca` crate's reach model and fPCA, offline tooling that planners do not
+//!   link); load the published human basis for the paper's behaviour.
 //!
 //! ```
 //! use humotion_basis::Basis;
@@ -22,10 +23,8 @@
 #![deny(missing_docs)]
 
 mod basis;
-pub mod fpca;
 mod recording;
 mod spline;
-pub mod synthetic;
 
 pub use basis::{Basis, BasisError, DEFAULT_BASIS_TEXT, DOF_NAMES, DofBasis};
 pub use recording::{POSITION_COLUMNS, Recording, RecordingError};

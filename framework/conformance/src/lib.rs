@@ -12,10 +12,8 @@
 //! assert!(report.failures.is_empty(), "{report}");
 //! ```
 //!
-//! [`scenes`] has the paper's four random obstacle scene classes.
+//! The paper's random obstacle scenes are in the `humotion-scenes` crate.
 #![deny(missing_docs)]
-
-pub mod scenes;
 
 use std::fmt;
 

@@ -101,7 +101,7 @@ impl ObstacleSet {
     pub fn new(obstacles: &[Obstacle]) -> Result<Self, String> {
         let mut items = Vec::with_capacity(obstacles.len());
         for (i, obstacle) in obstacles.iter().enumerate() {
-            obstacle.validate().map_err(|e| format!("obstacles[{i}] ({}): {e}", obstacle.shape_name()))?;
+            obstacle.validate().map_err(|e| e.within(&format!("obstacles[{i}]")).to_string())?;
             let geometry = match obstacle {
                 Obstacle::Sphere { center, radius } => Geometry::Ball { center: *center, radius: *radius },
                 Obstacle::Box { center, half_extents, rotation_rpy: [roll, pitch, yaw] } => {

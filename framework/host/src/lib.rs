@@ -1,22 +1,22 @@
 //! # humotion (host)
 //!
-//! The host side of humotion: it reads TOML configurations ([`config`]), loads planner
-//! plugins from dynamic libraries behind the safe [`humotion_sdk::Planner`] trait
-//! ([`plugin`]), plans, measures the result independently of the planner ([`metrics`]) and
-//! writes CSV ([`output`]). The `humotion` binary is a thin CLI over this library.
+//! The host side of humotion, in the order data flows through it: configuration files
+//! ([`config`]: TOML → [`humotion_sdk::PlanRequest`] and plugin sections, errors at their
+//! line), plugins from dynamic libraries behind the safe SDK traits ([`plugin`]), planning
+//! with the host's own check and measurements of the result ([`plan_once`], [`metrics`]),
+//! and every file the host writes ([`output`]). The `humotion` binary is a thin CLI over
+//! this library.
 //!
 //! ```no_run
-//! use humotion_host::{config::PlanConfig, plan_once, plugin::load_planner};
+//! use humotion_host::{config::PlanConfig, plan_once, plugin::configure_planner};
 //! let config = PlanConfig::load("scenarios/demo.toml".as_ref()).unwrap();
-//! let mut planner = load_planner(&config.planner.plugin, &config.planner.params_toml, &config.planner.base_dir).unwrap();
+//! let mut planner = configure_planner(&config.planner).unwrap();
 //! let outcome = plan_once(&mut planner, &config.request).unwrap();
 //! println!("{} samples in {:?}", outcome.samples.len(), outcome.planning_time);
 //! ```
 #![deny(missing_docs)]
 
 pub mod config;
-pub mod controller;
-pub mod locate;
 pub mod metrics;
 pub mod output;
 pub mod plugin;
@@ -48,6 +48,7 @@ pub fn plan_once(
     planner: &mut dyn Planner,
     request: &PlanRequest,
 ) -> Result<PlanOutcome, (PlanError, Duration)> {
+    request.validate().map_err(|e| (PlanError::from(e), Duration::ZERO))?;
     let obstacles =
         ObstacleSet::new(&request.obstacles).map_err(|e| (PlanError::InvalidRequest(e), Duration::ZERO))?;
     let mut samples = Vec::new();

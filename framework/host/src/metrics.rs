@@ -17,11 +17,11 @@ pub struct Metrics {
     /// Index of the obstacle closest to the path.
     pub closest_obstacle: Option<usize>,
     /// Mean norm of the translational jerk (m/s³), from finite differences of accelerations.
-    pub mean_jerk: f64,
+    pub mean_jerk_m_s3: f64,
     /// Time of peak speed as a fraction of the duration.
-    pub peak_speed_time: f64,
+    pub peak_speed_time_fraction: f64,
     /// Peak speed over mean speed (1.875 for a minimum-jerk reach).
-    pub peak_to_mean_speed: f64,
+    pub peak_to_mean_speed_ratio: f64,
 }
 
 fn norm3(v: &[f64]) -> f64 {
@@ -41,9 +41,9 @@ impl Metrics {
                 path_length_m: 0.0,
                 min_clearance_m: f64::NAN,
                 closest_obstacle: None,
-                mean_jerk: f64::NAN,
-                peak_speed_time: f64::NAN,
-                peak_to_mean_speed: f64::NAN,
+                mean_jerk_m_s3: f64::NAN,
+                peak_speed_time_fraction: f64::NAN,
+                peak_to_mean_speed_ratio: f64::NAN,
             };
         };
         let goal = &request.goal.position;
@@ -85,13 +85,13 @@ impl Metrics {
             path_length_m,
             min_clearance_m,
             closest_obstacle,
-            mean_jerk,
-            peak_speed_time: if duration > 0.0 {
+            mean_jerk_m_s3: mean_jerk,
+            peak_speed_time_fraction: if duration > 0.0 {
                 (samples[peak_index].t - samples[0].t) / duration
             } else {
                 0.0
             },
-            peak_to_mean_speed: if mean_speed > 0.0 { peak_speed / mean_speed } else { 0.0 },
+            peak_to_mean_speed_ratio: if mean_speed > 0.0 { peak_speed / mean_speed } else { 0.0 },
         }
     }
 }

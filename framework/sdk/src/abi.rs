@@ -227,7 +227,14 @@ pub struct HmCreateArgs {
     pub params_toml: HmStr,
     /// Directory against which relative paths in the parameters are resolved.
     pub base_dir: HmStr,
+    /// Appended in 0.1 (read only when `struct_size` covers it; may be null): where `create`
+    /// writes the key path of a rejected parameter (`samples`, `workspace.min`) next to the
+    /// message, so the host can name the line. Left empty when the error is not about one key.
+    pub error_key: *mut HmMessage,
 }
+
+/// Bytes of [`HmCreateArgs`] before `error_key` was appended: what older hosts send.
+pub const CREATE_ARGS_V1_SIZE: usize = std::mem::offset_of!(HmCreateArgs, error_key);
 
 /// The table a planner plugin exports. Function pointers take an opaque instance handle.
 #[repr(C)]
@@ -452,7 +459,13 @@ pub struct HmControllerSetup {
     pub obstacles: *const HmObstacle,
     /// Number of obstacles.
     pub obstacle_count: usize,
+    /// Appended in 0.1 (read only when `struct_size` covers it; may be null): where
+    /// `configure` writes the key path of a rejected parameter, as [`HmCreateArgs::error_key`].
+    pub error_key: *mut HmMessage,
 }
+
+/// Bytes of [`HmControllerSetup`] before `error_key` was appended: what older hosts send.
+pub const CONTROLLER_SETUP_V1_SIZE: usize = std::mem::offset_of!(HmControllerSetup, error_key);
 
 /// Joint state as plain data.
 #[repr(C)]

@@ -67,9 +67,12 @@ pub struct ControllerInfo {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ControlError {
-    /// Parameters or model rejected at configure time.
+    /// The model (URDF, links, rest posture) rejected at configure time.
     #[error("invalid controller configuration: {0}")]
     InvalidConfig(String),
+    /// A parameter rejected at configure time, with the key it is about.
+    #[error("invalid controller parameter: {0}")]
+    InvalidParams(crate::params::ParamError),
     /// A state or reference it cannot use (wrong size, NaN).
     #[error("invalid controller input: {0}")]
     InvalidInput(String),
@@ -107,6 +110,7 @@ pub trait ControllerPlugin: Controller + Sized + 'static {
     const NAME: &'static str;
     /// Plugin version.
     const VERSION: &'static str;
-    /// Builds the controller; parameter and model errors are [`ControlError::InvalidConfig`].
+    /// Builds the controller; parameter errors are [`ControlError::InvalidParams`] (naming the
+    /// key, see [`crate::params::parse`]), model errors [`ControlError::InvalidConfig`].
     fn configure(setup: &ControllerSetup<'_>) -> Result<Self, ControlError>;
 }

@@ -6,6 +6,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 
 use crate::abi::*;
+use crate::params::ParamError;
 use crate::planner::{PlanError, PlannerPlugin, SampleBuffer};
 use crate::types::Sample;
 
@@ -28,6 +29,16 @@ pub fn status_of(error: &PlanError) -> i32 {
         PlanError::OutputAllocation { .. } => STATUS_ALLOCATION,
         PlanError::Panicked(_) => STATUS_PANIC,
         PlanError::Internal(_) => STATUS_INTERNAL,
+    }
+}
+
+/// The text of `error` without the variant's prefix: the host names the kind from the status.
+pub fn error_text(error: &PlanError) -> String {
+    match error {
+        PlanError::InvalidRequest(m) | PlanError::NoSolution(m) | PlanError::Panicked(m) | PlanError::Internal(m) => {
+            m.clone()
+        }
+        other => other.to_string(),
     }
 }
 
@@ -72,6 +83,27 @@ impl SampleBuffer for HostSampleBuffer {
     }
 }
 
+/// Writes a rejected parameter's message, and its key where the host gave a slot for it.
+fn write_param_error(message: *mut HmMessage, key_slot: *mut HmMessage, error: &ParamError) {
+    write_message(message, &error.message);
+    if let Some(key) = &error.key {
+        write_message(key_slot, key);
+    }
+}
+
+/// The `error_key` slot of a host struct whose `struct_size` is `size`, or null when the host
+/// is older than the field (`field_offset`) or passed none.
+///
+/// # Safety
+/// `base` points to a host struct of at least `size` bytes.
+unsafe fn key_slot(base: *const u8, size: usize, field_offset: usize) -> *mut HmMessage {
+    if size < field_offset + size_of::<*mut HmMessage>() {
+        return std::ptr::null_mut();
+    }
+    // SAFETY: the field lies within the `size` bytes the host passed.
+    unsafe { base.add(field_offset).cast::<*mut HmMessage>().read_unaligned() }
+}
+
 unsafe extern "C" fn create<P: PlannerPlugin>(
     args: *const HmCreateArgs,
     instance: *mut *mut c_void,
@@ -82,14 +114,18 @@ unsafe extern "C" fn create<P: PlannerPlugin>(
             write_message(error, "create called with a null pointer");
             return STATUS_INTERNAL;
         }
-        // SAFETY: non-null, provided by the host for the duration of the call.
-        let args = unsafe { &*args };
-        if args.struct_size < size_of::<HmCreateArgs>() {
+        // SAFETY: non-null; every host struct starts with its size.
+        let size = unsafe { args.cast::<usize>().read_unaligned() };
+        if size < CREATE_ARGS_V1_SIZE {
             write_message(error, "create arguments are smaller than this ABI version requires");
             return STATUS_ABI;
         }
+        // SAFETY: the first `CREATE_ARGS_V1_SIZE` bytes are there; the fields read below lie in them.
+        let (params, base_dir) = unsafe { ((*args).params_toml, (*args).base_dir) };
+        // SAFETY: `size` bytes are there (the host's word).
+        let key_slot = unsafe { key_slot(args.cast(), size, std::mem::offset_of!(HmCreateArgs, error_key)) };
         // SAFETY: the host passes strings valid for the call.
-        let (params, base_dir) = match unsafe { (args.params_toml.as_str(), args.base_dir.as_str()) } {
+        let (params, base_dir) = match unsafe { (params.as_str(), base_dir.as_str()) } {
             (Ok(p), Ok(b)) => (p, b),
             _ => {
                 write_message(error, "parameters or base directory are not valid UTF-8");
@@ -102,8 +138,8 @@ unsafe extern "C" fn create<P: PlannerPlugin>(
                 unsafe { *instance = Box::into_raw(Box::new(planner)).cast() };
                 STATUS_OK
             }
-            Err(message) => {
-                write_message(error, &message);
+            Err(param_error) => {
+                write_param_error(error, key_slot, &param_error);
                 STATUS_INVALID_CONFIG
             }
         }
@@ -161,7 +197,7 @@ unsafe extern "C" fn can_service<P: PlannerPlugin>(
         match planner.can_service(&request) {
             Ok(()) => STATUS_OK,
             Err(e) => {
-                write_message(error, &e.to_string());
+                write_message(error, &error_text(&e));
                 status_of(&e)
             }
         }
@@ -217,7 +253,7 @@ unsafe extern "C" fn plan<P: PlannerPlugin>(
                 STATUS_OK
             }
             Err(e) => {
-                output.message.set(&e.to_string());
+                output.message.set(&error_text(&e));
                 status_of(&e)
             }
         }
@@ -276,7 +312,7 @@ use crate::controller::{ControlError, ControlInput, ControllerPlugin, Controller
 /// Maps a controller error to its ABI status code.
 pub fn controller_status_of(error: &ControlError) -> i32 {
     match error {
-        ControlError::InvalidConfig(_) => STATUS_INVALID_CONFIG,
+        ControlError::InvalidConfig(_) | ControlError::InvalidParams(_) => STATUS_INVALID_CONFIG,
         ControlError::InvalidInput(_) => STATUS_INVALID_REQUEST,
         ControlError::Panicked(_) => STATUS_PANIC,
         ControlError::NotActive(_) | ControlError::Failed(_) => STATUS_INTERNAL,
@@ -308,12 +344,18 @@ unsafe extern "C" fn controller_configure<C: ControllerPlugin>(
             write_message(error, "configure called with a null pointer");
             return STATUS_INTERNAL;
         }
-        // SAFETY: non-null, valid for the call.
-        let raw = unsafe { &*setup };
-        if raw.struct_size < size_of::<HmControllerSetup>() {
+        // SAFETY: non-null; every host struct starts with its size.
+        let size = unsafe { setup.cast::<usize>().read_unaligned() };
+        if size < CONTROLLER_SETUP_V1_SIZE {
             write_message(error, "controller setup is smaller than this ABI version requires");
             return STATUS_ABI;
         }
+        // SAFETY: `size` bytes are there (the host's word).
+        let key_slot =
+            unsafe { key_slot(setup.cast(), size, std::mem::offset_of!(HmControllerSetup, error_key)) };
+        // SAFETY: the first `CONTROLLER_SETUP_V1_SIZE` bytes are there; only fields within
+        // them are read through this copy.
+        let raw = unsafe { std::ptr::read_unaligned(setup.cast::<HmControllerSetupV1>()) };
         // SAFETY: the host passes strings valid for the call.
         let strings = unsafe {
             (
@@ -356,6 +398,10 @@ unsafe extern "C" fn controller_configure<C: ControllerPlugin>(
                 unsafe { *instance = Box::into_raw(Box::new(controller)).cast() };
                 STATUS_OK
             }
+            Err(ControlError::InvalidParams(param_error)) => {
+                write_param_error(error, key_slot, &param_error);
+                STATUS_INVALID_CONFIG
+            }
             Err(e) => {
                 write_message(error, &e.to_string());
                 controller_status_of(&e)
@@ -363,6 +409,24 @@ unsafe extern "C" fn controller_configure<C: ControllerPlugin>(
         }
     })
 }
+
+/// The fields of [`HmControllerSetup`] that every host sends (those before `error_key`).
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct HmControllerSetupV1 {
+    struct_size: usize,
+    params_toml: HmStr,
+    base_dir: HmStr,
+    urdf: HmStr,
+    base_link: HmStr,
+    tip_link: HmStr,
+    rest_posture: *const f64,
+    rest_posture_count: usize,
+    obstacles: *const HmObstacle,
+    obstacle_count: usize,
+}
+
+const _: () = assert!(size_of::<HmControllerSetupV1>() == CONTROLLER_SETUP_V1_SIZE);
 
 unsafe extern "C" fn controller_destroy<C: ControllerPlugin>(instance: *mut c_void) {
     if instance.is_null() {

@@ -45,6 +45,7 @@
 pub mod abi;
 mod controller;
 pub mod export;
+pub mod params;
 mod planner;
 mod types;
 
@@ -52,6 +53,8 @@ pub use controller::{
     ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
 };
 pub use planner::{Capabilities, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
+pub use params::ParamError;
 pub use types::{
-    BoundaryState, MAX_DOFS, Obstacle, PlanReport, PlanRequest, PlanStage, Sample, Trajectory, ViaPoint,
+    BoundaryState, MAX_DOFS, Obstacle, PlanReport, PlanRequest, PlanStage, RequestError, Sample, Trajectory,
+    ViaPoint,
 };

@@ -1,6 +1,7 @@
 //! The safe planner trait, implemented by plugin authors and by the host's plugin proxy.
 
-use crate::types::{PlanReport, PlanRequest, Sample};
+use crate::params::ParamError;
+use crate::types::{PlanReport, PlanRequest, RequestError, Sample};
 
 /// What a planner promises. The conformance suite checks each promised property.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -82,6 +83,12 @@ pub enum PlanError {
     Internal(String),
 }
 
+impl From<RequestError> for PlanError {
+    fn from(error: RequestError) -> Self {
+        PlanError::InvalidRequest(error.to_string())
+    }
+}
+
 /// Where a planner writes its samples. The host owns the memory; the planner asks for
 /// exactly as many samples as it will write and fills every one of them.
 pub trait SampleBuffer {
@@ -118,7 +125,7 @@ pub trait Planner {
     /// Whether this planner can serve `request`, without planning. The default checks the
     /// request's own validity and the DoF count against [`Capabilities::orientation`].
     fn can_service(&self, request: &PlanRequest) -> Result<(), PlanError> {
-        request.validate().map_err(PlanError::InvalidRequest)?;
+        request.validate()?;
         let caps = self.capabilities();
         if request.dof_count == 6 && !caps.orientation {
             return Err(PlanError::InvalidRequest("this planner plans position only (3 DoFs)".into()));
@@ -141,8 +148,10 @@ pub trait PlannerPlugin: Planner + Sized + 'static {
     /// Plugin version.
     const VERSION: &'static str;
 
-    /// Parses and validates the plugin's parameters. `base_dir` is the directory of the
-    /// configuration file, against which relative paths in the parameters are resolved.
-    /// Unknown keys must be rejected; the message should name the key.
-    fn from_config(params_toml: &str, base_dir: &std::path::Path) -> Result<Self, String>;
+    /// Parses and validates the plugin's parameters (the TOML text of its parameter table).
+    /// `base_dir` is the directory of the configuration file, against which relative paths
+    /// in the parameters are resolved. Unknown keys must be rejected; an error names the
+    /// key it is about ([`ParamError::at`]; [`crate::params::parse`] does both), so that the
+    /// host can point at the line where the user wrote it.
+    fn from_config(params_toml: &str, base_dir: &std::path::Path) -> Result<Self, ParamError>;
 }

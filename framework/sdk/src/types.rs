@@ -97,43 +97,80 @@ impl Obstacle {
         }
     }
 
-    /// Checks that every number is finite and every size positive.
-    pub fn validate(&self) -> Result<(), String> {
-        let finite3 = |v: &[f64; 3], what: &str| -> Result<(), String> {
-            if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(format!("{what} {v:?} is not finite")) }
-        };
-        let positive = |x: f64, what: &str| -> Result<(), String> {
+    /// Checks that every number is finite and every size positive. The error's field is
+    /// relative to the obstacle (`radius`, `center[1]`, `half_extents[2]`, `points[4][0]`).
+    pub fn validate(&self) -> Result<(), RequestError> {
+        fn finite3(v: &[f64; 3], field: &str) -> Result<(), RequestError> {
+            match v.iter().position(|x| !x.is_finite()) {
+                Some(i) => Err(RequestError::new(format!("{field}[{i}]"), not_finite(v[i]))),
+                None => Ok(()),
+            }
+        }
+        fn positive(x: f64, field: String) -> Result<(), RequestError> {
             if x.is_finite() && x > 0.0 {
                 Ok(())
             } else {
-                Err(format!("{what} {x} must be a finite number > 0"))
+                Err(RequestError::new(field, format!("{x} is not accepted: expected a finite length > 0 in metres")))
             }
-        };
+        }
         match self {
             Obstacle::Sphere { center, radius } => {
                 finite3(center, "center")?;
-                positive(*radius, "radius")
+                positive(*radius, "radius".into())
             }
             Obstacle::Box { center, half_extents, rotation_rpy } => {
                 finite3(center, "center")?;
-                finite3(rotation_rpy, "rotation")?;
-                for h in half_extents {
-                    positive(*h, "half extent")?;
+                finite3(rotation_rpy, "rotation_rpy")?;
+                for (i, h) in half_extents.iter().enumerate() {
+                    positive(*h, format!("half_extents[{i}]"))?;
                 }
                 Ok(())
             }
             Obstacle::Capsule { a, b, radius } => {
                 finite3(a, "a")?;
                 finite3(b, "b")?;
-                positive(*radius, "radius")
+                positive(*radius, "radius".into())
             }
             Obstacle::ConvexHull { points } => {
                 if points.len() < 4 {
-                    return Err(format!("a convex hull needs at least 4 points, got {}", points.len()));
+                    return Err(RequestError::new(
+                        "points",
+                        format!("a convex hull needs at least 4 points, got {}", points.len()),
+                    ));
                 }
-                points.iter().try_for_each(|p| finite3(p, "point"))
+                points.iter().enumerate().try_for_each(|(i, p)| finite3(p, &format!("points[{i}]")))
             }
         }
+    }
+}
+
+fn not_finite(x: f64) -> String {
+    format!("{x} is not accepted: expected a finite number")
+}
+
+/// Why a [`PlanRequest`] is invalid: the offending field, as a path into the request
+/// (`duration`, `start.position[1]`, `goal.velocity[4]`, `via_points[0].time`,
+/// `obstacles[2].radius`), and what is wrong with it. Hosts map the field back to where the
+/// user wrote it (a configuration file's line).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct RequestError {
+    /// Path of the offending field inside the request.
+    pub field: String,
+    /// What is wrong and what would be accepted.
+    pub message: String,
+}
+
+impl RequestError {
+    /// An error at `field`.
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self { field: field.into(), message: message.into() }
+    }
+
+    /// The same error with `prefix.` put before its field (e.g. `obstacles[2]`).
+    pub fn within(mut self, prefix: &str) -> Self {
+        self.field = format!("{prefix}.{}", self.field);
+        self
     }
 }
 
@@ -187,25 +224,41 @@ impl PlanRequest {
         if index + 1 >= count { self.duration } else { index as f64 / self.rate_hz }
     }
 
-    /// Checks the request for values no planner can accept: NaN or infinite numbers,
-    /// a non-positive duration or rate, via points outside the time span or out of order,
-    /// malformed obstacles. The message names the offending field.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Most samples a request may ask for: beyond this the output alone would take
+    /// gigabytes (10 h at 1 kHz is 36 million). A guard, not a physical limit.
+    pub const MAX_SAMPLES: f64 = 50_000_000.0;
+
+    /// The one definition of a valid request: finite numbers everywhere, a positive
+    /// duration and rate, a sample count within [`PlanRequest::MAX_SAMPLES`], via points in
+    /// time order strictly inside the motion, well-formed obstacles. The error names the
+    /// offending field (see [`RequestError`]); whether a planner can serve a valid request
+    /// (orientation, via points, a start inside an obstacle) is its own `can_service`.
+    pub fn validate(&self) -> Result<(), RequestError> {
         if self.dof_count != 3 && self.dof_count != MAX_DOFS {
-            return Err(format!("dof_count must be 3 or 6, got {}", self.dof_count));
+            return Err(RequestError::new("dof_count", format!("must be 3 or 6, got {}", self.dof_count)));
         }
         if !(self.duration.is_finite() && self.duration > 0.0) {
-            return Err(format!("duration must be a finite number of seconds > 0, got {}", self.duration));
+            return Err(RequestError::new(
+                "duration",
+                format!("{} is not accepted: expected a finite number of seconds > 0", self.duration),
+            ));
         }
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
-            return Err(format!("rate_hz must be a finite number > 0, got {}", self.rate_hz));
+            return Err(RequestError::new(
+                "rate_hz",
+                format!("{} is not accepted: expected a finite number of hertz > 0", self.rate_hz),
+            ));
         }
-        // Guards the host's output allocation against absurd requests (10 h at 1 MHz...).
-        const MAX_SAMPLES: f64 = 50_000_000.0;
-        if self.duration * self.rate_hz > MAX_SAMPLES {
-            return Err(format!(
-                "duration × rate_hz = {} samples exceeds the limit of {MAX_SAMPLES}",
-                self.duration * self.rate_hz
+        if self.duration * self.rate_hz > Self::MAX_SAMPLES {
+            return Err(RequestError::new(
+                "rate_hz",
+                format!(
+                    "{} Hz over {} s is {:.3e} samples, more than the limit of {:.0e}",
+                    self.rate_hz,
+                    self.duration,
+                    self.duration * self.rate_hz,
+                    Self::MAX_SAMPLES
+                ),
             ));
         }
         for (name, state) in [("start", &self.start), ("goal", &self.goal)] {
@@ -215,28 +268,31 @@ impl PlanRequest {
                 ("acceleration", &state.acceleration),
             ] {
                 if let Some(i) = values[..self.dof_count].iter().position(|x| !x.is_finite()) {
-                    return Err(format!("{name} {field}[{i}] is {}, not a finite number", values[i]));
+                    return Err(RequestError::new(format!("{name}.{field}[{i}]"), not_finite(values[i])));
                 }
             }
         }
         let mut previous = 0.0;
         for (i, via) in self.via_points.iter().enumerate() {
             if let Some(k) = via.position.iter().position(|x| !x.is_finite()) {
-                return Err(format!(
-                    "via_points[{i}].position[{k}] is {}, not a finite number",
-                    via.position[k]
+                return Err(RequestError::new(
+                    format!("via_points[{i}].position[{k}]"),
+                    not_finite(via.position[k]),
                 ));
             }
             if !(via.time.is_finite() && via.time > previous && via.time < self.duration) {
-                return Err(format!(
-                    "via_points[{i}].time = {} must lie in ({previous}, {}) (after the previous via point, before the end)",
-                    via.time, self.duration
+                return Err(RequestError::new(
+                    format!("via_points[{i}].time"),
+                    format!(
+                        "{} s is not accepted: expected a time after the previous via point ({previous} s) and before the end ({} s)",
+                        via.time, self.duration
+                    ),
                 ));
             }
             previous = via.time;
         }
         for (i, obstacle) in self.obstacles.iter().enumerate() {
-            obstacle.validate().map_err(|e| format!("obstacles[{i}] ({}): {e}", obstacle.shape_name()))?;
+            obstacle.validate().map_err(|e| e.within(&format!("obstacles[{i}]")))?;
         }
         Ok(())
     }

@@ -51,8 +51,8 @@ use std::path::{Path, PathBuf};
 use humotion_basis::Recording;
 use humotion_geometry::ObstacleSet;
 use humotion_sdk::{
-    Capabilities, PlanError, PlanReport, PlanRequest, PlanStage, Planner, PlannerInfo, PlannerPlugin, Sample,
-    SampleBuffer,
+    Capabilities, ParamError, PlanError, PlanReport, PlanRequest, PlanStage, Planner, PlannerInfo,
+    PlannerPlugin, Sample, SampleBuffer, params,
 };
 use serde::Deserialize;
 
@@ -110,34 +110,43 @@ impl Default for DmpParams {
 }
 
 impl DmpParams {
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), ParamError> {
         let positive = |x: f64, name: &str| {
             if x.is_finite() && x > 0.0 {
                 Ok(())
             } else {
-                Err(format!("{name} must be a finite number > 0, got {x}"))
+                Err(ParamError::at(name, format!("{x} is not accepted: expected a finite number > 0")))
             }
         };
         positive(self.k, "k")?;
         positive(self.alpha, "alpha")?;
         positive(self.step, "step")?;
         if self.step > 0.1 {
-            return Err(format!(
-                "step must be at most 0.1 s for an accurate RK4 integration, got {}",
-                self.step
+            return Err(ParamError::at(
+                "step",
+                format!("{} s is not accepted: expected at most 0.1 s for an accurate integration", self.step),
             ));
         }
         if !(2..=1000).contains(&self.basis_functions) {
-            return Err(format!("basis_functions must be in 2..=1000, got {}", self.basis_functions));
+            return Err(ParamError::at(
+                "basis_functions",
+                format!("{} is not accepted: expected 2 to 1000", self.basis_functions),
+            ));
         }
         if !(self.lambda.is_finite() && self.lambda >= 0.0) {
-            return Err(format!("lambda must be a finite number ≥ 0, got {}", self.lambda));
+            return Err(ParamError::at(
+                "lambda",
+                format!("{} is not accepted: expected a finite number ≥ 0", self.lambda),
+            ));
         }
         if !(self.beta.is_finite() && self.beta >= 1.0) {
-            return Err(format!("beta must be a finite number ≥ 1, got {}", self.beta));
+            return Err(ParamError::at("beta", format!("{} is not accepted: expected a finite number ≥ 1", self.beta)));
         }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
-            return Err(format!("clearance must be a finite number of metres ≥ 0, got {}", self.clearance));
+            return Err(ParamError::at(
+                "clearance",
+                format!("{} is not accepted: expected a finite number of metres ≥ 0", self.clearance),
+            ));
         }
         Ok(())
     }
@@ -205,11 +214,12 @@ pub struct DmpPlanner {
 
 impl DmpPlanner {
     /// Learns from `demonstration` with `params`.
-    pub fn new(demonstration: &Demonstration, params: DmpParams, source: String) -> Result<Self, String> {
+    pub fn new(demonstration: &Demonstration, params: DmpParams, source: String) -> Result<Self, ParamError> {
         params.validate()?;
         let gains = Gains { k: params.k, alpha: params.alpha };
         let basis = PhaseBasis::new(params.basis, params.basis_functions, params.alpha);
-        let dmp = Dmp::learn(demonstration, gains, basis)?;
+        let dmp = Dmp::learn(demonstration, gains, basis)
+            .map_err(|e| ParamError::at("demonstration", format!("{source}: {e}")))?;
         Ok(Self { dmp, params, source, integration: Integration::default() })
     }
 }
@@ -325,14 +335,15 @@ impl PlannerPlugin for DmpPlanner {
     const NAME: &'static str = "dmp";
     const VERSION: &'static str = env!("CARGO_PKG_VERSION");
 
-    fn from_config(params_toml: &str, base_dir: &Path) -> Result<Self, String> {
-        let params: DmpParams = toml::from_str(params_toml).map_err(|e| e.message().to_owned())?;
+    fn from_config(params_toml: &str, base_dir: &Path) -> Result<Self, ParamError> {
+        let params: DmpParams = params::parse(params_toml)?;
         let (demonstration, source) = match &params.demonstration {
             Some(path) => {
                 let path = if path.is_relative() { base_dir.join(path) } else { path.clone() };
+                let at_key = |e: String| ParamError::at("demonstration", e);
                 let text = std::fs::read_to_string(&path)
-                    .map_err(|e| format!("demonstration {}: {e}", path.display()))?;
-                (read_demonstration(&text, &path)?, path.display().to_string())
+                    .map_err(|e| at_key(format!("{}: {e}", path.display())))?;
+                (read_demonstration(&text, &path).map_err(at_key)?, path.display().to_string())
             }
             None => (
                 read_demonstration(DEFAULT_DEMONSTRATION, Path::new("<embedded demonstration>"))?,

@@ -10,7 +10,7 @@
 #![allow(clippy::expect_used)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use humotion_conformance::scenes::{SceneClass, generate};
+use humotion_scenes::{SceneClass, generate};
 use humotion_fpc::FpcPlanner;
 use humotion_sdk::{PlanRequest, Planner, PlannerPlugin};
 

@@ -40,7 +40,8 @@ use std::path::{Path, PathBuf};
 use humotion_basis::Basis;
 use humotion_geometry::ObstacleSet;
 use humotion_sdk::{
-    Capabilities, PlanError, PlanReport, PlanRequest, Planner, PlannerInfo, PlannerPlugin, SampleBuffer,
+    Capabilities, ParamError, PlanError, PlanReport, PlanRequest, Planner, PlannerInfo, PlannerPlugin,
+    SampleBuffer, params,
 };
 use serde::Deserialize;
 
@@ -83,20 +84,26 @@ impl Default for FpcParams {
 }
 
 impl FpcParams {
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), ParamError> {
         // Candidates are held in memory (a few dozen bytes each): bound them.
         if !(1..=10_000_000).contains(&self.samples) {
-            return Err(format!("samples must be between 1 and 10000000, got {}", self.samples));
+            return Err(ParamError::at(
+                "samples",
+                format!("{} is not accepted: expected a count between 1 and 10000000", self.samples),
+            ));
         }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
-            return Err(format!("clearance must be a finite number of metres ≥ 0, got {}", self.clearance));
+            return Err(ParamError::at(
+                "clearance",
+                format!("{} is not accepted: expected a finite number of metres ≥ 0", self.clearance),
+            ));
         }
         if let Some(w) = &self.workspace
             && !(0..3).all(|d| w.min[d].is_finite() && w.max[d].is_finite() && w.min[d] <= w.max[d])
         {
-            return Err(format!(
-                "workspace min {:?} must be finite and ≤ max {:?} on every axis",
-                w.min, w.max
+            return Err(ParamError::at(
+                "workspace",
+                format!("min {:?} must be finite and ≤ max {:?} on every axis", w.min, w.max),
             ));
         }
         Ok(())
@@ -118,20 +125,27 @@ pub struct FpcPlanner {
 
 impl FpcPlanner {
     /// Builds a planner on `basis` with `params` (the `basis` field of `params` is ignored).
-    pub fn new(basis: &Basis, params: &FpcParams) -> Result<Self, String> {
+    pub fn new(basis: &Basis, params: &FpcParams) -> Result<Self, ParamError> {
         params.validate()?;
         let mut models = Vec::with_capacity(basis.dof_count());
         if basis.components() != 5 {
-            return Err(format!(
-                "basis {}: the fPC planner needs exactly 5 components per DoF (paper eq. 8), the basis has {}",
-                basis.source(),
-                basis.components()
+            return Err(ParamError::at(
+                "basis",
+                format!(
+                    "{}: the fPC planner needs exactly 5 components per DoF (paper eq. 8), the basis has {}",
+                    basis.source(),
+                    basis.components()
+                ),
             ));
         }
         for d in 0..basis.dof_count() {
-            let splines = basis.splines(d).map_err(|e| format!("basis {}: {e}", basis.source()))?;
+            let splines =
+                basis.splines(d).map_err(|e| ParamError::at("basis", format!("{}: {e}", basis.source())))?;
             models.push(DofModel::new(&splines).map_err(|e| {
-                format!("basis {} DoF {}: {e}", basis.source(), humotion_basis::DOF_NAMES[d])
+                ParamError::at(
+                    "basis",
+                    format!("{} DoF {}: {e}", basis.source(), humotion_basis::DOF_NAMES[d]),
+                )
             })?);
         }
         let mut models = models.into_iter();
@@ -233,14 +247,14 @@ impl PlannerPlugin for FpcPlanner {
     const NAME: &'static str = "fpc";
     const VERSION: &'static str = env!("CARGO_PKG_VERSION");
 
-    fn from_config(params_toml: &str, base_dir: &Path) -> Result<Self, String> {
-        let params: FpcParams = toml::from_str(params_toml).map_err(|e| e.message().to_owned())?;
+    fn from_config(params_toml: &str, base_dir: &Path) -> Result<Self, ParamError> {
+        let params: FpcParams = params::parse(params_toml)?;
         let basis = match &params.basis {
             Some(path) => {
                 let path = if path.is_relative() { base_dir.join(path) } else { path.clone() };
-                Basis::load(&path).map_err(|e| format!("basis: {e}"))?
+                Basis::load(&path).map_err(|e| ParamError::at("basis", e.to_string()))?
             }
-            None => Basis::embedded_default().map_err(|e| format!("embedded basis: {e}"))?,
+            None => Basis::embedded_default().map_err(|e| ParamError::whole(format!("embedded basis: {e}")))?,
         };
         Self::new(&basis, &params)
     }

@@ -40,7 +40,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::recording::Recording;
+use humotion_basis::Recording;
 
 /// Knobs of the reach model; [`ReachModel::default`] is what built the embedded basis.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,3 +1,5 @@
+//! # humotion-scenes
+//!
 //! The paper's random obstacle scene classes (section 3.2).
 //!
 //! The paper draws start points, goals and obstacle centres at random but does not give the

@@ -1,5 +1,5 @@
-//! Loading controller plugins behind the safe [`Controller`] trait; the same library rules
-//! as planners ([`crate::plugin`]): versioned entry symbol, opened once, never unloaded.
+//! Controller plugins behind the safe [`Controller`] trait; the same library rules as
+//! planners: versioned entry symbol, opened once, never unloaded.
 
 use std::ffi::c_void;
 use std::path::Path;
@@ -7,7 +7,8 @@ use std::path::Path;
 use humotion_sdk::abi::*;
 use humotion_sdk::{ControlError, ControlInput, Controller, ControllerInfo, ControllerSetup, JointState};
 
-use crate::plugin::{LoadError, created, open_table, resolve};
+use super::library::{created, open_table};
+use super::{LoadError, resolve};
 
 /// An opened controller library.
 #[derive(Debug, Clone, Copy)]
@@ -32,6 +33,8 @@ impl ControllerLibrary {
     /// Configures a controller instance.
     pub fn configure(&self, setup: &ControllerSetup<'_>) -> Result<PluginController, LoadError> {
         let obstacles = encode_obstacles(setup.obstacles);
+        let mut message = Box::<HmMessage>::default();
+        let mut key = Box::<HmMessage>::default();
         let raw = HmControllerSetup {
             struct_size: size_of::<HmControllerSetup>(),
             params_toml: HmStr::new(setup.params_toml),
@@ -43,12 +46,12 @@ impl ControllerLibrary {
             rest_posture_count: setup.rest_posture.len(),
             obstacles: obstacles.as_ptr(),
             obstacle_count: obstacles.len(),
+            error_key: &mut *key,
         };
         let mut instance: *mut c_void = std::ptr::null_mut();
-        let mut message = Box::<HmMessage>::default();
         // SAFETY: valid arguments for the duration of the call; the shim catches panics.
         let status = unsafe { (self.vtable.configure)(&raw, &mut instance, &mut *message) };
-        let instance = created(status, instance, &message, self.path, self.name())?;
+        let instance = created(status, instance, &message, &key, self.path, self.name())?;
         Ok(PluginController { library: *self, instance, message })
     }
 }

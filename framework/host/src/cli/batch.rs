@@ -1,0 +1,137 @@
+//! `humotion batch FILE --out DIR`: plan many scenarios with one planner.
+
+use std::path::{Path, PathBuf};
+
+use humotion_host::config::BatchConfig;
+use humotion_host::output::{BatchSummaryCsv, BatchTrajectoriesCsv, SummaryRow};
+use humotion_host::plan_once;
+use humotion_sdk::{PlanError, Planner};
+
+use super::{Failure, create, open_publisher, publish_outcome, say};
+
+/// Plan many scenarios with one planner and write summary.csv and trajectories.csv.
+///
+/// The file has the [planner] section of a plan configuration and an array of
+/// [[scenario]] tables, each with an `id`, the fields of [task] and its own
+/// [[scenario.obstacles]]. A bad scenario is reported in its summary row (status
+/// `error`) and the batch goes on; `failed` means no acceptable trajectory was found.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Batch file ([planner], [[scenario]]).
+    scenarios: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Publish each trajectory on this iceoryx2 service as it is planned.
+    #[arg(long, value_name = "SERVICE")]
+    publish: Option<String>,
+    /// With --publish: keep serving the last trajectory for this long (s, default 1).
+    #[arg(long, value_name = "SECONDS")]
+    serve: Option<f64>,
+}
+
+/// Counts and distributions over a batch, for the closing line.
+#[derive(Debug, Default)]
+struct Tally {
+    ok: usize,
+    failed: usize,
+    errors: usize,
+    plan_us: Vec<f64>,
+    mean_jerks: Vec<f64>,
+    worst_final_error_m: f64,
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// Runs `humotion batch`.
+pub fn run(args: &Args) -> Result<(), Failure> {
+    let config = BatchConfig::load(&args.scenarios)?;
+    let (mut publisher, serve) = open_publisher(args.publish.as_deref(), args.serve, config.transport.as_ref())?;
+    let mut planner = super::planner(&config.planner)?;
+    let planner_name = planner.describe().name;
+    let out_dir = &args.out;
+    std::fs::create_dir_all(out_dir).map_err(|e| Failure::io(out_dir, e))?;
+    let summary_path = out_dir.join("summary.csv");
+    let trajectories_path = out_dir.join("trajectories.csv");
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |e| Failure::io(&path, e)
+    };
+    let mut summary = BatchSummaryCsv::new(create(&summary_path)?).map_err(io(&summary_path))?;
+    let mut trajectories =
+        BatchTrajectoriesCsv::new(create(&trajectories_path)?).map_err(io(&trajectories_path))?;
+
+    let progress = indicatif::ProgressBar::new(config.scenarios.len() as u64);
+    progress.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} scenarios, {elapsed} elapsed, eta {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut tally = Tally::default();
+    for scenario in &config.scenarios {
+        progress.inc(1);
+        let request = match &scenario.request {
+            Ok(r) => r,
+            Err(e) => {
+                tally.errors += 1;
+                let message = e.to_string();
+                let row = SummaryRow::NotPlanned { status: "error", plan_us: None, message: &message };
+                summary.row(&scenario.id, row).map_err(io(&summary_path))?;
+                continue;
+            }
+        };
+        match plan_once(&mut planner, request) {
+            Ok(outcome) => {
+                tally.ok += 1;
+                tally.plan_us.push(outcome.planning_time.as_secs_f64() * 1e6);
+                tally.mean_jerks.push(outcome.metrics.mean_jerk_m_s3);
+                tally.worst_final_error_m = tally.worst_final_error_m.max(outcome.metrics.final_error_m);
+                summary.row(&scenario.id, SummaryRow::Planned(&outcome)).map_err(io(&summary_path))?;
+                trajectories
+                    .trajectory(&scenario.id, &outcome.samples, request.dof_count)
+                    .map_err(io(&trajectories_path))?;
+                if let Some(publisher) = publisher.as_mut() {
+                    publish_outcome(publisher, &planner_name, request, &outcome.samples)?;
+                }
+            }
+            Err((error, time)) => {
+                let status = if matches!(error, PlanError::NoSolution(_)) { "failed" } else { "error" };
+                if status == "failed" {
+                    tally.failed += 1;
+                } else {
+                    tally.errors += 1;
+                }
+                let message = error.to_string();
+                let row = SummaryRow::NotPlanned { status, plan_us: Some(time.as_secs_f64() * 1e6), message: &message };
+                summary.row(&scenario.id, row).map_err(io(&summary_path))?;
+            }
+        }
+    }
+    progress.finish_and_clear();
+    summary.finish().map_err(io(&summary_path))?;
+    trajectories.finish().map_err(io(&trajectories_path))?;
+    if let Some(publisher) = publisher.as_mut() {
+        eprintln!(
+            "humotion: published {} trajectories on `{}`; serving for {} s",
+            publisher.sequence(),
+            publisher.service(),
+            serve.as_secs_f64()
+        );
+        publisher.serve(serve).map_err(Failure::transport)?;
+    }
+    let mean_us = tally.plan_us.iter().sum::<f64>() / tally.plan_us.len().max(1) as f64;
+    say!(
+        "{} scenarios: {} ok, {} failed, {} error; planning time median {:.1} µs, mean {mean_us:.1} µs (successful plans); median mean jerk {:.4} m/s³; largest final error {:.3e} m; wrote {} and {}",
+        config.scenarios.len(),
+        tally.ok,
+        tally.failed,
+        tally.errors,
+        median(&mut tally.plan_us),
+        median(&mut tally.mean_jerks),
+        tally.worst_final_error_m,
+        summary_path.display(),
+        trajectories_path.display()
+    )
+}

@@ -1,0 +1,178 @@
+//! The `humotion` commands, one module each, and what they share: exit statuses and the
+//! [`Failure`] that carries one, stdout that ends quietly on a closed pipe ([`say!`]), the
+//! publisher flags, and turning library errors into messages that name the file.
+
+pub mod basis;
+pub mod batch;
+pub mod listen;
+pub mod plan;
+pub mod scenes;
+pub mod sim;
+mod sim_serve;
+
+use std::fmt;
+use std::io::{self, Write};
+use std::path::Path;
+use std::time::Duration;
+
+use humotion_host::config::{ConfigError, Source, TransportConfig};
+use humotion_host::plugin::{PluginController, PluginPlanner, SetupError};
+use humotion_sdk::{PlanError, PlanRequest, Sample};
+use humotion_transport::{TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus, TransportError};
+
+/// Exit status: the plan could not be found (e.g. no collision-free trajectory).
+pub const EXIT_PLAN_FAILED: u8 = 1;
+/// Exit status: invalid input (configuration, request, parameters, files).
+pub const EXIT_INVALID_INPUT: u8 = 2;
+/// Exit status: the plugin could not be loaded or failed internally, or a transport error.
+pub const EXIT_PLUGIN: u8 = 3;
+/// Exit status: `listen` or `sim --subscribe` waited `--timeout` seconds and nothing arrived.
+pub const EXIT_TIMEOUT: u8 = 4;
+
+/// How a command ended when it did not succeed: an exit status and a message for stderr
+/// (empty for a quiet end, such as stdout closed by the reader).
+#[derive(Debug)]
+pub struct Failure {
+    /// The process's exit status.
+    pub status: u8,
+    /// One line for stderr; empty for none.
+    pub message: String,
+}
+
+impl Failure {
+    /// Invalid input (exit 2).
+    pub fn input(message: impl fmt::Display) -> Self {
+        Self { status: EXIT_INVALID_INPUT, message: message.to_string() }
+    }
+
+    /// A plugin failure (exit 3).
+    pub fn plugin(message: impl fmt::Display) -> Self {
+        Self { status: EXIT_PLUGIN, message: message.to_string() }
+    }
+
+    /// A file that could not be read or written (exit 2).
+    pub fn io(path: &Path, error: io::Error) -> Self {
+        Self::input(format!("{}: {error}", path.display()))
+    }
+
+    /// A transport error (exit 3).
+    pub fn transport(error: TransportError) -> Self {
+        Self { status: EXIT_PLUGIN, message: error.to_string() }
+    }
+
+    /// Nothing arrived in time (exit 4).
+    pub fn timeout(message: impl fmt::Display) -> Self {
+        Self { status: EXIT_TIMEOUT, message: message.to_string() }
+    }
+
+    /// Stdout was closed by its reader (`humotion plan … | head -1`): a quiet success for
+    /// what was written.
+    pub fn closed_stdout() -> Self {
+        Self { status: 0, message: String::new() }
+    }
+
+    /// A planning error for the task of `source` at key path `task`: a request the planner
+    /// refused points at the task's line, a plan that was not found exits 1.
+    pub fn from_plan(error: &PlanError, source: &Source, task: &str) -> Self {
+        match error {
+            PlanError::NoSolution(m) => Self {
+                status: EXIT_PLAN_FAILED,
+                message: format!("{}: planning failed: {m}", source.file.display()),
+            },
+            PlanError::InvalidRequest(m) => Self::input(source.error(task, format!("invalid request: {m}"))),
+            other => Self::plugin(format!("{}: {other}", source.file.display())),
+        }
+    }
+}
+
+impl From<ConfigError> for Failure {
+    fn from(error: ConfigError) -> Self {
+        Self::input(error)
+    }
+}
+
+impl From<SetupError> for Failure {
+    fn from(error: SetupError) -> Self {
+        match error {
+            SetupError::Params(e) => Self::input(e),
+            other => Self::plugin(other),
+        }
+    }
+}
+
+/// Writes one line to stdout; a reader that went away ends the command quietly.
+pub fn say_line(line: fmt::Arguments<'_>) -> Result<(), Failure> {
+    let mut stdout = io::stdout().lock();
+    match stdout.write_fmt(line).and_then(|()| stdout.write_all(b"\n")) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Err(Failure::closed_stdout()),
+        Err(e) => Err(Failure::plugin(format!("stdout: {e}"))),
+    }
+}
+
+/// `println!` for commands: `say!("…", args)?`, ending quietly when stdout is closed.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::cli::say_line(format_args!($($arg)*))
+    };
+}
+pub(crate) use say;
+
+/// The planner a `[planner]` section names, configured.
+pub fn planner(section: &humotion_host::config::PluginSection) -> Result<PluginPlanner, Failure> {
+    Ok(humotion_host::plugin::configure_planner(section)?)
+}
+
+/// The controller a `[controller]` section names, configured for `setup`'s robot and scene.
+pub fn controller(
+    section: &humotion_host::config::PluginSection,
+    setup: &humotion_sdk::ControllerSetup<'_>,
+) -> Result<PluginController, Failure> {
+    Ok(humotion_host::plugin::configure_controller(section, setup)?)
+}
+
+/// `--timeout SECONDS` of the commands that wait on a service.
+pub fn timeout_flag(seconds: Option<f64>) -> Result<Option<Duration>, Failure> {
+    match seconds {
+        Some(t) if t.is_finite() && t > 0.0 && t < 1e9 => Ok(Some(Duration::from_secs_f64(t))),
+        Some(t) => Err(Failure::input(format!("--timeout must be a number of seconds in (0, 1e9), got {t}"))),
+        None => Ok(None),
+    }
+}
+
+/// The publisher `--publish` or `[transport]` asks for (the flags win), opened before any
+/// planning so that a bad service name fails first, and the seconds to serve after.
+pub fn open_publisher(
+    publish: Option<&str>,
+    serve: Option<f64>,
+    transport: Option<&TransportConfig>,
+) -> Result<(Option<TrajectoryPublisher>, Duration), Failure> {
+    let service = publish.or(transport.map(|t| t.service.as_str()));
+    let serve = serve.or(transport.map(|t| t.serve)).unwrap_or(1.0);
+    if !(serve.is_finite() && (0.0..1e9).contains(&serve)) {
+        return Err(Failure::input(format!("--serve must be a number of seconds in [0, 1e9), got {serve}")));
+    }
+    let publisher = service.map(TrajectoryPublisher::open).transpose().map_err(Failure::transport)?;
+    Ok((publisher, Duration::from_secs_f64(serve)))
+}
+
+/// Publishes one planned trajectory of `request`; returns its sequence number.
+pub fn publish_outcome(
+    publisher: &mut TrajectoryPublisher,
+    planner: &str,
+    request: &PlanRequest,
+    samples: &[Sample],
+) -> Result<u64, Failure> {
+    let info = TrajectoryInfo {
+        planner,
+        dof_count: request.dof_count,
+        sample_period: 1.0 / request.rate_hz,
+        status: TrajectoryStatus::Planned,
+    };
+    publisher.publish(&info, samples).map_err(Failure::transport)
+}
+
+/// Creates `path` for writing, buffered.
+pub fn create(path: &Path) -> Result<io::BufWriter<std::fs::File>, Failure> {
+    std::fs::File::create(path).map(io::BufWriter::new).map_err(|e| Failure::io(path, e))
+}

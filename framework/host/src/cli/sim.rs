@@ -1,0 +1,159 @@
+//! `humotion sim CONFIG`: plan, then drive the simulated arm along the plan with a
+//! controller plugin; with `--subscribe`, execute every trajectory published on a service
+//! and publish the arm state back ([`super::sim_serve`]).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use humotion_host::config::SimConfig;
+use humotion_host::output::{ArmCsv, sim_summary_toml};
+use humotion_host::plan_once;
+use humotion_host::plugin::PluginController;
+use humotion_sdk::{ControllerSetup, Planner};
+use humotion_sim::{SimSummary, Simulator};
+
+use super::{Failure, say};
+
+/// Simulate the arm executing a plan under a controller plugin.
+///
+/// Plans with the configured planner, finds the arm's initial posture by inverse
+/// kinematics, and integrates the arm's dynamics at [arm] rate_hz (default 1 kHz) under the
+/// [controller] plugin. Prints the summary; with --out writes DIR/arm.csv (time, joint
+/// positions, velocities and torques, hand and reference pose, link-obstacle distances)
+/// and DIR/summary.toml. With --subscribe, runs as a long-lived process instead: executes
+/// every trajectory published on SERVICE and publishes the arm state on
+/// SERVICE/arm_state (or --state-service).
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Simulation configuration ([planner], [task], [[obstacles]], [controller], [arm]).
+    pub(super) config: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    pub(super) out: Option<PathBuf>,
+    /// Execute trajectories from this iceoryx2 service instead of planning.
+    #[arg(long, value_name = "SERVICE")]
+    pub(super) subscribe: Option<String>,
+    /// With --subscribe: publish the arm state here (default SERVICE/arm_state).
+    #[arg(long, value_name = "SERVICE", requires = "subscribe")]
+    pub(super) state_service: Option<String>,
+    /// With --subscribe: stop after this many trajectories.
+    #[arg(long, requires = "subscribe")]
+    pub(super) count: Option<u64>,
+    /// With --subscribe: give up when nothing arrives for this long (s); exit status 4.
+    #[arg(long, value_name = "SECONDS", requires = "subscribe")]
+    pub(super) timeout: Option<f64>,
+}
+
+/// Runs `humotion sim`.
+pub fn run(args: &Args) -> Result<(), Failure> {
+    match &args.subscribe {
+        Some(service) => super::sim_serve::run(args, service),
+        None => simulate(&args.config, args.out.as_deref()),
+    }
+}
+
+pub(super) fn controller_for(config: &SimConfig) -> Result<PluginController, Failure> {
+    let spec = &config.arm.spec;
+    let setup = ControllerSetup {
+        params_toml: "",
+        base_dir: "",
+        urdf: &spec.urdf,
+        base_link: &spec.base_link,
+        tip_link: &spec.tip_link,
+        rest_posture: &spec.rest_posture,
+        obstacles: &config.obstacles,
+    };
+    super::controller(&config.controller, &setup)
+}
+
+/// The column names of `arm.csv` for this simulator and scene.
+pub(super) fn arm_columns(sim: &Simulator, obstacles: usize) -> Vec<String> {
+    let joints: Vec<&str> = sim.chain().joints().iter().map(|j| j.name.as_str()).collect();
+    let capsules: Vec<&str> = sim.capsule_names().collect();
+    humotion_host::output::arm_columns(joints.iter().copied(), capsules.iter().copied(), obstacles)
+}
+
+/// Writes DIR/arm.csv (the rows collected in memory, so a failed run leaves no half-written
+/// file) and DIR/summary.toml.
+pub(super) fn write_outputs(dir: &Path, arm_csv: &[u8], summary: &str) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir).map_err(|e| Failure::io(dir, e))?;
+    let arm = dir.join("arm.csv");
+    let mut file = super::create(&arm)?;
+    file.write_all(arm_csv).and_then(|()| file.flush()).map_err(|e| Failure::io(&arm, e))?;
+    let path = dir.join("summary.toml");
+    std::fs::write(&path, summary).map_err(|e| Failure::io(&path, e))
+}
+
+pub(super) fn simulator(config: &SimConfig) -> Result<Simulator, Failure> {
+    Simulator::new(config.arm.spec.clone(), config.arm.settings)
+        .map_err(|e| Failure::input(config.source.error("arm", e.to_string())))
+}
+
+/// The one-line summary of a simulation.
+pub(super) fn summary_line(summary: &SimSummary) -> String {
+    format!(
+        "final hand error {:.3e} m / {:.3e} rad, tracking RMS {:.3e} m, mean jerk {:.4} m/s³ (hand) {:.4} rad/s³ (joints), min link clearance {:.4} m{}",
+        summary.final_position_error,
+        summary.final_orientation_error,
+        summary.tracking_rms_position,
+        summary.mean_jerk_translation,
+        summary.mean_jerk_joints,
+        summary.min_clearance,
+        match &summary.first_collision {
+            Some((t, link, o)) => format!(", COLLISION of {link} with obstacle {o} at t = {t:.3} s"),
+            None => String::new(),
+        }
+    )
+}
+
+/// `humotion sim CONFIG [--out DIR]`.
+fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
+    let config = SimConfig::load(path)?;
+    let (Some(planner_section), Some(request)) = (&config.planner, &config.request) else {
+        return Err(Failure::input(format!(
+            "{}: `humotion sim` without --subscribe plans first: it needs [planner] and [task]",
+            path.display()
+        )));
+    };
+    let mut sim = simulator(&config)?;
+    let mut controller = controller_for(&config)?;
+    let mut planner = super::planner(planner_section)?;
+    let outcome =
+        plan_once(&mut planner, request).map_err(|(e, _)| Failure::from_plan(&e, &config.source, "task"))?;
+    let mut arm_csv = ArmCsv::new(Vec::with_capacity(1 << 20), &arm_columns(&sim, config.obstacles.len()))
+        .map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
+    let mut written = Ok(());
+    let started = Instant::now();
+    let summary = sim
+        .run(&mut controller, &outcome.samples, request.dof_count, &config.obstacles, config.arm.settle, |row| {
+            if written.is_ok() {
+                written = arm_csv.row(row);
+            }
+        })
+        .map_err(|e| Failure::input(format!("{}: simulation: {e}", path.display())))?;
+    let elapsed = started.elapsed();
+    let arm_csv = written.and_then(|()| arm_csv.finish()).map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
+    let extra = [
+        ("planner", toml::Value::String(planner.describe().name)),
+        ("controller", toml::Value::String(config.controller.plugin.clone())),
+        ("planning_time_us", toml::Value::Float(outcome.planning_time.as_secs_f64() * 1e6)),
+        // The plan's own distance from the goal at the final time (the paper's planner
+        // error); `final_position_error_m` is the arm's distance from the plan.
+        ("plan_final_error_m", toml::Value::Float(outcome.metrics.final_error_m)),
+        ("hand_clearance_m", toml::Value::Float(outcome.metrics.min_clearance_m)),
+        ("simulation_time_ms", toml::Value::Float(elapsed.as_secs_f64() * 1e3)),
+        ("rate_hz", toml::Value::Float(config.arm.settings.rate_hz)),
+    ];
+    if let Some(dir) = out {
+        write_outputs(dir, &arm_csv, &sim_summary_toml(&summary, &extra))?;
+        eprintln!(
+            "humotion: simulated {} steps in {:.1} ms; wrote {} and {}",
+            summary.steps,
+            elapsed.as_secs_f64() * 1e3,
+            dir.join("arm.csv").display(),
+            dir.join("summary.toml").display()
+        );
+    }
+    say!("{}", summary_line(&summary))
+}

@@ -1,0 +1,110 @@
+//! `humotion sim CONFIG --subscribe SERVICE`: execute every published trajectory on the
+//! simulated arm and publish the arm state back.
+
+use std::time::Duration;
+
+use humotion_host::config::SimConfig;
+use humotion_host::output::{ArmCsv, sim_summary_toml};
+use humotion_sdk::Sample;
+use humotion_sim::ArmRow;
+use humotion_transport::TrajectorySubscriber;
+use humotion_transport::arm_state::{ArmStateHeader, ArmStatePublisher, ArmStateSample, MAX_JOINTS};
+
+use super::sim::{Args, arm_columns, controller_for, simulator, summary_line, write_outputs};
+use super::{Failure, say, timeout_flag};
+
+fn arm_state(row: &ArmRow<'_>) -> ArmStateSample {
+    let mut state =
+        ArmStateSample { t: row.t, hand: row.hand, reference: row.reference, ..ArmStateSample::default() };
+    let n = row.q.len().min(MAX_JOINTS);
+    state.position[..n].copy_from_slice(&row.q[..n]);
+    state.velocity[..n].copy_from_slice(&row.qd[..n]);
+    state.torque[..n].copy_from_slice(&row.tau[..n]);
+    state
+}
+
+/// Runs `humotion sim --subscribe`.
+pub fn run(args: &Args, service: &str) -> Result<(), Failure> {
+    let config = SimConfig::load(&args.config)?;
+    let timeout = timeout_flag(args.timeout)?;
+    let mut sim = simulator(&config)?;
+    if sim.chain().dof() > MAX_JOINTS {
+        return Err(Failure::input(format!(
+            "the arm has {} joints; the arm-state format carries {MAX_JOINTS}",
+            sim.chain().dof()
+        )));
+    }
+    let mut controller = controller_for(&config)?;
+    let state_service = args.state_service.clone().unwrap_or_else(|| format!("{service}/arm_state"));
+    let mut publisher = ArmStatePublisher::open(&state_service).map_err(Failure::transport)?;
+    let mut subscriber = TrajectorySubscriber::open(service).map_err(Failure::transport)?;
+    eprintln!("humotion: simulating trajectories from `{service}`, arm state on `{state_service}`");
+    let columns = arm_columns(&sim, config.obstacles.len());
+    let mut executed = 0;
+    while args.count.is_none_or(|c| executed < c) {
+        let Some(trajectory) = subscriber.next(timeout).map_err(Failure::transport)? else {
+            return Err(Failure::timeout(format!(
+                "service `{service}`: nothing arrived for {:.1} s ({executed} trajectories executed)",
+                timeout.map_or(0.0, |t| t.as_secs_f64())
+            )));
+        };
+        executed += 1;
+        let header = *trajectory.header();
+        // Copied out so that the shared-memory sample goes back to the publisher before the
+        // (comparatively long) simulation.
+        let samples: Vec<Sample> = trajectory.samples().to_vec();
+        drop(trajectory);
+        let mut arm_csv = args
+            .out
+            .as_ref()
+            .map(|_| ArmCsv::new(Vec::with_capacity(1 << 20), &columns))
+            .transpose()
+            .map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
+        let mut states = Vec::new();
+        let mut written = Ok(());
+        let result = sim.run(
+            &mut controller,
+            &samples,
+            header.dof_count as usize,
+            &config.obstacles,
+            config.arm.settle,
+            |row| {
+                states.push(arm_state(row));
+                if let (Some(csv), Ok(())) = (arm_csv.as_mut(), &written) {
+                    written = csv.row(row);
+                }
+            },
+        );
+        let mut state = ArmStateHeader {
+            joint_count: sim.chain().dof() as u32,
+            trajectory_sequence: header.sequence,
+            period: 1.0 / config.arm.settings.rate_hz,
+            ..ArmStateHeader::default()
+        };
+        match &result {
+            Ok(summary) => {
+                state.collided = u32::from(summary.first_collision.is_some());
+                state.final_position_error = summary.final_position_error;
+                state.tracking_rms = summary.tracking_rms_position;
+                state.min_clearance = summary.min_clearance;
+                say!("sequence {}: {}", header.sequence, summary_line(summary))?;
+            }
+            Err(e) => {
+                // A trajectory the arm cannot execute is reported, and the process goes on.
+                state.status = 1;
+                state.final_position_error = f64::NAN;
+                eprintln!("humotion: sequence {}: {e}", header.sequence);
+            }
+        }
+        publisher.publish(state, &states).map_err(Failure::transport)?;
+        if let (Some(dir), Ok(summary), Some(csv)) = (&args.out, &result, arm_csv) {
+            let csv = written.and_then(|()| csv.finish()).map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
+            let extra = [("trajectory_sequence", toml::Value::Integer(header.sequence as i64))];
+            write_outputs(dir, &csv, &sim_summary_toml(summary, &extra))?;
+        }
+    }
+    // The last arm state lives in this process's shared memory: stay a moment so that its
+    // subscribers can read it before the segment goes with the process (as `plan --serve`).
+    std::thread::sleep(Duration::from_secs(1));
+    Ok(())
+}

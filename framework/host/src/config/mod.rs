@@ -1,0 +1,191 @@
+//! Configuration files (TOML): plan, batch and simulation files, parsed into
+//! [`PlanRequest`]s and plugin sections.
+//!
+//! The format is a contract other tools rely on: extend it, don't change it. Every error
+//! names the file, the line and the field, and says what is accepted.
+//!
+//! - [`source`]: the file's text, the line of every key, [`ConfigError`].
+//! - [`task`]: `[task]` / `[[scenario]]` and their obstacles → [`PlanRequest`].
+//! - [`plugin_section`]: `[planner]` and `[controller]`: the plugin and its parameters.
+//! - [`sim`]: the simulation file's `[controller]` and `[arm]`.
+
+pub mod plugin_section;
+pub mod sim;
+pub mod source;
+pub(crate) mod task;
+
+use std::path::Path;
+use std::sync::Arc;
+
+use humotion_sdk::PlanRequest;
+use serde::Deserialize;
+
+pub use plugin_section::{PluginParams, PluginSection};
+pub use sim::{ArmConfig, SimConfig};
+pub use source::{ConfigError, Source};
+use task::{TaskFields, typed};
+
+/// A plan configuration: one planner, one task.
+#[derive(Debug, Clone)]
+pub struct PlanConfig {
+    /// `[planner]`.
+    pub planner: PluginSection,
+    /// `[transport]`: where to publish, when given.
+    pub transport: Option<TransportConfig>,
+    /// The request built from `[task]` and `[[obstacles]]`.
+    pub request: PlanRequest,
+    /// Where it came from.
+    pub source: Arc<Source>,
+}
+
+/// One `[[scenario]]` of a batch file: an id and its request, or why it is invalid.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The scenario's `id` (or `#index` when missing).
+    pub id: String,
+    /// The request, or the configuration error that makes this scenario invalid.
+    pub request: Result<PlanRequest, ConfigError>,
+}
+
+/// A batch configuration: one planner, many scenarios.
+#[derive(Debug, Clone)]
+pub struct BatchConfig {
+    /// `[planner]`.
+    pub planner: PluginSection,
+    /// `[transport]`: where to publish, when given.
+    pub transport: Option<TransportConfig>,
+    /// The scenarios, in file order; invalid ones carry their error.
+    pub scenarios: Vec<Scenario>,
+    /// Where it came from.
+    pub source: Arc<Source>,
+}
+
+/// `[transport]`: the iceoryx2 service trajectories are published on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransportConfig {
+    /// Service name (`service = "..."`).
+    pub service: String,
+    /// Seconds a `plan` keeps serving late listeners (`serve = ...`, default 1).
+    pub serve: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TransportSpec {
+    service: String,
+    serve: Option<f64>,
+}
+
+/// Takes `[transport]` out of `table`.
+pub(crate) fn transport(source: &Source, table: &mut toml::Table) -> Result<Option<TransportConfig>, ConfigError> {
+    let Some(section) = table.remove("transport") else { return Ok(None) };
+    let spec: TransportSpec = typed(source, "transport", section)?;
+    if spec.service.is_empty() {
+        return Err(source.error("transport.service", "expected a service name such as \"humotion/arm\""));
+    }
+    let serve = spec.serve.unwrap_or(1.0);
+    if !(serve.is_finite() && serve >= 0.0) {
+        return Err(source.error("transport.serve", format!("{serve} is not accepted: expected seconds ≥ 0")));
+    }
+    Ok(Some(TransportConfig { service: spec.service, serve }))
+}
+
+/// Takes the array of tables `key` out of `table` (empty when absent).
+pub(crate) fn take_array(source: &Source, table: &mut toml::Table, key: &str) -> Result<Vec<toml::Value>, ConfigError> {
+    match table.remove(key) {
+        None => Ok(Vec::new()),
+        Some(toml::Value::Array(a)) => Ok(a),
+        Some(_) => Err(source.error(key, format!("expected an array of tables ([[{key}]])"))),
+    }
+}
+
+impl PlanConfig {
+    /// Reads and validates a plan configuration file.
+    pub fn load(file: &Path) -> Result<Self, ConfigError> {
+        Self::parse(Source::read(file)?)
+    }
+
+    /// Parses and validates `source`.
+    pub fn parse(source: Source) -> Result<Self, ConfigError> {
+        let source = Arc::new(source);
+        let mut table = source.parse()?;
+        let planner = PluginSection::take(&source, &mut table, "planner", "fpc")?;
+        let transport = transport(&source, &mut table)?;
+        let task = table
+            .remove("task")
+            .ok_or_else(|| source.error("task", "missing [task] section (start, goal, duration, rate_hz)"))?;
+        let obstacles = take_array(&source, &mut table, "obstacles")?;
+        // A simulation file is also a plan file: its [controller] and [arm] are the
+        // simulator's business (checked by `humotion sim`), so `plan --publish` can read it.
+        for section in ["controller", "arm"] {
+            if let Some(value) = table.remove(section)
+                && !value.is_table()
+            {
+                return Err(source.error(section, format!("`{section}` must be a table")));
+            }
+        }
+        if let Some(key) = table.keys().next() {
+            return Err(source.error(
+                key,
+                "unknown section; expected [planner], [task], [[obstacles]], [transport] (and [controller], [arm] of a simulation file)",
+            ));
+        }
+        if let toml::Value::Table(t) = &task {
+            for key in ["id", "obstacles"] {
+                if t.contains_key(key) {
+                    return Err(source.error(&format!("task.{key}"), format!("`{key}` belongs to batch scenarios; a plan file lists obstacles as top-level [[obstacles]]")));
+                }
+            }
+        }
+        let request =
+            task::request(&source, TaskFields { task: "task", obstacles: "obstacles" }, task, obstacles)?;
+        Ok(Self { planner, transport, request, source })
+    }
+}
+
+impl BatchConfig {
+    /// Reads a batch file. File-level problems (syntax, `[planner]`) are errors; a bad
+    /// scenario is kept with its error so the batch can report it and go on.
+    pub fn load(file: &Path) -> Result<Self, ConfigError> {
+        Self::parse(Source::read(file)?)
+    }
+
+    /// Parses `source` (see [`BatchConfig::load`]).
+    pub fn parse(source: Source) -> Result<Self, ConfigError> {
+        let source = Arc::new(source);
+        let mut table = source.parse()?;
+        let planner = PluginSection::take(&source, &mut table, "planner", "fpc")?;
+        let transport = transport(&source, &mut table)?;
+        let raw = take_array(&source, &mut table, "scenario")?;
+        if let Some(key) = table.keys().next() {
+            return Err(source.error(key, "unknown section; expected [planner], [[scenario]], [transport]"));
+        }
+        if raw.is_empty() {
+            return Err(source.error("scenario", "no [[scenario]] entries"));
+        }
+        let scenarios = raw
+            .into_iter()
+            .enumerate()
+            .map(|(i, value)| {
+                let field = format!("scenario[{i}]");
+                let id =
+                    value.get("id").and_then(|v| v.as_str()).map_or_else(|| format!("#{i}"), str::to_owned);
+                let request = (|| {
+                    let toml::Value::Table(mut t) = value else {
+                        return Err(source.error(&field, "expected a table"));
+                    };
+                    if !matches!(t.get("id"), Some(toml::Value::String(_))) {
+                        return Err(source.error(&field, "every scenario needs a string `id`"));
+                    }
+                    let obstacles_field = format!("{field}.obstacles");
+                    let obstacles = take_array(&source, &mut t, "obstacles")
+                        .map_err(|_| source.error(&obstacles_field, "expected [[scenario.obstacles]] tables"))?;
+                    let fields = TaskFields { task: &field, obstacles: &obstacles_field };
+                    task::request(&source, fields, toml::Value::Table(t), obstacles)
+                })();
+                Scenario { id, request }
+            })
+            .collect();
+        Ok(Self { planner, transport, scenarios, source })
+    }
+}

@@ -1,0 +1,204 @@
+//! Simulation files: a plan file with a `[controller]` and an `[arm]`.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use humotion_sdk::{Obstacle, PlanRequest};
+use serde::Deserialize;
+
+use super::plugin_section::PluginSection;
+use super::source::{ConfigError, Source};
+use super::task::{self, TaskFields, typed};
+use super::{TransportConfig, take_array, transport};
+
+/// The `[arm]` section: the simulated robot and how it is integrated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmConfig {
+    /// The robot (default: humotion's human arm).
+    pub spec: humotion_sim::ArmSpec,
+    /// Rate, integrator, torque limits.
+    pub settings: humotion_sim::SimSettings,
+    /// Seconds simulated after the trajectory's end (default 0.5).
+    pub settle: f64,
+}
+
+/// A simulation file: a planner and task (for `humotion sim FILE --out DIR`), the scene,
+/// the controller and the arm. `[planner]` and `[task]` may be left out by a file that is
+/// only used with `--subscribe`.
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    /// `[planner]`, when given.
+    pub planner: Option<PluginSection>,
+    /// The request from `[task]` and `[[obstacles]]`, when `[task]` is given.
+    pub request: Option<PlanRequest>,
+    /// The obstacles (also inside `request`).
+    pub obstacles: Vec<Obstacle>,
+    /// `[controller]`.
+    pub controller: PluginSection,
+    /// `[arm]`.
+    pub arm: ArmConfig,
+    /// `[transport]`, when given (the service `plan --publish` uses).
+    pub transport: Option<TransportConfig>,
+    /// Where it came from.
+    pub source: Arc<Source>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ArmSection {
+    urdf: Option<String>,
+    base_link: Option<String>,
+    tip_link: Option<String>,
+    rest_posture: Option<Vec<f64>>,
+    rate_hz: Option<f64>,
+    integrator: Option<String>,
+    settle: Option<f64>,
+    torque_limits: Option<bool>,
+    capsules: Option<Vec<CapsuleSpec>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CapsuleSpec {
+    name: String,
+    from: String,
+    to: String,
+    radius: f64,
+}
+
+fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigError> {
+    let mut config = ArmConfig {
+        spec: humotion_sim::ArmSpec::human(),
+        settings: humotion_sim::SimSettings::default(),
+        settle: 0.5,
+    };
+    let Some(section) = table.remove("arm") else { return Ok(config) };
+    let spec: ArmSection = typed(source, "arm", section)?;
+    if let Some(urdf) = &spec.urdf {
+        let path = source.base_dir().join(urdf);
+        config.spec.urdf = std::fs::read_to_string(&path)
+            .map_err(|e| source.error("arm.urdf", format!("cannot read {}: {e}", path.display())))?;
+        // Another robot: its links and posture are not the human arm's.
+        config.spec.capsules.clear();
+        for (key, given) in [
+            ("rest_posture", spec.rest_posture.is_some()),
+            ("base_link", spec.base_link.is_some()),
+            ("tip_link", spec.tip_link.is_some()),
+        ] {
+            if !given {
+                return Err(source.error("arm", format!("an [arm] with its own `urdf` needs `{key}`")));
+            }
+        }
+    }
+    if let Some(base) = spec.base_link {
+        config.spec.base_link = base;
+    }
+    if let Some(tip) = spec.tip_link {
+        config.spec.tip_link = tip;
+    }
+    if let Some(rest) = spec.rest_posture {
+        if let Some(i) = rest.iter().position(|v| !v.is_finite()) {
+            return Err(source.error(&format!("arm.rest_posture[{i}]"), format!("{} is not a finite angle", rest[i])));
+        }
+        config.spec.rest_posture = rest;
+    }
+    if let Some(rate) = spec.rate_hz {
+        if !(rate.is_finite() && rate > 0.0) {
+            return Err(source.error("arm.rate_hz", format!("{rate} is not accepted: expected a finite number of hertz > 0")));
+        }
+        config.settings.rate_hz = rate;
+    }
+    if let Some(integrator) = spec.integrator {
+        config.settings.integrator = match integrator.as_str() {
+            "rk4" => humotion_sim::Integrator::Rk4,
+            "semi_implicit_euler" => humotion_sim::Integrator::SemiImplicitEuler,
+            other => {
+                return Err(source.error(
+                    "arm.integrator",
+                    format!("unknown integrator `{other}`; expected \"rk4\" or \"semi_implicit_euler\""),
+                ));
+            }
+        };
+    }
+    if let Some(settle) = spec.settle {
+        if !(settle.is_finite() && settle >= 0.0) {
+            return Err(source.error("arm.settle", format!("{settle} is not accepted: expected seconds ≥ 0")));
+        }
+        config.settle = settle;
+    }
+    if let Some(limits) = spec.torque_limits {
+        config.settings.torque_limits = limits;
+    }
+    if let Some(capsules) = spec.capsules {
+        config.spec.capsules = capsules
+            .into_iter()
+            .enumerate()
+            .map(|(i, c)| {
+                if !(c.radius.is_finite() && c.radius >= 0.0) {
+                    return Err(
+                        source.error(&format!("arm.capsules[{i}].radius"), "expected a length ≥ 0 in metres")
+                    );
+                }
+                Ok(humotion_sim::Capsule { name: c.name, from: c.from, to: c.to, radius: c.radius })
+            })
+            .collect::<Result<_, _>>()?;
+    }
+    Ok(config)
+}
+
+impl SimConfig {
+    /// Reads and validates a simulation file.
+    pub fn load(file: &Path) -> Result<Self, ConfigError> {
+        Self::parse(Source::read(file)?)
+    }
+
+    /// Parses and validates `source`.
+    pub fn parse(source: Source) -> Result<Self, ConfigError> {
+        let source = Arc::new(source);
+        let mut table = source.parse()?;
+        let planner = if table.contains_key("planner") {
+            Some(PluginSection::take(&source, &mut table, "planner", "fpc")?)
+        } else {
+            None
+        };
+        let transport = transport(&source, &mut table)?;
+        let controller = PluginSection::take(&source, &mut table, "controller", "computed_torque")?;
+        let arm = arm(&source, &mut table)?;
+        let task = table.remove("task");
+        let raw_obstacles = take_array(&source, &mut table, "obstacles")?;
+        if let Some(key) = table.keys().next() {
+            return Err(source.error(
+                key,
+                "unknown section; expected [planner], [task], [[obstacles]], [controller], [arm], [transport]",
+            ));
+        }
+        let fields = TaskFields { task: "task", obstacles: "obstacles" };
+        let (request, obstacles) = match task {
+            Some(task) => {
+                let request = task::request(&source, fields, task, raw_obstacles)?;
+                let obstacles = request.obstacles.clone();
+                (Some(request), obstacles)
+            }
+            None => {
+                let obstacles = raw_obstacles
+                    .into_iter()
+                    .enumerate()
+                    .map(|(i, value)| {
+                        let field = format!("obstacles[{i}]");
+                        let obstacle = task::obstacle(&source, &field, value)?;
+                        obstacle.validate().map_err(|e| {
+                            let e = e.within(&field);
+                            source.error(&task::config_field(fields, &e.field), e.message)
+                        })?;
+                        Ok(obstacle)
+                    })
+                    .collect::<Result<Vec<_>, ConfigError>>()?;
+                (None, obstacles)
+            }
+        };
+        if request.is_some() && planner.is_none() {
+            return Err(source.error("task", "a [task] needs a [planner] to plan it"));
+        }
+        Ok(Self { planner, request, obstacles, controller, arm, transport, source })
+    }
+}

@@ -1,0 +1,249 @@
+//! A task table (`[task]` of a plan file, one `[[scenario]]` of a batch) and its obstacles,
+//! turned into a [`PlanRequest`].
+//!
+//! Only the shape of the file is checked here (known keys, three numbers where a point is
+//! expected, a known obstacle shape with its fields). Whether the values make a valid task is
+//! decided in one place, [`PlanRequest::validate`]; its error names a request field, which
+//! [`config_field`] maps back to the key the user wrote, so the message points at its line.
+
+use humotion_sdk::{BoundaryState, MAX_DOFS, Obstacle, PlanRequest, ViaPoint};
+use serde::Deserialize;
+use serde::de::DeserializeOwned;
+
+use super::source::{ConfigError, Source};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaskSpec {
+    // Batch scenarios carry an id (read by the batch itself).
+    #[allow(dead_code)]
+    id: Option<String>,
+    start: [f64; 3],
+    goal: [f64; 3],
+    duration: f64,
+    rate_hz: f64,
+    start_orientation: Option<[f64; 3]>,
+    goal_orientation: Option<[f64; 3]>,
+    start_velocity: Option<Vec<f64>>,
+    start_acceleration: Option<Vec<f64>>,
+    goal_velocity: Option<Vec<f64>>,
+    goal_acceleration: Option<Vec<f64>>,
+    #[serde(default)]
+    via_points: Vec<ViaSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ViaSpec {
+    position: [f64; 3],
+    time: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObstacleSpec {
+    shape: String,
+    center: Option<[f64; 3]>,
+    radius: Option<f64>,
+    half_extents: Option<[f64; 3]>,
+    rotation: Option<[f64; 3]>,
+    a: Option<[f64; 3]>,
+    b: Option<[f64; 3]>,
+    points: Option<Vec<[f64; 3]>>,
+}
+
+impl ObstacleSpec {
+    /// The fields given, by name.
+    fn present(&self) -> [(&'static str, bool); 7] {
+        [
+            ("center", self.center.is_some()),
+            ("radius", self.radius.is_some()),
+            ("half_extents", self.half_extents.is_some()),
+            ("rotation", self.rotation.is_some()),
+            ("a", self.a.is_some()),
+            ("b", self.b.is_some()),
+            ("points", self.points.is_some()),
+        ]
+    }
+}
+
+/// Known shapes and their fields, for messages.
+const SHAPES: &str = "sphere (center, radius), box (center, half_extents, optional rotation = [roll, pitch, yaw]), capsule (a, b, radius), convex_hull (points)";
+
+/// Deserializes table `value` (at key path `field`) into `T`, naming the offending key.
+pub(crate) fn typed<T: DeserializeOwned>(source: &Source, field: &str, value: toml::Value) -> Result<T, ConfigError> {
+    let toml::Value::Table(table) = value else {
+        return Err(source.error(field, format!("expected a table, got a {}", value.type_str())));
+    };
+    // Through TOML text again, so that the error comes with the key it is about (the
+    // parameters helper plugins use does the same with their tables).
+    let text = toml::to_string(&table).map_err(|e| source.error(field, e.to_string()))?;
+    humotion_sdk::params::parse::<T>(&text).map_err(|e| match e.key {
+        Some(key) => source.error(&format!("{field}.{key}"), e.message),
+        None => source.error(field, e.message),
+    })
+}
+
+/// One obstacle table.
+pub(crate) fn obstacle(source: &Source, field: &str, value: toml::Value) -> Result<Obstacle, ConfigError> {
+    let spec: ObstacleSpec = typed(source, field, value)?;
+    let (required, optional): (&[&str], &[&str]) = match spec.shape.as_str() {
+        "sphere" => (&["center", "radius"], &[]),
+        "box" => (&["center", "half_extents"], &["rotation"]),
+        "capsule" => (&["a", "b", "radius"], &[]),
+        "convex_hull" => (&["points"], &[]),
+        other => {
+            return Err(
+                source.error(&format!("{field}.shape"), format!("unknown shape `{other}`; supported: {SHAPES}"))
+            );
+        }
+    };
+    for (name, given) in spec.present() {
+        if given && !required.contains(&name) && !optional.contains(&name) {
+            let takes = [required, optional].concat().join(", ");
+            return Err(source.error(
+                &format!("{field}.{name}"),
+                format!("a {} has no `{name}`; it takes {takes}", spec.shape),
+            ));
+        }
+        if !given && required.contains(&name) {
+            return Err(source.error(field, format!("a {} needs `{name}`", spec.shape)));
+        }
+    }
+    // Every required field is present (checked above).
+    let missing = || source.error(field, "internal: a required field vanished");
+    Ok(match spec.shape.as_str() {
+        "sphere" => Obstacle::Sphere {
+            center: spec.center.ok_or_else(missing)?,
+            radius: spec.radius.ok_or_else(missing)?,
+        },
+        "box" => Obstacle::Box {
+            center: spec.center.ok_or_else(missing)?,
+            half_extents: spec.half_extents.ok_or_else(missing)?,
+            rotation_rpy: spec.rotation.unwrap_or([0.0; 3]),
+        },
+        "capsule" => Obstacle::Capsule {
+            a: spec.a.ok_or_else(missing)?,
+            b: spec.b.ok_or_else(missing)?,
+            radius: spec.radius.ok_or_else(missing)?,
+        },
+        _ => Obstacle::ConvexHull { points: spec.points.ok_or_else(missing)? },
+    })
+}
+
+/// Where the task's values and its obstacles sit in the file.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TaskFields<'a> {
+    /// `task` or `scenario[3]`.
+    pub task: &'a str,
+    /// `obstacles` or `scenario[3].obstacles`.
+    pub obstacles: &'a str,
+}
+
+/// Builds the request of a task table and its obstacle tables.
+pub(crate) fn request(
+    source: &Source,
+    fields: TaskFields<'_>,
+    task: toml::Value,
+    obstacles: Vec<toml::Value>,
+) -> Result<PlanRequest, ConfigError> {
+    let spec: TaskSpec = typed(source, fields.task, task)?;
+    let orientation = match (spec.start_orientation, spec.goal_orientation) {
+        (None, None) => None,
+        (Some(a), Some(b)) => Some((a, b)),
+        (Some(_), None) | (None, Some(_)) => {
+            let given = if spec.start_orientation.is_some() { "start_orientation" } else { "goal_orientation" };
+            return Err(source.error(
+                &format!("{}.{given}", fields.task),
+                "orientation needs both start_orientation and goal_orientation",
+            ));
+        }
+    };
+    let dof_count = if orientation.is_some() { MAX_DOFS } else { 3 };
+    let rates = |name: &str, values: &Option<Vec<f64>>| -> Result<[f64; MAX_DOFS], ConfigError> {
+        let mut out = [0.0; MAX_DOFS];
+        if let Some(values) = values {
+            if values.len() != dof_count {
+                return Err(source.error(
+                    &format!("{}.{name}", fields.task),
+                    format!("expected {dof_count} numbers (one per planned DoF), got {}", values.len()),
+                ));
+            }
+            out[..dof_count].copy_from_slice(values);
+        }
+        Ok(out)
+    };
+    let pose = |p: [f64; 3], o: Option<[f64; 3]>| {
+        let o = o.unwrap_or([0.0; 3]);
+        [p[0], p[1], p[2], o[0], o[1], o[2]]
+    };
+    let obstacles = obstacles
+        .into_iter()
+        .enumerate()
+        .map(|(i, o)| obstacle(source, &format!("{}[{i}]", fields.obstacles), o))
+        .collect::<Result<Vec<_>, _>>()?;
+    let request = PlanRequest {
+        dof_count,
+        start: BoundaryState {
+            position: pose(spec.start, orientation.map(|o| o.0)),
+            velocity: rates("start_velocity", &spec.start_velocity)?,
+            acceleration: rates("start_acceleration", &spec.start_acceleration)?,
+        },
+        goal: BoundaryState {
+            position: pose(spec.goal, orientation.map(|o| o.1)),
+            velocity: rates("goal_velocity", &spec.goal_velocity)?,
+            acceleration: rates("goal_acceleration", &spec.goal_acceleration)?,
+        },
+        duration: spec.duration,
+        rate_hz: spec.rate_hz,
+        via_points: spec.via_points.iter().map(|v| ViaPoint { position: v.position, time: v.time }).collect(),
+        obstacles,
+    };
+    request.validate().map_err(|e| source.error(&config_field(fields, &e.field), e.message))?;
+    Ok(request)
+}
+
+/// The configuration key of a [`humotion_sdk::RequestError`] field: `start.position[4]` is
+/// `task.start_orientation[1]`, `obstacles[0].rotation_rpy` is `obstacles[0].rotation`.
+pub(crate) fn config_field(fields: TaskFields<'_>, request_field: &str) -> String {
+    let task = fields.task;
+    if let Some(rest) = request_field.strip_prefix("obstacles") {
+        return format!("{}{}", fields.obstacles, rest.replace(".rotation_rpy", ".rotation"));
+    }
+    for end in ["start", "goal"] {
+        if let Some(rest) = request_field.strip_prefix(&format!("{end}.")) {
+            let (quantity, index) = match rest.split_once('[') {
+                Some((q, i)) => (q, i.trim_end_matches(']').parse::<usize>().ok()),
+                None => (rest, None),
+            };
+            return match (quantity, index) {
+                ("position", Some(i)) if i >= 3 => format!("{task}.{end}_orientation[{}]", i - 3),
+                ("position", Some(i)) => format!("{task}.{end}[{i}]"),
+                (q, Some(i)) => format!("{task}.{end}_{q}[{i}]"),
+                (q, None) => format!("{task}.{end}_{q}"),
+            };
+        }
+    }
+    format!("{task}.{request_field}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn request_fields_map_to_the_keys_users_write() {
+        let fields = TaskFields { task: "scenario[2]", obstacles: "scenario[2].obstacles" };
+        for (request, config) in [
+            ("duration", "scenario[2].duration"),
+            ("start.position[1]", "scenario[2].start[1]"),
+            ("goal.position[5]", "scenario[2].goal_orientation[2]"),
+            ("start.velocity[4]", "scenario[2].start_velocity[4]"),
+            ("via_points[1].time", "scenario[2].via_points[1].time"),
+            ("obstacles[3].radius", "scenario[2].obstacles[3].radius"),
+            ("obstacles[0].rotation_rpy[2]", "scenario[2].obstacles[0].rotation[2]"),
+        ] {
+            assert_eq!(config_field(fields, request), config, "{request}");
+        }
+    }
+}

@@ -1,0 +1,212 @@
+//! Plugins from dynamic libraries: finding them ([`resolve`]), opening them once
+//! ([`library`]), and the proxies that make them safe Rust again: [`PluginPlanner`]
+//! implements [`humotion_sdk::Planner`], [`PluginController`] implements
+//! [`humotion_sdk::Controller`]. [`configure_planner`] and [`configure_controller`] set one up
+//! from its configuration section, turning a rejected parameter into an error at its line.
+
+pub mod controller;
+pub mod library;
+pub mod planner;
+
+use std::path::{Path, PathBuf};
+
+use humotion_sdk::ControllerSetup;
+
+pub use controller::{ControllerLibrary, PluginController, load_controller};
+pub use planner::{PlannerLibrary, PluginPlanner, check_output};
+
+use crate::config::{ConfigError, PluginSection};
+
+/// Environment variable listing extra plugin directories (`:`-separated on Unix).
+pub const PLUGIN_PATH_VARIABLE: &str = "HUMOTION_PLUGIN_PATH";
+
+/// Why a plugin could not be loaded or instantiated. Each names the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LoadError {
+    /// No library for a plugin name in any searched directory.
+    #[error("plugin `{name}` not found: no {file_name} in {}", format_dirs(searched))]
+    NotFound {
+        /// The plugin name.
+        name: String,
+        /// The library file name looked for.
+        file_name: String,
+        /// Directories searched, in order.
+        searched: Vec<PathBuf>,
+    },
+    /// The library exists but could not be opened.
+    #[error("{}: cannot open plugin library: {reason}", path.display())]
+    Open {
+        /// The library.
+        path: PathBuf,
+        /// The loader's message.
+        reason: String,
+    },
+    /// The library has no humotion entry point.
+    #[error("{}: not a humotion {kind} plugin: no `{symbol}` symbol", path.display())]
+    MissingEntry {
+        /// The library.
+        path: PathBuf,
+        /// `planner` or `controller`.
+        kind: &'static str,
+        /// The symbol looked for.
+        symbol: String,
+    },
+    /// The library was built for another ABI version.
+    #[error("{}: plugin ABI version {found} does not match the host's version {expected}; rebuild the plugin against humotion-sdk with ABI v{expected}", path.display())]
+    AbiMismatch {
+        /// The library.
+        path: PathBuf,
+        /// The plugin's version.
+        found: u32,
+        /// The host's version.
+        expected: u32,
+    },
+    /// The function table is malformed (too small, wrong version inside, bad name).
+    #[error("{}: invalid plugin table: {reason}", path.display())]
+    BadTable {
+        /// The library.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The plugin rejected its parameters.
+    #[error("{}: plugin `{plugin}` rejected its parameters: {}{message}", path.display(), key.as_ref().map_or(String::new(), |k| format!("{k}: ")))]
+    InvalidParams {
+        /// The library.
+        path: PathBuf,
+        /// The plugin's name.
+        plugin: String,
+        /// The key path the plugin named (`samples`, `workspace.min`), if it did.
+        key: Option<String>,
+        /// The plugin's message.
+        message: String,
+    },
+    /// The plugin panicked or failed while being created.
+    #[error("{}: plugin `{plugin}` failed to start (status {status}): {message}", path.display())]
+    CreateFailed {
+        /// The library.
+        path: PathBuf,
+        /// The plugin's name.
+        plugin: String,
+        /// ABI status code.
+        status: i32,
+        /// The plugin's message.
+        message: String,
+    },
+}
+
+fn format_dirs(dirs: &[PathBuf]) -> String {
+    if dirs.is_empty() {
+        return "no directories".into();
+    }
+    dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+}
+
+/// The platform's library file name for plugin `name`: `libhumotion_NAME.so` on Linux.
+pub fn library_file_name(name: &str) -> String {
+    format!("{}humotion_{name}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX)
+}
+
+/// Directories searched for plugins by name: `HUMOTION_PLUGIN_PATH` entries first, then the
+/// directory of the running executable.
+pub fn search_directories() -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = std::env::var_os(PLUGIN_PATH_VARIABLE)
+        .map(|v| std::env::split_paths(&v).filter(|p| !p.as_os_str().is_empty()).collect())
+        .unwrap_or_default();
+    if let Some(dir) = std::env::current_exe().ok().and_then(|e| e.parent().map(Path::to_path_buf)) {
+        dirs.push(dir);
+    }
+    dirs
+}
+
+/// Resolves a `plugin = "..."` value: a value with a path separator is a path (relative to
+/// `base_dir`); otherwise the platform library name is searched in [`search_directories`].
+pub fn resolve(plugin: &str, base_dir: &Path) -> Result<PathBuf, LoadError> {
+    if plugin.contains(std::path::MAIN_SEPARATOR) || plugin.contains('/') {
+        let path = Path::new(plugin);
+        return Ok(if path.is_relative() { base_dir.join(path) } else { path.to_path_buf() });
+    }
+    let file_name = library_file_name(plugin);
+    let searched = search_directories();
+    searched
+        .iter()
+        .map(|dir| dir.join(&file_name))
+        .find(|candidate| candidate.is_file())
+        .ok_or(LoadError::NotFound { name: plugin.into(), file_name, searched })
+}
+
+
+/// Loads plugin `plugin` (a name or a path, see [`resolve`]) and configures it with
+/// `params_toml` (for callers without a configuration file; see [`configure_planner`]).
+pub fn load_planner(plugin: &str, params_toml: &str, base_dir: &Path) -> Result<PluginPlanner, LoadError> {
+    PlannerLibrary::open(&resolve(plugin, base_dir)?)?.configure(params_toml, base_dir)
+}
+
+/// Why a configured plugin could not be set up.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SetupError {
+    /// The plugin rejected a parameter: an error in the configuration, at the key's line.
+    #[error(transparent)]
+    Params(ConfigError),
+    /// The plugin could not be found, opened or started.
+    #[error("{}: [{section}]: {error}", file.display())]
+    Plugin {
+        /// The configuration file.
+        file: PathBuf,
+        /// `planner` or `controller`.
+        section: &'static str,
+        /// What went wrong.
+        error: LoadError,
+    },
+}
+
+impl SetupError {
+    fn from_load(section: &PluginSection, params: &crate::config::PluginParams, error: LoadError) -> Self {
+        match error {
+            LoadError::InvalidParams { key, message, .. } => {
+                SetupError::Params(section.param_error(params, key.as_deref(), &message))
+            }
+            error => SetupError::Plugin { file: section.file().to_path_buf(), section: section.section, error },
+        }
+    }
+
+    fn plugin(section: &PluginSection, error: impl Into<LoadError>) -> Self {
+        SetupError::Plugin { file: section.file().to_path_buf(), section: section.section, error: error.into() }
+    }
+}
+
+/// Loads the planner a `[planner]` section names and configures it with its parameters.
+pub fn configure_planner(section: &PluginSection) -> Result<PluginPlanner, SetupError> {
+    let base_dir = section.base_dir();
+    let library = resolve(&section.plugin, &base_dir)
+        .and_then(|path| PlannerLibrary::open(&path))
+        .map_err(|e| SetupError::plugin(section, e))?;
+    let params = section.params_for(library.name()).map_err(SetupError::Params)?;
+    warn_unused(section, library.name());
+    library.configure(&params.toml, &base_dir).map_err(|e| SetupError::from_load(section, &params, e))
+}
+
+/// Loads the controller a `[controller]` section names and configures it for the robot and
+/// scene in `setup` (whose `params_toml` and `base_dir` are replaced by the section's).
+pub fn configure_controller(
+    section: &PluginSection,
+    setup: &ControllerSetup<'_>,
+) -> Result<PluginController, SetupError> {
+    let base_dir = section.base_dir();
+    let library = resolve(&section.plugin, &base_dir)
+        .and_then(|path| ControllerLibrary::open(&path))
+        .map_err(|e| SetupError::plugin(section, e))?;
+    let params = section.params_for(library.name()).map_err(SetupError::Params)?;
+    warn_unused(section, library.name());
+    let base = base_dir.to_string_lossy();
+    let setup = ControllerSetup { params_toml: &params.toml, base_dir: &base, ..*setup };
+    library.configure(&setup).map_err(|e| SetupError::from_load(section, &params, e))
+}
+
+fn warn_unused(section: &PluginSection, name: &str) {
+    for table in section.unused_tables(name) {
+        eprintln!("humotion: warning: {table} is not used: the plugin is `{name}`, which reads [{}.{name}]", section.section);
+    }
+}

@@ -1,0 +1,240 @@
+//! Planner plugins behind the safe [`Planner`] trait.
+
+use std::ffi::c_void;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+
+use humotion_sdk::abi::*;
+use humotion_sdk::{
+    Capabilities, PlanError, PlanReport, PlanRequest, PlanStage, Planner, PlannerInfo, Sample, SampleBuffer,
+    ViaPoint,
+};
+
+use super::LoadError;
+use super::library::{created, open_table};
+
+/// An opened planner library (kept loaded for the life of the process).
+#[derive(Debug, Clone, Copy)]
+pub struct PlannerLibrary {
+    path: &'static Path,
+    vtable: &'static HmPlannerVTable,
+}
+
+impl PlannerLibrary {
+    /// Opens the library at `path` and checks its entry point and ABI version.
+    pub fn open(path: &Path) -> Result<Self, LoadError> {
+        let (vtable, path) = open_table::<HmPlannerVTable>(path)?;
+        Ok(Self { path, vtable })
+    }
+
+    /// The library file.
+    pub fn path(&self) -> &Path {
+        self.path
+    }
+
+    /// The plugin's name.
+    pub fn name(&self) -> &'static str {
+        // SAFETY: validated as UTF-8 static data in `open`.
+        unsafe { self.vtable.name.as_str() }.unwrap_or("?")
+    }
+
+    /// The plugin's version.
+    pub fn version(&self) -> &'static str {
+        // SAFETY: validated as UTF-8 static data in `open`.
+        unsafe { self.vtable.version.as_str() }.unwrap_or("?")
+    }
+
+    /// Creates a planner instance from its parameters (TOML text).
+    pub fn configure(&self, params_toml: &str, base_dir: &Path) -> Result<PluginPlanner, LoadError> {
+        let base = base_dir.to_string_lossy();
+        let mut message = Box::<HmMessage>::default();
+        let mut key = Box::<HmMessage>::default();
+        let args = HmCreateArgs {
+            struct_size: size_of::<HmCreateArgs>(),
+            params_toml: HmStr::new(params_toml),
+            base_dir: HmStr::new(&base),
+            error_key: &mut *key,
+        };
+        let mut instance: *mut c_void = std::ptr::null_mut();
+        // SAFETY: valid arguments for the duration of the call; the shim catches panics.
+        let status = unsafe { (self.vtable.create)(&args, &mut instance, &mut *message) };
+        let instance = created(status, instance, &message, &key, self.path, self.name())?;
+        Ok(PluginPlanner { library: *self, instance })
+    }
+}
+
+/// A planner instance living in a plugin, usable through the safe [`Planner`] trait.
+#[derive(Debug)]
+pub struct PluginPlanner {
+    library: PlannerLibrary,
+    instance: *mut c_void,
+}
+
+// SAFETY: an instance is only ever used through `&mut self` or `&self` from one thread at a
+// time; plugins must not rely on thread identity (documented ABI contract).
+unsafe impl Send for PluginPlanner {}
+
+impl Drop for PluginPlanner {
+    fn drop(&mut self) {
+        // SAFETY: the instance came from this library's `create` and is destroyed once.
+        unsafe { (self.library.vtable.destroy)(self.instance) };
+    }
+}
+
+struct OutputContext<'a> {
+    samples: &'a mut dyn SampleBuffer,
+    via_points: Vec<ViaPoint>,
+    error: Option<PlanError>,
+}
+
+unsafe extern "C" fn allocate_samples(ctx: *mut c_void, count: usize) -> *mut Sample {
+    // SAFETY: `ctx` is the `OutputContext` of the ongoing `plan` call.
+    let context = unsafe { &mut *ctx.cast::<OutputContext<'_>>() };
+    match catch_unwind(AssertUnwindSafe(|| context.samples.allocate(count).map(|s| s.as_mut_ptr()))) {
+        Ok(Ok(ptr)) => ptr,
+        Ok(Err(e)) => {
+            context.error = Some(e);
+            std::ptr::null_mut()
+        }
+        Err(_) => {
+            context.error = Some(PlanError::OutputAllocation { requested: count });
+            std::ptr::null_mut()
+        }
+    }
+}
+
+unsafe extern "C" fn allocate_via_points(ctx: *mut c_void, count: usize) -> *mut ViaPoint {
+    // SAFETY: `ctx` is the `OutputContext` of the ongoing `plan` call.
+    let context = unsafe { &mut *ctx.cast::<OutputContext<'_>>() };
+    if count > 1 << 20 {
+        return std::ptr::null_mut();
+    }
+    context.via_points.clear();
+    context.via_points.resize(count, ViaPoint { position: [0.0; 3], time: 0.0 });
+    context.via_points.as_mut_ptr()
+}
+
+fn error_from_status(status: i32, message: String) -> PlanError {
+    // Plugins built with SDK 0.1.0 sent the error's display text, prefix included.
+    let strip = |prefix: &str| message.strip_prefix(prefix).unwrap_or(&message).to_owned();
+    match status {
+        STATUS_NO_SOLUTION => PlanError::NoSolution(strip("no solution: ")),
+        STATUS_INVALID_REQUEST => PlanError::InvalidRequest(strip("invalid request: ")),
+        STATUS_ALLOCATION => PlanError::OutputAllocation { requested: 0 },
+        STATUS_PANIC => PlanError::Panicked(strip("planner panicked: ")),
+        other => PlanError::Internal(format!("status {other}: {message}")),
+    }
+}
+
+impl PluginPlanner {
+    /// The library this planner lives in.
+    pub fn library(&self) -> &PlannerLibrary {
+        &self.library
+    }
+}
+
+impl Planner for PluginPlanner {
+    fn describe(&self) -> PlannerInfo {
+        let mut info = Box::new(HmPlannerInfo {
+            struct_size: size_of::<HmPlannerInfo>(),
+            capabilities: 0,
+            description: HmMessage::default(),
+        });
+        // SAFETY: valid instance and output for the call; the shim catches panics.
+        let status = unsafe { (self.library.vtable.describe)(self.instance, &mut *info) };
+        let description = info.description.text();
+        PlannerInfo {
+            name: self.library.name().into(),
+            version: self.library.version().into(),
+            description: if status == STATUS_OK {
+                description
+            } else {
+                format!("describe failed (status {status}): {description}")
+            },
+            capabilities: if status == STATUS_OK {
+                Capabilities::from_bits(info.capabilities)
+            } else {
+                Capabilities::default()
+            },
+        }
+    }
+
+    fn can_service(&self, request: &PlanRequest) -> Result<(), PlanError> {
+        request.validate()?;
+        let encoded = EncodedRequest::new(request);
+        let raw = encoded.raw();
+        let mut message = Box::<HmMessage>::default();
+        // SAFETY: valid instance, request and message for the call.
+        let status = unsafe { (self.library.vtable.can_service)(self.instance, &raw, &mut *message) };
+        if status == STATUS_OK { Ok(()) } else { Err(error_from_status(status, message.text())) }
+    }
+
+    fn plan(
+        &mut self,
+        request: &PlanRequest,
+        output: &mut dyn SampleBuffer,
+    ) -> Result<PlanReport, PlanError> {
+        // The gate: a plugin never sees NaN or nonsense from the host.
+        request.validate()?;
+        let encoded = EncodedRequest::new(request);
+        let raw = encoded.raw();
+        let mut context = OutputContext { samples: output, via_points: Vec::new(), error: None };
+        let mut out = Box::new(HmPlanOutput {
+            struct_size: size_of::<HmPlanOutput>(),
+            ctx: (&mut context as *mut OutputContext<'_>).cast(),
+            allocate_samples,
+            allocate_via_points,
+            dof_count: 0,
+            stage: 0,
+            candidates_evaluated: 0,
+            message: HmMessage::default(),
+        });
+        // SAFETY: valid instance, request and output for the call; the shim catches panics.
+        let status = unsafe { (self.library.vtable.plan)(self.instance, &raw, &mut *out) };
+        if let Some(error) = context.error.take() {
+            return Err(error);
+        }
+        if status != STATUS_OK {
+            return Err(error_from_status(status, out.message.text()));
+        }
+        if out.dof_count as usize != request.dof_count {
+            return Err(PlanError::Internal(format!(
+                "plugin returned {} DoFs for a {}-DoF request",
+                out.dof_count, request.dof_count
+            )));
+        }
+        let stage = PlanStage::from_u32(out.stage).ok_or_else(|| {
+            PlanError::Internal(format!("plugin reported unknown plan stage {}", out.stage))
+        })?;
+        Ok(PlanReport {
+            stage,
+            via_points: context.via_points,
+            candidates_evaluated: out.candidates_evaluated,
+        })
+    }
+}
+
+/// Rejects samples a planner returned that the host cannot pass on: non-finite values or
+/// times that go backwards.
+pub fn check_output(samples: &[Sample]) -> Result<(), PlanError> {
+    let mut previous = f64::NEG_INFINITY;
+    for (i, s) in samples.iter().enumerate() {
+        let finite = s.t.is_finite()
+            && s.position.iter().chain(&s.velocity).chain(&s.acceleration).all(|x| x.is_finite());
+        if !finite {
+            return Err(PlanError::Internal(format!(
+                "plugin returned a non-finite value in sample {i} (t = {})",
+                s.t
+            )));
+        }
+        if s.t < previous {
+            return Err(PlanError::Internal(format!(
+                "plugin returned sample {i} at t = {} before sample {} at t = {previous}",
+                s.t,
+                i - 1
+            )));
+        }
+        previous = s.t;
+    }
+    Ok(())
+}
