@@ -22,7 +22,7 @@ for file in scenarios/daily_living/*.toml; do
     if [[ $planner == fpc ]]; then
       cp "$file" "$config"
     else
-      sed -e 's/^plugin = "fpc"/plugin = "dmp"/' -e '/^samples = /d' -e '/^seed = /d' "$file" > "$config"
+      sed -e 's/^plugin = "fpc"/plugin = "dmp"/' "$file" > "$config"
     fi
     out="$work/$name-$planner"
     if ! "$bin" sim "$config" --out "$out" >/dev/null 2>"$out.err"; then

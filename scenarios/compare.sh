@@ -14,7 +14,7 @@ bin=target/release/humotion
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 clearance=0.2
-# name|plugin|extra [planner.params] lines (separated by ';')
+# name|plugin|extra parameter lines (separated by ';'), added to [planner.params]
 variants=(
   "fpc|fpc|"
   "dmp|dmp|"
@@ -35,8 +35,7 @@ for class in 1 2 3 4; do
     if [[ $plugin == fpc ]]; then
       cp "$work/fpc.toml" "$config"
     else
-      sed -e 's/^plugin = "fpc"/plugin = "dmp"/' -e '/^samples = /d' -e '/^seed = /d' -e '/^basis = /d' \
-        "$work/fpc.toml" | awk -v extra="$extra" '{ print } /^\[planner.params\]$/ && extra != "" {
+      sed -e 's/^plugin = "fpc"/plugin = "dmp"/' "$work/fpc.toml" | awk -v extra="$extra" '{ print } /^\[planner.params\]$/ && extra != "" {
           n = split(extra, lines, ";"); for (i = 1; i <= n; i++) print lines[i] }' > "$config"
     fi
     "$bin" batch "$config" --out "$work/$index" >/dev/null

@@ -76,7 +76,7 @@ fn plan_out_writes_the_csv_contract() {
     let (out, _, stderr) = run(artifacts().command().arg("plan").arg(&config).arg("--out").arg(&csv));
     assert!(out.status.success(), "{stderr}");
     let header = std::fs::read_to_string(&csv).unwrap().lines().next().unwrap().to_owned();
-    assert_eq!(header, "t,x,y,z,vx,vy,vz,ax,ay,az,rx,ry,rz,vrx,vry,vrz,arx,ary,arz");
+    assert_eq!(header, "t,x,y,z,vx,vy,vz,ax,ay,az,roll,pitch,yaw,vroll,vpitch,vyaw,aroll,apitch,ayaw");
 }
 
 #[test]
@@ -101,71 +101,82 @@ fn bad_configurations_are_rejected_naming_file_line_and_field() {
         ("malformed TOML", PLAN.replace("duration = 5.0", "duration = = 5.0"), 2, vec!["bad.toml:12:"]),
         (
             "NaN coordinate",
-            PLAN.replace("start = [-0.30, 0.50, 0.30]", "start = [nan, 0.50, 0.30]"),
+            PLAN.replace("start = [-0.30, 0.50, 0.30]", "start = [-0.3, nan, 0.30]"),
             2,
-            vec!["bad.toml:10:", "task.start", "component 0 is NaN, expected a finite number"],
+            vec!["bad.toml:10: task.start[1]: NaN is not accepted: expected a finite number"],
         ),
         (
             "two coordinates",
-            PLAN.replace("goal  = [0.30, -0.50, -0.30]", "")
-                .replace("goal = [0.30, -0.50, -0.30]", "goal = [0.3, 0.1]"),
+            PLAN.replace("goal = [0.30, -0.50, -0.30]", "goal = [0.3, 0.1]"),
             2,
-            vec!["bad.toml:11:", "task.goal", "expected 3 numbers"],
+            vec!["bad.toml:11: task.goal: expected 3 numbers [x, y, z], got 2"],
+        ),
+        (
+            "a coordinate of the wrong type",
+            PLAN.replace("goal = [0.30, -0.50, -0.30]", "goal = [0.3, \"left\", 0.1]"),
+            2,
+            vec!["bad.toml:11: task.goal[1]: invalid type: string \"left\""],
         ),
         (
             "negative duration",
             PLAN.replace("duration = 5.0", "duration = -5.0"),
             2,
-            vec!["bad.toml:12:", "task.duration", "seconds > 0"],
+            vec!["bad.toml:12: task.duration: -5 is not accepted", "seconds > 0"],
+        ),
+        (
+            "too many samples",
+            PLAN.replace("rate_hz = 100", "rate_hz = 1e12"),
+            2,
+            vec!["bad.toml:13: task.rate_hz:", "more than the limit"],
         ),
         (
             "unknown task key",
             PLAN.replace("rate_hz = 100", "rate_hz = 100\nspeed = 3"),
             2,
-            vec!["bad.toml:14:", "unknown field `speed`"],
+            vec!["bad.toml:14: task.speed: unknown field `speed`"],
         ),
         (
             "unknown shape",
             PLAN.replace("shape = \"sphere\"", "shape = \"torus\""),
             2,
-            vec!["bad.toml:16:", "obstacles[0].shape", "unknown shape `torus`"],
+            vec!["bad.toml:16: obstacles[0].shape: unknown shape `torus`"],
         ),
         (
             "negative radius",
             PLAN.replace("radius = 0.15", "radius = -0.15"),
             2,
-            vec!["bad.toml:18:", "obstacles[0].radius"],
+            vec!["bad.toml:18: obstacles[0].radius: -0.15 is not accepted"],
+        ),
+        (
+            "a field of another shape",
+            PLAN.replace("radius = 0.15", "radius = 0.15\nhalf_extents = [1, 1, 1]"),
+            2,
+            vec!["bad.toml:19: obstacles[0].half_extents: a sphere has no `half_extents`"],
         ),
         ("missing task", PLAN.split("[task]").next().unwrap().to_owned(), 2, vec!["missing [task]"]),
-        (
-            "unknown planner parameter",
-            PLAN.replace("samples = 300", "sampels = 300"),
-            3,
-            vec!["bad.toml", "unknown field `sampels`"],
-        ),
         (
             "missing plugin",
             PLAN.replace("plugin = \"fpc\"", "plugin = \"nope\""),
             3,
-            vec!["bad.toml", "plugin `nope` not found", "libhumotion_nope"],
+            vec!["bad.toml: [planner]: plugin `nope` not found", "libhumotion_nope"],
         ),
         (
             "transport without a service",
             format!("[transport]\nserve = 1\n\n{PLAN}"),
             2,
-            vec!["bad.toml:1:", "transport", "missing `service"],
+            vec!["bad.toml:1: transport.service: missing field `service`"],
         ),
         (
             "unknown transport key",
             format!("[transport]\nservice = \"humotion/x\"\nrate = 3\n\n{PLAN}"),
             2,
-            vec!["bad.toml:3:", "transport.rate", "unknown key in [transport]"],
+            vec!["bad.toml:3: transport.rate: unknown field `rate`"],
         ),
         (
             "start inside an obstacle",
             PLAN.replace("center = [0.0, 0.0, 0.0]", "center = [-0.3, 0.5, 0.3]"),
             2,
-            vec!["start", "inside obstacles[0]"],
+            vec!["bad.toml:9: task: invalid request: start", "inside obstacles[0]"],
         ),
     ];
     for (what, text, code, fragments) in cases {
@@ -175,7 +186,71 @@ fn bad_configurations_are_rejected_naming_file_line_and_field() {
         for fragment in fragments {
             assert!(stderr.contains(fragment), "{what}: `{fragment}` not in `{stderr}`");
         }
+        assert!(!stderr.contains("invalid request: invalid request"), "{what}: doubled prefix in `{stderr}`");
+        assert_eq!(stderr.lines().count(), 1, "{what}: one line, got `{stderr}`");
     }
+}
+
+/// A rejected plugin parameter is invalid input (exit 2) at the line where the key was
+/// written, for every shipped planner; a plugin built against the first ABI layout, which
+/// cannot name the key, is reported at its parameter table.
+#[test]
+fn plugin_parameter_errors_point_at_their_line() {
+    let dir = scratch_dir("parameter_errors");
+    let dmp = PLAN.replace("plugin = \"fpc\"", "plugin = \"dmp\"").replace("samples = 300\n", "");
+    let old_style = PLAN
+        .replace("plugin = \"fpc\"", "plugin = \"old_style\"")
+        .replace("samples = 300\nclearance = 0.1\nseed = 7", "speed_scale = 1\ncolour = 2");
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("fpc: unknown key", PLAN.replace("samples = 300", "sampels = 300"), "bad.toml:5: planner.params.sampels: unknown field `sampels`"),
+        ("fpc: wrong type", PLAN.replace("samples = 300", "samples = \"many\""), "bad.toml:5: planner.params.samples: invalid type: string \"many\""),
+        ("fpc: out of range", PLAN.replace("samples = 300", "samples = 0"), "bad.toml:5: planner.params.samples: 0 is not accepted"),
+        ("fpc: negative clearance", PLAN.replace("clearance = 0.1", "clearance = -1"), "bad.toml:6: planner.params.clearance: -1 is not accepted"),
+        ("fpc: inline table", PLAN.replace("seed = 7", "seed = 7\nworkspace = { min = [0, 0, 0], max = [1, 1] }"), "bad.toml:8: planner.params.workspace.max: invalid length 2"),
+        ("fpc: corrupt basis", PLAN.replace("seed = 7", "seed = 7\nbasis = \"corrupt.mat\""), "bad.toml:8: planner.params.basis: "),
+        ("dmp: unknown key", dmp.replace("seed = 7", "seed = 7"), "bad.toml:6: planner.params.seed: unknown field `seed`"),
+        ("dmp: out of range", dmp.replace("seed = 7", "step = 5.0"), "bad.toml:6: planner.params.step: 5 s is not accepted"),
+        ("plugin's own table", PLAN.replace("[task]", "[planner.fpc]\nsecond_stage = 3\n\n[task]"), "bad.toml:10: planner.fpc.second_stage: invalid type: integer `3`"),
+        ("old-style plugin", old_style, "bad.toml:4: planner.params: unknown field `colour`"),
+    ];
+    write(&dir, "corrupt.mat", "MATLAB 5.0 MAT-file, truncated");
+    for (what, text, fragment) in cases {
+        let config = write(&dir, "bad.toml", &text);
+        let (out, _, stderr) = run(artifacts().command().arg("plan").arg(&config).env("HUMOTION_PLUGIN_PATH", &artifacts().dir));
+        assert_eq!(out.status.code(), Some(2), "{what}: {stderr}");
+        assert!(stderr.contains(fragment), "{what}: `{fragment}` not in `{stderr}`");
+        assert_eq!(stderr.lines().count(), 1, "{what}: one line, got `{stderr}`");
+    }
+    // The old-style plugin plans when its parameters are right: the appended slot broke nothing.
+    let accepted = PLAN
+        .replace("plugin = \"fpc\"", "plugin = \"old_style\"")
+        .replace("samples = 300\nclearance = 0.1\nseed = 7", "speed_scale = 1")
+        .replace("[[obstacles]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.15\n", "");
+    let config = write(&dir, "ok.toml", &accepted);
+    let (out, stdout, stderr) = run(artifacts().command().arg("plan").arg(&config).env("HUMOTION_PLUGIN_PATH", &artifacts().dir));
+    assert!(out.status.success(), "{stderr}");
+    assert!(stdout.contains("old_style 0.0.1"), "{stdout}");
+}
+
+/// The README's promise: swapping planners is one edit of `plugin`.
+#[test]
+fn the_demo_swaps_planners_by_editing_plugin_alone() {
+    let dir = scratch_dir("demo_swap");
+    let demo = std::fs::read_to_string(workspace_root().join("scenarios/demo.toml")).unwrap();
+    assert!(demo.contains("plugin = \"fpc\""));
+    for plugin in ["fpc", "dmp"] {
+        let config = write(&dir, "demo.toml", &demo.replace("plugin = \"fpc\"", &format!("plugin = \"{plugin}\"")));
+        let (out, stdout, stderr) = run(artifacts().command().arg("plan").arg(&config));
+        assert!(out.status.success(), "{plugin}: {stderr}");
+        assert!(stdout.contains(&format!("planner:       {plugin} ")), "{plugin}: {stdout}");
+        assert!(stderr.is_empty(), "{plugin}: no warnings expected, got `{stderr}`");
+    }
+    // A misspelt table is not silently ignored.
+    let typo = demo.replace("[planner.fpc]", "[planner.fcp]");
+    let config = write(&dir, "typo.toml", &typo);
+    let (out, _, stderr) = run(artifacts().command().arg("plan").arg(&config));
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("warning:") && stderr.contains("[planner.fcp] is not used"), "{stderr}");
 }
 
 #[test]
@@ -188,12 +263,9 @@ fn plugin_failures_exit_three_without_crashing_the_host() {
     let panicking = PLAN
         .replace("plugin = \"fpc\"", "plugin = \"misbehaving\"")
         .replace("samples = 300\nclearance = 0.1\nseed = 7", "mode = \"panic_on_plan\"");
-    let corrupt_basis = PLAN.replace("seed = 7", "seed = 7\nbasis = \"corrupt.mat\"");
-    write(&dir, "corrupt.mat", "MATLAB 5.0 MAT-file, truncated");
     for (what, text, fragment) in [
         ("wrong ABI", wrong_abi, "ABI version 999 does not match"),
         ("panicking plugin", panicking, "planner panicked: deliberate panic inside plan()"),
-        ("corrupt basis", corrupt_basis, "corrupt.mat: not a valid fPC basis MAT-file"),
     ] {
         let config = write(&dir, "plugin.toml", &text);
         let (out, _, stderr) = run(artifacts()
@@ -204,7 +276,37 @@ fn plugin_failures_exit_three_without_crashing_the_host() {
             .env("RUST_BACKTRACE", "0"));
         assert_eq!(out.status.code(), Some(3), "{what}: {stderr}");
         assert!(stderr.contains(fragment), "{what}: `{fragment}` not in `{stderr}`");
+        assert!(stderr.contains("plugin.toml"), "{what}: the file is named: `{stderr}`");
     }
+}
+
+/// `humotion plan … | head -1`: a reader that goes away ends the command quietly.
+#[test]
+fn a_closed_stdout_ends_quietly_with_exit_zero() {
+    let mut child = artifacts()
+        .command()
+        .arg("plan")
+        .arg(workspace_root().join("scenarios/demo.toml"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Closed before the summary is written: every write gets EPIPE.
+    drop(child.stdout.take());
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(0), "{stderr}");
+    assert!(stderr.is_empty(), "no panic, no message: `{stderr}`");
+}
+
+/// `listen --timeout` has its own exit status, so scripts can tell "nothing came" apart.
+#[test]
+fn listen_times_out_with_exit_four() {
+    let service = format!("humotion/test/timeout-{}", std::process::id());
+    let (out, _, stderr) =
+        run(artifacts().command().args(["listen", &service, "--timeout", "0.2"]));
+    assert_eq!(out.status.code(), Some(4), "{stderr}");
+    assert!(stderr.contains("nothing arrived for 0.2 s"), "{stderr}");
 }
 
 #[test]
@@ -292,7 +394,7 @@ radius = 0.1
     assert_eq!((rows[1][0], rows[1][1]), ("clear", "ok"));
     assert_eq!((rows[2][0], rows[2][1]), ("broken", "error"));
     assert!(
-        summary.lines().nth(2).unwrap().contains("batch.toml:17") && summary.contains("expected 3 numbers"),
+        summary.lines().nth(2).unwrap().contains("batch.toml:17: scenario[1].goal: expected 3 numbers [x, y, z], got 2"),
         "{summary}"
     );
     assert_eq!((rows[3][0], rows[3][1]), ("around", "ok"));

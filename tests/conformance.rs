@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use humotion_conformance::{Options, Outcome, run};
-use humotion_host::plugin::PluginLibrary;
+use humotion_host::plugin::PlannerLibrary;
 use humotion_sdk::{Planner, PlannerPlugin};
 use humotion_tests::{artifacts, published_basis};
 
@@ -26,7 +26,7 @@ fn in_process_fpc_planner_conforms() {
 #[test]
 fn fpc_plugin_conforms_on_the_embedded_basis() {
     let mut planner =
-        PluginLibrary::open(&artifacts().plugin("fpc")).unwrap().instantiate("", ".".as_ref()).unwrap();
+        PlannerLibrary::open(&artifacts().plugin("fpc")).unwrap().configure("", ".".as_ref()).unwrap();
     assert_conforms(&mut planner);
 }
 
@@ -35,7 +35,7 @@ fn fpc_plugin_conforms_on_the_published_basis() {
     let Some(basis) = published_basis() else { return };
     let params = format!("basis = {:?}", basis.display().to_string());
     let mut planner =
-        PluginLibrary::open(&artifacts().plugin("fpc")).unwrap().instantiate(&params, ".".as_ref()).unwrap();
+        PlannerLibrary::open(&artifacts().plugin("fpc")).unwrap().configure(&params, ".".as_ref()).unwrap();
     assert_conforms(&mut planner);
 }
 
@@ -81,9 +81,9 @@ fn the_suite_catches_a_planner_that_breaks_its_promises() {
 fn the_host_proxy_rejects_malformed_requests_before_a_plugin_sees_them() {
     // The misbehaving plugin validates nothing either, but behind the host's proxy the
     // malformed-request check passes: the host refuses them itself.
-    let mut planner = PluginLibrary::open(&artifacts().plugin("misbehaving"))
+    let mut planner = PlannerLibrary::open(&artifacts().plugin("misbehaving"))
         .unwrap()
-        .instantiate("", ".".as_ref())
+        .configure("", ".".as_ref())
         .unwrap();
     let report = run(&mut planner, &Options::default());
     assert!(!report.failures.iter().any(|(name, _)| name.contains("malformed")), "{report}");

@@ -7,12 +7,12 @@
 use humotion_conformance::{Options, Outcome, run};
 use humotion_dmp::{DEFAULT_DEMONSTRATION, read_demonstration};
 use humotion_geometry::ObstacleSet;
-use humotion_host::plugin::{PluginLibrary, PluginPlanner};
+use humotion_host::plugin::{PlannerLibrary, PluginPlanner};
 use humotion_sdk::{Obstacle, PlanError, PlanRequest, Planner, Sample};
 use humotion_tests::{artifacts, norm3, run as run_command, scratch_dir, workspace_root};
 
 fn dmp(params: &str) -> PluginPlanner {
-    PluginLibrary::open(&artifacts().plugin("dmp")).unwrap().instantiate(params, ".".as_ref()).unwrap()
+    PlannerLibrary::open(&artifacts().plugin("dmp")).unwrap().configure(params, ".".as_ref()).unwrap()
 }
 
 fn plan(planner: &mut PluginPlanner, request: &PlanRequest) -> Vec<Sample> {
@@ -151,7 +151,7 @@ fn a_demonstration_file_with_positions_only_is_learned() {
 
 #[test]
 fn bad_parameters_are_rejected_by_name() {
-    let library = PluginLibrary::open(&artifacts().plugin("dmp")).unwrap();
+    let library = PlannerLibrary::open(&artifacts().plugin("dmp")).unwrap();
     for (params, fragment) in [
         ("kk = 3", "unknown field `kk`"),
         ("beta = 0.5", "beta must be"),
@@ -159,7 +159,7 @@ fn bad_parameters_are_rejected_by_name() {
         ("step = 0.5", "step must be at most"),
         ("demonstration = \"/nonexistent.csv\"", "/nonexistent.csv"),
     ] {
-        let error = library.instantiate(params, ".".as_ref()).unwrap_err().to_string();
+        let error = library.configure(params, ".".as_ref()).unwrap_err().to_string();
         assert!(error.contains(fragment), "{params}: {error}");
     }
 }

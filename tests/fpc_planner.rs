@@ -6,12 +6,12 @@
 
 use humotion_scenes::{SceneClass, generate};
 use humotion_geometry::ObstacleSet;
-use humotion_host::plugin::{PluginLibrary, PluginPlanner};
+use humotion_host::plugin::{PlannerLibrary, PluginPlanner};
 use humotion_sdk::{Obstacle, PlanError, PlanRequest, PlanStage, Planner, Sample, ViaPoint};
 use humotion_tests::{artifacts, norm3, published_basis};
 
 fn fpc(params: &str) -> PluginPlanner {
-    PluginLibrary::open(&artifacts().plugin("fpc")).unwrap().instantiate(params, ".".as_ref()).unwrap()
+    PlannerLibrary::open(&artifacts().plugin("fpc")).unwrap().configure(params, ".".as_ref()).unwrap()
 }
 
 fn plan(planner: &mut PluginPlanner, request: &PlanRequest) -> (Vec<Sample>, humotion_sdk::PlanReport) {

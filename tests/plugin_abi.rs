@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use humotion_host::plan_once;
-use humotion_host::plugin::{LoadError, PluginLibrary, load_planner};
+use humotion_host::plugin::{LoadError, PlannerLibrary, load_planner};
 use humotion_sdk::abi::STATUS_PANIC;
 use humotion_sdk::{PlanError, PlanRequest, Planner};
 use humotion_tests::{artifacts, scratch_dir};
@@ -16,10 +16,10 @@ fn request() -> PlanRequest {
 
 #[test]
 fn the_fpc_plugin_loads_and_describes_itself() {
-    let library = PluginLibrary::open(&artifacts().plugin("fpc")).unwrap();
+    let library = PlannerLibrary::open(&artifacts().plugin("fpc")).unwrap();
     assert_eq!(library.name(), "fpc");
     assert_eq!(library.version(), env!("CARGO_PKG_VERSION"));
-    let planner = library.instantiate("samples = 50", ".".as_ref()).unwrap();
+    let planner = library.configure("samples = 50", ".".as_ref()).unwrap();
     let info = planner.describe();
     assert!(
         info.capabilities.exact_goal && info.capabilities.collision_free && info.capabilities.orientation
@@ -29,8 +29,8 @@ fn the_fpc_plugin_loads_and_describes_itself() {
 
 #[test]
 fn opening_the_same_library_twice_reuses_it() {
-    let a = PluginLibrary::open(&artifacts().plugin("fpc")).unwrap();
-    let b = PluginLibrary::open(&artifacts().plugin("fpc")).unwrap();
+    let a = PlannerLibrary::open(&artifacts().plugin("fpc")).unwrap();
+    let b = PlannerLibrary::open(&artifacts().plugin("fpc")).unwrap();
     assert!(std::ptr::eq(a.path(), b.path()), "the second open must come from the cache");
 }
 
@@ -46,7 +46,7 @@ fn a_missing_library_names_the_file_and_the_searched_directories() {
 #[test]
 fn a_library_without_the_entry_symbol_is_refused_naming_the_symbol() {
     let path = artifacts().plugin("no_entry");
-    let error = PluginLibrary::open(&path).unwrap_err();
+    let error = PlannerLibrary::open(&path).unwrap_err();
     assert!(
         matches!(&error, LoadError::MissingEntry { symbol, .. } if symbol == "humotion_planner_v1"),
         "{error}"
@@ -57,7 +57,7 @@ fn a_library_without_the_entry_symbol_is_refused_naming_the_symbol() {
 #[test]
 fn a_plugin_built_for_another_abi_version_is_refused_as_a_version_mismatch() {
     let path = artifacts().plugin("wrong_abi");
-    let error = PluginLibrary::open(&path).unwrap_err();
+    let error = PlannerLibrary::open(&path).unwrap_err();
     assert!(matches!(error, LoadError::AbiMismatch { found: 999, expected: 1, .. }), "{error}");
     assert!(error.to_string().contains("ABI version 999"), "{error}");
 }
@@ -67,28 +67,28 @@ fn a_file_that_is_not_a_library_is_an_open_error() {
     let dir = scratch_dir("not_a_library");
     let path = dir.join(humotion_host::plugin::library_file_name("fake"));
     std::fs::write(&path, "this is not an ELF file").unwrap();
-    let error = PluginLibrary::open(&path).unwrap_err();
+    let error = PlannerLibrary::open(&path).unwrap_err();
     assert!(matches!(error, LoadError::Open { .. }), "{error}");
     assert!(error.to_string().contains(&path.display().to_string()));
 }
 
 #[test]
 fn parameters_are_validated_by_the_plugin_with_the_key_named() {
-    let library = PluginLibrary::open(&artifacts().plugin("fpc")).unwrap();
-    let error = library.instantiate("sampels = 10", ".".as_ref()).unwrap_err();
+    let library = PlannerLibrary::open(&artifacts().plugin("fpc")).unwrap();
+    let error = library.configure("sampels = 10", ".".as_ref()).unwrap_err();
     assert!(matches!(error, LoadError::InvalidParams { .. }), "{error}");
     assert!(error.to_string().contains("unknown field `sampels`"), "{error}");
-    let error = library.instantiate("clearance = -1.0", ".".as_ref()).unwrap_err();
+    let error = library.configure("clearance = -1.0", ".".as_ref()).unwrap_err();
     assert!(error.to_string().contains("clearance"), "{error}");
-    let error = library.instantiate("samples = 100000000000", ".".as_ref()).unwrap_err();
+    let error = library.configure("samples = 100000000000", ".".as_ref()).unwrap_err();
     assert!(error.to_string().contains("samples must be between"), "{error}");
-    let error = library.instantiate("basis = \"/nonexistent/basis.mat\"", ".".as_ref()).unwrap_err();
+    let error = library.configure("basis = \"/nonexistent/basis.mat\"", ".".as_ref()).unwrap_err();
     assert!(error.to_string().contains("/nonexistent/basis.mat"), "{error}");
 }
 
 fn misbehaving(mode: &str) -> Result<humotion_host::plugin::PluginPlanner, LoadError> {
-    PluginLibrary::open(&artifacts().plugin("misbehaving"))?
-        .instantiate(&format!("mode = \"{mode}\""), ".".as_ref())
+    PlannerLibrary::open(&artifacts().plugin("misbehaving"))?
+        .configure(&format!("mode = \"{mode}\""), ".".as_ref())
 }
 
 #[test]

@@ -167,7 +167,7 @@ fn bad_simulation_files_name_the_problem() {
 #[test]
 fn the_controller_plugin_through_the_c_abi_gives_the_in_process_torques_bit_for_bit() {
     use humotion_computed_torque::ComputedTorque;
-    use humotion_host::controller::ControllerLibrary;
+    use humotion_host::plugin::ControllerLibrary;
     use humotion_sdk::{
         ControlInput, Controller, ControllerPlugin, ControllerSetup, JointState, Obstacle, Sample,
     };

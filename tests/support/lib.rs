@@ -17,6 +17,7 @@ const PACKAGES: &[&str] = &[
     "humotion-test-misbehaving",
     "humotion-test-wrong-abi",
     "humotion-test-no-entry",
+    "humotion-test-old-style",
 ];
 
 /// Where the build put the binaries and libraries of the profile these tests run under.

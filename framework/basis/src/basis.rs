@@ -8,6 +8,34 @@ use crate::spline::CubicSpline;
 /// Names of the six hand DoFs in basis order.
 pub const DOF_NAMES: [&str; 6] = ["x", "y", "z", "a", "b", "c"];
 
+/// The gist of a parser's multi-line, colour-coded report on one line: escape codes,
+/// decoration and source locations dropped (`failed to fill whole buffer; While parsing
+/// field 'x' in MatFileHeader`).
+fn one_line(report: &str) -> String {
+    let mut plain = String::with_capacity(report.len());
+    let mut chars = report.chars();
+    while let Some(c) = chars.next() {
+        if c == '\u{1b}' {
+            // CSI sequence: ESC [ parameters final-byte
+            for c in chars.by_ref() {
+                if c.is_ascii_alphabetic() {
+                    break;
+                }
+            }
+        } else {
+            plain.push(c);
+        }
+    }
+    let parts: Vec<&str> = plain
+        .lines()
+        .map(|l| l.trim().trim_start_matches(|c: char| c.is_ascii_digit()).trim_start_matches(':').trim())
+        .map(|l| l.strip_prefix("Error:").map_or(l, str::trim))
+        .filter(|l| !l.is_empty() && !l.starts_with("at ") && l.chars().any(char::is_alphanumeric))
+        .filter(|l| !l.contains("Backtrace") && !l.ends_with('(') && *l != ")")
+        .collect();
+    if parts.is_empty() { plain.trim().to_owned() } else { parts.join("; ") }
+}
+
 /// Why a basis could not be read or built.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -132,7 +160,7 @@ impl Basis {
         // matrw may panic on malformed input; a corrupt file must be an error, not a crash.
         let parsed = std::panic::catch_unwind(|| matrw::load_matfile_from_u8(bytes))
             .map_err(|_| err("the MAT-file parser failed on corrupt data".into()))?
-            .map_err(|e| err(format!("{e:?}")))?;
+            .map_err(|e| err(one_line(&format!("{e:?}"))))?;
         if !parsed.contains("dof") {
             return Err(err("no variable named `dof`".into()));
         }

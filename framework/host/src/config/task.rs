@@ -78,10 +78,21 @@ pub(crate) fn typed<T: DeserializeOwned>(source: &Source, field: &str, value: to
     // Through TOML text again, so that the error comes with the key it is about (the
     // parameters helper plugins use does the same with their tables).
     let text = toml::to_string(&table).map_err(|e| source.error(field, e.to_string()))?;
-    humotion_sdk::params::parse::<T>(&text).map_err(|e| match e.key {
-        Some(key) => source.error(&format!("{field}.{key}"), e.message),
-        None => source.error(field, e.message),
+    humotion_sdk::params::parse::<T>(&text).map_err(|e| {
+        let message = plain_message(&e.message);
+        match e.key {
+            Some(key) => source.error(&format!("{field}.{key}"), message),
+            None => source.error(field, message),
+        }
     })
+}
+
+/// serde's words for a point of the wrong length, in the file's terms.
+fn plain_message(message: &str) -> String {
+    match message.strip_prefix("invalid length ").and_then(|rest| rest.strip_suffix(", expected an array of length 3")) {
+        Some(got) => format!("expected 3 numbers [x, y, z], got {got}"),
+        None => message.to_owned(),
+    }
 }
 
 /// One obstacle table.

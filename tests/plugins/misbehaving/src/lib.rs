@@ -50,7 +50,7 @@ impl PlannerPlugin for Misbehaving {
     const NAME: &'static str = "misbehaving";
     const VERSION: &'static str = "0.0.1";
 
-    fn from_config(params_toml: &str, _base_dir: &std::path::Path) -> Result<Self, String> {
+    fn from_config(params_toml: &str, _base_dir: &std::path::Path) -> Result<Self, humotion_sdk::ParamError> {
         let mode = params_toml
             .lines()
             .find_map(|l| l.strip_prefix("mode = "))
