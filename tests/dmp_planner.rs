@@ -7,7 +7,7 @@
 use humotion_conformance::{Options, Outcome, run};
 use humotion_dmp::{DEFAULT_DEMONSTRATION, read_demonstration};
 use humotion_geometry::ObstacleSet;
-use humotion_host::plugin::{PlannerLibrary, PluginPlanner};
+use humotion_host::plugin::{LoadError, PlannerLibrary, PluginPlanner};
 use humotion_sdk::{Obstacle, PlanError, PlanRequest, Planner, Sample};
 use humotion_tests::{artifacts, norm3, run as run_command, scratch_dir, workspace_root};
 
@@ -152,15 +152,19 @@ fn a_demonstration_file_with_positions_only_is_learned() {
 #[test]
 fn bad_parameters_are_rejected_by_name() {
     let library = PlannerLibrary::open(&artifacts().plugin("dmp")).unwrap();
-    for (params, fragment) in [
-        ("kk = 3", "unknown field `kk`"),
-        ("beta = 0.5", "beta must be"),
-        ("basis = \"wavelet\"", "unknown variant `wavelet`"),
-        ("step = 0.5", "step must be at most"),
-        ("demonstration = \"/nonexistent.csv\"", "/nonexistent.csv"),
+    for (params, key, fragment) in [
+        ("kk = 3", "kk", "unknown field `kk`"),
+        ("beta = 0.5", "beta", "0.5 is not accepted: expected a finite number ≥ 1"),
+        ("basis = \"wavelet\"", "basis", "unknown variant `wavelet`"),
+        ("step = 0.5", "step", "expected at most 0.1 s"),
+        ("demonstration = \"/nonexistent.csv\"", "demonstration", "/nonexistent.csv"),
     ] {
-        let error = library.configure(params, ".".as_ref()).unwrap_err().to_string();
-        assert!(error.contains(fragment), "{params}: {error}");
+        let error = library.configure(params, ".".as_ref()).unwrap_err();
+        let LoadError::InvalidParams { key: Some(named), message, .. } = &error else {
+            panic!("{params}: not a keyed parameter error: {error}");
+        };
+        assert_eq!(named, key, "{params}: {error}");
+        assert!(message.contains(fragment), "{params}: {error}");
     }
 }
 
@@ -168,10 +172,8 @@ fn bad_parameters_are_rejected_by_name() {
 fn swapping_the_plugin_in_a_config_just_works() {
     let root = workspace_root();
     let demo = std::fs::read_to_string(root.join("scenarios/demo.toml")).unwrap();
-    let swapped = demo
-        .replace("plugin = \"fpc\"", "plugin = \"dmp\"")
-        .replace("samples = 1000     # via-point candidates\n", "")
-        .replace("seed = 7\n", "");
+    // One edit: the fPC's own parameters sit in [planner.fpc], which the DMP does not get.
+    let swapped = demo.replace("plugin = \"fpc\"", "plugin = \"dmp\"");
     let dir = scratch_dir("dmp_swap");
     let config = dir.join("demo-dmp.toml");
     std::fs::write(&config, swapped).unwrap();
@@ -179,10 +181,7 @@ fn swapping_the_plugin_in_a_config_just_works() {
     assert!(out.status.success(), "{stderr}");
     assert!(stdout.contains("planner:       dmp"), "{stdout}");
     let class = std::fs::read_to_string(root.join("scenarios/class2.toml")).unwrap();
-    let swapped = class
-        .replace("plugin = \"fpc\"", "plugin = \"dmp\"")
-        .replace("samples = 1000\n", "")
-        .replace("seed = 1\n", "");
+    let swapped = class.replace("plugin = \"fpc\"", "plugin = \"dmp\"");
     let batch = dir.join("class2-dmp.toml");
     std::fs::write(&batch, swapped).unwrap();
     let (out, stdout, stderr) =

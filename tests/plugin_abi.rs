@@ -75,15 +75,21 @@ fn a_file_that_is_not_a_library_is_an_open_error() {
 #[test]
 fn parameters_are_validated_by_the_plugin_with_the_key_named() {
     let library = PlannerLibrary::open(&artifacts().plugin("fpc")).unwrap();
-    let error = library.configure("sampels = 10", ".".as_ref()).unwrap_err();
-    assert!(matches!(error, LoadError::InvalidParams { .. }), "{error}");
-    assert!(error.to_string().contains("unknown field `sampels`"), "{error}");
-    let error = library.configure("clearance = -1.0", ".".as_ref()).unwrap_err();
-    assert!(error.to_string().contains("clearance"), "{error}");
-    let error = library.configure("samples = 100000000000", ".".as_ref()).unwrap_err();
-    assert!(error.to_string().contains("samples must be between"), "{error}");
-    let error = library.configure("basis = \"/nonexistent/basis.mat\"", ".".as_ref()).unwrap_err();
-    assert!(error.to_string().contains("/nonexistent/basis.mat"), "{error}");
+    for (params, key, fragment) in [
+        ("sampels = 10", "sampels", "unknown field `sampels`"),
+        ("clearance = -1.0", "clearance", "-1 is not accepted"),
+        ("samples = 100000000000", "samples", "expected a count between 1 and 10000000"),
+        ("[workspace]\nmin = [0, 0, 0]\nmax = [1, \"x\", 1]", "workspace.max[1]", "invalid type: string"),
+        ("basis = \"/nonexistent/basis.mat\"", "basis", "/nonexistent/basis.mat"),
+    ] {
+        // The key crosses the ABI in its own slot, not inside the message.
+        let error = library.configure(params, ".".as_ref()).unwrap_err();
+        let LoadError::InvalidParams { key: Some(named), message, .. } = &error else {
+            panic!("{params}: not a keyed parameter error: {error}");
+        };
+        assert_eq!(named, key, "{params}: {error}");
+        assert!(message.contains(fragment) && !message.starts_with(key), "{params}: {error}");
+    }
 }
 
 fn misbehaving(mode: &str) -> Result<humotion_host::plugin::PluginPlanner, LoadError> {

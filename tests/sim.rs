@@ -164,6 +164,38 @@ fn bad_simulation_files_name_the_problem() {
     }
 }
 
+/// A controller parameter the plugin rejects is invalid input at the line where it was
+/// written, in the shared table or the plugin's own.
+#[test]
+fn controller_parameter_errors_point_at_their_line() {
+    let dir = scratch_dir("sim-parameter-errors");
+    let lines = REACH.lines().count();
+    let cases = [
+        (
+            format!("{REACH}[controller.params]\nposition_stiffness = -1.0\n"),
+            format!(":{}: controller.params.position_stiffness: -1 is not accepted", lines + 2),
+        ),
+        (
+            format!("{REACH}[controller.computed_torque]\nrepulsion_gain = 1.0\nposture_stifness = 1.0\n"),
+            format!(":{}: controller.computed_torque.posture_stifness: unknown field `posture_stifness`", lines + 3),
+        ),
+        (
+            // Repulsion points are resolved against the robot only when there are obstacles.
+            format!(
+                "{REACH}[[obstacles]]\nshape = \"sphere\"\ncenter = [0.9, 0.6, 0.6]\nradius = 0.05\n[controller.params]\nrepulsion_points = [{{ link = \"wing\", offset = [0, 0, 0] }}]\n"
+            ),
+            format!(":{}: controller.params.repulsion_points[0].link:", lines + 6),
+        ),
+    ];
+    for (text, expected) in cases {
+        let config = write(&dir, "bad.toml", &text);
+        let (output, _, stderr) = run(artifacts().command().arg("sim").arg(&config));
+        assert_eq!(output.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains(&format!("bad.toml{expected}")), "expected `{expected}` in: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    }
+}
+
 #[test]
 fn the_controller_plugin_through_the_c_abi_gives_the_in_process_torques_bit_for_bit() {
     use humotion_computed_torque::ComputedTorque;
