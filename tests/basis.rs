@@ -6,9 +6,9 @@
 
 use std::path::Path;
 
-use humotion_fpca::synthetic::{DEFAULT_COUNT, DEFAULT_SEED, ReachModel};
 use humotion_basis::{Basis, BasisError, Recording};
 use humotion_fpca::fpca;
+use humotion_fpca::synthetic::{DEFAULT_COUNT, DEFAULT_SEED, ReachModel};
 use humotion_tests::{published_basis, scratch_dir};
 
 #[test]

@@ -202,21 +202,54 @@ fn plugin_parameter_errors_point_at_their_line() {
         .replace("plugin = \"fpc\"", "plugin = \"old_style\"")
         .replace("samples = 300\nclearance = 0.1\nseed = 7", "speed_scale = 1\ncolour = 2");
     let cases: Vec<(&str, String, &str)> = vec![
-        ("fpc: unknown key", PLAN.replace("samples = 300", "sampels = 300"), "bad.toml:5: planner.params.sampels: unknown field `sampels`"),
-        ("fpc: wrong type", PLAN.replace("samples = 300", "samples = \"many\""), "bad.toml:5: planner.params.samples: invalid type: string \"many\""),
-        ("fpc: out of range", PLAN.replace("samples = 300", "samples = 0"), "bad.toml:5: planner.params.samples: 0 is not accepted"),
-        ("fpc: negative clearance", PLAN.replace("clearance = 0.1", "clearance = -1"), "bad.toml:6: planner.params.clearance: -1 is not accepted"),
-        ("fpc: inline table", PLAN.replace("seed = 7", "seed = 7\nworkspace = { min = [0, 0, 0], max = [1, 1] }"), "bad.toml:8: planner.params.workspace.max: invalid length 2"),
-        ("fpc: corrupt basis", PLAN.replace("seed = 7", "seed = 7\nbasis = \"corrupt.mat\""), "bad.toml:8: planner.params.basis: "),
-        ("dmp: unknown key", dmp.replace("seed = 7", "seed = 7"), "bad.toml:6: planner.params.seed: unknown field `seed`"),
-        ("dmp: out of range", dmp.replace("seed = 7", "step = 5.0"), "bad.toml:6: planner.params.step: 5 s is not accepted"),
-        ("plugin's own table", PLAN.replace("[task]", "[planner.fpc]\nsecond_stage = 3\n\n[task]"), "bad.toml:10: planner.fpc.second_stage: invalid type: integer `3`"),
+        (
+            "fpc: unknown key",
+            PLAN.replace("samples = 300", "sampels = 300"),
+            "bad.toml:5: planner.params.sampels: unknown field `sampels`",
+        ),
+        (
+            "fpc: wrong type",
+            PLAN.replace("samples = 300", "samples = \"many\""),
+            "bad.toml:5: planner.params.samples: invalid type: string \"many\"",
+        ),
+        (
+            "fpc: out of range",
+            PLAN.replace("samples = 300", "samples = 0"),
+            "bad.toml:5: planner.params.samples: 0 is not accepted",
+        ),
+        (
+            "fpc: negative clearance",
+            PLAN.replace("clearance = 0.1", "clearance = -1"),
+            "bad.toml:6: planner.params.clearance: -1 is not accepted",
+        ),
+        (
+            "fpc: inline table",
+            PLAN.replace("seed = 7", "seed = 7\nworkspace = { min = [0, 0, 0], max = [1, 1] }"),
+            "bad.toml:8: planner.params.workspace.max: invalid length 2",
+        ),
+        (
+            "fpc: corrupt basis",
+            PLAN.replace("seed = 7", "seed = 7\nbasis = \"corrupt.mat\""),
+            "bad.toml:8: planner.params.basis: ",
+        ),
+        ("dmp: unknown key", dmp.clone(), "bad.toml:6: planner.params.seed: unknown field `seed`"),
+        (
+            "dmp: out of range",
+            dmp.replace("seed = 7", "step = 5.0"),
+            "bad.toml:6: planner.params.step: 5 s is not accepted",
+        ),
+        (
+            "plugin's own table",
+            PLAN.replace("[task]", "[planner.fpc]\nsecond_stage = 3\n\n[task]"),
+            "bad.toml:10: planner.fpc.second_stage: invalid type: integer `3`",
+        ),
         ("old-style plugin", old_style, "bad.toml:4: planner.params: unknown field `colour`"),
     ];
     write(&dir, "corrupt.mat", "MATLAB 5.0 MAT-file, truncated");
     for (what, text, fragment) in cases {
         let config = write(&dir, "bad.toml", &text);
-        let (out, _, stderr) = run(artifacts().command().arg("plan").arg(&config).env("HUMOTION_PLUGIN_PATH", &artifacts().dir));
+        let (out, _, stderr) =
+            run(artifacts().command().arg("plan").arg(&config).env("HUMOTION_PLUGIN_PATH", &artifacts().dir));
         assert_eq!(out.status.code(), Some(2), "{what}: {stderr}");
         assert!(stderr.contains(fragment), "{what}: `{fragment}` not in `{stderr}`");
         assert_eq!(stderr.lines().count(), 1, "{what}: one line, got `{stderr}`");
@@ -227,7 +260,8 @@ fn plugin_parameter_errors_point_at_their_line() {
         .replace("samples = 300\nclearance = 0.1\nseed = 7", "speed_scale = 1")
         .replace("[[obstacles]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.15\n", "");
     let config = write(&dir, "ok.toml", &accepted);
-    let (out, stdout, stderr) = run(artifacts().command().arg("plan").arg(&config).env("HUMOTION_PLUGIN_PATH", &artifacts().dir));
+    let (out, stdout, stderr) =
+        run(artifacts().command().arg("plan").arg(&config).env("HUMOTION_PLUGIN_PATH", &artifacts().dir));
     assert!(out.status.success(), "{stderr}");
     assert!(stdout.contains("old_style 0.0.1"), "{stdout}");
 }
@@ -239,7 +273,8 @@ fn the_demo_swaps_planners_by_editing_plugin_alone() {
     let demo = std::fs::read_to_string(workspace_root().join("scenarios/demo.toml")).unwrap();
     assert!(demo.contains("plugin = \"fpc\""));
     for plugin in ["fpc", "dmp"] {
-        let config = write(&dir, "demo.toml", &demo.replace("plugin = \"fpc\"", &format!("plugin = \"{plugin}\"")));
+        let config =
+            write(&dir, "demo.toml", &demo.replace("plugin = \"fpc\"", &format!("plugin = \"{plugin}\"")));
         let (out, stdout, stderr) = run(artifacts().command().arg("plan").arg(&config));
         assert!(out.status.success(), "{plugin}: {stderr}");
         assert!(stdout.contains(&format!("planner:       {plugin} ")), "{plugin}: {stdout}");
@@ -303,8 +338,7 @@ fn a_closed_stdout_ends_quietly_with_exit_zero() {
 #[test]
 fn listen_times_out_with_exit_four() {
     let service = format!("humotion/test/timeout-{}", std::process::id());
-    let (out, _, stderr) =
-        run(artifacts().command().args(["listen", &service, "--timeout", "0.2"]));
+    let (out, _, stderr) = run(artifacts().command().args(["listen", &service, "--timeout", "0.2"]));
     assert_eq!(out.status.code(), Some(4), "{stderr}");
     assert!(stderr.contains("nothing arrived for 0.2 s"), "{stderr}");
 }
@@ -394,7 +428,11 @@ radius = 0.1
     assert_eq!((rows[1][0], rows[1][1]), ("clear", "ok"));
     assert_eq!((rows[2][0], rows[2][1]), ("broken", "error"));
     assert!(
-        summary.lines().nth(2).unwrap().contains("batch.toml:17: scenario[1].goal: expected 3 numbers [x, y, z], got 2"),
+        summary
+            .lines()
+            .nth(2)
+            .unwrap()
+            .contains("batch.toml:17: scenario[1].goal: expected 3 numbers [x, y, z], got 2"),
         "{summary}"
     );
     assert_eq!((rows[3][0], rows[3][1]), ("around", "ok"));

@@ -225,13 +225,7 @@ fn the_default_field_keeps_the_clearance_where_ginesis_gain_does_not() {
     // the margin). With λ = 10 (the default) the DMP stays outside the margin; with the
     // reference code's λ = 1 most reaches enter it and meet the field's near-surface pushes.
     // (scenarios/compare.sh: 0.0 % against 60.8 % of 1000 scenes.)
-    let scenes = humotion_scenes::generate(
-        humotion_scenes::SceneClass::OneLarge,
-        40,
-        11,
-        0.2,
-        100.0,
-    );
+    let scenes = humotion_scenes::generate(humotion_scenes::SceneClass::OneLarge, 40, 11, 0.2, 100.0);
     let inside = |params: &str| {
         let mut planner = dmp(params);
         scenes

@@ -4,9 +4,9 @@
 // Test helpers outside #[test] functions fail loudly too.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use humotion_scenes::{SceneClass, generate};
 use humotion_geometry::ObstacleSet;
 use humotion_host::plugin::{PlannerLibrary, PluginPlanner};
+use humotion_scenes::{SceneClass, generate};
 use humotion_sdk::{Obstacle, PlanError, PlanRequest, PlanStage, Planner, Sample, ViaPoint};
 use humotion_tests::{artifacts, norm3, published_basis};
 

@@ -177,7 +177,10 @@ fn controller_parameter_errors_point_at_their_line() {
         ),
         (
             format!("{REACH}[controller.computed_torque]\nrepulsion_gain = 1.0\nposture_stifness = 1.0\n"),
-            format!(":{}: controller.computed_torque.posture_stifness: unknown field `posture_stifness`", lines + 3),
+            format!(
+                ":{}: controller.computed_torque.posture_stifness: unknown field `posture_stifness`",
+                lines + 3
+            ),
         ),
         (
             // Repulsion points are resolved against the robot only when there are obstacles.

@@ -82,6 +82,11 @@ pub fn artifacts() -> &'static Artifacts {
             command.args(["-p", package]);
         }
         command.current_dir(workspace_root());
+        // Straight to the terminal (the test harness captures `eprintln!`): the first test of
+        // each binary waits for this build, which can take minutes on a clean checkout.
+        tell(&format!(
+            "humotion-tests: building the CLI, the plugins and the robot-side example ({profile} profile) for the end-to-end tests"
+        ));
         let output = command.output().expect("run cargo build");
         assert!(
             output.status.success(),
@@ -126,8 +131,15 @@ pub fn published_basis() -> Option<PathBuf> {
     if std::env::var("CI").is_ok_and(|v| v == "true") {
         panic!("{} is missing: CI needs the published basis (see ../shared/data/README.md)", path.display());
     }
-    eprintln!("skipping: {} is missing", path.display());
+    tell(&format!("SKIPPED: {} is missing; the checks on the published basis did not run", path.display()));
     None
+}
+
+/// Writes a line to the test run's stderr past the harness's capture, so that it is seen
+/// without `--nocapture` (skips, long builds).
+pub fn tell(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
 /// A fresh scratch directory under the target directory, named after the test.

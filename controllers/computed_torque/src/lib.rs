@@ -140,7 +140,10 @@ impl Params {
         ];
         for (name, value) in gains {
             if !value.is_finite() || value < 0.0 {
-                return Err(ParamError::at(name, format!("{value} is not accepted: expected a finite number ≥ 0")));
+                return Err(ParamError::at(
+                    name,
+                    format!("{value} is not accepted: expected a finite number ≥ 0"),
+                ));
             }
         }
         Ok(())

@@ -17,8 +17,8 @@
 
 use nalgebra::DMatrix;
 
-use humotion_basis::{Basis, BasisError, DofBasis};
 use humotion_basis::Recording;
+use humotion_basis::{Basis, BasisError, DofBasis};
 
 /// The result of [`extract`]: the basis and, per DoF, the fraction of variance each
 /// extracted component explains (of the total residual variance).

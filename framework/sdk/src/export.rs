@@ -35,9 +35,10 @@ pub fn status_of(error: &PlanError) -> i32 {
 /// The text of `error` without the variant's prefix: the host names the kind from the status.
 pub fn error_text(error: &PlanError) -> String {
     match error {
-        PlanError::InvalidRequest(m) | PlanError::NoSolution(m) | PlanError::Panicked(m) | PlanError::Internal(m) => {
-            m.clone()
-        }
+        PlanError::InvalidRequest(m)
+        | PlanError::NoSolution(m)
+        | PlanError::Panicked(m)
+        | PlanError::Internal(m) => m.clone(),
         other => other.to_string(),
     }
 }
@@ -599,4 +600,65 @@ macro_rules! export_controller {
             $crate::abi::CONTROLLER_ABI_VERSION
         }
     };
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::{PlanReport, PlanRequest, Planner, PlannerInfo};
+
+    /// Rejects every parameter, naming the key `depth`.
+    struct Picky;
+
+    impl Planner for Picky {
+        fn describe(&self) -> PlannerInfo {
+            PlannerInfo::default()
+        }
+        fn plan(&mut self, _: &PlanRequest, _: &mut dyn SampleBuffer) -> Result<PlanReport, PlanError> {
+            Ok(PlanReport::default())
+        }
+    }
+
+    impl PlannerPlugin for Picky {
+        const NAME: &'static str = "picky";
+        const VERSION: &'static str = "0";
+        fn from_config(_: &str, _: &Path) -> Result<Self, ParamError> {
+            Err(ParamError::at("depth", "too deep"))
+        }
+    }
+
+    fn create_with(struct_size: usize, key: &mut HmMessage) -> (i32, HmMessage) {
+        let mut message = HmMessage::default();
+        let args = HmCreateArgs {
+            struct_size,
+            params_toml: HmStr::new(""),
+            base_dir: HmStr::new("."),
+            error_key: key,
+        };
+        let mut instance = std::ptr::null_mut();
+        // SAFETY: valid arguments for the call.
+        let status = unsafe { create::<Picky>(&args, &mut instance, &mut message) };
+        (status, message)
+    }
+
+    #[test]
+    fn the_key_goes_into_the_hosts_slot() {
+        let mut key = HmMessage::default();
+        let (status, message) = create_with(size_of::<HmCreateArgs>(), &mut key);
+        assert_eq!(status, STATUS_INVALID_CONFIG);
+        assert_eq!((message.text(), key.text()), ("too deep".to_owned(), "depth".to_owned()));
+    }
+
+    #[test]
+    fn a_host_older_than_the_key_slot_gets_the_message_alone() {
+        // The field is there in memory but the host's size says it is not: leave it alone.
+        let mut key = HmMessage::default();
+        key.set("untouched");
+        let (status, message) = create_with(CREATE_ARGS_V1_SIZE, &mut key);
+        assert_eq!(status, STATUS_INVALID_CONFIG);
+        assert_eq!((message.text(), key.text()), ("too deep".to_owned(), "untouched".to_owned()));
+        let (status, _) = create_with(CREATE_ARGS_V1_SIZE - 1, &mut key);
+        assert_eq!(status, STATUS_ABI);
+    }
 }

@@ -52,8 +52,8 @@ mod types;
 pub use controller::{
     ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
 };
-pub use planner::{Capabilities, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
 pub use params::ParamError;
+pub use planner::{Capabilities, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
 pub use types::{
     BoundaryState, MAX_DOFS, Obstacle, PlanReport, PlanRequest, PlanStage, RequestError, Sample, Trajectory,
     ViaPoint,

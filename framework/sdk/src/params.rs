@@ -92,7 +92,8 @@ fn key_at(text: &str, offset: usize) -> Option<String> {
 
 fn table_path(table: &DeTable<'_>, offset: usize, path: &mut String) -> bool {
     for (key, value) in table {
-        let covers = |span: std::ops::Range<usize>| span.start <= offset && offset < span.end.max(span.start + 1);
+        let covers =
+            |span: std::ops::Range<usize>| span.start <= offset && offset < span.end.max(span.start + 1);
         // A [header]'s value span is the header alone: look inside every table value.
         let inside_table = value.get_ref().is_table() || value.get_ref().is_array();
         if covers(key.span()) || covers(value.span()) || inside_table {
@@ -118,7 +119,8 @@ fn value_path(value: &DeValue<'_>, offset: usize, path: &mut String) -> bool {
                 let span = element.span();
                 let length = path.len();
                 path.push_str(&format!("[{i}]"));
-                if value_path(element.get_ref(), offset, path) || (span.start <= offset && offset < span.end) {
+                if value_path(element.get_ref(), offset, path) || (span.start <= offset && offset < span.end)
+                {
                     return true;
                 }
                 path.truncate(length);

@@ -110,7 +110,10 @@ impl Obstacle {
             if x.is_finite() && x > 0.0 {
                 Ok(())
             } else {
-                Err(RequestError::new(field, format!("{x} is not accepted: expected a finite length > 0 in metres")))
+                Err(RequestError::new(
+                    field,
+                    format!("{x} is not accepted: expected a finite length > 0 in metres"),
+                ))
             }
         }
         match self {

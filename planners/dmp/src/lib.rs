@@ -124,7 +124,10 @@ impl DmpParams {
         if self.step > 0.1 {
             return Err(ParamError::at(
                 "step",
-                format!("{} s is not accepted: expected at most 0.1 s for an accurate integration", self.step),
+                format!(
+                    "{} s is not accepted: expected at most 0.1 s for an accurate integration",
+                    self.step
+                ),
             ));
         }
         if !(2..=1000).contains(&self.basis_functions) {
@@ -140,7 +143,10 @@ impl DmpParams {
             ));
         }
         if !(self.beta.is_finite() && self.beta >= 1.0) {
-            return Err(ParamError::at("beta", format!("{} is not accepted: expected a finite number ≥ 1", self.beta)));
+            return Err(ParamError::at(
+                "beta",
+                format!("{} is not accepted: expected a finite number ≥ 1", self.beta),
+            ));
         }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
             return Err(ParamError::at(
@@ -341,8 +347,8 @@ impl PlannerPlugin for DmpPlanner {
             Some(path) => {
                 let path = if path.is_relative() { base_dir.join(path) } else { path.clone() };
                 let at_key = |e: String| ParamError::at("demonstration", e);
-                let text = std::fs::read_to_string(&path)
-                    .map_err(|e| at_key(format!("{}: {e}", path.display())))?;
+                let text =
+                    std::fs::read_to_string(&path).map_err(|e| at_key(format!("{}: {e}", path.display())))?;
                 (read_demonstration(&text, &path).map_err(at_key)?, path.display().to_string())
             }
             None => (

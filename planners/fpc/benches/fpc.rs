@@ -10,8 +10,8 @@
 #![allow(clippy::expect_used)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use humotion_scenes::{SceneClass, generate};
 use humotion_fpc::FpcPlanner;
+use humotion_scenes::{SceneClass, generate};
 use humotion_sdk::{PlanRequest, Planner, PlannerPlugin};
 
 fn planner(samples: usize) -> FpcPlanner {

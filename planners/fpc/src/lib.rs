@@ -254,7 +254,9 @@ impl PlannerPlugin for FpcPlanner {
                 let path = if path.is_relative() { base_dir.join(path) } else { path.clone() };
                 Basis::load(&path).map_err(|e| ParamError::at("basis", e.to_string()))?
             }
-            None => Basis::embedded_default().map_err(|e| ParamError::whole(format!("embedded basis: {e}")))?,
+            None => {
+                Basis::embedded_default().map_err(|e| ParamError::whole(format!("embedded basis: {e}")))?
+            }
         };
         Self::new(&basis, &params)
     }

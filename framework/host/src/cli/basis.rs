@@ -62,7 +62,10 @@ fn collect_recordings(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
                 .collect();
             found.sort();
             if found.is_empty() {
-                return Err(Failure::input(format!("{}: no .csv recordings in this directory", input.display())));
+                return Err(Failure::input(format!(
+                    "{}: no .csv recordings in this directory",
+                    input.display()
+                )));
             }
             files.extend(found);
         } else {
@@ -75,8 +78,11 @@ fn collect_recordings(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
 /// Runs `humotion fpca`.
 pub fn fpca(args: &FpcaArgs) -> Result<(), Failure> {
     let files = collect_recordings(&args.recordings)?;
-    let recordings =
-        files.iter().map(|f| Recording::read_csv(f)).collect::<Result<Vec<_>, _>>().map_err(Failure::input)?;
+    let recordings = files
+        .iter()
+        .map(|f| Recording::read_csv(f))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(Failure::input)?;
     let (components, samples, smoothing) = (args.components, args.samples, args.smoothing);
     let extraction = fpca::extract(&recordings, components, samples, smoothing).map_err(Failure::input)?;
     let comment = format!(
@@ -85,7 +91,11 @@ pub fn fpca(args: &FpcaArgs) -> Result<(), Failure> {
         env!("CARGO_PKG_VERSION")
     );
     extraction.basis.save(&args.out, &comment).map_err(Failure::input)?;
-    say!("extracted {components} components per DoF from {} recordings into {}", recordings.len(), args.out.display())?;
+    say!(
+        "extracted {components} components per DoF from {} recordings into {}",
+        recordings.len(),
+        args.out.display()
+    )?;
     say!("explained variance per component (fraction of each DoF's total):")?;
     for (d, fractions) in extraction.explained.iter().enumerate() {
         let listed: Vec<String> = fractions.iter().map(|f| format!("{f:.4}")).collect();

@@ -49,7 +49,8 @@ fn median(values: &mut [f64]) -> f64 {
 /// Runs `humotion batch`.
 pub fn run(args: &Args) -> Result<(), Failure> {
     let config = BatchConfig::load(&args.scenarios)?;
-    let (mut publisher, serve) = open_publisher(args.publish.as_deref(), args.serve, config.transport.as_ref())?;
+    let (mut publisher, serve) =
+        open_publisher(args.publish.as_deref(), args.serve, config.transport.as_ref())?;
     let mut planner = super::planner(&config.planner)?;
     let planner_name = planner.describe().name;
     let out_dir = &args.out;
@@ -66,8 +67,10 @@ pub fn run(args: &Args) -> Result<(), Failure> {
 
     let progress = indicatif::ProgressBar::new(config.scenarios.len() as u64);
     progress.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} scenarios, {elapsed} elapsed, eta {eta}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} scenarios, {elapsed} elapsed, eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut tally = Tally::default();
     for scenario in &config.scenarios {
@@ -104,7 +107,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                     tally.errors += 1;
                 }
                 let message = error.to_string();
-                let row = SummaryRow::NotPlanned { status, plan_us: Some(time.as_secs_f64() * 1e6), message: &message };
+                let row = SummaryRow::NotPlanned {
+                    status,
+                    plan_us: Some(time.as_secs_f64() * 1e6),
+                    message: &message,
+                };
                 summary.row(&scenario.id, row).map_err(io(&summary_path))?;
             }
         }

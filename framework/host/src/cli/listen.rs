@@ -46,7 +46,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         let header = trajectory.header();
         let dofs = header.dof_count as usize;
         if trajectory.missed() > 0 {
-            eprintln!("humotion: missed {} trajectories before sequence {}", trajectory.missed(), header.sequence);
+            eprintln!(
+                "humotion: missed {} trajectories before sequence {}",
+                trajectory.missed(),
+                header.sequence
+            );
         }
         if let Some(path) = &args.out {
             let mut file = create(path)?;

@@ -33,10 +33,11 @@ pub struct Args {
 /// Runs `humotion plan`.
 pub fn run(args: &Args) -> Result<(), Failure> {
     let config = PlanConfig::load(&args.config)?;
-    let (mut publisher, serve) = open_publisher(args.publish.as_deref(), args.serve, config.transport.as_ref())?;
+    let (mut publisher, serve) =
+        open_publisher(args.publish.as_deref(), args.serve, config.transport.as_ref())?;
     let mut planner = super::planner(&config.planner)?;
-    let outcome =
-        plan_once(&mut planner, &config.request).map_err(|(e, _)| Failure::from_plan(&e, &config.source, "task"))?;
+    let outcome = plan_once(&mut planner, &config.request)
+        .map_err(|(e, _)| Failure::from_plan(&e, &config.source, "task"))?;
     match &args.out {
         Some(path) => {
             write_csv(path, &outcome, config.request.dof_count)?;
@@ -52,7 +53,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         None => {}
     }
     if let Some(publisher) = publisher.as_mut() {
-        let sequence = publish_outcome(publisher, &planner.describe().name, &config.request, &outcome.samples)?;
+        let sequence =
+            publish_outcome(publisher, &planner.describe().name, &config.request, &outcome.samples)?;
         eprintln!(
             "humotion: published {} samples on `{}` (sequence {sequence}); serving for {} s",
             outcome.samples.len(),
@@ -112,7 +114,13 @@ fn print_summary(planner: &dyn Planner, config: &PlanConfig, outcome: &PlanOutco
     }
     for (i, v) in outcome.report.via_points.iter().enumerate() {
         let label = if i == 0 { "via points:   " } else { "              " };
-        say!("{label} [{:.4}, {:.4}, {:.4}] m at {:.4} s", v.position[0], v.position[1], v.position[2], v.time)?;
+        say!(
+            "{label} [{:.4}, {:.4}, {:.4}] m at {:.4} s",
+            v.position[0],
+            v.position[1],
+            v.position[2],
+            v.time
+        )?;
     }
     say!("candidates:    {} trajectories checked", outcome.report.candidates_evaluated)
 }

@@ -126,14 +126,22 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     let mut written = Ok(());
     let started = Instant::now();
     let summary = sim
-        .run(&mut controller, &outcome.samples, request.dof_count, &config.obstacles, config.arm.settle, |row| {
-            if written.is_ok() {
-                written = arm_csv.row(row);
-            }
-        })
+        .run(
+            &mut controller,
+            &outcome.samples,
+            request.dof_count,
+            &config.obstacles,
+            config.arm.settle,
+            |row| {
+                if written.is_ok() {
+                    written = arm_csv.row(row);
+                }
+            },
+        )
         .map_err(|e| Failure::input(format!("{}: simulation: {e}", path.display())))?;
     let elapsed = started.elapsed();
-    let arm_csv = written.and_then(|()| arm_csv.finish()).map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
+    let arm_csv =
+        written.and_then(|()| arm_csv.finish()).map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
     let extra = [
         ("planner", toml::Value::String(planner.describe().name)),
         ("controller", toml::Value::String(config.controller.plugin.clone())),

@@ -98,7 +98,8 @@ pub fn run(args: &Args, service: &str) -> Result<(), Failure> {
         }
         publisher.publish(state, &states).map_err(Failure::transport)?;
         if let (Some(dir), Ok(summary), Some(csv)) = (&args.out, &result, arm_csv) {
-            let csv = written.and_then(|()| csv.finish()).map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
+            let csv =
+                written.and_then(|()| csv.finish()).map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
             let extra = [("trajectory_sequence", toml::Value::Integer(header.sequence as i64))];
             write_outputs(dir, &csv, &sim_summary_toml(summary, &extra))?;
         }

@@ -5,7 +5,7 @@
 //! names the file, the line and the field, and says what is accepted.
 //!
 //! - [`source`]: the file's text, the line of every key, [`ConfigError`].
-//! - [`task`]: `[task]` / `[[scenario]]` and their obstacles → [`PlanRequest`].
+//! - `task`: `[task]` / `[[scenario]]` and their obstacles → [`PlanRequest`].
 //! - [`plugin_section`]: `[planner]` and `[controller]`: the plugin and its parameters.
 //! - [`sim`]: the simulation file's `[controller]` and `[arm]`.
 
@@ -77,7 +77,10 @@ struct TransportSpec {
 }
 
 /// Takes `[transport]` out of `table`.
-pub(crate) fn transport(source: &Source, table: &mut toml::Table) -> Result<Option<TransportConfig>, ConfigError> {
+pub(crate) fn transport(
+    source: &Source,
+    table: &mut toml::Table,
+) -> Result<Option<TransportConfig>, ConfigError> {
     let Some(section) = table.remove("transport") else { return Ok(None) };
     let spec: TransportSpec = typed(source, "transport", section)?;
     if spec.service.is_empty() {
@@ -91,7 +94,11 @@ pub(crate) fn transport(source: &Source, table: &mut toml::Table) -> Result<Opti
 }
 
 /// Takes the array of tables `key` out of `table` (empty when absent).
-pub(crate) fn take_array(source: &Source, table: &mut toml::Table, key: &str) -> Result<Vec<toml::Value>, ConfigError> {
+pub(crate) fn take_array(
+    source: &Source,
+    table: &mut toml::Table,
+    key: &str,
+) -> Result<Vec<toml::Value>, ConfigError> {
     match table.remove(key) {
         None => Ok(Vec::new()),
         Some(toml::Value::Array(a)) => Ok(a),
@@ -178,8 +185,9 @@ impl BatchConfig {
                         return Err(source.error(&field, "every scenario needs a string `id`"));
                     }
                     let obstacles_field = format!("{field}.obstacles");
-                    let obstacles = take_array(&source, &mut t, "obstacles")
-                        .map_err(|_| source.error(&obstacles_field, "expected [[scenario.obstacles]] tables"))?;
+                    let obstacles = take_array(&source, &mut t, "obstacles").map_err(|_| {
+                        source.error(&obstacles_field, "expected [[scenario.obstacles]] tables")
+                    })?;
                     let fields = TaskFields { task: &field, obstacles: &obstacles_field };
                     task::request(&source, fields, toml::Value::Table(t), obstacles)
                 })();

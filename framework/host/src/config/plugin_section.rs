@@ -142,7 +142,17 @@ impl PluginSection {
         if self.own.contains_key(name) {
             return Vec::new();
         }
-        self.own.keys().map(|k| format!("{}:{}: [{}.{k}]", self.source.file.display(), self.source.line_of(&format!("{}.{k}", self.section)), self.section)).collect()
+        self.own
+            .keys()
+            .map(|k| {
+                format!(
+                    "{}:{}: [{}.{k}]",
+                    self.source.file.display(),
+                    self.source.line_of(&format!("{}.{k}", self.section)),
+                    self.section
+                )
+            })
+            .collect()
     }
 
     /// The error for a parameter the plugin rejected: at the line of `key` (a path inside the

@@ -98,13 +98,18 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
     }
     if let Some(rest) = spec.rest_posture {
         if let Some(i) = rest.iter().position(|v| !v.is_finite()) {
-            return Err(source.error(&format!("arm.rest_posture[{i}]"), format!("{} is not a finite angle", rest[i])));
+            return Err(
+                source.error(&format!("arm.rest_posture[{i}]"), format!("{} is not a finite angle", rest[i]))
+            );
         }
         config.spec.rest_posture = rest;
     }
     if let Some(rate) = spec.rate_hz {
         if !(rate.is_finite() && rate > 0.0) {
-            return Err(source.error("arm.rate_hz", format!("{rate} is not accepted: expected a finite number of hertz > 0")));
+            return Err(source.error(
+                "arm.rate_hz",
+                format!("{rate} is not accepted: expected a finite number of hertz > 0"),
+            ));
         }
         config.settings.rate_hz = rate;
     }

@@ -116,7 +116,8 @@ fn line_at(text: &str, offset: usize) -> usize {
 
 fn index_table(text: &str, table: &DeTable<'_>, prefix: &str, lines: &mut HashMap<String, usize>) {
     for (key, value) in table {
-        let path = if prefix.is_empty() { key.get_ref().to_string() } else { format!("{prefix}.{}", key.get_ref()) };
+        let path =
+            if prefix.is_empty() { key.get_ref().to_string() } else { format!("{prefix}.{}", key.get_ref()) };
         // An array of tables has one key per [[header]]: the first element's line stands.
         lines.entry(path.clone()).or_insert_with(|| line_at(text, key.span().start));
         index_value(text, value.get_ref(), &path, lines);

@@ -71,7 +71,11 @@ impl ObstacleSpec {
 const SHAPES: &str = "sphere (center, radius), box (center, half_extents, optional rotation = [roll, pitch, yaw]), capsule (a, b, radius), convex_hull (points)";
 
 /// Deserializes table `value` (at key path `field`) into `T`, naming the offending key.
-pub(crate) fn typed<T: DeserializeOwned>(source: &Source, field: &str, value: toml::Value) -> Result<T, ConfigError> {
+pub(crate) fn typed<T: DeserializeOwned>(
+    source: &Source,
+    field: &str,
+    value: toml::Value,
+) -> Result<T, ConfigError> {
     let toml::Value::Table(table) = value else {
         return Err(source.error(field, format!("expected a table, got a {}", value.type_str())));
     };
@@ -89,7 +93,10 @@ pub(crate) fn typed<T: DeserializeOwned>(source: &Source, field: &str, value: to
 
 /// serde's words for a point of the wrong length, in the file's terms.
 fn plain_message(message: &str) -> String {
-    match message.strip_prefix("invalid length ").and_then(|rest| rest.strip_suffix(", expected an array of length 3")) {
+    match message
+        .strip_prefix("invalid length ")
+        .and_then(|rest| rest.strip_suffix(", expected an array of length 3"))
+    {
         Some(got) => format!("expected 3 numbers [x, y, z], got {got}"),
         None => message.to_owned(),
     }
@@ -104,9 +111,8 @@ pub(crate) fn obstacle(source: &Source, field: &str, value: toml::Value) -> Resu
         "capsule" => (&["a", "b", "radius"], &[]),
         "convex_hull" => (&["points"], &[]),
         other => {
-            return Err(
-                source.error(&format!("{field}.shape"), format!("unknown shape `{other}`; supported: {SHAPES}"))
-            );
+            return Err(source
+                .error(&format!("{field}.shape"), format!("unknown shape `{other}`; supported: {SHAPES}")));
         }
     };
     for (name, given) in spec.present() {
@@ -163,7 +169,8 @@ pub(crate) fn request(
         (None, None) => None,
         (Some(a), Some(b)) => Some((a, b)),
         (Some(_), None) | (None, Some(_)) => {
-            let given = if spec.start_orientation.is_some() { "start_orientation" } else { "goal_orientation" };
+            let given =
+                if spec.start_orientation.is_some() { "start_orientation" } else { "goal_orientation" };
             return Err(source.error(
                 &format!("{}.{given}", fields.task),
                 "orientation needs both start_orientation and goal_orientation",

@@ -46,8 +46,14 @@ impl<W: Write> ArmCsv<W> {
     /// Writes one control step.
     pub fn row(&mut self, row: &ArmRow<'_>) -> io::Result<()> {
         self.csv.write_field(self.numbers.format(row.t))?;
-        for value in
-            row.q.iter().chain(row.qd).chain(row.tau).chain(&row.hand).chain(&row.reference).chain(row.distances)
+        for value in row
+            .q
+            .iter()
+            .chain(row.qd)
+            .chain(row.tau)
+            .chain(&row.hand)
+            .chain(&row.reference)
+            .chain(row.distances)
         {
             self.csv.write_field(self.numbers.format(*value))?;
         }

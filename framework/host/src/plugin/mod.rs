@@ -136,7 +136,6 @@ pub fn resolve(plugin: &str, base_dir: &Path) -> Result<PathBuf, LoadError> {
         .ok_or(LoadError::NotFound { name: plugin.into(), file_name, searched })
 }
 
-
 /// Loads plugin `plugin` (a name or a path, see [`resolve`]) and configures it with
 /// `params_toml` (for callers without a configuration file; see [`configure_planner`]).
 pub fn load_planner(plugin: &str, params_toml: &str, base_dir: &Path) -> Result<PluginPlanner, LoadError> {
@@ -158,7 +157,7 @@ pub enum SetupError {
         /// `planner` or `controller`.
         section: &'static str,
         /// What went wrong.
-        error: LoadError,
+        error: Box<LoadError>,
     },
 }
 
@@ -168,12 +167,20 @@ impl SetupError {
             LoadError::InvalidParams { key, message, .. } => {
                 SetupError::Params(section.param_error(params, key.as_deref(), &message))
             }
-            error => SetupError::Plugin { file: section.file().to_path_buf(), section: section.section, error },
+            error => SetupError::Plugin {
+                file: section.file().to_path_buf(),
+                section: section.section,
+                error: Box::new(error),
+            },
         }
     }
 
     fn plugin(section: &PluginSection, error: impl Into<LoadError>) -> Self {
-        SetupError::Plugin { file: section.file().to_path_buf(), section: section.section, error: error.into() }
+        SetupError::Plugin {
+            file: section.file().to_path_buf(),
+            section: section.section,
+            error: Box::new(error.into()),
+        }
     }
 }
 
@@ -207,6 +214,9 @@ pub fn configure_controller(
 
 fn warn_unused(section: &PluginSection, name: &str) {
     for table in section.unused_tables(name) {
-        eprintln!("humotion: warning: {table} is not used: the plugin is `{name}`, which reads [{}.{name}]", section.section);
+        eprintln!(
+            "humotion: warning: {table} is not used: the plugin is `{name}`, which reads [{}.{name}]",
+            section.section
+        );
     }
 }

@@ -25,7 +25,11 @@ fn set(message: *mut HmMessage, text: &str) {
     }
 }
 
-unsafe extern "C" fn create(args: *const HmCreateArgsOpaque, instance: *mut *mut c_void, error: *mut HmMessage) -> i32 {
+unsafe extern "C" fn create(
+    args: *const HmCreateArgsOpaque,
+    instance: *mut *mut c_void,
+    error: *mut HmMessage,
+) -> i32 {
     let args = args.cast::<CreateArgsV1>();
     // SAFETY: the host passes at least the v1 fields.
     let args = unsafe { &*args };
@@ -60,11 +64,19 @@ unsafe extern "C" fn describe(_instance: *mut c_void, info: *mut HmPlannerInfo) 
     STATUS_OK
 }
 
-unsafe extern "C" fn can_service(_instance: *mut c_void, _request: *const HmPlanRequest, _error: *mut HmMessage) -> i32 {
+unsafe extern "C" fn can_service(
+    _instance: *mut c_void,
+    _request: *const HmPlanRequest,
+    _error: *mut HmMessage,
+) -> i32 {
     STATUS_OK
 }
 
-unsafe extern "C" fn plan(_instance: *mut c_void, request: *const HmPlanRequest, output: *mut HmPlanOutput) -> i32 {
+unsafe extern "C" fn plan(
+    _instance: *mut c_void,
+    request: *const HmPlanRequest,
+    output: *mut HmPlanOutput,
+) -> i32 {
     // SAFETY: valid for the call.
     let (request, output) = unsafe { (&*request, &mut *output) };
     let steps = (request.duration * request.rate_hz).ceil().max(1.0) as usize;
