@@ -6,7 +6,10 @@ use std::path::{Path, PathBuf};
 use crate::spline::CubicSpline;
 
 /// Names of the six hand DoFs in basis order.
-pub const DOF_NAMES: [&str; 6] = ["x", "y", "z", "a", "b", "c"];
+pub const DOF_NAMES: [&str; 6] = ["x", "y", "z", "roll", "pitch", "yaw"];
+
+/// The orientation DoFs' names in text bases written before the rename (`dof a`), still read.
+const LEGACY_DOF_NAMES: [&str; 6] = ["x", "y", "z", "a", "b", "c"];
 
 /// The gist of a parser's multi-line, colour-coded report on one line: escape codes,
 /// decoration and source locations dropped (`failed to fill whole buffer; While parsing
@@ -247,7 +250,8 @@ impl Basis {
         for d in 0..dof_count {
             let (line, content) = next("a `dof` section")?;
             let mut parts = content.split_whitespace();
-            if parts.next() != Some("dof") || parts.next() != Some(DOF_NAMES[d]) {
+            let (keyword, name) = (parts.next(), parts.next());
+            if keyword != Some("dof") || !(name == Some(DOF_NAMES[d]) || name == Some(LEGACY_DOF_NAMES[d])) {
                 return Err(err(line, format!("expected `dof {}`, found `{content}`", DOF_NAMES[d])));
             }
             let variance = match parts.next() {

@@ -1,9 +1,13 @@
-//! Recorded (or planned) hand trajectories as CSV: `t,x,y,z` and optionally `rx,ry,rz`.
+//! Recorded (or planned) hand trajectories as CSV: `t,x,y,z` and optionally `roll,pitch,yaw`
+//! (files from before the rename, with `rx,ry,rz`, are still read).
 
 use std::path::{Path, PathBuf};
 
 /// Column names of the six DoFs in recordings and trajectory files.
-pub const POSITION_COLUMNS: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+pub const POSITION_COLUMNS: [&str; 6] = ["x", "y", "z", "roll", "pitch", "yaw"];
+
+/// The orientation columns as humotion 0.1.0 named them, still accepted when reading.
+pub const LEGACY_ORIENTATION_COLUMNS: [&str; 3] = ["rx", "ry", "rz"];
 
 /// Why a recording could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -39,7 +43,7 @@ pub struct Recording {
 }
 
 impl Recording {
-    /// Reads a CSV file with a header naming at least `t,x,y,z`; `rx,ry,rz` are read when
+    /// Reads a CSV file with a header naming at least `t,x,y,z`; `roll,pitch,yaw` (or the legacy `rx,ry,rz`) are read when
     /// all three are present. Other columns are ignored.
     pub fn read_csv(path: &Path) -> Result<Self, RecordingError> {
         let text = std::fs::read_to_string(path)
@@ -60,7 +64,10 @@ impl Recording {
             columns
                 .push(find(name).ok_or_else(|| err(1, format!("header `{header}` has no `{name}` column")))?);
         }
-        let orientation: Vec<Option<usize>> = POSITION_COLUMNS[3..].iter().map(|n| find(n)).collect();
+        let mut orientation: Vec<Option<usize>> = POSITION_COLUMNS[3..].iter().map(|n| find(n)).collect();
+        if orientation.iter().all(Option::is_none) {
+            orientation = LEGACY_ORIENTATION_COLUMNS.iter().map(|n| find(n)).collect();
+        }
         if orientation.iter().all(Option::is_some) {
             columns.extend(orientation.into_iter().flatten());
         }
@@ -96,7 +103,7 @@ impl Recording {
         Ok(Self { t, dofs })
     }
 
-    /// Writes `t,x,y,z[,rx,ry,rz]` CSV text.
+    /// Writes `t,x,y,z[,roll,pitch,yaw]` CSV text.
     pub fn to_csv(&self) -> String {
         let mut out = String::from("t");
         for name in &POSITION_COLUMNS[..self.dofs.len()] {

@@ -22,7 +22,7 @@
 //!   offset  8  u64      publisher_id     random per publisher: a change means a restart
 //!   offset 16  u64      sequence         1, 2, … per publisher
 //!   offset 24  u8[32]   planner          planner name, UTF-8, NUL-padded
-//!   offset 56  u32      dof_count        3 (x, y, z) or 6 (x, y, z, rx, ry, rz)
+//!   offset 56  u32      dof_count        3 (x, y, z) or 6 (x, y, z, roll, pitch, yaw)
 //!   offset 60  u32      dof_mask         bit i set: DoF i is planned
 //!   offset 64  u64      sample_count     = the slice length
 //!   offset 72  f64      sample_period_s  1 / rate (s)

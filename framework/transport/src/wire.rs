@@ -35,7 +35,7 @@ pub struct TrajectoryHeader {
     pub planner: [u8; 32],
     /// 3 or 6.
     pub dof_count: u32,
-    /// Bit i set: DoF i (x, y, z, rx, ry, rz) is planned.
+    /// Bit i set: DoF i (x, y, z, roll, pitch, yaw) is planned.
     pub dof_mask: u32,
     /// Number of samples (= the slice length).
     pub sample_count: u64,

@@ -23,7 +23,7 @@
 //! | `clearance` | 0.2 | metres added to every obstacle surface in the field |
 //! | `step` | 0.001 | integration step (s) |
 //! | `integrator` | `"exact"` | `"exact"`: the spring-damper propagated exactly over each step (matrix exponential), forcing linear and obstacle coupling held over the step; `"rk4"`: classical Runge-Kutta 4 on the whole system (four coupling evaluations per step) |
-//! | `demonstration` | embedded | CSV with `t,x,y,z` (and `rx,ry,rz`); velocities and accelerations from the file's `vx..az` columns when present, else derived |
+//! | `demonstration` | embedded | CSV with `t,x,y,z` (and `roll,pitch,yaw`); velocities and accelerations from the file's `vx..az` columns when present, else derived |
 //!
 //! The embedded demonstration is the fPC planner's rest-to-rest 6-DoF reach on the embedded
 //! default basis (`data/demonstration.csv`, rebuilt with
@@ -158,13 +158,16 @@ impl DmpParams {
     }
 }
 
-/// Reads a demonstration: positions from `t,x,y,z[,rx,ry,rz]`, and the derivative columns
-/// `vx,vy,vz,ax,ay,az` (`vrx..arz` for orientation) when all are present.
+/// Reads a demonstration: positions from `t,x,y,z[,roll,pitch,yaw]`, and the derivative
+/// columns `vx,vy,vz,ax,ay,az` (`vroll..ayaw` for orientation) when all are present; files
+/// with the legacy `rx,ry,rz` names are read too.
 pub fn read_demonstration(text: &str, path: &Path) -> Result<Demonstration, String> {
     let recording = Recording::parse_csv(text, path).map_err(|e| e.to_string())?;
     let dofs = recording.dofs.len();
     let header: Vec<&str> = text.lines().next().unwrap_or("").split(',').map(str::trim).collect();
-    let names = ["x", "y", "z", "rx", "ry", "rz"];
+    let legacy = header.contains(&"rx");
+    let names =
+        if legacy { ["x", "y", "z", "rx", "ry", "rz"] } else { ["x", "y", "z", "roll", "pitch", "yaw"] };
     let column = |name: String| header.iter().position(|h| *h == name);
     let velocity: Option<Vec<usize>> = names[..dofs].iter().map(|n| column(format!("v{n}"))).collect();
     let acceleration: Option<Vec<usize>> = names[..dofs].iter().map(|n| column(format!("a{n}"))).collect();
