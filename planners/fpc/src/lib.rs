@@ -180,16 +180,21 @@ impl FpcPlanner {
     /// naming the point and the obstacle.
     fn check_waypoints(&self, request: &PlanRequest, obstacles: &ObstacleSet) -> Result<(), PlanError> {
         let clearance = self.settings.clearance;
-        let mut points =
-            vec![("start".to_owned(), request.start.position), ("goal".to_owned(), request.goal.position)];
-        for (i, v) in request.via_points.iter().enumerate() {
-            points.push((
-                format!("via_points[{i}]"),
-                [v.position[0], v.position[1], v.position[2], 0.0, 0.0, 0.0],
-            ));
+        if obstacles.is_empty() {
+            return Ok(());
         }
-        for (name, p) in points {
-            if let Some(message) = obstacles.violation(&name, [p[0], p[1], p[2]], clearance) {
+        // Names are only built for a violation: a plan that passes allocates nothing here.
+        let position = |p: &[f64; 6]| [p[0], p[1], p[2]];
+        let ends = [("start", position(&request.start.position)), ("goal", position(&request.goal.position))];
+        for (name, p) in ends {
+            if let Some(message) = obstacles.violation(name, p, clearance) {
+                return Err(PlanError::InvalidRequest(message));
+            }
+        }
+        for (i, v) in request.via_points.iter().enumerate() {
+            if obstacles.violation("via point", v.position, clearance).is_some() {
+                let name = format!("via_points[{i}]");
+                let message = obstacles.violation(&name, v.position, clearance).unwrap_or(name);
                 return Err(PlanError::InvalidRequest(message));
             }
         }

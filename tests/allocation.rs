@@ -1,0 +1,87 @@
+//! Nothing in a control cycle allocates: a controller's `update`, counted by a global
+//! allocator (this test binary's allocations only, so the controller runs in-process: a
+//! plugin `cdylib` has its own allocator). An fPC plan into a reused buffer still makes
+//! three allocations (waypoint and segment lists); that is tracked, not yet tested here.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use humotion_computed_torque::ComputedTorque;
+use humotion_sdk::{
+    ControlInput, Controller, ControllerPlugin, ControllerSetup, JointState, Obstacle, Sample,
+};
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+struct Counting;
+
+// SAFETY: forwards to the system allocator; the counter is thread-local, so other tests'
+// threads do not disturb a count.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: as the caller guarantees.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: as the caller guarantees.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: as the caller guarantees.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static COUNTING: Counting = Counting;
+
+/// Allocations made by `body` on this thread.
+fn allocations(body: impl FnOnce()) -> u64 {
+    let before = ALLOCATIONS.with(Cell::get);
+    body();
+    ALLOCATIONS.with(Cell::get) - before
+}
+
+#[test]
+fn a_controller_update_allocates_nothing() {
+    let arm = humotion_sim::ArmSpec::human();
+    let obstacles = [Obstacle::Sphere { center: [0.2, -0.3, 0.0], radius: 0.05 }];
+    let setup = ControllerSetup {
+        params_toml: "",
+        base_dir: ".",
+        urdf: &arm.urdf,
+        base_link: &arm.base_link,
+        tip_link: &arm.tip_link,
+        rest_posture: &arm.rest_posture,
+        obstacles: &obstacles,
+    };
+    let mut controller = ComputedTorque::configure(&setup).unwrap();
+    let q = arm.rest_posture.clone();
+    let qd = vec![0.01; q.len()];
+    let state = JointState { position: &q, velocity: &qd };
+    controller.activate(&state).unwrap();
+    let mut reference = Sample::default();
+    reference.position[..3].copy_from_slice(&controller.hand_pose(&q).0);
+    let mut torques = vec![0.0; q.len()];
+    let count = allocations(|| {
+        for step in 0..1000 {
+            reference.position[0] += 1e-5;
+            let input = ControlInput {
+                time: step as f64 * 1e-3,
+                period: 1e-3,
+                state,
+                reference: &reference,
+                reference_dofs: 3,
+            };
+            controller.update(&input, &mut torques).unwrap();
+        }
+    });
+    assert!(torques.iter().all(|t| t.is_finite()));
+    assert_eq!(count, 0, "1000 updates allocated {count} times");
+}
