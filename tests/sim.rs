@@ -6,10 +6,9 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::path::Path;
-use std::process::Stdio;
 use std::time::Duration;
 
-use humotion_tests::{artifacts, await_stderr_line, run, scratch_dir};
+use humotion_tests::{Watched, artifacts, run, scratch_dir};
 use humotion_transport::arm_state::ArmStateSubscriber;
 
 /// A 3 s reach from the rest hand position (the arm's IK start) forward and up.
@@ -102,16 +101,18 @@ fn sim_subscribe_executes_a_published_plan_and_publishes_the_arm_state() {
     let config = write(&dir, "reach.toml", REACH);
     let service = format!("humotion/tests/{}/sim", std::process::id());
     let mut states = ArmStateSubscriber::open(&format!("{service}/arm_state")).unwrap();
-    let mut sim = artifacts()
-        .command()
-        .arg("sim")
-        .arg(&config)
-        .args(["--subscribe", &service, "--count", "1", "--timeout", "60"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    await_stderr_line(&mut sim, "simulating trajectories from", "sim");
+    let mut sim = Watched::spawn(
+        artifacts().command().arg("sim").arg(&config).args([
+            "--subscribe",
+            &service,
+            "--count",
+            "1",
+            "--timeout",
+            "60",
+        ]),
+        "sim",
+    );
+    sim.wait_for("simulating trajectories from", Duration::from_secs(30));
     let (output, _, stderr) =
         run(artifacts().command().arg("plan").arg(&config).args(["--publish", &service, "--serve", "0.5"]));
     assert!(output.status.success(), "{stderr}");
@@ -127,8 +128,8 @@ fn sim_subscribe_executes_a_published_plan_and_publishes_the_arm_state() {
     assert!((last.hand[0] - 0.55).abs() < 1e-4 && (last.hand[2] - 0.05).abs() < 1e-4, "{last:?}");
     assert!((last.t - 3.0).abs() < 1e-9);
     drop(state);
-    let status = sim.wait().unwrap();
-    assert!(status.success());
+    let (ok, text) = sim.finish(Duration::from_secs(60));
+    assert!(ok, "{text}");
 }
 
 #[test]
@@ -261,16 +262,18 @@ fn sim_subscribe_reports_a_trajectory_it_cannot_execute_and_goes_on() {
     );
     let service = format!("humotion/tests/{}/sim-unreachable", std::process::id());
     let mut states = ArmStateSubscriber::open(&format!("{service}/arm_state")).unwrap();
-    let mut sim = artifacts()
-        .command()
-        .arg("sim")
-        .arg(&reachable)
-        .args(["--subscribe", &service, "--count", "2", "--timeout", "60"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let lines = await_stderr_line(&mut sim, "simulating trajectories from", "sim");
+    let mut sim = Watched::spawn(
+        artifacts().command().arg("sim").arg(&reachable).args([
+            "--subscribe",
+            &service,
+            "--count",
+            "2",
+            "--timeout",
+            "60",
+        ]),
+        "sim",
+    );
+    sim.wait_for("simulating trajectories from", Duration::from_secs(30));
     for (config, status) in [(&unreachable, 1), (&reachable, 0)] {
         let (output, _, stderr) = run(artifacts().command().arg("plan").arg(config).args([
             "--publish",
@@ -287,9 +290,9 @@ fn sim_subscribe_reports_a_trajectory_it_cannot_execute_and_goes_on() {
             assert!(state.header().final_position_error < 1e-5);
         }
     }
-    assert!(sim.wait().unwrap().success());
-    let messages: Vec<String> = lines.try_iter().collect();
-    assert!(messages.iter().any(|l| l.contains("start pose")), "{messages:?}");
+    let (ok, text) = sim.finish(Duration::from_secs(60));
+    assert!(ok, "{text}");
+    assert!(text.contains("start pose"), "{text}");
 }
 
 #[test]

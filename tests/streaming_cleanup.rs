@@ -3,10 +3,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::process::Stdio;
 use std::time::Duration;
 
-use humotion_tests::{artifacts, run, workspace_root};
+use humotion_tests::{Watched, artifacts, run, workspace_root};
 
 /// iceoryx2's files in the POSIX shared-memory filesystem.
 fn shared_memory_files() -> Vec<String> {
@@ -28,27 +27,23 @@ fn killed_publishers_and_listeners_leave_no_shared_memory_behind() {
     let _ = run(artifacts().command().args(["listen", &service, "--count", "1", "--timeout", "0.1"]));
     let before = shared_memory_files();
     let demo = workspace_root().join("scenarios/demo.toml");
-    let spawn = |args: &[&str]| {
-        artifacts().command().args(args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap()
-    };
-    let mut listener = spawn(&["listen", &service, "--count", "10", "--timeout", "30"]);
-    std::thread::sleep(Duration::from_millis(300));
-    let mut publisher = artifacts()
-        .command()
-        .arg("plan")
-        .arg(&demo)
-        .args(["--publish", &service, "--serve", "30"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
+    let limit = Duration::from_secs(30);
+    let mut listener = Watched::spawn(
+        artifacts().command().args(["listen", &service, "--count", "10", "--timeout", "30"]),
+        "listener",
+    );
+    listener.wait_for("listening on", limit);
+    let mut publisher = Watched::spawn(
+        artifacts().command().arg("plan").arg(&demo).args(["--publish", &service, "--serve", "30"]),
+        "publisher",
+    );
+    // Both ends are in use: published, and received.
+    publisher.wait_for("serving for", limit);
+    listener.wait_for("sequence 1:", limit);
     let during = shared_memory_files();
     assert!(during.len() > before.len(), "the service has segments while it runs: {during:?}");
-    for child in [&mut publisher, &mut listener] {
-        child.kill().unwrap();
-        child.wait().unwrap();
-    }
+    publisher.kill();
+    listener.kill();
     // The next process to use the service removes what the dead left, and its own on exit.
     let (output, _, stderr) =
         run(artifacts().command().arg("plan").arg(&demo).args(["--publish", &service, "--serve", "0"]));

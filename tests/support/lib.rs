@@ -163,31 +163,91 @@ pub fn norm3(v: &[f64]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
-/// Waits until `child` (spawned with piped stderr) writes a stderr line containing
-/// `marker` — how the long-running commands say they are subscribed; on a loaded machine a
-/// fixed sleep is not enough. Every other line is echoed to the test's stderr as
-/// `label: line` and sent on the returned channel, for tests that assert on messages.
-pub fn await_stderr_line(
-    child: &mut std::process::Child,
-    marker: &'static str,
-    label: &'static str,
-) -> std::sync::mpsc::Receiver<String> {
-    use std::io::{BufRead, BufReader};
-    let stderr = child.stderr.take().expect("piped stderr");
-    let (ready, signal) = std::sync::mpsc::channel();
-    let (lines_out, lines) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if line.contains(marker) {
-                let _ = ready.send(());
-            } else {
-                eprintln!("{label}: {line}");
-                let _ = lines_out.send(line);
+/// A child process whose stdout and stderr lines arrive on one channel as it writes them,
+/// so that a test waits for what the process says (subscribed, published, received) instead
+/// of sleeping, and for its exit instead of polling.
+#[derive(Debug)]
+pub struct Watched {
+    child: std::process::Child,
+    lines: std::sync::mpsc::Receiver<String>,
+    /// Every line received so far, for messages and the final text.
+    seen: Vec<String>,
+    label: String,
+}
+
+impl Watched {
+    /// Spawns `command` with both streams piped.
+    pub fn spawn(command: &mut Command, label: &str) -> Self {
+        use std::io::{BufRead, BufReader};
+        use std::process::Stdio;
+        let mut child = command.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("spawn");
+        let (sender, lines) = std::sync::mpsc::channel();
+        let stdout = child.stdout.take().expect("piped stdout");
+        let stderr = child.stderr.take().expect("piped stderr");
+        let forward = |stream: Box<dyn std::io::Read + Send>, sender: std::sync::mpsc::Sender<String>| {
+            std::thread::spawn(move || {
+                for line in BufReader::new(stream).lines().map_while(Result::ok) {
+                    if sender.send(line).is_err() {
+                        break;
+                    }
+                }
+            });
+        };
+        forward(Box::new(stdout), sender.clone());
+        forward(Box::new(stderr), sender);
+        Self { child, lines, seen: Vec::new(), label: label.to_owned() }
+    }
+
+    /// Waits until the process writes a line containing `marker` (on either stream) and
+    /// returns it; panics, with everything it wrote, when `limit` passes or it exits first.
+    pub fn wait_for(&mut self, marker: &str, limit: std::time::Duration) -> String {
+        let deadline = std::time::Instant::now() + limit;
+        loop {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(line) => {
+                    self.seen.push(line.clone());
+                    if line.contains(marker) {
+                        return line;
+                    }
+                }
+                Err(_) => panic!(
+                    "{} did not write `{marker}` within {limit:?}; it wrote:\n{}",
+                    self.label,
+                    self.seen.join("\n")
+                ),
             }
         }
-    });
-    signal
-        .recv_timeout(std::time::Duration::from_secs(30))
-        .unwrap_or_else(|_| panic!("{label} did not print `{marker}` within 30 s"));
-    lines
+    }
+
+    /// Kills the process (SIGKILL) and reaps it; returns what it wrote.
+    pub fn kill(mut self) -> String {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        self.seen.extend(self.lines.try_iter());
+        self.seen.join("\n")
+    }
+
+    /// Waits for the process to close its streams and exit, at most `limit` (then it is
+    /// killed); returns whether it succeeded and everything it wrote.
+    pub fn finish(mut self, limit: std::time::Duration) -> (bool, String) {
+        let deadline = std::time::Instant::now() + limit;
+        loop {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(line) => self.seen.push(line),
+                // Both streams closed: the process has exited (or closed them to exit).
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    let status = self.child.wait().expect("wait");
+                    return (status.success(), self.seen.join("\n"));
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    let _ = self.child.kill();
+                    let _ = self.child.wait();
+                    self.seen.push(format!("killed after the time limit of {limit:?}"));
+                    return (false, self.seen.join("\n"));
+                }
+            }
+        }
+    }
 }

@@ -14,6 +14,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let service = args.next().unwrap_or_else(|| "humotion/demo".into());
     let count: u64 = args.next().map_or(Ok(1), |n| n.parse())?;
     let mut subscriber = TrajectorySubscriber::open(&service)?;
+    // From here on every trajectory published is ours (a supervisor can wait for this line).
+    eprintln!("subscribed to `{service}`");
     for _ in 0..count {
         // Blocks until the publisher wakes us (here at most 30 s).
         let Some(trajectory) = subscriber.next(Some(Duration::from_secs(30)))? else {

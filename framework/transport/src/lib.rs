@@ -588,8 +588,14 @@ mod tests {
         assert_eq!(missed, 5, "the queue holds {SUBSCRIBER_QUEUE}");
     }
 
-    /// Sends a raw message on `name`'s service with `edit` applied to a valid header.
-    fn send_raw(name: &str, edit: impl Fn(&mut TrajectoryHeader), samples: &[Sample]) {
+    /// Sends a raw message on `name`'s service with `edit` applied to a valid header, and keeps
+    /// the publisher (its segment holds the sample) until `read` says the subscriber is done.
+    fn send_raw(
+        name: &str,
+        edit: impl Fn(&mut TrajectoryHeader),
+        samples: &[Sample],
+        read: std::sync::mpsc::Receiver<()>,
+    ) {
         let endpoint = TrajectoryEndpoint::open(name, "trajectory").unwrap();
         let publisher = endpoint.pubsub.publisher_builder().initial_max_slice_len(64).create().unwrap();
         let notifier = endpoint.event.notifier_builder().create().unwrap();
@@ -612,8 +618,7 @@ mod tests {
         *sample.user_header_mut() = header;
         sample.send().unwrap();
         notifier.notify_with_custom_event_id(EventId::new(TRAJECTORY_EVENT)).unwrap();
-        // Keep the publisher (its segment holds the sample) until the subscriber has read.
-        std::thread::sleep(Duration::from_millis(300));
+        read.recv_timeout(Duration::from_secs(30)).expect("the subscriber reads within 30 s");
     }
 
     #[test]
@@ -629,11 +634,13 @@ mod tests {
         ] {
             let name = service(test);
             let mut subscriber = TrajectorySubscriber::open(&name).unwrap();
+            let (done, read) = std::sync::mpsc::channel();
             let sender = {
                 let name = name.clone();
-                std::thread::spawn(move || send_raw(&name, edit, &trajectory(4, 0.0)))
+                std::thread::spawn(move || send_raw(&name, edit, &trajectory(4, 0.0), read))
             };
             let error = subscriber.next(Some(Duration::from_secs(5))).unwrap_err();
+            done.send(()).unwrap();
             let text = error.to_string();
             assert!(text.contains(&name) && text.contains(expect), "{test}: {text}");
             if test == "version" {
