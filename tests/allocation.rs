@@ -1,7 +1,6 @@
-//! Nothing in a control cycle allocates: a controller's `update`, counted by a global
-//! allocator (this test binary's allocations only, so the controller runs in-process: a
-//! plugin `cdylib` has its own allocator). An fPC plan into a reused buffer still makes
-//! three allocations (waypoint and segment lists); that is tracked, not yet tested here.
+//! Nothing in a control cycle allocates: a controller's `update` and an fPC plan into a
+//! reused buffer, counted by a global allocator. Only this test binary's allocations are
+//! counted, so both run in-process: a plugin `cdylib` has its own allocator.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -9,8 +8,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use humotion_computed_torque::ComputedTorque;
+use humotion_fpc::FpcPlanner;
 use humotion_sdk::{
-    ControlInput, Controller, ControllerPlugin, ControllerSetup, JointState, Obstacle, Sample,
+    ControlInput, Controller, ControllerPlugin, ControllerSetup, JointState, Obstacle, PlanRequest, Planner,
+    PlannerPlugin, Sample,
 };
 
 thread_local! {
@@ -84,4 +85,31 @@ fn a_controller_update_allocates_nothing() {
     });
     assert!(torques.iter().all(|t| t.is_finite()));
     assert_eq!(count, 0, "1000 updates allocated {count} times");
+}
+
+#[test]
+fn an_fpc_plan_into_a_reused_buffer_allocates_nothing() {
+    let mut planner = FpcPlanner::from_config("", std::path::Path::new(".")).unwrap();
+    let direct = PlanRequest::point_to_point([-0.3, 0.5, 0.3], [0.3, -0.5, -0.3], 5.0, 1000.0);
+    let mut six = direct.clone();
+    six.dof_count = 6;
+    six.goal.position[3..].copy_from_slice(&[0.2, -0.1, 0.3]);
+    // A leg around an obstacle: the via-point search reuses its scratch too; only the
+    // report's list of via points is new (one allocation, handed to the caller).
+    let mut around = direct.clone();
+    around.obstacles = vec![Obstacle::Sphere { center: [0.0, 0.0, 0.0], radius: 0.15 }];
+    let mut samples = Vec::new();
+    for (name, request, expected) in
+        [("direct", &direct, 0), ("six DoFs", &six, 0), ("around a sphere", &around, 1)]
+    {
+        let report = planner.plan(request, &mut samples).unwrap();
+        let count = allocations(|| {
+            for _ in 0..100 {
+                planner.plan(request, &mut samples).unwrap();
+            }
+        });
+        assert_eq!(samples.len(), 5001, "{name}");
+        assert_eq!(report.via_points.len(), expected, "{name}");
+        assert_eq!(count, 100 * expected as u64, "{name}: 100 plans allocated {count} times");
+    }
 }

@@ -32,7 +32,7 @@ enum Geometry {
 }
 
 /// A set of obstacles ready for distance queries.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct ObstacleSet {
     items: Vec<(Geometry, Aabb)>,
     /// Spheres as compact `[x, y, z, r]` for the planners' inner loops.
@@ -99,7 +99,31 @@ impl ObstacleSet {
     /// Builds parry shapes for `obstacles`. Fails (naming the obstacle) on invalid numbers or
     /// a degenerate convex hull.
     pub fn new(obstacles: &[Obstacle]) -> Result<Self, String> {
-        let mut items = Vec::with_capacity(obstacles.len());
+        let mut set = Self::default();
+        set.rebuild(obstacles)?;
+        Ok(set)
+    }
+
+    /// Builds the set again for `obstacles` in place, reusing its memory: a planner that
+    /// keeps one set allocates nothing for spheres once warm. On error the set is empty.
+    pub fn rebuild(&mut self, obstacles: &[Obstacle]) -> Result<(), String> {
+        self.clear();
+        let result = self.fill(obstacles);
+        if result.is_err() {
+            self.clear();
+        }
+        result
+    }
+
+    fn clear(&mut self) {
+        self.items.clear();
+        self.spheres.clear();
+        self.others.clear();
+    }
+
+    fn fill(&mut self, obstacles: &[Obstacle]) -> Result<(), String> {
+        let Self { items, spheres, others } = self;
+        items.reserve(obstacles.len());
         for (i, obstacle) in obstacles.iter().enumerate() {
             obstacle.validate().map_err(|e| e.within(&format!("obstacles[{i}]")).to_string())?;
             let geometry = match obstacle {
@@ -139,17 +163,13 @@ impl ObstacleSet {
                 ),
                 Geometry::Shape { shape, pose } => shape.compute_aabb(pose),
             };
-            items.push((geometry, aabb));
-        }
-        let mut spheres = Vec::new();
-        let mut others = Vec::new();
-        for (i, (geometry, _)) in items.iter().enumerate() {
-            match geometry {
+            match &geometry {
                 Geometry::Ball { center, radius } => spheres.push([center[0], center[1], center[2], *radius]),
                 Geometry::Shape { .. } => others.push(i),
             }
+            items.push((geometry, aabb));
         }
-        Ok(Self { items, spheres, others })
+        Ok(())
     }
 
     /// Number of obstacles.
@@ -320,6 +340,27 @@ mod tests {
 
     fn set(o: Obstacle) -> ObstacleSet {
         ObstacleSet::new(&[o]).unwrap()
+    }
+
+    #[test]
+    fn a_rebuilt_set_answers_for_its_new_obstacles_and_a_failed_rebuild_leaves_it_empty() {
+        let mut s = set(Obstacle::Sphere { center: [0.0; 3], radius: 0.1 });
+        s.rebuild(&[
+            Obstacle::Sphere { center: [1.0, 0.0, 0.0], radius: 0.2 },
+            Obstacle::Capsule { a: [0.0, 0.0, -1.0], b: [0.0, 0.0, 1.0], radius: 0.1 },
+        ])
+        .unwrap();
+        assert_eq!(s.len(), 2);
+        assert!((s.signed_distance_to(0, [0.0; 3]) - 0.8).abs() < 1e-12);
+        assert!((s.signed_distance_to(1, [0.5, 0.0, 0.0]) - 0.4).abs() < 1e-12);
+        let error = s
+            .rebuild(&[
+                Obstacle::Sphere { center: [1.0, 0.0, 0.0], radius: 0.2 },
+                Obstacle::Sphere { center: [0.0; 3], radius: -1.0 },
+            ])
+            .unwrap_err();
+        assert!(error.contains("obstacles[1].radius"), "{error}");
+        assert!(s.is_empty());
     }
 
     #[test]

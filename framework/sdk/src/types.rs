@@ -106,12 +106,13 @@ impl Obstacle {
                 None => Ok(()),
             }
         }
-        fn positive(x: f64, field: String) -> Result<(), RequestError> {
+        // The field's name is only built for an error: validating allocates nothing.
+        fn positive(x: f64, field: impl FnOnce() -> String) -> Result<(), RequestError> {
             if x.is_finite() && x > 0.0 {
                 Ok(())
             } else {
                 Err(RequestError::new(
-                    field,
+                    field(),
                     format!("{x} is not accepted: expected a finite length > 0 in metres"),
                 ))
             }
@@ -119,20 +120,20 @@ impl Obstacle {
         match self {
             Obstacle::Sphere { center, radius } => {
                 finite3(center, "center")?;
-                positive(*radius, "radius".into())
+                positive(*radius, || "radius".into())
             }
             Obstacle::Box { center, half_extents, rotation_rpy } => {
                 finite3(center, "center")?;
                 finite3(rotation_rpy, "rotation_rpy")?;
                 for (i, h) in half_extents.iter().enumerate() {
-                    positive(*h, format!("half_extents[{i}]"))?;
+                    positive(*h, || format!("half_extents[{i}]"))?;
                 }
                 Ok(())
             }
             Obstacle::Capsule { a, b, radius } => {
                 finite3(a, "a")?;
                 finite3(b, "b")?;
-                positive(*radius, "radius".into())
+                positive(*radius, || "radius".into())
             }
             Obstacle::ConvexHull { points } => {
                 if points.len() < 4 {
@@ -141,7 +142,12 @@ impl Obstacle {
                         format!("a convex hull needs at least 4 points, got {}", points.len()),
                     ));
                 }
-                points.iter().enumerate().try_for_each(|(i, p)| finite3(p, &format!("points[{i}]")))
+                for (i, p) in points.iter().enumerate() {
+                    finite3(p, "points").map_err(|e| {
+                        RequestError::new(format!("points[{i}]{}", &e.field["points".len()..]), e.message)
+                    })?;
+                }
+                Ok(())
             }
         }
     }

@@ -121,6 +121,8 @@ pub struct FpcPlanner {
     basis_source: String,
     scratch: Scratch,
     sampling: SamplingScratch,
+    /// The request's obstacles, rebuilt in place for every plan.
+    obstacles: ObstacleSet,
 }
 
 impl FpcPlanner {
@@ -168,6 +170,7 @@ impl FpcPlanner {
             basis_source: basis.source().to_owned(),
             scratch: Scratch::default(),
             sampling: SamplingScratch::default(),
+            obstacles: ObstacleSet::default(),
         })
     }
 
@@ -235,16 +238,14 @@ impl Planner for FpcPlanner {
         output: &mut dyn SampleBuffer,
     ) -> Result<PlanReport, PlanError> {
         self.can_service(request)?;
-        let obstacles = ObstacleSet::new(&request.obstacles).map_err(PlanError::InvalidRequest)?;
-        self.check_waypoints(request, &obstacles)?;
-        let path = plan::plan_path(&self.groups[0], request, &obstacles, &self.settings, &mut self.scratch)?;
+        self.obstacles.rebuild(&request.obstacles).map_err(PlanError::InvalidRequest)?;
+        let obstacles = &self.obstacles;
+        self.check_waypoints(request, obstacles)?;
+        let path = plan::plan_path(&self.groups[0], request, obstacles, &self.settings, &mut self.scratch)?;
         let samples = output.allocate(request.sample_count())?;
         plan::sample(&self.groups, self.fused.as_ref(), request, &path, samples, &mut self.sampling);
-        Ok(PlanReport {
-            stage: path.stage,
-            via_points: path.via_points,
-            candidates_evaluated: path.candidates_evaluated,
-        })
+        let (stage, via_points, candidates_evaluated) = self.scratch.recycle(path);
+        Ok(PlanReport { stage, via_points, candidates_evaluated })
     }
 }
 

@@ -135,11 +135,23 @@ impl Ord for Candidate {
 /// Reusable buffers for candidate evaluation (no allocation per candidate).
 #[derive(Debug, Default)]
 pub struct Scratch {
+    /// The plan's waypoints and, between plans, the segment list handed back by
+    /// [`Scratch::recycle`]: reused so that a plan allocates nothing once warm.
+    waypoints: Vec<Waypoint>,
+    segments: Vec<Segment>,
     knots: Vec<[f64; 4]>,
     curvature: Vec<[f64; 4]>,
     active: Vec<usize>,
     active_spheres: Vec<([f64; 4], usize)>,
     heap: Vec<Candidate>,
+}
+
+impl Scratch {
+    /// Takes back a sampled path's segment list for the next plan.
+    pub fn recycle(&mut self, path: PlannedPath) -> (PlanStage, Vec<ViaPoint>, u64) {
+        self.segments = path.segments;
+        (path.stage, path.via_points, path.candidates_evaluated)
+    }
 }
 
 /// Checks segments against obstacles, continuously (see the module documentation).
@@ -274,32 +286,51 @@ pub fn plan_path(
 ) -> Result<PlannedPath, PlanError> {
     let start = request.start;
     let goal = request.goal;
-    let mut waypoints = vec![Waypoint {
+    let mut waypoints = std::mem::take(&mut scratch.waypoints);
+    waypoints.clear();
+    waypoints.push(Waypoint {
         time: 0.0,
         state: std::array::from_fn(|d| [start.position[d], start.velocity[d], start.acceleration[d]]),
-    }];
-    let forced: Vec<(f64, Point3)> = request.via_points.iter().map(|v| (v.time, v.position)).collect();
+    });
     let goal_point = [goal.position[0], goal.position[1], goal.position[2]];
     let start_point = [start.position[0], start.position[1], start.position[2]];
-    for (i, &(time, position)) in forced.iter().enumerate() {
-        let (prev_time, prev) = if i == 0 { (0.0, start_point) } else { forced[i - 1] };
-        let (next_time, next) = forced.get(i + 1).copied().unwrap_or((request.duration, goal_point));
-        waypoints.push(Waypoint::via(time, position, central_velocity(prev, prev_time, next, next_time)));
+    let forced = &request.via_points;
+    for (i, via) in forced.iter().enumerate() {
+        let (prev_time, prev) =
+            if i == 0 { (0.0, start_point) } else { (forced[i - 1].time, forced[i - 1].position) };
+        let (next_time, next) =
+            forced.get(i + 1).map_or((request.duration, goal_point), |v| (v.time, v.position));
+        waypoints.push(Waypoint::via(
+            via.time,
+            via.position,
+            central_velocity(prev, prev_time, next, next_time),
+        ));
     }
     waypoints.push(Waypoint {
         time: request.duration,
         state: std::array::from_fn(|d| [goal.position[d], goal.velocity[d], goal.acceleration[d]]),
     });
+    let result = plan_legs(position, obstacles, settings, &waypoints, scratch);
+    scratch.waypoints = waypoints;
+    result
+}
 
+/// Plans every leg between consecutive `waypoints`: direct where it is clear, else through
+/// sampled via points.
+fn plan_legs(
+    position: &GroupModel,
+    obstacles: &ObstacleSet,
+    settings: &SearchSettings,
+    waypoints: &[Waypoint],
+    scratch: &mut Scratch,
+) -> Result<PlannedPath, PlanError> {
     let checker = Checker { position, obstacles, clearance: settings.clearance };
     let workspace =
-        settings.workspace.unwrap_or_else(|| default_workspace(&waypoints, obstacles, settings.clearance));
-    let mut path = PlannedPath {
-        segments: Vec::with_capacity(waypoints.len() + 2),
-        stage: PlanStage::Direct,
-        via_points: Vec::new(),
-        candidates_evaluated: 0,
-    };
+        settings.workspace.unwrap_or_else(|| default_workspace(waypoints, obstacles, settings.clearance));
+    let mut segments = std::mem::take(&mut scratch.segments);
+    segments.clear();
+    let mut path =
+        PlannedPath { segments, stage: PlanStage::Direct, via_points: Vec::new(), candidates_evaluated: 0 };
     for (leg, pair) in waypoints.windows(2).enumerate() {
         let (a, b) = (pair[0], pair[1]);
         if leg > 0 {
@@ -340,7 +371,7 @@ pub fn plan_path(
                 break;
             }
         }
-        let Some(vias) = found else {
+        let Some((vias, via_count)) = found else {
             return Err(PlanError::NoSolution(format!(
                 "no collision-free trajectory for leg {} ({:.3} s to {:.3} s): the direct plan collides and none of the {} one-via-point candidates{} clears every obstacle by {} m ({} candidate trajectories checked)",
                 leg + 1,
@@ -360,7 +391,7 @@ pub fn plan_path(
             path.stage = stage;
         }
         let mut previous = a;
-        for via in &vias {
+        for via in &vias[..via_count] {
             path.segments.push(Segment::between(&previous, via));
             path.via_points.push(ViaPoint { position: via.position(), time: via.time });
             previous = *via;
@@ -402,7 +433,7 @@ fn search(
     rng: &mut Xoshiro256PlusPlus,
     scratch: &mut Scratch,
     evaluated: &mut u64,
-) -> Option<Vec<Waypoint>> {
+) -> Option<([Waypoint; 2], usize)> {
     let (pa, pb) = (a.position(), b.position());
     // Uniform in [lo, hi) from the top 53 bits: portable, so plans match on every machine.
     let draw = |rng: &mut Xoshiro256PlusPlus| -> Point3 {
@@ -433,8 +464,8 @@ fn search(
     let mut result = None;
     while let Some(candidate) = heap.pop() {
         *evaluated += 1;
-        let vias = via_waypoints(a, b, &candidate.points[..via_count], candidate.length);
-        let vias = &vias[..via_count];
+        let all = via_waypoints(a, b, &candidate.points[..via_count], candidate.length);
+        let vias = &all[..via_count];
         // Times must increase strictly (a candidate on top of a waypoint has none).
         if vias.iter().any(|v| v.time <= a.time || v.time >= b.time)
             || (via_count == 2 && vias[1].time <= vias[0].time)
@@ -451,7 +482,7 @@ fn search(
             previous = *next;
         }
         if clear {
-            result = Some(vias.to_vec());
+            result = Some((all, via_count));
             break;
         }
     }
