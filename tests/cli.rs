@@ -153,6 +153,12 @@ fn bad_configurations_are_rejected_naming_file_line_and_field() {
             2,
             vec!["bad.toml:19: obstacles[0].half_extents: a sphere has no `half_extents`"],
         ),
+        (
+            "a shape without its size",
+            PLAN.replace("radius = 0.15\n", ""),
+            2,
+            vec!["bad.toml:15: obstacles[0]: a sphere needs `radius`"],
+        ),
         ("missing task", PLAN.split("[task]").next().unwrap().to_owned(), 2, vec!["missing [task]"]),
         (
             "missing plugin",

@@ -169,17 +169,10 @@ fn bad_parameters_are_rejected_by_name() {
 }
 
 #[test]
-fn swapping_the_plugin_in_a_config_just_works() {
+/// The demo's swap is in tests/cli.rs; here a whole batch of the paper's scenes.
+fn swapping_the_plugin_in_a_batch_file_just_works() {
     let root = workspace_root();
-    let demo = std::fs::read_to_string(root.join("scenarios/demo.toml")).unwrap();
-    // One edit: the fPC's own parameters sit in [planner.fpc], which the DMP does not get.
-    let swapped = demo.replace("plugin = \"fpc\"", "plugin = \"dmp\"");
     let dir = scratch_dir("dmp_swap");
-    let config = dir.join("demo-dmp.toml");
-    std::fs::write(&config, swapped).unwrap();
-    let (out, stdout, stderr) = run_command(artifacts().command().arg("plan").arg(&config));
-    assert!(out.status.success(), "{stderr}");
-    assert!(stdout.contains("planner:       dmp"), "{stdout}");
     let class = std::fs::read_to_string(root.join("scenarios/class2.toml")).unwrap();
     let swapped = class.replace("plugin = \"fpc\"", "plugin = \"dmp\"");
     let batch = dir.join("class2-dmp.toml");

@@ -48,7 +48,6 @@ pub fn plan_once(
     planner: &mut dyn Planner,
     request: &PlanRequest,
 ) -> Result<PlanOutcome, (PlanError, Duration)> {
-    request.validate().map_err(|e| (PlanError::from(e), Duration::ZERO))?;
     let obstacles =
         ObstacleSet::new(&request.obstacles).map_err(|e| (PlanError::InvalidRequest(e), Duration::ZERO))?;
     let mut samples = Vec::new();

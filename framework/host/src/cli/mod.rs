@@ -15,7 +15,7 @@ use std::io::{self, Write};
 use std::path::Path;
 use std::time::Duration;
 
-use humotion_host::config::{ConfigError, Source, TransportConfig};
+use humotion_host::config::{ConfigError, PluginSection, Source, TransportConfig};
 use humotion_host::plugin::{PluginController, PluginPlanner, SetupError};
 use humotion_sdk::{PlanError, PlanRequest, Sample};
 use humotion_transport::{TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus, TransportError};
@@ -118,17 +118,31 @@ macro_rules! say {
 }
 pub(crate) use say;
 
-/// The planner a `[planner]` section names, configured.
-pub fn planner(section: &humotion_host::config::PluginSection) -> Result<PluginPlanner, Failure> {
-    Ok(humotion_host::plugin::configure_planner(section)?)
+/// The planner a `[planner]` section names, configured; per-plugin tables it does not read
+/// are warned about.
+pub fn planner(section: &PluginSection) -> Result<PluginPlanner, Failure> {
+    let planner = humotion_host::plugin::configure_planner(section)?;
+    warn_unused(section, planner.library().name());
+    Ok(planner)
 }
 
 /// The controller a `[controller]` section names, configured for `setup`'s robot and scene.
 pub fn controller(
-    section: &humotion_host::config::PluginSection,
+    section: &PluginSection,
     setup: &humotion_sdk::ControllerSetup<'_>,
 ) -> Result<PluginController, Failure> {
-    Ok(humotion_host::plugin::configure_controller(section, setup)?)
+    let controller = humotion_host::plugin::configure_controller(section, setup)?;
+    warn_unused(section, controller.library().name());
+    Ok(controller)
+}
+
+fn warn_unused(section: &PluginSection, name: &str) {
+    for table in section.unused_tables(name) {
+        eprintln!(
+            "humotion: warning: {table} is not used: the plugin is `{name}`, which reads [{}.{name}]",
+            section.section
+        );
+    }
 }
 
 /// `--timeout SECONDS` of the commands that wait on a service.

@@ -106,6 +106,47 @@ pub(crate) fn take_array(
     }
 }
 
+/// Refuses any section left in `table` once the known ones were taken out; `expected` lists
+/// them for the message.
+pub(crate) fn no_other_sections(
+    source: &Source,
+    table: &toml::Table,
+    expected: &str,
+) -> Result<(), ConfigError> {
+    match table.keys().next() {
+        Some(key) => Err(source.error(key, format!("unknown section; expected {expected}"))),
+        None => Ok(()),
+    }
+}
+
+/// What plan and batch files open with: the parsed source, its table without them, the
+/// `[planner]` and the `[transport]`.
+fn open_planner_file(
+    source: Source,
+) -> Result<(Arc<Source>, toml::Table, PluginSection, Option<TransportConfig>), ConfigError> {
+    let source = Arc::new(source);
+    let mut table = source.parse()?;
+    let planner = PluginSection::take(&source, &mut table, "planner", "fpc")?;
+    let transport = transport(&source, &mut table)?;
+    Ok((source, table, planner, transport))
+}
+
+/// The request of `[[scenario]]` number `index`.
+fn scenario_request(source: &Source, index: usize, value: toml::Value) -> Result<PlanRequest, ConfigError> {
+    let field = format!("scenario[{index}]");
+    let toml::Value::Table(mut table) = value else {
+        return Err(source.error(&field, "expected a table"));
+    };
+    if !matches!(table.get("id"), Some(toml::Value::String(_))) {
+        return Err(source.error(&field, "every scenario needs a string `id`"));
+    }
+    let obstacles_field = format!("{field}.obstacles");
+    let obstacles = take_array(source, &mut table, "obstacles")
+        .map_err(|_| source.error(&obstacles_field, "expected [[scenario.obstacles]] tables"))?;
+    let fields = TaskFields { task: &field, obstacles: &obstacles_field };
+    task::request(source, fields, toml::Value::Table(table), obstacles)
+}
+
 impl PlanConfig {
     /// Reads and validates a plan configuration file.
     pub fn load(file: &Path) -> Result<Self, ConfigError> {
@@ -114,10 +155,7 @@ impl PlanConfig {
 
     /// Parses and validates `source`.
     pub fn parse(source: Source) -> Result<Self, ConfigError> {
-        let source = Arc::new(source);
-        let mut table = source.parse()?;
-        let planner = PluginSection::take(&source, &mut table, "planner", "fpc")?;
-        let transport = transport(&source, &mut table)?;
+        let (source, mut table, planner, transport) = open_planner_file(source)?;
         let task = table
             .remove("task")
             .ok_or_else(|| source.error("task", "missing [task] section (start, goal, duration, rate_hz)"))?;
@@ -131,12 +169,11 @@ impl PlanConfig {
                 return Err(source.error(section, format!("`{section}` must be a table")));
             }
         }
-        if let Some(key) = table.keys().next() {
-            return Err(source.error(
-                key,
-                "unknown section; expected [planner], [task], [[obstacles]], [transport] (and [controller], [arm] of a simulation file)",
-            ));
-        }
+        no_other_sections(
+            &source,
+            &table,
+            "[planner], [task], [[obstacles]], [transport] (and [controller], [arm] of a simulation file)",
+        )?;
         if let toml::Value::Table(t) = &task {
             for key in ["id", "obstacles"] {
                 if t.contains_key(key) {
@@ -159,14 +196,9 @@ impl BatchConfig {
 
     /// Parses `source` (see [`BatchConfig::load`]).
     pub fn parse(source: Source) -> Result<Self, ConfigError> {
-        let source = Arc::new(source);
-        let mut table = source.parse()?;
-        let planner = PluginSection::take(&source, &mut table, "planner", "fpc")?;
-        let transport = transport(&source, &mut table)?;
+        let (source, mut table, planner, transport) = open_planner_file(source)?;
         let raw = take_array(&source, &mut table, "scenario")?;
-        if let Some(key) = table.keys().next() {
-            return Err(source.error(key, "unknown section; expected [planner], [[scenario]], [transport]"));
-        }
+        no_other_sections(&source, &table, "[planner], [[scenario]], [transport]")?;
         if raw.is_empty() {
             return Err(source.error("scenario", "no [[scenario]] entries"));
         }
@@ -174,24 +206,9 @@ impl BatchConfig {
             .into_iter()
             .enumerate()
             .map(|(i, value)| {
-                let field = format!("scenario[{i}]");
                 let id =
                     value.get("id").and_then(|v| v.as_str()).map_or_else(|| format!("#{i}"), str::to_owned);
-                let request = (|| {
-                    let toml::Value::Table(mut t) = value else {
-                        return Err(source.error(&field, "expected a table"));
-                    };
-                    if !matches!(t.get("id"), Some(toml::Value::String(_))) {
-                        return Err(source.error(&field, "every scenario needs a string `id`"));
-                    }
-                    let obstacles_field = format!("{field}.obstacles");
-                    let obstacles = take_array(&source, &mut t, "obstacles").map_err(|_| {
-                        source.error(&obstacles_field, "expected [[scenario.obstacles]] tables")
-                    })?;
-                    let fields = TaskFields { task: &field, obstacles: &obstacles_field };
-                    task::request(&source, fields, toml::Value::Table(t), obstacles)
-                })();
-                Scenario { id, request }
+                Scenario { id, request: scenario_request(&source, i, value) }
             })
             .collect();
         Ok(Self { planner, transport, scenarios, source })

@@ -9,7 +9,7 @@ use serde::Deserialize;
 use super::plugin_section::PluginSection;
 use super::source::{ConfigError, Source};
 use super::task::{self, TaskFields, typed};
-use super::{TransportConfig, take_array, transport};
+use super::{TransportConfig, no_other_sections, take_array, transport};
 
 /// The `[arm]` section: the simulated robot and how it is integrated.
 #[derive(Debug, Clone, PartialEq)]
@@ -171,12 +171,11 @@ impl SimConfig {
         let arm = arm(&source, &mut table)?;
         let task = table.remove("task");
         let raw_obstacles = take_array(&source, &mut table, "obstacles")?;
-        if let Some(key) = table.keys().next() {
-            return Err(source.error(
-                key,
-                "unknown section; expected [planner], [task], [[obstacles]], [controller], [arm], [transport]",
-            ));
-        }
+        no_other_sections(
+            &source,
+            &table,
+            "[planner], [task], [[obstacles]], [controller], [arm], [transport]",
+        )?;
         let fields = TaskFields { task: "task", obstacles: "obstacles" };
         let (request, obstacles) = match task {
             Some(task) => {

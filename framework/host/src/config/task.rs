@@ -105,46 +105,49 @@ fn plain_message(message: &str) -> String {
 /// One obstacle table.
 pub(crate) fn obstacle(source: &Source, field: &str, value: toml::Value) -> Result<Obstacle, ConfigError> {
     let spec: ObstacleSpec = typed(source, field, value)?;
-    let (required, optional): (&[&str], &[&str]) = match spec.shape.as_str() {
-        "sphere" => (&["center", "radius"], &[]),
-        "box" => (&["center", "half_extents"], &["rotation"]),
-        "capsule" => (&["a", "b", "radius"], &[]),
-        "convex_hull" => (&["points"], &[]),
+    let takes: &[&str] = match spec.shape.as_str() {
+        "sphere" => &["center", "radius"],
+        "box" => &["center", "half_extents", "rotation"],
+        "capsule" => &["a", "b", "radius"],
+        "convex_hull" => &["points"],
         other => {
             return Err(source
                 .error(&format!("{field}.shape"), format!("unknown shape `{other}`; supported: {SHAPES}")));
         }
     };
-    for (name, given) in spec.present() {
-        if given && !required.contains(&name) && !optional.contains(&name) {
-            let takes = [required, optional].concat().join(", ");
-            return Err(source.error(
-                &format!("{field}.{name}"),
-                format!("a {} has no `{name}`; it takes {takes}", spec.shape),
-            ));
-        }
-        if !given && required.contains(&name) {
-            return Err(source.error(field, format!("a {} needs `{name}`", spec.shape)));
-        }
+    if let Some((name, _)) = spec.present().into_iter().find(|(name, given)| *given && !takes.contains(name))
+    {
+        return Err(source.error(
+            &format!("{field}.{name}"),
+            format!("a {} has no `{name}`; it takes {}", spec.shape, takes.join(", ")),
+        ));
     }
-    // Every required field is present (checked above).
-    let missing = || source.error(field, "internal: a required field vanished");
-    Ok(match spec.shape.as_str() {
+    let shape = spec.shape.as_str();
+    fn need<T>(
+        source: &Source,
+        field: &str,
+        shape: &str,
+        name: &str,
+        value: Option<T>,
+    ) -> Result<T, ConfigError> {
+        value.ok_or_else(|| source.error(field, format!("a {shape} needs `{name}`")))
+    }
+    Ok(match shape {
         "sphere" => Obstacle::Sphere {
-            center: spec.center.ok_or_else(missing)?,
-            radius: spec.radius.ok_or_else(missing)?,
+            center: need(source, field, shape, "center", spec.center)?,
+            radius: need(source, field, shape, "radius", spec.radius)?,
         },
         "box" => Obstacle::Box {
-            center: spec.center.ok_or_else(missing)?,
-            half_extents: spec.half_extents.ok_or_else(missing)?,
+            center: need(source, field, shape, "center", spec.center)?,
+            half_extents: need(source, field, shape, "half_extents", spec.half_extents)?,
             rotation_rpy: spec.rotation.unwrap_or([0.0; 3]),
         },
         "capsule" => Obstacle::Capsule {
-            a: spec.a.ok_or_else(missing)?,
-            b: spec.b.ok_or_else(missing)?,
-            radius: spec.radius.ok_or_else(missing)?,
+            a: need(source, field, shape, "a", spec.a)?,
+            b: need(source, field, shape, "b", spec.b)?,
+            radius: need(source, field, shape, "radius", spec.radius)?,
         },
-        _ => Obstacle::ConvexHull { points: spec.points.ok_or_else(missing)? },
+        _ => Obstacle::ConvexHull { points: need(source, field, shape, "points", spec.points)? },
     })
 }
 

@@ -77,6 +77,13 @@ pub struct PluginController {
 // SAFETY: an instance is used through `&mut self` from one thread at a time (ABI contract).
 unsafe impl Send for PluginController {}
 
+impl PluginController {
+    /// The library this controller lives in.
+    pub fn library(&self) -> &ControllerLibrary {
+        &self.library
+    }
+}
+
 impl Drop for PluginController {
     fn drop(&mut self) {
         // SAFETY: the instance came from this library's `configure` and is destroyed once.

@@ -191,7 +191,6 @@ pub fn configure_planner(section: &PluginSection) -> Result<PluginPlanner, Setup
         .and_then(|path| PlannerLibrary::open(&path))
         .map_err(|e| SetupError::plugin(section, e))?;
     let params = section.params_for(library.name()).map_err(SetupError::Params)?;
-    warn_unused(section, library.name());
     library.configure(&params.toml, &base_dir).map_err(|e| SetupError::from_load(section, &params, e))
 }
 
@@ -206,17 +205,7 @@ pub fn configure_controller(
         .and_then(|path| ControllerLibrary::open(&path))
         .map_err(|e| SetupError::plugin(section, e))?;
     let params = section.params_for(library.name()).map_err(SetupError::Params)?;
-    warn_unused(section, library.name());
     let base = base_dir.to_string_lossy();
     let setup = ControllerSetup { params_toml: &params.toml, base_dir: &base, ..*setup };
     library.configure(&setup).map_err(|e| SetupError::from_load(section, &params, e))
-}
-
-fn warn_unused(section: &PluginSection, name: &str) {
-    for table in section.unused_tables(name) {
-        eprintln!(
-            "humotion: warning: {table} is not used: the plugin is `{name}`, which reads [{}.{name}]",
-            section.section
-        );
-    }
 }
