@@ -83,52 +83,61 @@ pub fn parse<T: DeserializeOwned>(params_toml: &str) -> Result<T, ParamError> {
     })
 }
 
-/// The deepest key path whose key or value covers byte `offset` of `text`.
-fn key_at(text: &str, offset: usize) -> Option<String> {
+/// One key of a TOML text: its path (`planner.params.samples`, `scenario[3].radius`,
+/// `start[1]`) and the byte spans of the key and of its value (for array elements, the
+/// element's span for both).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct KeySpan {
+    /// Key path.
+    pub path: String,
+    /// Bytes of the key as written.
+    pub key: std::ops::Range<usize>,
+    /// Bytes of the value (for a `[header]` table: the header alone).
+    pub value: std::ops::Range<usize>,
+}
+
+/// Every key path in `text`, parents before children; `None` when `text` is not TOML. An
+/// array of tables (`[[scenario]]`) is one key, at its first header, and one entry per element.
+pub fn key_spans(text: &str) -> Option<Vec<KeySpan>> {
     let document = DeTable::parse(text).ok()?;
-    let mut path = String::new();
-    table_path(document.get_ref(), offset, &mut path).then_some(path)
+    let mut spans = Vec::new();
+    index_table(document.get_ref(), "", &mut spans);
+    Some(spans)
 }
 
-fn table_path(table: &DeTable<'_>, offset: usize, path: &mut String) -> bool {
+fn index_table(table: &DeTable<'_>, prefix: &str, spans: &mut Vec<KeySpan>) {
     for (key, value) in table {
-        let covers =
-            |span: std::ops::Range<usize>| span.start <= offset && offset < span.end.max(span.start + 1);
-        // A [header]'s value span is the header alone: look inside every table value.
-        let inside_table = value.get_ref().is_table() || value.get_ref().is_array();
-        if covers(key.span()) || covers(value.span()) || inside_table {
-            let length = path.len();
-            if !path.is_empty() {
-                path.push('.');
-            }
-            path.push_str(key.get_ref());
-            if value_path(value.get_ref(), offset, path) || covers(key.span()) || covers(value.span()) {
-                return true;
-            }
-            path.truncate(length);
-        }
+        let path =
+            if prefix.is_empty() { key.get_ref().to_string() } else { format!("{prefix}.{}", key.get_ref()) };
+        spans.push(KeySpan { path: path.clone(), key: key.span(), value: value.span() });
+        index_value(value.get_ref(), &path, spans);
     }
-    false
 }
 
-fn value_path(value: &DeValue<'_>, offset: usize, path: &mut String) -> bool {
+fn index_value(value: &DeValue<'_>, path: &str, spans: &mut Vec<KeySpan>) {
     match value {
-        DeValue::Table(table) => table_path(table, offset, path),
+        DeValue::Table(table) => index_table(table, path, spans),
         DeValue::Array(array) => {
             for (i, element) in array.iter().enumerate() {
-                let span = element.span();
-                let length = path.len();
-                path.push_str(&format!("[{i}]"));
-                if value_path(element.get_ref(), offset, path) || (span.start <= offset && offset < span.end)
-                {
-                    return true;
-                }
-                path.truncate(length);
+                let path = format!("{path}[{i}]");
+                spans.push(KeySpan { path: path.clone(), key: element.span(), value: element.span() });
+                index_value(element.get_ref(), &path, spans);
             }
-            false
         }
-        _ => false,
+        _ => {}
     }
+}
+
+/// The deepest key path whose key or value covers byte `offset` of `text`.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let covers =
+        |span: &std::ops::Range<usize>| span.start <= offset && offset < span.end.max(span.start + 1);
+    // Paths of nested keys extend their parents' paths: the longest covering one is deepest.
+    key_spans(text)?
+        .into_iter()
+        .filter(|s| covers(&s.key) || covers(&s.value))
+        .max_by_key(|s| s.path.len())
+        .map(|s| s.path)
 }
 
 #[cfg(test)]

@@ -4,8 +4,6 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use toml::de::{DeTable, DeValue};
-
 /// A configuration error with its location (`line` 0 when the file itself is the problem).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{}", self.describe())]
@@ -57,11 +55,12 @@ impl Source {
     /// A source from text (for tests and tools that build configurations in memory).
     pub fn new(file: impl Into<PathBuf>, text: impl Into<String>) -> Self {
         let text = text.into();
-        let mut lines = HashMap::new();
         // A file with a syntax error has no index; `parse` reports the error's own line.
-        if let Ok(document) = DeTable::parse(&text) {
-            index_table(&text, document.get_ref(), "", &mut lines);
-        }
+        let lines: HashMap<String, usize> = humotion_sdk::params::key_spans(&text)
+            .unwrap_or_default()
+            .into_iter()
+            .map(|span| (span.path, line_at(&text, span.key.start)))
+            .collect();
         Self { file: file.into(), text, lines }
     }
 
@@ -112,30 +111,6 @@ impl Source {
 fn line_at(text: &str, offset: usize) -> usize {
     let offset = offset.min(text.len());
     text.as_bytes()[..offset].iter().filter(|b| **b == b'\n').count() + 1
-}
-
-fn index_table(text: &str, table: &DeTable<'_>, prefix: &str, lines: &mut HashMap<String, usize>) {
-    for (key, value) in table {
-        let path =
-            if prefix.is_empty() { key.get_ref().to_string() } else { format!("{prefix}.{}", key.get_ref()) };
-        // An array of tables has one key per [[header]]: the first element's line stands.
-        lines.entry(path.clone()).or_insert_with(|| line_at(text, key.span().start));
-        index_value(text, value.get_ref(), &path, lines);
-    }
-}
-
-fn index_value(text: &str, value: &DeValue<'_>, path: &str, lines: &mut HashMap<String, usize>) {
-    match value {
-        DeValue::Table(table) => index_table(text, table, path, lines),
-        DeValue::Array(array) => {
-            for (i, element) in array.iter().enumerate() {
-                let element_path = format!("{path}[{i}]");
-                lines.insert(element_path.clone(), line_at(text, element.span().start));
-                index_value(text, element.get_ref(), &element_path, lines);
-            }
-        }
-        _ => {}
-    }
 }
 
 #[cfg(test)]
