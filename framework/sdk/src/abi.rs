@@ -1,4 +1,4 @@
-//! The versioned C ABI between the host and planner plugins.
+//! The versioned C ABI between the host and its plugins: planners, and (below) controllers.
 //!
 //! *API boundary.* Only the `#[repr(C)]` types of this module cross a dynamic-library
 //! boundary; no Rust type with an unstable layout (trait objects, `Vec`, `String`) does.
