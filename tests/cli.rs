@@ -29,6 +29,11 @@ center = [0.0, 0.0, 0.0]
 radius = 0.15
 "#;
 
+/// `text` up to its first `[[obstacles]]`: for planners that do not avoid obstacles.
+fn without_obstacles(text: &str) -> String {
+    text.split("[[obstacles]]").next().unwrap_or(text).to_owned()
+}
+
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();
@@ -125,9 +130,33 @@ fn bad_configurations_are_rejected_naming_file_line_and_field() {
         ),
         (
             "too many samples",
-            PLAN.replace("rate_hz = 100", "rate_hz = 1e12"),
+            PLAN.replace("duration = 5.0", "duration = 1000.0").replace("rate_hz = 100", "rate_hz = 1e5"),
             2,
             vec!["bad.toml:13: task.rate_hz:", "more than the limit"],
+        ),
+        (
+            "a rate beyond the physical range",
+            PLAN.replace("rate_hz = 100", "rate_hz = 1e12"),
+            2,
+            vec!["bad.toml:13: task.rate_hz: 1e12 is not accepted", "<= 1e5"],
+        ),
+        (
+            "less than one sample interval",
+            PLAN.replace("rate_hz = 100", "rate_hz = 1e-300"),
+            2,
+            vec!["bad.toml:13: task.rate_hz:", "less than one sample interval"],
+        ),
+        (
+            "a huge but finite coordinate",
+            PLAN.replace("goal = [0.30, -0.50, -0.30]", "goal = [0.30, -0.50, -3e284]"),
+            2,
+            vec!["bad.toml:11: task.goal[2]: -3e284 is not accepted", "within ±1e3"],
+        ),
+        (
+            "a huge obstacle",
+            PLAN.replace("radius = 0.15", "radius = 1e200"),
+            2,
+            vec!["bad.toml:18: obstacles[0].radius:", "<= 1e3"],
         ),
         (
             "unknown task key",
@@ -301,7 +330,7 @@ fn plugin_failures_exit_three_without_crashing_the_host() {
         "plugin = \"fpc\"",
         &format!("plugin = {:?}", artifacts().plugin("wrong_abi").display().to_string()),
     );
-    let panicking = PLAN
+    let panicking = without_obstacles(PLAN)
         .replace("plugin = \"fpc\"", "plugin = \"misbehaving\"")
         .replace("samples = 300\nclearance = 0.1\nseed = 7", "mode = \"panic_on_plan\"");
     for (what, text, fragment) in [
@@ -362,7 +391,7 @@ fn plugins_are_found_through_humotion_plugin_path() {
     let config = write(
         &dir,
         "plan.toml",
-        &PLAN
+        &without_obstacles(PLAN)
             .replace("plugin = \"fpc\"", "plugin = \"elsewhere\"")
             .replace("samples = 300\nclearance = 0.1\nseed = 7", ""),
     );
@@ -424,7 +453,10 @@ radius = 0.1
     let (out, stdout, stderr) =
         run(artifacts().command().arg("batch").arg(&config).arg("--out").arg(&out_dir));
     assert!(out.status.success(), "{stderr}");
-    assert!(stdout.contains("4 scenarios: 2 ok, 0 failed, 2 error; planning time median"), "{stdout}");
+    assert!(
+        stdout.contains("4 scenarios: 2 ok, 0 unsafe, 0 failed, 2 error; planning time median"),
+        "{stdout}"
+    );
     let summary = std::fs::read_to_string(out_dir.join("summary.csv")).unwrap();
     let rows: Vec<Vec<&str>> = summary.lines().map(|l| l.split(',').collect()).collect();
     assert_eq!(
@@ -534,4 +566,62 @@ fn the_shipped_scenarios_plan() {
         assert!(out.status.success(), "{}: {stderr}", file.display());
         assert!(stdout.contains(" 0 error"), "{stdout}");
     }
+}
+
+/// A planner whose field is too weak goes straight through a sphere: the host's own check
+/// catches it, whatever the planner claims. `plan` exits 1 naming obstacle, depth and time;
+/// `--write-unsafe` still writes the file but never exits 0; `batch` says `unsafe`.
+#[test]
+fn a_path_through_an_obstacle_is_never_ok() {
+    let dir = scratch_dir("unsafe_plan");
+    let through = r#"[planner]
+plugin = "dmp"
+[planner.params]
+clearance = 0.02
+[planner.dmp]
+lambda = 0.0
+[task]
+start = [-0.5, 0.0, 0.0]
+goal = [0.5, 0.0, 0.0]
+duration = 2.0
+rate_hz = 100
+[[obstacles]]
+shape = "sphere"
+center = [0.0, 0.03, 0.0]
+radius = 0.3
+"#;
+    let config = write(&dir, "through.toml", through);
+    let csv = dir.join("through.csv");
+    let (out, stdout, stderr) = run(artifacts().command().arg("plan").arg(&config));
+    assert_eq!(out.status.code(), Some(1), "{stdout}{stderr}");
+    assert!(stdout.is_empty(), "no `status: ok` summary for an unsafe plan: {stdout}");
+    assert!(
+        stderr.contains(
+            "through.toml: unsafe plan: the path enters obstacles[0] (sphere) 0.2700 m deep at t = "
+        ),
+        "{stderr}"
+    );
+    let (out, _, _) = run(artifacts().command().arg("plan").arg(&config).arg("--out").arg(&csv));
+    assert_eq!(out.status.code(), Some(1));
+    assert!(!csv.exists(), "an unsafe trajectory is not written without --write-unsafe");
+    let (out, _, stderr) =
+        run(artifacts().command().arg("plan").arg(&config).arg("--out").arg(&csv).arg("--write-unsafe"));
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 202, "written on request");
+
+    let batch = through
+        .replace("[task]", "[[scenario]]\nid = \"through\"")
+        .replace("[[obstacles]]", "[[scenario.obstacles]]");
+    let config = write(&dir, "batch.toml", &batch);
+    let (out, stdout, stderr) =
+        run(artifacts().command().arg("batch").arg(&config).arg("--out").arg(dir.join("b")));
+    assert!(out.status.success(), "{stderr}");
+    assert!(stdout.contains("1 scenarios: 0 ok, 1 unsafe"), "{stdout}");
+    let summary = std::fs::read_to_string(dir.join("b/summary.csv")).unwrap();
+    let row = summary.lines().nth(1).unwrap();
+    assert!(row.starts_with("through,unsafe,"), "{row}");
+    assert!(row.contains(",-0.27"), "the clearance column is the signed depth: {row}");
+    assert!(row.ends_with("0.2700 m deep at t = 0.9348 s"), "{row}");
+    let trajectories = std::fs::read_to_string(dir.join("b/trajectories.csv")).unwrap();
+    assert_eq!(trajectories.lines().count(), 1, "only the header: {trajectories}");
 }

@@ -6,6 +6,7 @@
 
 use humotion_host::plan_once;
 use humotion_host::plugin::{LoadError, PlannerLibrary, load_planner};
+use humotion_host::verify::Safety;
 use humotion_sdk::abi::STATUS_PANIC;
 use humotion_sdk::{PlanError, PlanRequest, Planner};
 use humotion_tests::{artifacts, scratch_dir};
@@ -115,7 +116,7 @@ fn a_panic_while_planning_is_caught_and_the_host_goes_on() {
     );
     // The host is unharmed: the same library still plans with another instance.
     let mut healthy = misbehaving("linear").unwrap();
-    let outcome = plan_once(&mut healthy, &request()).unwrap();
+    let outcome = plan_once(&mut healthy, &request(), Safety::default()).unwrap();
     assert_eq!(outcome.samples.len(), 51);
 }
 
@@ -125,9 +126,40 @@ fn non_finite_or_unordered_output_is_refused_by_the_host() {
         [("nan_samples", "non-finite value in sample 25"), ("backwards_time", "before sample")]
     {
         let mut planner = misbehaving(mode).unwrap();
-        let (error, _) = plan_once(&mut planner, &request()).unwrap_err();
+        let (error, _) = plan_once(&mut planner, &request(), Safety::default()).unwrap_err();
         assert!(matches!(&error, PlanError::Internal(m) if m.contains(expected)), "{mode}: {error}");
     }
+}
+
+#[test]
+fn the_host_checks_what_a_plugin_claims_and_never_passes_a_path_through_an_obstacle() {
+    use humotion_host::verify::Verdict;
+    use humotion_sdk::Obstacle;
+    for (mode, expected) in [
+        ("short_output", "returned 50 samples; 1 s at 50 Hz is 51"),
+        ("miss_goal", "claims an exact goal but its last sample misses it by 1.000e-3 in DoF 0"),
+    ] {
+        let mut planner = misbehaving(mode).unwrap();
+        let (error, _) = plan_once(&mut planner, &request(), Safety::default()).unwrap_err();
+        assert!(matches!(&error, PlanError::Internal(m) if m.contains(expected)), "{mode}: {error}");
+    }
+    let mut through = request();
+    through.obstacles = vec![Obstacle::Sphere { center: [0.15, 0.05, 0.05], radius: 0.1 }];
+    let mut liar = misbehaving("ignore_obstacles").unwrap();
+    let outcome = plan_once(&mut liar, &through, Safety { clearance_m: 0.02 }).unwrap();
+    let Verdict::Unsafe(violation) = outcome.verdict else { panic!("a path through a sphere was judged ok") };
+    assert!((violation.distance_m + 0.1).abs() < 1e-9, "{violation}");
+    assert_eq!(
+        outcome.metrics.min_clearance_m, violation.distance_m,
+        "the measurement is not clamped either"
+    );
+    // A planner that does not claim obstacle handling is not given obstacles at all.
+    let mut blind = misbehaving("linear").unwrap();
+    let (error, _) = plan_once(&mut blind, &through, Safety::default()).unwrap_err();
+    assert!(
+        matches!(&error, PlanError::InvalidRequest(m) if m.contains("does not take obstacles")),
+        "{error}"
+    );
 }
 
 #[test]

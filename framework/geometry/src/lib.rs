@@ -315,23 +315,91 @@ impl ObstacleSet {
         }) && self.others.iter().all(|&i| self.signed_distance_to(i, p) >= margin)
     }
 
-    /// Smallest distance from the polyline through `points` to any obstacle surface, with the
-    /// obstacle index: the continuous clearance of a sampled path between its samples.
-    pub fn polyline_distance(&self, points: impl IntoIterator<Item = Point3>) -> (f64, Option<usize>) {
-        let mut best = (f64::INFINITY, None);
+    /// Signed distance from the segment `a`–`b` to obstacle `index`: the smallest signed
+    /// distance of any point of the segment, so negative by the depth of the deepest point
+    /// when the segment passes inside. Also returns where along the segment (0 at `a`, 1 at
+    /// `b`) that point lies.
+    pub fn segment_signed_distance_to(&self, index: usize, a: Point3, b: Point3) -> (f64, f64) {
+        let ab = sub(b, a);
+        let at = |s: f64| [a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]];
+        match &self.items[index].0 {
+            Geometry::Ball { center, radius } => {
+                let len2 = dot(ab, ab);
+                let s = if len2 > 0.0 { (dot(sub(*center, a), ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                let d = sub(*center, at(s));
+                (dot(d, d).sqrt() - radius, s)
+            }
+            Geometry::Shape { .. } => {
+                // The signed distance to a convex set is convex along a line, so a golden-section
+                // search finds the segment's deepest (or closest) point.
+                let f = |s: f64| self.signed_distance_to(index, at(s));
+                let ratio = (5.0_f64.sqrt() - 1.0) / 2.0;
+                let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+                let mut x1 = hi - ratio * (hi - lo);
+                let mut x2 = lo + ratio * (hi - lo);
+                let (mut f1, mut f2) = (f(x1), f(x2));
+                for _ in 0..60 {
+                    if f1 <= f2 {
+                        hi = x2;
+                        (x2, f2) = (x1, f1);
+                        x1 = hi - ratio * (hi - lo);
+                        f1 = f(x1);
+                    } else {
+                        lo = x1;
+                        (x1, f1) = (x2, f2);
+                        x2 = lo + ratio * (hi - lo);
+                        f2 = f(x2);
+                    }
+                }
+                [(f(0.0), 0.0), (f(1.0), 1.0), (f1, x1), (f2, x2)]
+                    .into_iter()
+                    .fold((f64::INFINITY, 0.0), |best, x| if x.0 < best.0 { x } else { best })
+            }
+        }
+    }
+
+    /// The signed clearance of the polyline through `points` (a sampled path, taken as straight
+    /// segments between samples): the smallest signed distance to any obstacle surface and
+    /// where it is reached. Negative values are penetration depths; nothing is clamped. `None`
+    /// without obstacles or points.
+    pub fn polyline_clearance(&self, points: impl IntoIterator<Item = Point3>) -> Option<PathClearance> {
+        let mut best: Option<PathClearance> = None;
         let mut previous: Option<Point3> = None;
-        for p in points {
-            let candidate = match previous {
-                Some(a) => self.segment_distance(a, p),
-                None => self.segment_distance(p, p),
-            };
-            if candidate.0 < best.0 {
-                best = candidate;
+        for (segment, p) in points.into_iter().enumerate() {
+            let a = previous.unwrap_or(p);
+            for obstacle in 0..self.items.len() {
+                let (distance, fraction) = self.segment_signed_distance_to(obstacle, a, p);
+                if best.is_none_or(|b| distance < b.distance) {
+                    // Segment k runs from point k-1 to point k; the first "segment" is point 0.
+                    let start = segment.saturating_sub(1);
+                    let fraction = if segment == 0 { 0.0 } else { fraction };
+                    best = Some(PathClearance { distance, obstacle, segment: start, fraction });
+                }
             }
             previous = Some(p);
         }
         best
     }
+
+    /// Smallest signed distance from the polyline through `points` to any obstacle surface,
+    /// with the obstacle index (see [`ObstacleSet::polyline_clearance`]; infinite and `None`
+    /// without obstacles).
+    pub fn polyline_distance(&self, points: impl IntoIterator<Item = Point3>) -> (f64, Option<usize>) {
+        self.polyline_clearance(points).map_or((f64::INFINITY, None), |c| (c.distance, Some(c.obstacle)))
+    }
+}
+
+/// Where a path comes closest to (or goes deepest into) an obstacle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathClearance {
+    /// Signed distance to the obstacle's surface (m): negative is the penetration depth.
+    pub distance: f64,
+    /// Index of the obstacle.
+    pub obstacle: usize,
+    /// The path's segment from point `segment` to point `segment + 1`.
+    pub segment: usize,
+    /// Position along that segment, 0 at its first point, 1 at its last.
+    pub fraction: f64,
 }
 
 #[cfg(test)]
@@ -393,7 +461,21 @@ mod tests {
         let s = set(Obstacle::Sphere { center: [0.0; 3], radius: 0.1 });
         assert!(s.point_is_clear([-0.5, 0.0, 0.0], 0.2) && s.point_is_clear([0.5, 0.0, 0.0], 0.2));
         assert!(!s.segment_is_clear([-0.5, 0.0, 0.0], [0.5, 0.0, 0.0], 0.2));
-        assert_eq!(s.polyline_distance([[-0.5, 0.0, 0.0], [0.5, 0.0, 0.0]]).0, 0.0);
+        let c = s.polyline_clearance([[-0.5, 0.0, 0.0], [0.5, 0.0, 0.0]]).unwrap();
+        assert!((c.distance + 0.1).abs() < 1e-12, "the depth of the centre, not clamped: {c:?}");
+        assert_eq!((c.obstacle, c.segment), (0, 0));
+        assert!((c.fraction - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn penetration_depth_into_a_box_is_that_of_the_deepest_point_of_the_segment() {
+        let b =
+            set(Obstacle::Box { center: [0.0; 3], half_extents: [0.5, 0.2, 0.3], rotation_rpy: [0.0; 3] });
+        let c = b.polyline_clearance([[-1.0, -1.0, 0.1], [-1.0, 0.0, 0.1], [1.0, 0.0, 0.1]]).unwrap();
+        assert!((c.distance + 0.2).abs() < 1e-9, "{c:?}");
+        assert_eq!(c.segment, 1);
+        let (d, s) = b.segment_signed_distance_to(0, [-1.0, 0.5, 0.0], [1.0, 0.5, 0.0]);
+        assert!((d - 0.3).abs() < 1e-9 && (0.25 - 1e-6..=0.75 + 1e-6).contains(&s), "{d} {s}");
     }
 
     #[test]

@@ -3,15 +3,19 @@
 //! The host side of humotion, in the order data flows through it: configuration files
 //! ([`config`]: TOML → [`humotion_sdk::PlanRequest`] and plugin sections, errors at their
 //! line), plugins from dynamic libraries behind the safe SDK traits ([`plugin`]), planning
-//! with the host's own check and measurements of the result ([`plan_once`], [`metrics`]),
+//! with the host's own check and measurements of the result ([`plan_once`], [`verify`],
+//! [`metrics`]),
 //! and every file the host writes ([`output`]). The `humotion` binary is a thin CLI over
 //! this library.
 //!
 //! ```no_run
 //! use humotion_host::{config::PlanConfig, plan_once, plugin::configure_planner};
+//! use humotion_sdk::Planner;
 //! let config = PlanConfig::load("scenarios/demo.toml".as_ref()).unwrap();
 //! let mut planner = configure_planner(&config.planner).unwrap();
-//! let outcome = plan_once(&mut planner, &config.request).unwrap();
+//! let safety = config.planner.safety_for(&planner.describe().name).unwrap();
+//! let outcome = plan_once(&mut planner, &config.request, safety).unwrap();
+//! assert!(outcome.verdict.is_ok(), "{:?}", outcome.verdict);
 //! println!("{} samples in {:?}", outcome.samples.len(), outcome.planning_time);
 //! ```
 #![deny(missing_docs)]
@@ -20,6 +24,7 @@ pub mod config;
 pub mod metrics;
 pub mod output;
 pub mod plugin;
+pub mod verify;
 
 use std::time::{Duration, Instant};
 
@@ -27,6 +32,7 @@ use humotion_geometry::ObstacleSet;
 use humotion_sdk::{PlanError, PlanReport, PlanRequest, Planner, Sample};
 
 use crate::metrics::Metrics;
+use crate::verify::{Safety, Verdict};
 
 /// A successful plan with the host's own measurements.
 #[derive(Debug, Clone)]
@@ -39,15 +45,23 @@ pub struct PlanOutcome {
     pub planning_time: Duration,
     /// Measures computed by the host from the samples.
     pub metrics: Metrics,
+    /// The host's safety check: only [`Verdict::Ok`] may be used as a plan.
+    pub verdict: Verdict,
 }
 
-/// Plans `request` once, times it, checks the output and measures it.
+/// Plans `request` once, times it, and checks and measures the result (see [`verify`]).
 ///
-/// On failure the planning time is returned with the error, for batch statistics.
+/// Obstacles are refused to a planner that does not claim to handle them. Output that
+/// breaks the contract or the planner's promises is an error; a path that breaks the
+/// clearance in `safety` comes back with [`Verdict::Unsafe`]. On failure the planning time
+/// is returned with the error, for batch statistics.
 pub fn plan_once(
     planner: &mut dyn Planner,
     request: &PlanRequest,
+    safety: Safety,
 ) -> Result<PlanOutcome, (PlanError, Duration)> {
+    let info = planner.describe();
+    verify::admit(request, &info.name, info.capabilities).map_err(|e| (e, Duration::ZERO))?;
     let obstacles =
         ObstacleSet::new(&request.obstacles).map_err(|e| (PlanError::InvalidRequest(e), Duration::ZERO))?;
     let mut samples = Vec::new();
@@ -55,10 +69,8 @@ pub fn plan_once(
     let result = planner.plan(request, &mut samples);
     let planning_time = started.elapsed();
     let report = result.map_err(|e| (e, planning_time))?;
-    plugin::check_output(&samples).map_err(|e| (e, planning_time))?;
-    if samples.is_empty() {
-        return Err((PlanError::Internal("planner returned no samples".into()), planning_time));
-    }
+    let verdict = verify::verify(request, &samples, &info.name, info.capabilities, &obstacles, safety)
+        .map_err(|e| (e, planning_time))?;
     let metrics = Metrics::measure(request, &samples, &obstacles);
-    Ok(PlanOutcome { samples, report, planning_time, metrics })
+    Ok(PlanOutcome { samples, report, planning_time, metrics, verdict })
 }

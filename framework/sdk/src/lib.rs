@@ -56,5 +56,5 @@ pub use params::ParamError;
 pub use planner::{Capabilities, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
 pub use types::{
     BoundaryState, MAX_DOFS, Obstacle, PlanReport, PlanRequest, PlanStage, RequestError, Sample, Trajectory,
-    ViaPoint,
+    ViaPoint, limits,
 };

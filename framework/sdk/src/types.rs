@@ -7,6 +7,31 @@
 /// Maximum number of degrees of freedom a request or trajectory can carry.
 pub const MAX_DOFS: usize = 6;
 
+/// The physical ranges a valid request lies in ([`PlanRequest::validate`]). They are far
+/// beyond any arm or avatar (a reach of kilometres, a day-long motion) and exist so that no
+/// number a user types can overflow the arithmetic or the memory of a planner: squared
+/// distances of coordinates up to 1e3 m stay exact to 1e-10 m.
+pub mod limits {
+    /// Largest |position| of any DoF and |coordinate| of any via point or obstacle (m or rad).
+    pub const POSITION: f64 = 1e3;
+    /// Largest |velocity| of any DoF at the start or goal (m/s or rad/s).
+    pub const VELOCITY: f64 = 1e3;
+    /// Largest |acceleration| of any DoF at the start or goal (m/s² or rad/s²).
+    pub const ACCELERATION: f64 = 1e5;
+    /// Longest motion (s): one day.
+    pub const DURATION: f64 = 86_400.0;
+    /// Highest output rate (Hz). The lowest is one sample interval over the duration.
+    pub const RATE_HZ: f64 = 1e5;
+    /// Largest obstacle size: radius or half extent (m).
+    pub const OBSTACLE_SIZE: f64 = 1e3;
+    /// Most obstacles in one request.
+    pub const OBSTACLES: usize = 10_000;
+    /// Most points of one convex hull.
+    pub const HULL_POINTS: usize = 10_000;
+    /// Most via points in one request.
+    pub const VIA_POINTS: usize = 1_000;
+}
+
 /// Position, velocity and acceleration of every DoF at one instant.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -100,50 +125,64 @@ impl Obstacle {
     /// Checks that every number is finite and every size positive. The error's field is
     /// relative to the obstacle (`radius`, `center[1]`, `half_extents[2]`, `points[4][0]`).
     pub fn validate(&self) -> Result<(), RequestError> {
-        fn finite3(v: &[f64; 3], field: &str) -> Result<(), RequestError> {
+        fn coordinates(v: &[f64; 3], field: &str) -> Result<(), RequestError> {
             match v.iter().position(|x| !x.is_finite()) {
                 Some(i) => Err(RequestError::new(format!("{field}[{i}]"), not_finite(v[i]))),
-                None => Ok(()),
+                None => match v.iter().position(|x| x.abs() > limits::POSITION) {
+                    Some(i) => Err(RequestError::new(
+                        format!("{field}[{i}]"),
+                        out_of_range(v[i], limits::POSITION, "m"),
+                    )),
+                    None => Ok(()),
+                },
             }
         }
         // The field's name is only built for an error: validating allocates nothing.
-        fn positive(x: f64, field: impl FnOnce() -> String) -> Result<(), RequestError> {
-            if x.is_finite() && x > 0.0 {
+        fn size(x: f64, field: impl FnOnce() -> String) -> Result<(), RequestError> {
+            if x.is_finite() && x > 0.0 && x <= limits::OBSTACLE_SIZE {
                 Ok(())
             } else {
                 Err(RequestError::new(
                     field(),
-                    format!("{x} is not accepted: expected a finite length > 0 in metres"),
+                    format!(
+                        "{} is not accepted: expected a length in metres > 0 and <= {:e}",
+                        shown(x),
+                        limits::OBSTACLE_SIZE
+                    ),
                 ))
             }
         }
         match self {
             Obstacle::Sphere { center, radius } => {
-                finite3(center, "center")?;
-                positive(*radius, || "radius".into())
+                coordinates(center, "center")?;
+                size(*radius, || "radius".into())
             }
             Obstacle::Box { center, half_extents, rotation_rpy } => {
-                finite3(center, "center")?;
-                finite3(rotation_rpy, "rotation_rpy")?;
+                coordinates(center, "center")?;
+                coordinates(rotation_rpy, "rotation_rpy")?;
                 for (i, h) in half_extents.iter().enumerate() {
-                    positive(*h, || format!("half_extents[{i}]"))?;
+                    size(*h, || format!("half_extents[{i}]"))?;
                 }
                 Ok(())
             }
             Obstacle::Capsule { a, b, radius } => {
-                finite3(a, "a")?;
-                finite3(b, "b")?;
-                positive(*radius, || "radius".into())
+                coordinates(a, "a")?;
+                coordinates(b, "b")?;
+                size(*radius, || "radius".into())
             }
             Obstacle::ConvexHull { points } => {
-                if points.len() < 4 {
+                if points.len() < 4 || points.len() > limits::HULL_POINTS {
                     return Err(RequestError::new(
                         "points",
-                        format!("a convex hull needs at least 4 points, got {}", points.len()),
+                        format!(
+                            "a convex hull needs at least 4 and at most {} points, got {}",
+                            limits::HULL_POINTS,
+                            points.len()
+                        ),
                     ));
                 }
                 for (i, p) in points.iter().enumerate() {
-                    finite3(p, "points").map_err(|e| {
+                    coordinates(p, "points").map_err(|e| {
                         RequestError::new(format!("points[{i}]{}", &e.field["points".len()..]), e.message)
                     })?;
                 }
@@ -151,6 +190,15 @@ impl Obstacle {
             }
         }
     }
+}
+
+fn out_of_range(x: f64, limit: f64, unit: &str) -> String {
+    format!("{} is not accepted: expected a value within ±{limit:e} {unit}", shown(x))
+}
+
+/// `x` as a user would write it: `-3e284`, not three hundred digits.
+fn shown(x: f64) -> String {
+    if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) { format!("{x:e}") } else { format!("{x}") }
 }
 
 fn not_finite(x: f64) -> String {
@@ -237,8 +285,9 @@ impl PlanRequest {
     /// gigabytes (10 h at 1 kHz is 36 million). A guard, not a physical limit.
     pub const MAX_SAMPLES: f64 = 50_000_000.0;
 
-    /// The one definition of a valid request: finite numbers everywhere, a positive
-    /// duration and rate, a sample count within [`PlanRequest::MAX_SAMPLES`], via points in
+    /// The one definition of a valid request: finite numbers within the physical ranges of
+    /// [`limits`] everywhere, at least one sample interval and a sample count within
+    /// [`PlanRequest::MAX_SAMPLES`], via points in
     /// time order strictly inside the motion, well-formed obstacles. The error names the
     /// offending field (see [`RequestError`]); whether a planner can serve a valid request
     /// (orientation, via points, a start inside an obstacle) is its own `can_service`.
@@ -246,16 +295,34 @@ impl PlanRequest {
         if self.dof_count != 3 && self.dof_count != MAX_DOFS {
             return Err(RequestError::new("dof_count", format!("must be 3 or 6, got {}", self.dof_count)));
         }
-        if !(self.duration.is_finite() && self.duration > 0.0) {
+        if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= limits::DURATION) {
             return Err(RequestError::new(
                 "duration",
-                format!("{} is not accepted: expected a finite number of seconds > 0", self.duration),
+                format!(
+                    "{} is not accepted: expected a number of seconds > 0 and <= {}",
+                    shown(self.duration),
+                    limits::DURATION
+                ),
             ));
         }
-        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= limits::RATE_HZ) {
             return Err(RequestError::new(
                 "rate_hz",
-                format!("{} is not accepted: expected a finite number of hertz > 0", self.rate_hz),
+                format!(
+                    "{} is not accepted: expected a number of hertz > 0 and <= {:e}",
+                    shown(self.rate_hz),
+                    limits::RATE_HZ
+                ),
+            ));
+        }
+        if self.duration * self.rate_hz < 1.0 {
+            return Err(RequestError::new(
+                "rate_hz",
+                format!(
+                    "{} Hz over {} s is less than one sample interval: a trajectory needs at least a start and an end sample",
+                    shown(self.rate_hz),
+                    shown(self.duration)
+                ),
             ));
         }
         if self.duration * self.rate_hz > Self::MAX_SAMPLES {
@@ -271,23 +338,51 @@ impl PlanRequest {
             ));
         }
         for (name, state) in [("start", &self.start), ("goal", &self.goal)] {
-            for (field, values) in [
-                ("position", &state.position),
-                ("velocity", &state.velocity),
-                ("acceleration", &state.acceleration),
+            for (field, values, limit, unit) in [
+                ("position", &state.position, limits::POSITION, "m or rad"),
+                ("velocity", &state.velocity, limits::VELOCITY, "m/s or rad/s"),
+                ("acceleration", &state.acceleration, limits::ACCELERATION, "m/s² or rad/s²"),
             ] {
                 if let Some(i) = values[..self.dof_count].iter().position(|x| !x.is_finite()) {
                     return Err(RequestError::new(format!("{name}.{field}[{i}]"), not_finite(values[i])));
                 }
+                if let Some(i) = values[..self.dof_count].iter().position(|x| x.abs() > limit) {
+                    return Err(RequestError::new(
+                        format!("{name}.{field}[{i}]"),
+                        out_of_range(values[i], limit, unit),
+                    ));
+                }
             }
+        }
+        if self.via_points.len() > limits::VIA_POINTS {
+            return Err(RequestError::new(
+                "via_points",
+                format!(
+                    "{} via points are more than the limit of {}",
+                    self.via_points.len(),
+                    limits::VIA_POINTS
+                ),
+            ));
+        }
+        if self.obstacles.len() > limits::OBSTACLES {
+            return Err(RequestError::new(
+                "obstacles",
+                format!(
+                    "{} obstacles are more than the limit of {}",
+                    self.obstacles.len(),
+                    limits::OBSTACLES
+                ),
+            ));
         }
         let mut previous = 0.0;
         for (i, via) in self.via_points.iter().enumerate() {
-            if let Some(k) = via.position.iter().position(|x| !x.is_finite()) {
-                return Err(RequestError::new(
-                    format!("via_points[{i}].position[{k}]"),
-                    not_finite(via.position[k]),
-                ));
+            if let Some(k) = via.position.iter().position(|x| !x.is_finite() || x.abs() > limits::POSITION) {
+                let message = if via.position[k].is_finite() {
+                    out_of_range(via.position[k], limits::POSITION, "m")
+                } else {
+                    not_finite(via.position[k])
+                };
+                return Err(RequestError::new(format!("via_points[{i}].position[{k}]"), message));
             }
             if !(via.time.is_finite() && via.time > previous && via.time < self.duration) {
                 return Err(RequestError::new(

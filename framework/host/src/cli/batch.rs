@@ -14,7 +14,10 @@ use super::{Failure, create, open_publisher, publish_outcome, say};
 /// The file has the [planner] section of a plan configuration and an array of
 /// [[scenario]] tables, each with an `id`, the fields of [task] and its own
 /// [[scenario.obstacles]]. A bad scenario is reported in its summary row (status
-/// `error`) and the batch goes on; `failed` means no acceptable trajectory was found.
+/// `error`) and the batch goes on; `failed` means no acceptable trajectory was found;
+/// `unsafe` means the host's check found the plan entering an obstacle or its clearance
+/// (its measurements are in the row; it is neither written to trajectories.csv nor
+/// published).
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Batch file ([planner], [[scenario]]).
@@ -39,6 +42,7 @@ struct Tally {
     plan_us: Vec<f64>,
     mean_jerks: Vec<f64>,
     worst_final_error_m: f64,
+    unsafe_plans: usize,
 }
 
 fn median(values: &mut [f64]) -> f64 {
@@ -53,6 +57,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         open_publisher(args.publish.as_deref(), args.serve, config.transport.as_ref())?;
     let mut planner = super::planner(&config.planner)?;
     let planner_name = planner.describe().name;
+    let safety = config.planner.safety_for(&planner_name)?;
     let out_dir = &args.out;
     std::fs::create_dir_all(out_dir).map_err(|e| Failure::io(out_dir, e))?;
     let summary_path = out_dir.join("summary.csv");
@@ -85,7 +90,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 continue;
             }
         };
-        match plan_once(&mut planner, request) {
+        match plan_once(&mut planner, request, safety) {
+            Ok(outcome) if !outcome.verdict.is_ok() => {
+                tally.unsafe_plans += 1;
+                summary.row(&scenario.id, SummaryRow::Planned(&outcome)).map_err(io(&summary_path))?;
+            }
             Ok(outcome) => {
                 tally.ok += 1;
                 tally.plan_us.push(outcome.planning_time.as_secs_f64() * 1e6);
@@ -130,9 +139,10 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     let mean_us = tally.plan_us.iter().sum::<f64>() / tally.plan_us.len().max(1) as f64;
     say!(
-        "{} scenarios: {} ok, {} failed, {} error; planning time median {:.1} µs, mean {mean_us:.1} µs (successful plans); median mean jerk {:.4} m/s³; largest final error {:.3e} m; wrote {} and {}",
+        "{} scenarios: {} ok, {} unsafe, {} failed, {} error; planning time median {:.1} µs, mean {mean_us:.1} µs (successful plans); median mean jerk {:.4} m/s³; largest final error {:.3e} m; wrote {} and {}",
         config.scenarios.len(),
         tally.ok,
+        tally.unsafe_plans,
         tally.failed,
         tally.errors,
         median(&mut tally.plan_us),

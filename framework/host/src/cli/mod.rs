@@ -20,7 +20,8 @@ use humotion_host::plugin::{PluginController, PluginPlanner, SetupError};
 use humotion_sdk::{PlanError, PlanRequest, Sample};
 use humotion_transport::{TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus, TransportError};
 
-/// Exit status: the plan could not be found (e.g. no collision-free trajectory).
+/// Exit status: the plan could not be found (e.g. no collision-free trajectory), or the
+/// host's check found it unsafe, or (`sim`) the arm did not do what was asked.
 pub const EXIT_PLAN_FAILED: u8 = 1;
 /// Exit status: invalid input (configuration, request, parameters, files).
 pub const EXIT_INVALID_INPUT: u8 = 2;
@@ -69,6 +70,11 @@ impl Failure {
     /// what was written.
     pub fn closed_stdout() -> Self {
         Self { status: 0, message: String::new() }
+    }
+
+    /// A plan the host's check found unsafe (exit 1), for the configuration `file`.
+    pub fn unsafe_plan(file: &Path, violation: &humotion_host::verify::Violation) -> Self {
+        Self { status: EXIT_PLAN_FAILED, message: format!("{}: unsafe plan: {violation}", file.display()) }
     }
 
     /// A planning error for the task of `source` at key path `task`: a request the planner

@@ -4,6 +4,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use humotion_host::config::PlanConfig;
+use humotion_host::verify::Verdict;
 use humotion_host::{PlanOutcome, plan_once};
 use humotion_sdk::{PlanStage, Planner};
 
@@ -28,6 +29,10 @@ pub struct Args {
     /// join late still get the trajectory (it lives in this process's shared memory).
     #[arg(long, value_name = "SECONDS")]
     serve: Option<f64>,
+    /// Write (or publish) the trajectory even when the host's check finds that it enters an
+    /// obstacle or its clearance. The command still exits 1: an unsafe plan is never ok.
+    #[arg(long)]
+    write_unsafe: bool,
 }
 
 /// Runs `humotion plan`.
@@ -36,8 +41,19 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let (mut publisher, serve) =
         open_publisher(args.publish.as_deref(), args.serve, config.transport.as_ref())?;
     let mut planner = super::planner(&config.planner)?;
-    let outcome = plan_once(&mut planner, &config.request)
+    let safety = config.planner.safety_for(&planner.describe().name)?;
+    let outcome = plan_once(&mut planner, &config.request, safety)
         .map_err(|(e, _)| Failure::from_plan(&e, &config.source, "task"))?;
+    let unsafe_plan = match outcome.verdict {
+        Verdict::Ok => None,
+        Verdict::Unsafe(violation) => {
+            let failure = Failure::unsafe_plan(&config.source.file, &violation);
+            if !args.write_unsafe {
+                return Err(failure);
+            }
+            Some(failure)
+        }
+    };
     match &args.out {
         Some(path) => {
             write_csv(path, &outcome, config.request.dof_count)?;
@@ -63,7 +79,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         );
         publisher.serve(serve).map_err(Failure::transport)?;
     }
-    Ok(())
+    unsafe_plan.map_or(Ok(()), Err)
 }
 
 fn write_csv(path: &Path, outcome: &PlanOutcome, dof_count: usize) -> Result<(), Failure> {
@@ -83,7 +99,7 @@ fn print_summary(planner: &dyn Planner, config: &PlanConfig, outcome: &PlanOutco
         PlanStage::TwoViaPoints => "second stage: two sampled via points in a leg",
         other => other.name(),
     };
-    say!("status:        ok ({stage})")?;
+    say!("status:        {} ({stage})", outcome.verdict.status())?;
     say!("planner:       {} {} ({})", info.name, info.version, info.description)?;
     say!("planning time: {:.1} µs", outcome.planning_time.as_secs_f64() * 1e6)?;
     say!(
@@ -97,7 +113,7 @@ fn print_summary(planner: &dyn Planner, config: &PlanConfig, outcome: &PlanOutco
     say!("final error:   {:.3e} m", m.final_error_m)?;
     match m.closest_obstacle {
         Some(i) => say!(
-            "min clearance: {:.4} m (from obstacles[{i}], {})",
+            "min clearance: {:.4} m (from obstacles[{i}], {}; negative is inside it)",
             m.min_clearance_m,
             request.obstacles[i].shape_name()
         )?,

@@ -119,8 +119,9 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     let mut sim = simulator(&config)?;
     let mut controller = controller_for(&config)?;
     let mut planner = super::planner(planner_section)?;
-    let outcome =
-        plan_once(&mut planner, request).map_err(|(e, _)| Failure::from_plan(&e, &config.source, "task"))?;
+    let safety = planner_section.safety_for(&planner.describe().name)?;
+    let outcome = plan_once(&mut planner, request, safety)
+        .map_err(|(e, _)| Failure::from_plan(&e, &config.source, "task"))?;
     let mut arm_csv = ArmCsv::new(Vec::with_capacity(1 << 20), &arm_columns(&sim, config.obstacles.len()))
         .map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
     let mut written = Ok(());

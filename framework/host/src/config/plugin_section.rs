@@ -24,6 +24,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use super::source::{ConfigError, Source};
+use crate::verify::Safety;
 
 /// A `[planner]` or `[controller]` section.
 #[derive(Debug, Clone)]
@@ -133,6 +134,26 @@ impl PluginSection {
         };
         let toml = toml::to_string(&merged).map_err(|e| self.source.error(&table, e.to_string()))?;
         Ok(PluginParams { toml, origins, table })
+    }
+
+    /// What the host's check requires of the plans of the plugin called `name`: the
+    /// `clearance` it is configured with (merged as in [`PluginSection::params_for`]), 0 m
+    /// when it has none. The host checks every path against it, whatever the planner does.
+    pub fn safety_for(&self, name: &str) -> Result<Safety, ConfigError> {
+        let own = self
+            .own
+            .get(name)
+            .and_then(|t| t.get("clearance"))
+            .map(|v| (v, format!("{}.{name}", self.section)));
+        let shared = self.shared.get("clearance").map(|v| (v, format!("{}.params", self.section)));
+        let Some((value, table)) = own.or(shared) else { return Ok(Safety::default()) };
+        match value.as_float().or_else(|| value.as_integer().map(|i| i as f64)) {
+            Some(clearance_m) if clearance_m.is_finite() && clearance_m >= 0.0 => Ok(Safety { clearance_m }),
+            _ => Err(self.source.error(
+                &format!("{table}.clearance"),
+                format!("{value} is not accepted: expected a distance in metres >= 0"),
+            )),
+        }
     }
 
     /// Per-plugin tables that the plugin called `name` does not read, when it has none of its

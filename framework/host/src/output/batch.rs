@@ -1,5 +1,5 @@
 //! A batch's `summary.csv` (one row per scenario) and `trajectories.csv` (every sample of every
-//! successful plan, with its scenario id).
+//! plan that passed the host's check, with its scenario id).
 
 use std::io::{self, Write};
 
@@ -7,6 +7,7 @@ use humotion_sdk::Sample;
 
 use super::{Numbers, trajectory_columns, write_sample_fields};
 use crate::PlanOutcome;
+use crate::verify::Verdict;
 
 /// The columns of `summary.csv`.
 pub const SUMMARY_COLUMNS: [&str; 13] = [
@@ -28,7 +29,8 @@ pub const SUMMARY_COLUMNS: [&str; 13] = [
 /// One scenario's row of `summary.csv`.
 #[derive(Debug, Clone, Copy)]
 pub enum SummaryRow<'a> {
-    /// Planned: its measurements.
+    /// Planned: its measurements, with status `ok` or (the host's check found it entering an
+    /// obstacle or its clearance) `unsafe` and the violation as the message.
     Planned(&'a PlanOutcome),
     /// Not planned: `failed` (no acceptable trajectory) or `error` (bad request, plugin
     /// error), the planning time when the planner ran, and why.
@@ -64,7 +66,7 @@ impl<W: Write> BatchSummaryCsv<W> {
         match row {
             SummaryRow::Planned(outcome) => {
                 let m = &outcome.metrics;
-                csv.write_field("ok")?;
+                csv.write_field(outcome.verdict.status())?;
                 csv.write_field(format!("{:.3}", outcome.planning_time.as_secs_f64() * 1e6))?;
                 csv.write_field(format!("{:e}", m.final_error_m))?;
                 for value in [
@@ -79,7 +81,10 @@ impl<W: Write> BatchSummaryCsv<W> {
                 csv.write_field(outcome.report.stage.name())?;
                 csv.write_field(outcome.report.via_points.len().to_string())?;
                 csv.write_field(outcome.report.candidates_evaluated.to_string())?;
-                csv.write_field("")?;
+                match outcome.verdict {
+                    Verdict::Ok => csv.write_field("")?,
+                    Verdict::Unsafe(violation) => csv.write_field(violation.to_string())?,
+                }
             }
             SummaryRow::NotPlanned { status, plan_us, message } => {
                 csv.write_field(status)?;

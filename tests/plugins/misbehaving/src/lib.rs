@@ -1,8 +1,12 @@
 //! A planner plugin that misbehaves on purpose. Parameter `mode`:
-//! `panic_on_create`, `panic_on_plan`, `nan_samples`, `backwards_time`, or `linear` (behaves).
+//! `panic_on_create`, `panic_on_plan`, `nan_samples`, `backwards_time`, `short_output`,
+//! `ignore_obstacles` (claims to avoid obstacles and plans straight through them),
+//! `miss_goal` (claims an exact goal and ends 1 mm off), or `linear` (behaves).
 #![allow(clippy::panic)]
 
-use humotion_sdk::{PlanError, PlanReport, PlanRequest, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
+use humotion_sdk::{
+    Capabilities, PlanError, PlanReport, PlanRequest, Planner, PlannerInfo, PlannerPlugin, SampleBuffer,
+};
 
 /// The misbehaving planner.
 #[derive(Debug)]
@@ -15,6 +19,12 @@ impl Planner for Misbehaving {
         PlannerInfo {
             name: "misbehaving".into(),
             description: format!("mode {}", self.mode),
+            capabilities: Capabilities {
+                obstacles: self.mode == "ignore_obstacles",
+                collision_free: self.mode == "ignore_obstacles",
+                exact_goal: matches!(self.mode.as_str(), "ignore_obstacles" | "miss_goal"),
+                ..Capabilities::default()
+            },
             ..PlannerInfo::default()
         }
     }
@@ -27,7 +37,7 @@ impl Planner for Misbehaving {
         if self.mode == "panic_on_plan" {
             panic!("deliberate panic inside plan()");
         }
-        let n = request.sample_count();
+        let n = request.sample_count() - usize::from(self.mode == "short_output");
         let samples = output.allocate(n)?;
         for (i, s) in samples.iter_mut().enumerate() {
             s.t = request.sample_time(i, n);
@@ -40,6 +50,7 @@ impl Planner for Misbehaving {
         match self.mode.as_str() {
             "nan_samples" => samples[n / 2].position[1] = f64::NAN,
             "backwards_time" => samples[n / 2].t = -1.0,
+            "miss_goal" => samples[n - 1].position[0] += 1e-3,
             _ => {}
         }
         Ok(PlanReport::default())
