@@ -230,7 +230,13 @@ impl Watched {
 
     /// Waits for the process to close its streams and exit, at most `limit` (then it is
     /// killed); returns whether it succeeded and everything it wrote.
-    pub fn finish(mut self, limit: std::time::Duration) -> (bool, String) {
+    pub fn finish(self, limit: std::time::Duration) -> (bool, String) {
+        let (code, text) = self.finish_code(limit);
+        (code == Some(0), text)
+    }
+
+    /// [`Watched::finish`] with the exit code (`None` when killed by a signal or the limit).
+    pub fn finish_code(mut self, limit: std::time::Duration) -> (Option<i32>, String) {
         let deadline = std::time::Instant::now() + limit;
         loop {
             let left = deadline.saturating_duration_since(std::time::Instant::now());
@@ -239,13 +245,13 @@ impl Watched {
                 // Both streams closed: the process has exited (or closed them to exit).
                 Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
                     let status = self.child.wait().expect("wait");
-                    return (status.success(), self.seen.join("\n"));
+                    return (status.code(), self.seen.join("\n"));
                 }
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                     let _ = self.child.kill();
                     let _ = self.child.wait();
                     self.seen.push(format!("killed after the time limit of {limit:?}"));
-                    return (false, self.seen.join("\n"));
+                    return (None, self.seen.join("\n"));
                 }
             }
         }

@@ -143,7 +143,8 @@ impl Basis {
 
     /// Loads a basis file, choosing the format from its content (MAT-file or text).
     pub fn load(path: &Path) -> Result<Self, BasisError> {
-        let bytes = std::fs::read(path).map_err(|source| BasisError::Io { path: path.into(), source })?;
+        let bytes = humotion_sdk::files::read(path, humotion_sdk::files::DATA_LIMIT)
+            .map_err(|source| BasisError::Io { path: path.into(), source })?;
         if bytes.starts_with(b"MATLAB 5.0 MAT-file") {
             Self::from_mat_bytes(&bytes, path)
         } else {

@@ -46,7 +46,7 @@ impl Recording {
     /// Reads a CSV file with a header naming at least `t,x,y,z`; `roll,pitch,yaw` (or the legacy `rx,ry,rz`) are read when
     /// all three are present. Other columns are ignored.
     pub fn read_csv(path: &Path) -> Result<Self, RecordingError> {
-        let text = std::fs::read_to_string(path)
+        let text = humotion_sdk::files::read_to_string(path, humotion_sdk::files::DATA_LIMIT)
             .map_err(|source| RecordingError::Io { path: path.into(), source })?;
         Self::parse_csv(&text, path)
     }

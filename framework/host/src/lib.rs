@@ -20,6 +20,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod budget;
 pub mod config;
 pub mod metrics;
 pub mod output;

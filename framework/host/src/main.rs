@@ -20,6 +20,10 @@ mod cli;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Most memory a command may plan to use (e.g. 512MiB, 8GiB): requests whose estimate
+    /// is larger are refused with exit 2 before anything is allocated.
+    #[arg(long, global = true, env = "HUMOTION_MEMORY_BUDGET", default_value = "2GiB", value_parser = humotion_host::budget::MemoryBudget::parse)]
+    memory_budget: humotion_host::budget::MemoryBudget,
 }
 
 #[derive(Subcommand)]
@@ -34,7 +38,9 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let result = match Cli::parse().command {
+    let arguments = Cli::parse();
+    cli::set_budget(arguments.memory_budget);
+    let result = match arguments.command {
         Command::Plan(args) => cli::plan::run(&args),
         Command::Listen(args) => cli::listen::run(&args),
         Command::Batch(args) => cli::batch::run(&args),

@@ -145,7 +145,7 @@ impl Chain {
         base: Option<&str>,
         tip: Option<&str>,
     ) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(path)
+        let text = humotion_sdk::files::read_to_string(path, humotion_sdk::files::DATA_LIMIT)
             .map_err(|e| ModelError::Parse(format!("{}: {e}", path.display())))?;
         Self::from_urdf_str(&text, base, tip).map_err(|e| e.in_file(path))
     }

@@ -45,6 +45,7 @@
 pub mod abi;
 mod controller;
 pub mod export;
+pub mod files;
 pub mod params;
 mod planner;
 mod types;

@@ -21,7 +21,7 @@
 //! | `lambda` | 10 | potential-field gain λ (Ginesi's code uses 1 for point obstacles; against surfaces grown by a 0.2 m clearance that lets 60 % of the paper's scenes into the margin, see BENCHMARKS.md) |
 //! | `beta` | 2 | potential-field exponent β (≥ 1) |
 //! | `clearance` | 0.2 | metres added to every obstacle surface in the field |
-//! | `step` | 0.001 | integration step (s) |
+//! | `step` | 0.001 | integration step (s), from 1e-6 to 0.1; one rollout takes at most 5e6 steps ([`MAX_ROLLOUT_STEPS`]) |
 //! | `integrator` | `"exact"` | `"exact"`: the spring-damper propagated exactly over each step (matrix exponential), forcing linear and obstacle coupling held over the step; `"rk4"`: classical Runge-Kutta 4 on the whole system (four coupling evaluations per step) |
 //! | `demonstration` | embedded | CSV with `t,x,y,z` (and `roll,pitch,yaw`); velocities and accelerations from the file's `vx..az` columns when present, else derived |
 //!
@@ -59,6 +59,12 @@ use serde::Deserialize;
 use crate::basis::{BasisKind, PhaseBasis};
 use crate::coupling::Field;
 use crate::dmp::{Demonstration, Dmp, Gains, Integration, Integrator, Rollout};
+
+/// Smallest integration step (s): below it rounding dominates the spring-damper update.
+pub const MIN_STEP: f64 = 1e-6;
+/// Most integration steps of one rollout: its state history (position, velocity and
+/// acceleration of six DoFs per step) stays under 2.2 GiB.
+pub const MAX_ROLLOUT_STEPS: f64 = 5e6;
 
 /// The embedded demonstration (see the crate documentation).
 pub const DEFAULT_DEMONSTRATION: &str = include_str!("../data/demonstration.csv");
@@ -121,6 +127,12 @@ impl DmpParams {
         positive(self.k, "k")?;
         positive(self.alpha, "alpha")?;
         positive(self.step, "step")?;
+        if self.step < MIN_STEP {
+            return Err(ParamError::at(
+                "step",
+                format!("{} s is not accepted: expected at least {MIN_STEP:e} s", self.step),
+            ));
+        }
         if self.step > 0.1 {
             return Err(ParamError::at(
                 "step",
@@ -317,6 +329,15 @@ impl Planner for DmpPlanner {
                 return Err(PlanError::InvalidRequest(message));
             }
         }
+        let steps = request.duration / self.params.step;
+        if steps > MAX_ROLLOUT_STEPS {
+            return Err(PlanError::InvalidRequest(format!(
+                "a rollout of {} s in steps of {} s is {steps:.3e} steps, more than the limit of {MAX_ROLLOUT_STEPS:e} (about {} MiB of state); use a larger `step`",
+                request.duration,
+                self.params.step,
+                (MAX_ROLLOUT_STEPS * 3.0 * 6.0 * 8.0) as u64 >> 20
+            )));
+        }
         let dofs = request.dof_count;
         let field =
             Field { lambda: self.params.lambda, beta: self.params.beta, clearance: self.params.clearance };
@@ -350,8 +371,8 @@ impl PlannerPlugin for DmpPlanner {
             Some(path) => {
                 let path = if path.is_relative() { base_dir.join(path) } else { path.clone() };
                 let at_key = |e: String| ParamError::at("demonstration", e);
-                let text =
-                    std::fs::read_to_string(&path).map_err(|e| at_key(format!("{}: {e}", path.display())))?;
+                let text = humotion_sdk::files::read_to_string(&path, humotion_sdk::files::DATA_LIMIT)
+                    .map_err(|e| at_key(format!("{}: {e}", path.display())))?;
                 (read_demonstration(&text, &path).map_err(at_key)?, path.display().to_string())
             }
             None => (

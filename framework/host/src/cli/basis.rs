@@ -77,6 +77,11 @@ fn collect_recordings(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
 
 /// Runs `humotion fpca`.
 pub fn fpca(args: &FpcaArgs) -> Result<(), Failure> {
+    // The smoothed fPCA works on dense grid × grid matrices (penalty, covariance, its
+    // eigenvectors and their products): about eight of them.
+    let grid = args.samples as f64;
+    super::budget()
+        .check(format_args!("an fPCA grid of {} points", args.samples), 8.0 * grid * grid * 8.0)?;
     let files = collect_recordings(&args.recordings)?;
     let recordings = files
         .iter()
@@ -108,6 +113,8 @@ pub fn fpca(args: &FpcaArgs) -> Result<(), Failure> {
 /// Runs `humotion synth-reaches`.
 pub fn synth_reaches(args: &SynthReachesArgs) -> Result<(), Failure> {
     let out: &Path = &args.out;
+    // One synthetic reach and its CSV text take well under 64 KiB.
+    super::budget().check(format_args!("{} synthetic reaches", args.count), args.count as f64 * 65536.0)?;
     std::fs::create_dir_all(out).map_err(|e| Failure::io(out, e))?;
     let reaches = ReachModel::default().generate(args.count, args.seed);
     for (i, reach) in reaches.iter().enumerate() {

@@ -80,11 +80,15 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let mut tally = Tally::default();
     for scenario in &config.scenarios {
         progress.inc(1);
-        let request = match &scenario.request {
+        let checked = scenario
+            .request
+            .as_ref()
+            .map_err(ToString::to_string)
+            .and_then(|r| super::budget().check_plan(r).map(|()| r).map_err(|e| e.to_string()));
+        let request = match checked {
             Ok(r) => r,
-            Err(e) => {
+            Err(message) => {
                 tally.errors += 1;
-                let message = e.to_string();
                 let row = SummaryRow::NotPlanned { status: "error", plan_us: None, message: &message };
                 summary.row(&scenario.id, row).map_err(io(&summary_path))?;
                 continue;

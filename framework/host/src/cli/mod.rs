@@ -15,6 +15,7 @@ use std::io::{self, Write};
 use std::path::Path;
 use std::time::Duration;
 
+use humotion_host::budget::{MemoryBudget, OverBudget};
 use humotion_host::config::{ConfigError, PluginSection, Source, TransportConfig};
 use humotion_host::plugin::{PluginController, PluginPlanner, SetupError};
 use humotion_sdk::{PlanError, PlanRequest, Sample};
@@ -123,6 +124,24 @@ macro_rules! say {
     };
 }
 pub(crate) use say;
+
+static BUDGET: std::sync::OnceLock<MemoryBudget> = std::sync::OnceLock::new();
+
+/// Sets the memory budget of this run (`--memory-budget`), once, before any command runs.
+pub fn set_budget(budget: MemoryBudget) {
+    let _ = BUDGET.set(budget);
+}
+
+/// The memory budget of this run.
+pub fn budget() -> MemoryBudget {
+    BUDGET.get().copied().unwrap_or_default()
+}
+
+impl From<OverBudget> for Failure {
+    fn from(error: OverBudget) -> Self {
+        Self::input(error)
+    }
+}
 
 /// The planner a `[planner]` section names, configured; per-plugin tables it does not read
 /// are warned about.

@@ -38,6 +38,7 @@ pub struct Args {
 /// Runs `humotion plan`.
 pub fn run(args: &Args) -> Result<(), Failure> {
     let config = PlanConfig::load(&args.config)?;
+    super::budget().check_plan(&config.request)?;
     let (mut publisher, serve) =
         open_publisher(args.publish.as_deref(), args.serve, config.transport.as_ref())?;
     let mut planner = super::planner(&config.planner)?;

@@ -116,6 +116,10 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
             path.display()
         )));
     };
+    super::budget().check_plan(request)?;
+    // Each step keeps its arm.csv row (tens of numbers as text) and velocity histories.
+    let steps = (request.duration + config.arm.settle) * config.arm.settings.rate_hz;
+    super::budget().check(format_args!("a simulation of {steps:.0} steps"), steps * 2048.0)?;
     let mut sim = simulator(&config)?;
     let mut controller = controller_for(&config)?;
     let mut planner = super::planner(planner_section)?;

@@ -11,6 +11,11 @@ use super::source::{ConfigError, Source};
 use super::task::{self, TaskFields, typed};
 use super::{TransportConfig, no_other_sections, take_array, transport};
 
+/// Highest simulation rate (`[arm] rate_hz`): 100 kHz, a hundred times a robot's servo rate.
+pub const MAX_SIM_RATE_HZ: f64 = 1e5;
+/// Longest settling time after the motion (`[arm] settle`), s.
+pub const MAX_SETTLE_S: f64 = 60.0;
+
 /// The `[arm]` section: the simulated robot and how it is integrated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmConfig {
@@ -76,7 +81,7 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
     let spec: ArmSection = typed(source, "arm", section)?;
     if let Some(urdf) = &spec.urdf {
         let path = source.base_dir().join(urdf);
-        config.spec.urdf = std::fs::read_to_string(&path)
+        config.spec.urdf = humotion_sdk::files::read_to_string(&path, humotion_sdk::files::DATA_LIMIT)
             .map_err(|e| source.error("arm.urdf", format!("cannot read {}: {e}", path.display())))?;
         // Another robot: its links and posture are not the human arm's.
         config.spec.capsules.clear();
@@ -105,10 +110,10 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
         config.spec.rest_posture = rest;
     }
     if let Some(rate) = spec.rate_hz {
-        if !(rate.is_finite() && rate > 0.0) {
+        if !(rate.is_finite() && (1.0..=MAX_SIM_RATE_HZ).contains(&rate)) {
             return Err(source.error(
                 "arm.rate_hz",
-                format!("{rate} is not accepted: expected a finite number of hertz > 0"),
+                format!("{rate} is not accepted: expected a number of hertz from 1 to {MAX_SIM_RATE_HZ:e}"),
             ));
         }
         config.settings.rate_hz = rate;
@@ -126,8 +131,11 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
         };
     }
     if let Some(settle) = spec.settle {
-        if !(settle.is_finite() && settle >= 0.0) {
-            return Err(source.error("arm.settle", format!("{settle} is not accepted: expected seconds ≥ 0")));
+        if !(settle.is_finite() && (0.0..=MAX_SETTLE_S).contains(&settle)) {
+            return Err(source.error(
+                "arm.settle",
+                format!("{settle} is not accepted: expected seconds from 0 to {MAX_SETTLE_S}"),
+            ));
         }
         config.settle = settle;
     }

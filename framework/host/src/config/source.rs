@@ -43,12 +43,15 @@ pub struct Source {
 impl Source {
     /// Reads `file`.
     pub fn read(file: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(file).map_err(|e| ConfigError {
-            file: file.into(),
-            line: 0,
-            field: "file".into(),
-            message: format!("cannot read: {e}"),
-        })?;
+        let text =
+            humotion_sdk::files::read_to_string(file, humotion_sdk::files::CONFIG_LIMIT).map_err(|e| {
+                ConfigError {
+                    file: file.into(),
+                    line: 0,
+                    field: "file".into(),
+                    message: format!("cannot read: {e}"),
+                }
+            })?;
         Ok(Self::new(file, text))
     }
 

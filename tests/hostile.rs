@@ -1,0 +1,114 @@
+//! Hostile input, as a careless or malicious user would type it: every command ends with
+//! exit 1, 2 or 3 and one line naming the problem, within bounded time and memory. Each case
+//! here crashed, hung, exhausted memory or passed as ok before the host checked it.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use humotion_tests::{Watched, artifacts, scratch_dir, workspace_root};
+
+/// Runs humotion with `args` for at most 60 s; returns its exit code and everything it wrote.
+fn humotion(args: &[&str], label: &str) -> (Option<i32>, String) {
+    let mut command = artifacts().command();
+    command.args(args).env("RUST_BACKTRACE", "1");
+    Watched::spawn(&mut command, label).finish_code(Duration::from_secs(60))
+}
+
+/// Asserts a refusal: exit `code`, one line on stderr containing every fragment, no panic.
+fn refused(args: &[&str], code: i32, fragments: &[&str]) {
+    let label = args.join(" ");
+    let (status, text) = humotion(args, &label);
+    assert_eq!(status, Some(code), "{label}: {text}");
+    assert_eq!(text.lines().count(), 1, "{label}: one line, got:\n{text}");
+    assert!(!text.contains("panicked") && !text.contains('\u{1b}'), "{label}: {text}");
+    for fragment in fragments {
+        assert!(text.contains(fragment), "{label}: `{fragment}` not in `{text}`");
+    }
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn demo_path() -> String {
+    workspace_root().join("scenarios/demo.toml").display().to_string()
+}
+
+fn demo() -> String {
+    std::fs::read_to_string(workspace_root().join("scenarios/demo.toml")).unwrap()
+}
+
+#[test]
+fn files_that_are_not_regular_or_too_large_are_refused_without_reading_them() {
+    let dir = scratch_dir("hostile_files");
+    refused(&["plan", "/dev/zero"], 2, &["/dev/zero: cannot read: is not a regular file"]);
+    refused(&["plan", dir.to_str().unwrap()], 2, &["is a directory"]);
+    let fifo = dir.join("fifo.toml");
+    let _ = std::fs::remove_file(&fifo);
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    refused(&["plan", fifo.to_str().unwrap()], 2, &["fifo.toml: cannot read: is not a regular file"]);
+    // A sparse file: 17 MiB by its size, nothing on disk; refused from its size alone.
+    let huge = dir.join("huge.toml");
+    std::fs::File::create(&huge).unwrap().set_len(17 << 20).unwrap();
+    refused(
+        &["plan", huge.to_str().unwrap()],
+        2,
+        &["huge.toml: cannot read: is 17825792 bytes", "limit of 16777216"],
+    );
+    let basis =
+        write(&dir, "basis.toml", &demo().replace("[planner.fpc]", "[planner.fpc]\nbasis = \"/dev/zero\""));
+    refused(&["plan", basis.to_str().unwrap()], 2, &["planner.fpc.basis", "not a regular file"]);
+}
+
+#[test]
+fn sizes_beyond_the_memory_budget_are_refused_before_allocating() {
+    let dir = scratch_dir("hostile_sizes");
+    let long = write(
+        &dir,
+        "long.toml",
+        &demo().replace("duration = 5.0", "duration = 1000.0").replace("rate_hz = 100", "rate_hz = 50000"),
+    );
+    refused(&["plan", long.to_str().unwrap()], 2, &["a plan of 50000001 samples", "budget of 2.0 GiB"]);
+    refused(
+        &["--memory-budget", "64KiB", "plan", &demo_path()],
+        2,
+        &["a plan of 501 samples (5 s at 100 Hz) would need about 148.7 KiB", "budget of 64.0 KiB"],
+    );
+    let out = |name: &str| dir.join(name).display().to_string();
+    refused(
+        &["scenes", "--class", "1", "--count", "100000000", "--out", &out("x.toml")],
+        2,
+        &["100000000 scenes would need"],
+    );
+    refused(
+        &["fpca", "--samples", "1000000000", "--out", &out("b.txt"), &out("")],
+        2,
+        &["an fPCA grid of 1000000000 points"],
+    );
+    refused(
+        &["synth-reaches", "--count", "100000000", "--out", &out("r")],
+        2,
+        &["100000000 synthetic reaches"],
+    );
+    let dmp = demo().replace("plugin = \"fpc\"", "plugin = \"dmp\"");
+    let tiny_step = write(&dir, "step.toml", &dmp.replace("k = 1050.0", "k = 1050.0\nstep = 1e-9"));
+    refused(&["plan", tiny_step.to_str().unwrap()], 2, &["planner.dmp.step", "expected at least 1e-6 s"]);
+    let long_rollout = write(
+        &dir,
+        "rollout.toml",
+        &dmp.replace("k = 1050.0", "k = 1050.0\nstep = 1e-5").replace("duration = 5.0", "duration = 3600.0"),
+    );
+    refused(&["plan", long_rollout.to_str().unwrap()], 2, &["3.600e8 steps, more than the limit of 5e6"]);
+    let sim =
+        std::fs::read_to_string(workspace_root().join("scenarios/daily_living/block_sun_free.toml")).unwrap();
+    for (key, value, fragment) in [("rate_hz", "1e9", "arm.rate_hz"), ("settle", "1e9", "arm.settle")] {
+        let text = format!("{sim}\n[arm]\n{key} = {value}\n");
+        let path = write(&dir, "sim.toml", &text);
+        refused(&["sim", path.to_str().unwrap()], 2, &[fragment, "is not accepted"]);
+    }
+    refused(&["plan", &demo_path(), "--publish", "x", "--serve", "1e300"], 2, &["--serve must be"]);
+}
