@@ -87,7 +87,7 @@ impl MemoryBudget {
         let value: f64 =
             number.trim().parse().map_err(|_| format!("`{text}` is not a size such as 512MiB or 4GiB"))?;
         let bytes = value * scale;
-        if !(bytes.is_finite() && bytes >= 1.0 && bytes < 1e18) {
+        if !(1.0..1e18).contains(&bytes) {
             return Err(format!("`{text}` is not a size from 1 B to 1 EB"));
         }
         Ok(Self(bytes as u64))
