@@ -112,3 +112,88 @@ fn sizes_beyond_the_memory_budget_are_refused_before_allocating() {
     }
     refused(&["plan", &demo_path(), "--publish", "x", "--serve", "1e300"], 2, &["--serve must be"]);
 }
+
+#[test]
+fn scenario_ids_are_plain_unique_names() {
+    let dir = scratch_dir("hostile_ids");
+    let scenario = |id: &str| {
+        format!(
+            "[[scenario]]\nid = {id}\nstart = [-0.4, 0.0, 0.0]\ngoal = [0.4, 0.0, 0.0]\nduration = 3.0\nrate_hz = 50\n"
+        )
+    };
+    let header = "[planner]\nplugin = \"fpc\"\n";
+    for (what, ids, fragments) in [
+        ("a bare CR", vec![r#""a\rb""#], vec!["scenario[0].id", "contains '\\r'"]),
+        ("a formula", vec![r#""=HYPERLINK(1)""#], vec!["starts with '='", "formulas"]),
+        ("a leading minus", vec![r#""-1+2""#], vec!["starts with '-'"]),
+        ("an at sign", vec![r#""@SUM(A1)""#], vec!["starts with '@'"]),
+        (
+            "duplicates",
+            vec![r#""reach""#, r#""other""#, r#""reach""#],
+            vec!["batch.toml:16: scenario[2].id", "already the id of scenario[0] (line 4)"],
+        ),
+    ] {
+        let text = format!("{header}{}", ids.iter().map(|id| scenario(id)).collect::<String>());
+        let path = write(&dir, "batch.toml", &text);
+        let out = dir.join("out");
+        refused(&["batch", path.to_str().unwrap(), "--out", out.to_str().unwrap()], 2, &fragments);
+        assert!(!out.join("summary.csv").exists(), "{what}: nothing written");
+    }
+}
+
+#[test]
+fn outputs_never_overwrite_an_input_or_a_loaded_library_or_follow_a_link() {
+    let dir = scratch_dir("hostile_outputs");
+    let config = write(&dir, "plan.toml", &demo());
+    let config = config.to_str().unwrap();
+    refused(&["plan", config, "--out", config], 2, &["refusing to write: is an input of this run"]);
+    assert_eq!(std::fs::read_to_string(config).unwrap(), demo(), "the configuration is intact");
+    let library = artifacts().plugin("fpc");
+    let before = std::fs::read(&library).unwrap();
+    refused(
+        &["plan", config, "--out", library.to_str().unwrap()],
+        2,
+        &["refusing to write: is loaded by this process"],
+    );
+    assert!(std::fs::read(&library).unwrap() == before, "the library is intact");
+    let basis = dir.join("basis.txt");
+    let text =
+        std::fs::read_to_string(workspace_root().join("framework/basis/data/default_basis.txt")).unwrap();
+    std::fs::write(&basis, &text).unwrap();
+    let with_basis = write(
+        &dir,
+        "with_basis.toml",
+        &demo().replace("[planner.fpc]", "[planner.fpc]\nbasis = \"basis.txt\""),
+    );
+    refused(
+        &["plan", with_basis.to_str().unwrap(), "--out", basis.to_str().unwrap()],
+        2,
+        &["is an input of this run"],
+    );
+    assert_eq!(std::fs::read_to_string(&basis).unwrap(), text, "the basis a parameter names is intact");
+    let target = dir.join("elsewhere.csv");
+    std::fs::write(&target, "precious").unwrap();
+    let link = dir.join("link.csv");
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    refused(&["plan", config, "--out", link.to_str().unwrap()], 2, &["is a symbolic link"]);
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), "precious");
+    // A batch directory whose summary.csv is a link out of it.
+    let out = dir.join("batch_out");
+    std::fs::create_dir_all(&out).unwrap();
+    let _ = std::fs::remove_file(out.join("summary.csv"));
+    std::os::unix::fs::symlink(&target, out.join("summary.csv")).unwrap();
+    let batch = write(
+        &dir,
+        "batch.toml",
+        "[planner]\nplugin = \"fpc\"\n[[scenario]]\nid = \"a\"\nstart = [-0.4, 0.0, 0.0]\ngoal = [0.4, 0.0, 0.0]\nduration = 3.0\nrate_hz = 50\n",
+    );
+    refused(
+        &["batch", batch.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        2,
+        &["summary.csv: refusing to write"],
+    );
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), "precious");
+    let leftovers: Vec<_> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(leftovers.len(), 1, "no temporary files left: {leftovers:?}");
+}

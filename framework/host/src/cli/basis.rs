@@ -85,7 +85,10 @@ pub fn fpca(args: &FpcaArgs) -> Result<(), Failure> {
     let files = collect_recordings(&args.recordings)?;
     let recordings = files
         .iter()
-        .map(|f| Recording::read_csv(f))
+        .map(|f| {
+            humotion_host::output::protect(f);
+            Recording::read_csv(f)
+        })
         .collect::<Result<Vec<_>, _>>()
         .map_err(Failure::input)?;
     let (components, samples, smoothing) = (args.components, args.samples, args.smoothing);
@@ -95,7 +98,7 @@ pub fn fpca(args: &FpcaArgs) -> Result<(), Failure> {
         recordings.len(),
         env!("CARGO_PKG_VERSION")
     );
-    extraction.basis.save(&args.out, &comment).map_err(Failure::input)?;
+    super::write_file(&args.out, extraction.basis.to_text(&comment).as_bytes())?;
     say!(
         "extracted {components} components per DoF from {} recordings into {}",
         recordings.len(),
@@ -119,7 +122,7 @@ pub fn synth_reaches(args: &SynthReachesArgs) -> Result<(), Failure> {
     let reaches = ReachModel::default().generate(args.count, args.seed);
     for (i, reach) in reaches.iter().enumerate() {
         let path = out.join(format!("reach_{i:04}.csv"));
-        std::fs::write(&path, reach.to_csv()).map_err(|e| Failure::io(&path, e))?;
+        super::write_file(&path, reach.to_csv().as_bytes())?;
     }
     say!("wrote {} synthetic reaches (seed {}) to {}", args.count, args.seed, out.display())
 }

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use humotion_host::config::BatchConfig;
-use humotion_host::output::{BatchSummaryCsv, BatchTrajectoriesCsv, SummaryRow};
+use humotion_host::output::{BatchSummaryCsv, BatchTrajectoriesCsv, OutputFile, SummaryRow};
 use humotion_host::plan_once;
 use humotion_sdk::{PlanError, Planner};
 
@@ -130,8 +130,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         }
     }
     progress.finish_and_clear();
-    summary.finish().map_err(io(&summary_path))?;
-    trajectories.finish().map_err(io(&trajectories_path))?;
+    summary.finish().and_then(OutputFile::commit).map_err(io(&summary_path))?;
+    trajectories.finish().and_then(OutputFile::commit).map_err(io(&trajectories_path))?;
     if let Some(publisher) = publisher.as_mut() {
         eprintln!(
             "humotion: published {} trajectories on `{}`; serving for {} s",

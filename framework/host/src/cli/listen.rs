@@ -1,6 +1,5 @@
 //! `humotion listen SERVICE`: receive published trajectories and print or write them.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use humotion_transport::TrajectorySubscriber;
@@ -55,7 +54,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         if let Some(path) = &args.out {
             let mut file = create(path)?;
             humotion_host::output::write_trajectory(&mut file, trajectory.samples(), dofs)
-                .and_then(|()| file.flush())
+                .and_then(|()| file.commit())
                 .map_err(|e| Failure::io(path, e))?;
         }
         say!(

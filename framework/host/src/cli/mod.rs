@@ -17,6 +17,7 @@ use std::time::Duration;
 
 use humotion_host::budget::{MemoryBudget, OverBudget};
 use humotion_host::config::{ConfigError, PluginSection, Source, TransportConfig};
+use humotion_host::output::OutputFile;
 use humotion_host::plugin::{PluginController, PluginPlanner, SetupError};
 use humotion_sdk::{PlanError, PlanRequest, Sample};
 use humotion_transport::{TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus, TransportError};
@@ -211,7 +212,13 @@ pub fn publish_outcome(
     publisher.publish(&info, samples).map_err(Failure::transport)
 }
 
-/// Creates `path` for writing, buffered.
-pub fn create(path: &Path) -> Result<io::BufWriter<std::fs::File>, Failure> {
-    std::fs::File::create(path).map(io::BufWriter::new).map_err(|e| Failure::io(path, e))
+/// Starts writing the output file `path` (see [`OutputFile`]: complete or not at all, never
+/// over an input, a loaded library or through a link); [`OutputFile::commit`] it when done.
+pub fn create(path: &Path) -> Result<OutputFile, Failure> {
+    OutputFile::create(path).map_err(|e| Failure::io(path, e))
+}
+
+/// Writes the whole output file `path` (see [`create`]).
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
+    OutputFile::write_all_to(path, bytes).map_err(|e| Failure::io(path, e))
 }

@@ -1,6 +1,5 @@
 //! `humotion plan CONFIG`: plan one task; print a summary, write the CSV, or publish it.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use humotion_host::config::PlanConfig;
@@ -86,7 +85,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
 fn write_csv(path: &Path, outcome: &PlanOutcome, dof_count: usize) -> Result<(), Failure> {
     let mut file = create(path)?;
     humotion_host::output::write_trajectory(&mut file, &outcome.samples, dof_count)
-        .and_then(|()| file.flush())
+        .and_then(|()| file.commit())
         .map_err(|e| Failure::io(path, e))
 }
 

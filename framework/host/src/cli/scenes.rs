@@ -77,6 +77,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             }
         }
     }
-    std::fs::write(&args.out, text).map_err(|e| Failure::io(&args.out, e))?;
+    super::write_file(&args.out, text.as_bytes())?;
     say!("wrote {count} scenes of the paper's {} to {}", class.label(), args.out.display())
 }

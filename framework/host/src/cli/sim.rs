@@ -2,7 +2,6 @@
 //! controller plugin; with `--subscribe`, execute every trajectory published on a service
 //! and publish the arm state back ([`super::sim_serve`]).
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -78,11 +77,8 @@ pub(super) fn arm_columns(sim: &Simulator, obstacles: usize) -> Vec<String> {
 /// file) and DIR/summary.toml.
 pub(super) fn write_outputs(dir: &Path, arm_csv: &[u8], summary: &str) -> Result<(), Failure> {
     std::fs::create_dir_all(dir).map_err(|e| Failure::io(dir, e))?;
-    let arm = dir.join("arm.csv");
-    let mut file = super::create(&arm)?;
-    file.write_all(arm_csv).and_then(|()| file.flush()).map_err(|e| Failure::io(&arm, e))?;
-    let path = dir.join("summary.toml");
-    std::fs::write(&path, summary).map_err(|e| Failure::io(&path, e))
+    super::write_file(&dir.join("arm.csv"), arm_csv)?;
+    super::write_file(&dir.join("summary.toml"), summary.as_bytes())
 }
 
 pub(super) fn simulator(config: &SimConfig) -> Result<Simulator, Failure> {

@@ -131,6 +131,32 @@ fn open_planner_file(
     Ok((source, table, planner, transport))
 }
 
+/// Longest scenario id.
+pub const MAX_ID_LENGTH: usize = 128;
+
+/// Why `id` cannot be a scenario id. Ids go into every output row, so they are plain names:
+/// letters, digits and `_ - . : /` or spaces, starting with a letter, digit or `_`, at most
+/// [`MAX_ID_LENGTH`] characters. That keeps them one CSV field on one line, and never a
+/// spreadsheet formula (`=`, `+`, `-`, `@` first).
+pub fn check_id(id: &str) -> Result<(), String> {
+    let allowed = |c: char| c.is_alphanumeric() || matches!(c, '_' | '-' | '.' | ':' | '/' | ' ');
+    match id.chars().next() {
+        None => Err("an id cannot be empty".into()),
+        Some(c) if !(c.is_alphanumeric() || c == '_') => Err(format!(
+            "{id:?} starts with {c:?}; an id starts with a letter, a digit or `_` (never `=`, `+`, `-` or `@`, which spreadsheets run as formulas)"
+        )),
+        Some(_) if id.chars().count() > MAX_ID_LENGTH => {
+            Err(format!("an id has at most {MAX_ID_LENGTH} characters, this one {}", id.chars().count()))
+        }
+        Some(_) => match id.chars().find(|c| !allowed(*c)) {
+            Some(c) => Err(format!(
+                "{id:?} contains {c:?}; an id holds letters, digits, `_ - . : /` and spaces only"
+            )),
+            None => Ok(()),
+        },
+    }
+}
+
 /// The request of `[[scenario]]` number `index`.
 fn scenario_request(source: &Source, index: usize, value: toml::Value) -> Result<PlanRequest, ConfigError> {
     let field = format!("scenario[{index}]");
@@ -202,15 +228,26 @@ impl BatchConfig {
         if raw.is_empty() {
             return Err(source.error("scenario", "no [[scenario]] entries"));
         }
-        let scenarios = raw
-            .into_iter()
-            .enumerate()
-            .map(|(i, value)| {
-                let id =
-                    value.get("id").and_then(|v| v.as_str()).map_or_else(|| format!("#{i}"), str::to_owned);
-                Scenario { id, request: scenario_request(&source, i, value) }
-            })
-            .collect();
+        let mut first_use: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+        let mut scenarios = Vec::with_capacity(raw.len());
+        for (i, value) in raw.into_iter().enumerate() {
+            let id = value.get("id").and_then(|v| v.as_str()).map_or_else(|| format!("#{i}"), str::to_owned);
+            if value.get("id").is_some() {
+                let field = format!("scenario[{i}].id");
+                check_id(&id).map_err(|m| source.error(&field, m))?;
+                if let Some(&first) = first_use.get(&id) {
+                    return Err(source.error(
+                        &field,
+                        format!(
+                            "`{id}` is already the id of scenario[{first}] (line {}); ids must be unique",
+                            source.line_of(&format!("scenario[{first}].id"))
+                        ),
+                    ));
+                }
+                first_use.insert(id.clone(), i);
+            }
+            scenarios.push(Scenario { id: id.clone(), request: scenario_request(&source, i, value) });
+        }
         Ok(Self { planner, transport, scenarios, source })
     }
 }

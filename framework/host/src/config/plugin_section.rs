@@ -99,6 +99,15 @@ impl PluginSection {
                 }
             }
         }
+        // A parameter that names a file (a basis, a demonstration) makes it an input: no
+        // output of this run may be written over it.
+        for table in std::iter::once(&shared).chain(own.values()) {
+            for value in table.values() {
+                if let toml::Value::String(name) = value {
+                    crate::output::protect(&source.base_dir().join(name));
+                }
+            }
+        }
         Ok(Self { section, plugin, shared, own, source: Arc::clone(source) })
     }
 

@@ -52,6 +52,7 @@ impl Source {
                     message: format!("cannot read: {e}"),
                 }
             })?;
+        crate::output::protect(file);
         Ok(Self::new(file, text))
     }
 

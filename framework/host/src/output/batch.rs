@@ -99,9 +99,9 @@ impl<W: Write> BatchSummaryCsv<W> {
         Ok(())
     }
 
-    /// Flushes the file.
-    pub fn finish(mut self) -> io::Result<()> {
-        self.csv.flush()
+    /// Flushes the file and returns the writer.
+    pub fn finish(self) -> io::Result<W> {
+        self.csv.into_inner().map_err(|e| io::Error::other(e.to_string()))
     }
 }
 
@@ -137,8 +137,8 @@ impl<W: Write> BatchTrajectoriesCsv<W> {
         Ok(())
     }
 
-    /// Flushes the file.
-    pub fn finish(mut self) -> io::Result<()> {
-        self.csv.flush()
+    /// Flushes the file and returns the writer.
+    pub fn finish(self) -> io::Result<W> {
+        self.csv.into_inner().map_err(|e| io::Error::other(e.to_string()))
     }
 }

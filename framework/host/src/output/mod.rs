@@ -1,5 +1,7 @@
 //! Every file the host writes: trajectory CSV (`plan --out`, `listen --out`), the batch's
-//! `summary.csv` and `trajectories.csv`, the simulation's `arm.csv` and `summary.toml`.
+//! `summary.csv` and `trajectories.csv`, the simulation's `arm.csv` and `summary.toml`. Each
+//! is written through [`OutputFile`]: complete or not at all, never over an input, a loaded
+//! library or through a symbolic link.
 //!
 //! CSV goes through the `csv` crate, so text fields (scenario ids, messages) are quoted per
 //! RFC 4180. Numbers are written in Rust's shortest round-trip form, so a file read back gives
@@ -11,6 +13,7 @@
 
 mod arm;
 mod batch;
+mod file;
 
 use std::fmt::Write as _;
 use std::io::{self, Write};
@@ -19,6 +22,7 @@ use humotion_sdk::Sample;
 
 pub use arm::{ArmCsv, arm_columns, sim_summary_toml};
 pub use batch::{BatchSummaryCsv, BatchTrajectoriesCsv, SummaryRow};
+pub use file::{OutputFile, protect};
 
 /// The orientation coordinates, in DoF order (3, 4, 5), as in every file humotion writes.
 pub const ORIENTATION_NAMES: [&str; 3] = ["roll", "pitch", "yaw"];
