@@ -197,3 +197,123 @@ fn outputs_never_overwrite_an_input_or_a_loaded_library_or_follow_a_link() {
     let leftovers: Vec<_> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(leftovers.len(), 1, "no temporary files left: {leftovers:?}");
 }
+
+/// Builds tests/plugins/c_broken/broken_table.c with `define` into `dir`.
+fn broken_c_plugin(dir: &Path, define: &str) -> PathBuf {
+    let source = workspace_root().join("tests/plugins/c_broken/broken_table.c");
+    let library = dir.join(format!("lib{}.so", define.to_lowercase()));
+    let status = std::process::Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
+        .args(["-shared", "-fPIC", "-O1", "-Wall", "-Werror"])
+        .arg(format!("-D{define}"))
+        .arg("-o")
+        .arg(&library)
+        .arg(&source)
+        .status()
+        .expect("a C compiler (cc) is needed to build the broken C plugins");
+    assert!(status.success(), "cc failed for {define}");
+    library
+}
+
+#[test]
+fn broken_plugin_files_and_tables_are_refused_before_anything_is_called() {
+    let dir = scratch_dir("hostile_plugins");
+    let plan_with = |plugin: &Path, name: &str| {
+        let text = demo()
+            .split("[[obstacles]]")
+            .next()
+            .unwrap()
+            .replace("plugin = \"fpc\"", &format!("plugin = {:?}", plugin.display().to_string()));
+        write(&dir, name, &text)
+    };
+    // Cut short as an interrupted copy leaves it: SIGBUS once mapped, so refused before.
+    let whole = std::fs::read(artifacts().plugin("fpc")).unwrap();
+    let truncated = dir.join("libhumotion_truncated.so");
+    std::fs::write(&truncated, &whole[..whole.len() * 2 / 3]).unwrap();
+    let config = plan_with(&truncated, "truncated.toml");
+    refused(
+        &["plan", config.to_str().unwrap()],
+        3,
+        &["libhumotion_truncated.so: cannot open plugin library: truncated"],
+    );
+    let text = dir.join("libhumotion_text.so");
+    std::fs::write(&text, "#!/bin/sh\necho this is a script, not a library, and it is long enough\n")
+        .unwrap();
+    let config = plan_with(&text, "text.toml");
+    refused(&["plan", config.to_str().unwrap()], 3, &["not an ELF file"]);
+    let object = dir.join("object.o");
+    assert!(
+        std::process::Command::new("cc")
+            .args(["-c", "-o"])
+            .arg(&object)
+            .arg(workspace_root().join("tests/plugins/c_broken/broken_table.c"))
+            .status()
+            .unwrap()
+            .success()
+    );
+    let config = plan_with(&object, "object.toml");
+    refused(&["plan", config.to_str().unwrap()], 3, &["a relocatable object (.o)"]);
+    // A library whose dependency is gone: the loader's own words (dlerror) are in the message.
+    let source = workspace_root().join("tests/plugins/c_broken/broken_table.c");
+    let dependency = dir.join("libhumotion_gone_dependency.so");
+    std::fs::write(dir.join("gone.c"), "int gone(void) { return 1; }\n").unwrap();
+    let cc = |args: &[&std::ffi::OsStr]| {
+        assert!(std::process::Command::new("cc").args(args).current_dir(&dir).status().unwrap().success());
+    };
+    cc(&["-shared".as_ref(), "-fPIC".as_ref(), "-o".as_ref(), dependency.as_os_str(), "gone.c".as_ref()]);
+    let needs = dir.join("libneeds_gone.so");
+    cc(&[
+        "-shared".as_ref(),
+        "-fPIC".as_ref(),
+        "-o".as_ref(),
+        needs.as_os_str(),
+        source.as_os_str(),
+        "-Wl,--no-as-needed".as_ref(),
+        "-L.".as_ref(),
+        "-lhumotion_gone_dependency".as_ref(),
+    ]);
+    std::fs::remove_file(&dependency).unwrap();
+    let config = plan_with(&needs, "needs.toml");
+    refused(
+        &["plan", config.to_str().unwrap()],
+        3,
+        &[
+            "cannot open plugin library: dlopen failed: libhumotion_gone_dependency.so: cannot open shared object file",
+        ],
+    );
+    for (define, fragment) in [
+        ("BROKEN_NAME", "invalid plugin table: the plugin's name is missing (null or empty)"),
+        ("BROKEN_PLAN", "invalid plugin table: the `plan` function pointer is null"),
+        ("BROKEN_SIZE", "invalid plugin table: planner table of 16 bytes"),
+        ("BROKEN_UTF8", "invalid plugin table: the plugin's name is not UTF-8"),
+    ] {
+        let library = broken_c_plugin(&dir, define);
+        let config = plan_with(&library, "c.toml");
+        refused(&["plan", config.to_str().unwrap()], 3, &[fragment]);
+    }
+}
+
+#[test]
+fn a_plugin_anyone_can_replace_is_named_in_a_warning() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch_dir("hostile_writable");
+    let open = dir.join("open");
+    std::fs::create_dir_all(&open).unwrap();
+    let library = open.join(humotion_host::plugin::library_file_name("fpc"));
+    std::fs::copy(artifacts().plugin("fpc"), &library).unwrap();
+    std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o777)).unwrap();
+    let mut command = artifacts().command();
+    command.arg("plan").arg(demo_path()).env(humotion_host::plugin::PLUGIN_PATH_VARIABLE, &open);
+    let (code, text) = Watched::spawn(&mut command, "plan").finish_code(Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{text}");
+    assert!(text.contains("warning:") && text.contains("a directory every user can write to"), "{text}");
+    let mut command = artifacts().command();
+    command
+        .current_dir(&dir)
+        .arg("plan")
+        .arg(demo_path())
+        .env(humotion_host::plugin::PLUGIN_PATH_VARIABLE, "open");
+    let (code, text) = Watched::spawn(&mut command, "plan").finish_code(Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{text}");
+    assert!(text.contains("relative directory of HUMOTION_PLUGIN_PATH"), "{text}");
+    std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o755)).unwrap();
+}

@@ -163,6 +163,9 @@ pub fn controller(
 }
 
 fn warn_unused(section: &PluginSection, name: &str) {
+    for warning in humotion_host::plugin::library::take_warnings() {
+        eprintln!("humotion: warning: {warning}");
+    }
     for table in section.unused_tables(name) {
         eprintln!(
             "humotion: warning: {table} is not used: the plugin is `{name}`, which reads [{}.{name}]",

@@ -27,15 +27,56 @@ fn open_library(path: &Path) -> Result<(&'static libloading::Library, &'static P
     if let Some(library) = opened.get(&key) {
         return Ok(*library);
     }
+    super::elf::check_shared_object(path).map_err(|reason| LoadError::Open { path: path.into(), reason })?;
+    warn_if_writable_by_others(&key);
     // SAFETY: loading a library runs its initialisers; plugins are trusted code chosen by
     // the user's configuration, which is the documented contract.
     let library = unsafe { libloading::Library::new(path) }
-        .map_err(|e| LoadError::Open { path: path.into(), reason: e.to_string() })?;
+        .map_err(|e| LoadError::Open { path: path.into(), reason: loader_message(&e) })?;
     // Never unloaded (see the module documentation).
     let library: &'static libloading::Library = Box::leak(Box::new(library));
     let path: &'static Path = Box::leak(path.to_path_buf().into_boxed_path());
     opened.insert(key, (library, path));
     Ok((library, path))
+}
+
+/// libloading's error with the loader's own text (`dlerror`), which it keeps as the source.
+fn loader_message(error: &libloading::Error) -> String {
+    match std::error::Error::source(error) {
+        Some(detail) => format!("{error}: {detail}"),
+        None => error.to_string(),
+    }
+}
+
+static WARNINGS: Mutex<Vec<String>> = Mutex::new(Vec::new());
+
+/// Takes the warnings about plugins loaded so far (for the CLI to print).
+pub fn take_warnings() -> Vec<String> {
+    std::mem::take(&mut *WARNINGS.lock().unwrap_or_else(|poisoned| poisoned.into_inner()))
+}
+
+/// Records a warning about a plugin.
+pub(crate) fn warn(message: String) {
+    WARNINGS.lock().unwrap_or_else(|poisoned| poisoned.into_inner()).push(message);
+}
+
+/// Any user who can write a library (or replace it in its directory) runs code in every
+/// humotion process that loads it: say so when the file or its directory is writable by all.
+fn warn_if_writable_by_others(path: &Path) {
+    use std::os::unix::fs::PermissionsExt;
+    let writable = |p: &Path| std::fs::metadata(p).is_ok_and(|m| m.permissions().mode() & 0o002 != 0);
+    if writable(path) {
+        warn(format!(
+            "{}: plugin library is writable by every user; anyone can change the code humotion runs (chmod o-w)",
+            path.display()
+        ));
+    } else if let Some(dir) = path.parent().filter(|d| writable(d)) {
+        warn(format!(
+            "{}: plugin library is in {}, a directory every user can write to; anyone can replace it",
+            path.display(),
+            dir.display()
+        ));
+    }
 }
 
 /// The head every plugin table starts with, and where each kind's table is found.
@@ -48,28 +89,43 @@ pub(crate) trait PluginTable: Sync + 'static {
     const VERSION_SYMBOL: &'static [u8];
     /// The ABI version this host reads.
     const ABI_VERSION: u32;
-    /// `struct_size`, `abi_version`, `name`, `version`.
-    fn head(&self) -> (usize, u32, HmStr, HmStr);
+    /// The function pointers every table of this kind must hold: name and byte offset.
+    const FUNCTIONS: &'static [(&'static str, usize)];
+    /// Byte offsets of `name` and `version`.
+    const STRINGS: [(&'static str, usize); 2];
 }
 
 impl PluginTable for HmPlannerVTable {
+    const FUNCTIONS: &'static [(&'static str, usize)] = &[
+        ("create", std::mem::offset_of!(Self, create)),
+        ("destroy", std::mem::offset_of!(Self, destroy)),
+        ("describe", std::mem::offset_of!(Self, describe)),
+        ("can_service", std::mem::offset_of!(Self, can_service)),
+        ("plan", std::mem::offset_of!(Self, plan)),
+    ];
+    const STRINGS: [(&'static str, usize); 2] =
+        [("name", std::mem::offset_of!(Self, name)), ("version", std::mem::offset_of!(Self, version))];
     const KIND: &'static str = "planner";
     const ENTRY_SYMBOL: &'static [u8] = PLANNER_ENTRY_SYMBOL;
     const VERSION_SYMBOL: &'static [u8] = ABI_VERSION_SYMBOL;
     const ABI_VERSION: u32 = PLANNER_ABI_VERSION;
-    fn head(&self) -> (usize, u32, HmStr, HmStr) {
-        (self.struct_size, self.abi_version, self.name, self.version)
-    }
 }
 
 impl PluginTable for HmControllerVTable {
+    const FUNCTIONS: &'static [(&'static str, usize)] = &[
+        ("configure", std::mem::offset_of!(Self, configure)),
+        ("destroy", std::mem::offset_of!(Self, destroy)),
+        ("describe", std::mem::offset_of!(Self, describe)),
+        ("activate", std::mem::offset_of!(Self, activate)),
+        ("update", std::mem::offset_of!(Self, update)),
+        ("deactivate", std::mem::offset_of!(Self, deactivate)),
+    ];
+    const STRINGS: [(&'static str, usize); 2] =
+        [("name", std::mem::offset_of!(Self, name)), ("version", std::mem::offset_of!(Self, version))];
     const KIND: &'static str = "controller";
     const ENTRY_SYMBOL: &'static [u8] = CONTROLLER_ENTRY_SYMBOL;
     const VERSION_SYMBOL: &'static [u8] = CONTROLLER_ABI_VERSION_SYMBOL;
     const ABI_VERSION: u32 = CONTROLLER_ABI_VERSION;
-    fn head(&self) -> (usize, u32, HmStr, HmStr) {
-        (self.struct_size, self.abi_version, self.name, self.version)
-    }
 }
 
 /// Opens the library at `path` and returns its table of kind `T`, with the entry point, ABI
@@ -103,9 +159,30 @@ pub(crate) fn open_table<T: PluginTable>(path: &Path) -> Result<(&'static T, &'s
     if table.is_null() {
         return Err(LoadError::BadTable { path: path.into(), reason: "entry point returned null".into() });
     }
-    // SAFETY: non-null and static per the ABI.
+    // SAFETY: the table is read as raw words, each only once the size read before it says
+    // the table holds it, and becomes a `&T` (whose function pointers may not be null) only
+    // after every check.
+    unsafe { check_raw_table::<T>(table.cast(), path)? };
+    // SAFETY: non-null, large enough, every function present, per the checks above.
     let vtable: &'static T = unsafe { &*table };
-    let (struct_size, abi_version, name, version) = vtable.head();
+    Ok((vtable, path))
+}
+
+/// Longest plugin name or version string.
+const MAX_TABLE_STRING: usize = 256;
+
+/// Checks a plugin table through raw reads: its version, its size, that no function pointer
+/// is null, and that its name and version are short UTF-8 strings.
+///
+/// # Safety
+/// `table` must point to readable memory of at least the size the table's first word states
+/// (the plugin's half of the ABI contract: its table is static).
+unsafe fn check_raw_table<T: PluginTable>(table: *const u8, path: &Path) -> Result<(), LoadError> {
+    let bad = |reason: String| LoadError::BadTable { path: path.into(), reason };
+    // SAFETY: every table starts with `struct_size: usize` then `abi_version: u32`.
+    let (struct_size, abi_version) = unsafe {
+        (table.cast::<usize>().read_unaligned(), table.add(size_of::<usize>()).cast::<u32>().read_unaligned())
+    };
     if abi_version != T::ABI_VERSION {
         return Err(LoadError::AbiMismatch {
             path: path.into(),
@@ -114,21 +191,46 @@ pub(crate) fn open_table<T: PluginTable>(path: &Path) -> Result<(&'static T, &'s
         });
     }
     if struct_size < size_of::<T>() {
-        return Err(LoadError::BadTable {
-            path: path.into(),
-            reason: format!(
-                "{} table of {struct_size} bytes, ABI v{} needs {}",
-                T::KIND,
-                T::ABI_VERSION,
-                size_of::<T>()
-            ),
-        });
+        return Err(bad(format!(
+            "{} table of {struct_size} bytes, ABI v{} needs {}",
+            T::KIND,
+            T::ABI_VERSION,
+            size_of::<T>()
+        )));
     }
-    // SAFETY: static strings per the ABI.
-    if unsafe { name.as_str() }.is_err() || unsafe { version.as_str() }.is_err() {
-        return Err(LoadError::BadTable { path: path.into(), reason: "name or version is not UTF-8".into() });
+    for (function, offset) in T::FUNCTIONS {
+        // SAFETY: within the table (struct_size checked above).
+        if unsafe { table.add(*offset).cast::<usize>().read_unaligned() } == 0 {
+            return Err(bad(format!("the `{function}` function pointer is null")));
+        }
     }
-    Ok((vtable, path))
+    for (field, offset) in T::STRINGS {
+        // SAFETY: within the table; an HmStr is a pointer and a length.
+        let (ptr, len) = unsafe {
+            (
+                table.add(offset).cast::<*const u8>().read_unaligned(),
+                table.add(offset + size_of::<usize>()).cast::<usize>().read_unaligned(),
+            )
+        };
+        if ptr.is_null() || len == 0 {
+            return Err(bad(format!("the plugin's {field} is missing (null or empty)")));
+        }
+        if len > MAX_TABLE_STRING {
+            return Err(bad(format!(
+                "the plugin's {field} is {len} bytes long, more than {MAX_TABLE_STRING}"
+            )));
+        }
+        // SAFETY: a static string of `len` bytes per the ABI; the length is bounded above.
+        let bytes = unsafe { std::slice::from_raw_parts(ptr, len) };
+        match std::str::from_utf8(bytes) {
+            Ok(text) if text.chars().any(char::is_control) => {
+                return Err(bad(format!("the plugin's {field} {text:?} contains control characters")));
+            }
+            Ok(_) => {}
+            Err(_) => return Err(bad(format!("the plugin's {field} is not UTF-8"))),
+        }
+    }
+    Ok(())
 }
 
 /// The instance a plugin's create/configure call returned, or the typed error for its status

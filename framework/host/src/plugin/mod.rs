@@ -5,6 +5,7 @@
 //! from its configuration section, turning a rejected parameter into an error at its line.
 
 pub mod controller;
+mod elf;
 pub mod library;
 pub mod planner;
 
@@ -129,11 +130,18 @@ pub fn resolve(plugin: &str, base_dir: &Path) -> Result<PathBuf, LoadError> {
     }
     let file_name = library_file_name(plugin);
     let searched = search_directories();
-    searched
+    let found = searched
         .iter()
         .map(|dir| dir.join(&file_name))
         .find(|candidate| candidate.is_file())
-        .ok_or(LoadError::NotFound { name: plugin.into(), file_name, searched })
+        .ok_or(LoadError::NotFound { name: plugin.into(), file_name, searched })?;
+    if found.is_relative() {
+        library::warn(format!(
+            "{}: plugin found through a relative directory of {PLUGIN_PATH_VARIABLE}, which depends on where humotion is started; use absolute directories",
+            found.display()
+        ));
+    }
+    Ok(found)
 }
 
 /// Loads plugin `plugin` (a name or a path, see [`resolve`]) and configures it with
