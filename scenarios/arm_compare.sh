@@ -13,8 +13,8 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 value() { awk -F' = ' -v k="$1" '$1 == k { print $2 }' "$2"; }
 median() { sort -g | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
-echo "| scenario | planner | plan goal error (m) | arm final error (m) | tracking RMS (m) | ref jerk (m/s³, rad/s³) | arm jerk (m/s³, rad/s³) | joint jerk (rad/s³) | min link clearance (m) | collided |"
-echo "|---|---|---|---|---|---|---|---|---|---|"
+echo "| scenario | planner | status | plan goal error (m) | arm final error (m) | tracking RMS (m) | ref jerk (m/s³, rad/s³) | arm jerk (m/s³, rad/s³) | joint jerk (rad/s³) | min link clearance (m) | collided |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for file in scenarios/daily_living/*.toml; do
   name=$(basename "$file" .toml)
   for planner in fpc dmp; do
@@ -25,25 +25,31 @@ for file in scenarios/daily_living/*.toml; do
       sed -e 's/^plugin = "fpc"/plugin = "dmp"/' "$file" > "$config"
     fi
     out="$work/$name-$planner"
-    if ! "$bin" sim "$config" --out "$out" >/dev/null 2>"$out.err"; then
-      echo "| $name | $planner | failed: $(tr '\n' ' ' < "$out.err" | cut -c1-80) |"
+    # Exit 1 with a summary is a run that did not do what was asked (a joint past its
+    # limit, a collision, ...): measured and listed with its status. No summary: no run.
+    "$bin" sim "$config" --out "$out" >"$out.log" 2>"$out.err" || true
+    s="$out/summary.toml"
+    if [[ ! -f $s ]]; then
+      echo "| $name | $planner | error: $(tr '\n' ' ' < "$out.err" | cut -c1-80) |"
       continue
     fi
-    s="$out/summary.toml"
-    printf "| %s | %s | %.2e | %.2e | %.2e | %.3f, %.3f | %.3f, %.3f | %.3f | %.4f | %s |\n" "$name" "$planner" \
+    status=$(value status "$s" | tr -d '"')
+    [[ $status == ok ]] || status="failed: $(grep '^  - ' "$out.log" | sed 's/^  - //' | paste -sd ';' | cut -c1-90 || true)"
+    printf "| %s | %s | %s | %.2e | %.2e | %.2e | %.3f, %.3f | %.3f, %.3f | %.3f | %.4f | %s |\n" "$name" "$planner" "$status" \
       "$(value plan_final_error_m "$s")" "$(value final_position_error_m "$s")" "$(value tracking_rms_position_m "$s")" \
       "$(value reference_jerk_translation_m_s3 "$s")" "$(value reference_jerk_orientation_rad_s3 "$s")" \
       "$(value mean_jerk_translation_m_s3 "$s")" "$(value mean_jerk_orientation_rad_s3 "$s")" \
       "$(value mean_jerk_joints_rad_s3 "$s")" "$(value min_clearance_m "$s")" "$(value collided "$s")"
-    echo "$planner $(value plan_final_error_m "$s") $(value reference_jerk_translation_m_s3 "$s") $(value reference_jerk_orientation_rad_s3 "$s") $(value mean_jerk_translation_m_s3 "$s") $(value mean_jerk_orientation_rad_s3 "$s") $(value mean_jerk_joints_rad_s3 "$s") $(value collided "$s")" >> "$work/all"
+    echo "$planner $(value plan_final_error_m "$s") $(value reference_jerk_translation_m_s3 "$s") $(value reference_jerk_orientation_rad_s3 "$s") $(value mean_jerk_translation_m_s3 "$s") $(value mean_jerk_orientation_rad_s3 "$s") $(value mean_jerk_joints_rad_s3 "$s") $(value collided "$s") $(value status "$s" | tr -d '"')" >> "$work/all"
   done
 done
 echo
-echo "| planner | runs | median plan goal error (m) | median ref jerk (m/s³, rad/s³) | median arm jerk (m/s³, rad/s³) | median joint jerk (rad/s³) | runs with a link collision |"
-echo "|---|---|---|---|---|---|---|"
+echo "| planner | runs | runs ok | median plan goal error (m) | median ref jerk (m/s³, rad/s³) | median arm jerk (m/s³, rad/s³) | median joint jerk (rad/s³) | runs with a link collision |"
+echo "|---|---|---|---|---|---|---|---|"
 for planner in fpc dmp; do
   col() { awk -v p="$planner" -v c="$1" '$1 == p { print $c }' "$work/all" | median; }
   runs=$(awk -v p="$planner" '$1 == p' "$work/all" | wc -l)
   collided=$(awk -v p="$planner" '$1 == p && $8 == "true"' "$work/all" | wc -l)
-  printf "| %s | %d | %.2e | %.3f, %.3f | %.3f, %.3f | %.3f | %d |\n" "$planner" "$runs" "$(col 2)" "$(col 3)" "$(col 4)" "$(col 5)" "$(col 6)" "$(col 7)" "$collided"
+  ok=$(awk -v p="$planner" '$1 == p && $9 == "ok"' "$work/all" | wc -l)
+  printf "| %s | %d | %d | %.2e | %.3f, %.3f | %.3f, %.3f | %.3f | %d |\n" "$planner" "$runs" "$ok" "$(col 2)" "$(col 3)" "$(col 4)" "$(col 5)" "$(col 6)" "$(col 7)" "$collided"
 done

@@ -317,3 +317,78 @@ fn a_plugin_anyone_can_replace_is_named_in_a_warning() {
     assert!(text.contains("relative directory of HUMOTION_PLUGIN_PATH"), "{text}");
     std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o755)).unwrap();
 }
+
+/// A simulation of the KUKA iiwa (framework/model/robots) with its URDF passed through
+/// `edit`; returns the configuration's path.
+fn iiwa_sim(dir: &Path, name: &str, edit: impl Fn(String) -> String) -> PathBuf {
+    let original =
+        std::fs::read_to_string(workspace_root().join("framework/model/robots/kuka_iiwa.urdf")).unwrap();
+    let urdf = write(dir, &format!("{name}.urdf"), &edit(original));
+    // The hand's rest position at rest_posture, from the unedited arm; a 0.2 m reach from it.
+    let config = format!(
+        "[planner]\nplugin = \"fpc\"\n[task]\nstart = [0.40664, 0.0, 0.96818]\ngoal = [0.50664, 0.15, 0.86818]\nduration = 3.0\nrate_hz = 100\n\
+         [controller]\nplugin = \"computed_torque\"\n[arm]\nurdf = \"{}\"\nbase_link = \"lbr_iiwa_link_0\"\n\
+         tip_link = \"lbr_iiwa_link_7\"\nrest_posture = [0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0]\n",
+        urdf.display()
+    );
+    write(dir, &format!("{name}.toml"), &config)
+}
+
+#[test]
+fn impossible_robots_are_refused_at_load_naming_the_joint_or_link() {
+    let dir = scratch_dir("hostile_urdf");
+    let first_limits = r#"lower="-2.96705972839" upper="2.96705972839""#;
+    type Edit<'a> = Box<dyn Fn(String) -> String + 'a>;
+    let cases: [(&str, Edit<'_>, &[&str]); 4] = [
+        (
+            "inverted",
+            Box::new(|u| u.replacen(first_limits, r#"lower="1" upper="-1""#, 1)),
+            &["joint `lbr_iiwa_joint_1` has inverted limits: lower 1 > upper -1"],
+        ),
+        (
+            "negative_mass",
+            Box::new(|u| u.replacen(r#"<mass value="4"/>"#, r#"<mass value="-4"/>"#, 1)),
+            &["link `lbr_iiwa_link_1`: mass -4"],
+        ),
+        (
+            "negative_effort",
+            Box::new(|u| u.replacen(r#"effort="300""#, r#"effort="-300""#, 1)),
+            &["joint `lbr_iiwa_joint_1` has a negative effort limit"],
+        ),
+        ("not_xml", Box::new(|u| u[..u.len() / 2].to_owned()), &["URDF"]),
+    ];
+    for (name, edit, fragments) in cases {
+        let config = iiwa_sim(&dir, name, edit);
+        refused(&["sim", config.to_str().unwrap()], 2, fragments);
+    }
+}
+
+#[test]
+fn a_run_that_leaves_its_limits_saturates_or_misses_the_goal_is_not_ok() {
+    let dir = scratch_dir("hostile_sim");
+    let out = dir.join("out");
+    let sim = |config: &Path| {
+        let mut command = artifacts().command();
+        command.arg("sim").arg(config).arg("--out").arg(&out);
+        Watched::spawn(&mut command, "sim").finish_code(Duration::from_secs(120))
+    };
+    // Within the edited limits at rest, but the reach needs more of joint 2 than they allow.
+    let tight = iiwa_sim(&dir, "tight", |u| {
+        u.replacen(r#"lower="-2.09439510239" upper="2.09439510239""#, r#"lower="0.55" upper="0.65""#, 1)
+    });
+    let (code, text) = sim(&tight);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(text.contains("status: FAILED") && text.contains("joint `lbr_iiwa_joint_2` went"), "{text}");
+    let summary = std::fs::read_to_string(out.join("summary.toml")).unwrap();
+    assert!(summary.contains("status = \"failed\"") && summary.contains("lbr_iiwa_joint_2"), "{summary}");
+    // Motors of a toy: every torque saturates and the hand falls short.
+    let weak = iiwa_sim(&dir, "weak", |u| u.replace(r#"effort="300""#, r#"effort="0.5""#));
+    let (code, text) = sim(&weak);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(text.contains("torques saturated in"), "{text}");
+    assert!(text.contains("the hand missed the goal by"), "{text}");
+    // The same reach with the real arm is ok.
+    let (code, text) = sim(&iiwa_sim(&dir, "real", |u| u));
+    assert_eq!(code, Some(0), "{text}");
+    assert!(text.contains("status: ok"), "{text}");
+}

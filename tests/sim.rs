@@ -80,15 +80,21 @@ fn an_obstacle_by_the_elbow_is_kept_clear_only_with_null_space_repulsion() {
     // The fPC planner keeps the hand 0.1 m from the sphere; the sphere sits where the upper
     // arm passes on this reach.
     let scene = "\n[[obstacles]]\nshape = \"sphere\"\ncenter = [0.12, -0.27, -0.10]\nradius = 0.03\n";
-    let run_with = |name: &str, params: &str| {
+    // A collision is never ok: the run exits 1 and says which link hit what, when.
+    let run_with = |name: &str, params: &str, code: i32| {
         let config = write(&dir, &format!("{name}.toml"), &format!("{REACH}{params}{scene}"));
         let out = dir.join(name);
-        let (output, _, stderr) = run(artifacts().command().arg("sim").arg(&config).arg("--out").arg(&out));
-        assert!(output.status.success(), "{stderr}");
-        summary(&out)
+        let (output, stdout, stderr) =
+            run(artifacts().command().arg("sim").arg(&config).arg("--out").arg(&out));
+        assert_eq!(output.status.code(), Some(code), "{stdout}{stderr}");
+        (summary(&out), stdout)
     };
-    let plain = run_with("plain", "[controller.params]\nrepulsion_gain = 0.0\n");
-    let repelled = run_with("repelled", "");
+    let (plain, stdout) = run_with("plain", "[controller.params]\nrepulsion_gain = 0.0\n", 1);
+    assert!(stdout.contains("status: FAILED\n  - link `upper_arm` entered obstacles[0] at t = "), "{stdout}");
+    assert_eq!(plain["status"].as_str(), Some("failed"));
+    let (repelled, stdout) = run_with("repelled", "", 0);
+    assert!(stdout.contains("status: ok"), "{stdout}");
+    assert_eq!(repelled["status"].as_str(), Some("ok"));
     assert_eq!(plain["collided"].as_bool(), Some(true), "{plain:?}");
     assert_eq!(repelled["collided"].as_bool(), Some(false), "{repelled:?}");
     assert!(number(&repelled, "min_clearance_m") > 0.0);
@@ -290,9 +296,11 @@ fn sim_subscribe_reports_a_trajectory_it_cannot_execute_and_goes_on() {
             assert!(state.header().final_position_error < 1e-5);
         }
     }
-    let (ok, text) = sim.finish(Duration::from_secs(60));
-    assert!(ok, "{text}");
-    assert!(text.contains("start pose"), "{text}");
+    // It went on after the refusal, and says at the end that not everything was executed.
+    let (code, text) = sim.finish_code(Duration::from_secs(60));
+    assert_eq!(code, Some(1), "{text}");
+    assert!(text.contains("sequence 1: refused: trajectory: start pose"), "{text}");
+    assert!(text.contains("of 2 trajectories, 1 were refused and 0 executed with problems"), "{text}");
 }
 
 #[test]

@@ -10,6 +10,8 @@
 //!
 //! A plugin that breaks either gets [`PlanError::Internal`] naming what it broke (exit 3).
 //!
+//! A simulated run is judged by [`arm_problems`] against [`ArmChecks`].
+//!
 //! - **safety**: the signed clearance from every obstacle, continuously between samples
 //!   (straight segments). A path that comes closer to an obstacle than the required
 //!   clearance, or enters it, is [`Verdict::Unsafe`], whoever planned it and whatever the
@@ -193,6 +195,78 @@ fn check_shape(request: &PlanRequest, samples: &[Sample]) -> Result<(), String> 
         ));
     }
     Ok(())
+}
+
+/// What a simulated run must achieve to be ok (`[arm]` keys in brackets).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmChecks {
+    /// Largest hand position error at the trajectory's final time (m) [`goal_tolerance`,
+    /// default 0.01].
+    pub goal_tolerance_m: f64,
+    /// Largest hand orientation error then, for 6-DoF references (rad)
+    /// [`orientation_tolerance`, default 0.05].
+    pub orientation_tolerance_rad: f64,
+    /// Largest excursion of any joint past its limits (rad, or m for prismatic joints)
+    /// [`limit_tolerance`, default 0.01].
+    pub limit_tolerance: f64,
+    /// Largest share of steps with a torque at its effort limit [`max_saturated_fraction`,
+    /// default 0.05].
+    pub max_saturated_fraction: f64,
+}
+
+impl Default for ArmChecks {
+    fn default() -> Self {
+        Self {
+            goal_tolerance_m: 0.01,
+            orientation_tolerance_rad: 0.05,
+            limit_tolerance: 0.01,
+            max_saturated_fraction: 0.05,
+        }
+    }
+}
+
+/// Everything that makes a simulated run not ok, in words: the hand missed the goal, a
+/// joint left its limits, torques saturated too often, a link hit an obstacle. Empty when
+/// the run is ok. `dofs` is the reference's DoF count (orientation is checked for 6).
+pub fn arm_problems(summary: &humotion_sim::SimSummary, dofs: usize, checks: &ArmChecks) -> Vec<String> {
+    let mut problems = Vec::new();
+    let beyond = |value: f64, tolerance: f64| value.is_nan() || value > tolerance;
+    if beyond(summary.final_position_error, checks.goal_tolerance_m) {
+        problems.push(format!(
+            "the hand missed the goal by {:.4} m (tolerance {} m)",
+            summary.final_position_error, checks.goal_tolerance_m
+        ));
+    }
+    if dofs == 6 && beyond(summary.final_orientation_error, checks.orientation_tolerance_rad) {
+        problems.push(format!(
+            "the hand's orientation missed the goal by {:.4} rad (tolerance {} rad)",
+            summary.final_orientation_error, checks.orientation_tolerance_rad
+        ));
+    }
+    if summary.max_limit_excursion > checks.limit_tolerance {
+        let (joint, time) = summary.worst_limit.clone().unwrap_or_default();
+        problems.push(format!(
+            "joint `{joint}` went {:.4} rad past its limit at t = {time:.3} s (tolerance {} rad)",
+            summary.max_limit_excursion, checks.limit_tolerance
+        ));
+    }
+    let saturated = summary.saturated_steps as f64 / summary.steps.max(1) as f64;
+    if saturated > checks.max_saturated_fraction {
+        problems.push(format!(
+            "torques saturated in {} of {} steps ({:.1} %, tolerance {:.1} %)",
+            summary.saturated_steps,
+            summary.steps,
+            100.0 * saturated,
+            100.0 * checks.max_saturated_fraction
+        ));
+    }
+    if let Some((time, link, obstacle)) = &summary.first_collision {
+        problems.push(format!(
+            "link `{link}` entered obstacles[{obstacle}] at t = {time:.3} s ({:.4} m deep at most)",
+            -summary.min_clearance
+        ));
+    }
+    problems
 }
 
 #[cfg(test)]

@@ -271,7 +271,32 @@ impl Chain {
             }
             let continuous = matches!(joint.joint_type, urdf_rs::JointType::Continuous);
             let limit = &joint.limit;
-            let (lower, upper) = if continuous || limit.lower >= limit.upper {
+            let numbers = [
+                ("lower", limit.lower),
+                ("upper", limit.upper),
+                ("effort", limit.effort),
+                ("velocity", limit.velocity),
+            ];
+            if let Some((key, value)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
+                return Err(ModelError::Structure(format!(
+                    "joint `{}` has a {key} limit of {value}",
+                    joint.name
+                )));
+            }
+            if !continuous && limit.lower > limit.upper {
+                return Err(ModelError::Structure(format!(
+                    "joint `{}` has inverted limits: lower {} > upper {}",
+                    joint.name, limit.lower, limit.upper
+                )));
+            }
+            if let Some((key, value)) = numbers[2..].iter().find(|(_, v)| *v < 0.0) {
+                return Err(ModelError::Structure(format!(
+                    "joint `{}` has a negative {key} limit ({value})",
+                    joint.name
+                )));
+            }
+            // lower == upper is how urdf-rs reads a joint without position limits.
+            let (lower, upper) = if continuous || limit.lower == limit.upper {
                 (f64::NEG_INFINITY, f64::INFINITY)
             } else {
                 (limit.lower, limit.upper)

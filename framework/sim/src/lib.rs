@@ -214,6 +214,9 @@ pub struct SimSummary {
     pub saturated_steps: usize,
     /// Largest joint-limit excursion over the run (rad or m; 0 when within limits).
     pub max_limit_excursion: f64,
+    /// The joint of the largest excursion and when it happened (s), if any joint left its
+    /// limits.
+    pub worst_limit: Option<(String, f64)>,
 }
 
 /// Quintic Hermite interpolation of the reference at `t` (clamped to the trajectory).
@@ -462,6 +465,7 @@ impl Simulator {
             first_collision: None,
             saturated_steps: 0,
             max_limit_excursion: 0.0,
+            worst_limit: None,
         };
         let (mut sum_p, mut sum_o) = (0.0, 0.0);
         let tip = self.chain.tip();
@@ -512,8 +516,14 @@ impl Simulator {
                 }
             }
             for (value, joint) in q.iter().zip(self.chain.joints()) {
+                if !value.is_finite() {
+                    return Err(SimError::Diverged { time: t, joint: joint.name.clone() });
+                }
                 let excursion = (joint.lower - value).max(value - joint.upper).max(0.0);
-                summary.max_limit_excursion = summary.max_limit_excursion.max(excursion);
+                if excursion > summary.max_limit_excursion {
+                    summary.max_limit_excursion = excursion;
+                    summary.worst_limit = Some((joint.name.clone(), t));
+                }
             }
             let input = ControlInput {
                 time: t,

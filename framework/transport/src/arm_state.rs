@@ -34,7 +34,9 @@ pub struct ArmStateHeader {
     pub sample_count: u64,
     /// Control period (s).
     pub period: f64,
-    /// 0: executed; 1: the executor refused or aborted it (see the samples it did run).
+    /// 0: executed and ok; 1: the executor refused or aborted it (see the samples it did
+    /// run); 2: executed, but not ok (missed goal, joint limit, saturation or collision; the
+    /// executor says which).
     pub status: u32,
     /// Whether any arm link touched an obstacle (1) or not (0).
     pub collided: u32,

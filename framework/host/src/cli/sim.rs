@@ -9,6 +9,7 @@ use humotion_host::config::SimConfig;
 use humotion_host::output::{ArmCsv, sim_summary_toml};
 use humotion_host::plan_once;
 use humotion_host::plugin::PluginController;
+use humotion_host::verify::Verdict;
 use humotion_sdk::{ControllerSetup, Planner};
 use humotion_sim::{SimSummary, Simulator};
 
@@ -82,8 +83,13 @@ pub(super) fn write_outputs(dir: &Path, arm_csv: &[u8], summary: &str) -> Result
 }
 
 pub(super) fn simulator(config: &SimConfig) -> Result<Simulator, Failure> {
-    Simulator::new(config.arm.spec.clone(), config.arm.settings)
-        .map_err(|e| Failure::input(config.source.error("arm", e.to_string())))
+    Simulator::new(config.arm.spec.clone(), config.arm.settings).map_err(|e| {
+        let message = match e {
+            humotion_sim::SimError::Arm(message) => message,
+            other => other.to_string(),
+        };
+        Failure::input(config.source.error("arm", message))
+    })
 }
 
 /// The one-line summary of a simulation.
@@ -143,7 +149,13 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     let elapsed = started.elapsed();
     let arm_csv =
         written.and_then(|()| arm_csv.finish()).map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
+    let mut problems = humotion_host::verify::arm_problems(&summary, request.dof_count, &config.arm.checks);
+    if let Verdict::Unsafe(violation) = outcome.verdict {
+        problems.insert(0, format!("the planned reference is unsafe: {violation}"));
+    }
     let extra = [
+        ("status", toml::Value::String(if problems.is_empty() { "ok" } else { "failed" }.into())),
+        ("problems", toml::Value::Array(problems.iter().cloned().map(toml::Value::String).collect())),
         ("planner", toml::Value::String(planner.describe().name)),
         ("controller", toml::Value::String(config.controller.plugin.clone())),
         ("planning_time_us", toml::Value::Float(outcome.planning_time.as_secs_f64() * 1e6)),
@@ -164,5 +176,31 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
             dir.join("summary.toml").display()
         );
     }
-    say!("{}", summary_line(&summary))
+    say!("{}", summary_line(&summary))?;
+    status_line(&problems)?;
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure {
+            status: super::EXIT_PLAN_FAILED,
+            message: format!(
+                "{}: the simulated arm did not do what was asked ({} problem{})",
+                path.display(),
+                problems.len(),
+                if problems.len() == 1 { "" } else { "s" }
+            ),
+        })
+    }
+}
+
+/// `status: ok`, or `status: FAILED` and one line per problem.
+pub(super) fn status_line(problems: &[String]) -> Result<(), Failure> {
+    if problems.is_empty() {
+        return say!("status: ok");
+    }
+    say!("status: FAILED")?;
+    for problem in problems {
+        say!("  - {problem}")?;
+    }
+    Ok(())
 }

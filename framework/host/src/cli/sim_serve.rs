@@ -10,7 +10,7 @@ use humotion_sim::ArmRow;
 use humotion_transport::TrajectorySubscriber;
 use humotion_transport::arm_state::{ArmStateHeader, ArmStatePublisher, ArmStateSample, MAX_JOINTS};
 
-use super::sim::{Args, arm_columns, controller_for, simulator, summary_line, write_outputs};
+use super::sim::{Args, arm_columns, controller_for, simulator, status_line, summary_line, write_outputs};
 use super::{Failure, say, timeout_flag};
 
 fn arm_state(row: &ArmRow<'_>) -> ArmStateSample {
@@ -41,6 +41,7 @@ pub fn run(args: &Args, service: &str) -> Result<(), Failure> {
     eprintln!("humotion: simulating trajectories from `{service}`, arm state on `{state_service}`");
     let columns = arm_columns(&sim, config.obstacles.len());
     let mut executed = 0;
+    let (mut refused, mut failed) = (0_u64, 0_u64);
     while args.count.is_none_or(|c| executed < c) {
         let Some(trajectory) = subscriber.next(timeout).map_err(Failure::transport)? else {
             return Err(Failure::timeout(format!(
@@ -87,13 +88,24 @@ pub fn run(args: &Args, service: &str) -> Result<(), Failure> {
                 state.final_position_error = summary.final_position_error;
                 state.tracking_rms = summary.tracking_rms_position;
                 state.min_clearance = summary.min_clearance;
+                let problems = humotion_host::verify::arm_problems(
+                    summary,
+                    header.dof_count as usize,
+                    &config.arm.checks,
+                );
+                if !problems.is_empty() {
+                    failed += 1;
+                    state.status = 2;
+                }
                 say!("sequence {}: {}", header.sequence, summary_line(summary))?;
+                status_line(&problems)?;
             }
             Err(e) => {
                 // A trajectory the arm cannot execute is reported, and the process goes on.
+                refused += 1;
                 state.status = 1;
                 state.final_position_error = f64::NAN;
-                eprintln!("humotion: sequence {}: {e}", header.sequence);
+                eprintln!("humotion: sequence {}: refused: {e}", header.sequence);
             }
         }
         publisher.publish(state, &states).map_err(Failure::transport)?;
@@ -107,5 +119,13 @@ pub fn run(args: &Args, service: &str) -> Result<(), Failure> {
     // The last arm state lives in this process's shared memory: stay a moment so that its
     // subscribers can read it before the segment goes with the process (as `plan --serve`).
     std::thread::sleep(Duration::from_secs(1));
+    if refused + failed > 0 {
+        return Err(Failure {
+            status: super::EXIT_PLAN_FAILED,
+            message: format!(
+                "service `{service}`: of {executed} trajectories, {refused} were refused and {failed} executed with problems"
+            ),
+        });
+    }
     Ok(())
 }

@@ -25,6 +25,8 @@ pub struct ArmConfig {
     pub settings: humotion_sim::SimSettings,
     /// Seconds simulated after the trajectory's end (default 0.5).
     pub settle: f64,
+    /// What a run must achieve to be ok.
+    pub checks: crate::verify::ArmChecks,
 }
 
 /// A simulation file: a planner and task (for `humotion sim FILE --out DIR`), the scene,
@@ -60,6 +62,10 @@ struct ArmSection {
     settle: Option<f64>,
     torque_limits: Option<bool>,
     capsules: Option<Vec<CapsuleSpec>>,
+    goal_tolerance: Option<f64>,
+    orientation_tolerance: Option<f64>,
+    limit_tolerance: Option<f64>,
+    max_saturated_fraction: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -76,6 +82,7 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
         spec: humotion_sim::ArmSpec::human(),
         settings: humotion_sim::SimSettings::default(),
         settle: 0.5,
+        checks: crate::verify::ArmChecks::default(),
     };
     let Some(section) = table.remove("arm") else { return Ok(config) };
     let spec: ArmSection = typed(source, "arm", section)?;
@@ -142,6 +149,37 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
     }
     if let Some(limits) = spec.torque_limits {
         config.settings.torque_limits = limits;
+    }
+    let checks = &mut config.checks;
+    for (key, given, slot, range) in [
+        ("goal_tolerance", spec.goal_tolerance, &mut checks.goal_tolerance_m, 0.0..=1.0),
+        (
+            "orientation_tolerance",
+            spec.orientation_tolerance,
+            &mut checks.orientation_tolerance_rad,
+            0.0..=std::f64::consts::PI,
+        ),
+        ("limit_tolerance", spec.limit_tolerance, &mut checks.limit_tolerance, 0.0..=std::f64::consts::PI),
+        (
+            "max_saturated_fraction",
+            spec.max_saturated_fraction,
+            &mut checks.max_saturated_fraction,
+            0.0..=1.0,
+        ),
+    ] {
+        if let Some(value) = given {
+            if !(value.is_finite() && range.contains(&value)) {
+                return Err(source.error(
+                    &format!("arm.{key}"),
+                    format!(
+                        "{value} is not accepted: expected a number from {} to {}",
+                        range.start(),
+                        range.end()
+                    ),
+                ));
+            }
+            *slot = value;
+        }
     }
     if let Some(capsules) = spec.capsules {
         config.spec.capsules = capsules
