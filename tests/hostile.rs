@@ -392,3 +392,98 @@ fn a_run_that_leaves_its_limits_saturates_or_misses_the_goal_is_not_ok() {
     assert_eq!(code, Some(0), "{text}");
     assert!(text.contains("status: ok"), "{text}");
 }
+
+/// The fuzzers' checked-in seeds (tests/fuzz/corpus) are valid inputs, so fuzzing starts
+/// deep inside each parser rather than at its first check; the wire seed is the encoder's
+/// output for a fixed trajectory (regenerate with HUMOTION_REGENERATE_SEEDS=1).
+#[test]
+fn the_fuzz_seeds_are_valid_inputs_of_their_parsers() {
+    let corpus = workspace_root().join("tests/fuzz/corpus");
+    let files = |target: &str| {
+        let mut found: Vec<PathBuf> =
+            std::fs::read_dir(corpus.join(target)).unwrap().map(|e| e.unwrap().path()).collect();
+        found.sort();
+        assert!(!found.is_empty(), "no seeds for {target}");
+        found
+    };
+    for path in files("config") {
+        let text = std::fs::read_to_string(&path).unwrap();
+        let source = || humotion_host::config::Source::new(&path, text.clone());
+        let parsed = humotion_host::config::PlanConfig::parse(source())
+            .map(|_| ())
+            .or_else(|_| humotion_host::config::BatchConfig::parse(source()).map(|_| ()))
+            .or_else(|_| humotion_host::config::SimConfig::parse(source()).map(|_| ()));
+        assert!(parsed.is_ok(), "{}: {parsed:?}", path.display());
+    }
+    for path in files("basis_mat") {
+        let basis = humotion_basis::Basis::from_mat_bytes(&std::fs::read(&path).unwrap(), &path);
+        assert!(basis.is_ok(), "{}: {basis:?}", path.display());
+    }
+    for path in files("basis_text") {
+        let basis = humotion_basis::Basis::from_text(&std::fs::read_to_string(&path).unwrap(), &path);
+        assert!(basis.is_ok(), "{}: {basis:?}", path.display());
+    }
+    for path in files("urdf") {
+        let chain =
+            humotion_model::Chain::from_urdf_str(&std::fs::read_to_string(&path).unwrap(), None, None);
+        assert!(chain.is_ok(), "{}: {chain:?}", path.display());
+    }
+    let samples: Vec<humotion_sdk::Sample> = (0..5)
+        .map(|i| {
+            let t = f64::from(i) * 0.25;
+            humotion_sdk::Sample {
+                t,
+                position: [t, -t, 0.5 * t, 0.1, 0.2, 0.3],
+                velocity: [1.0; 6],
+                acceleration: [0.0; 6],
+            }
+        })
+        .collect();
+    let message = humotion_transport::encode(7, 1, "fpc", 6, 0.25, &samples);
+    let seed = corpus.join("wire/five_samples.bin");
+    if std::env::var_os("HUMOTION_REGENERATE_SEEDS").is_some() {
+        std::fs::write(&seed, &message).unwrap();
+    }
+    assert_eq!(std::fs::read(&seed).ok().as_deref(), Some(message.as_slice()), "{} is stale", seed.display());
+    let split = size_of::<humotion_transport::TrajectoryHeader>();
+    let (header, decoded) = humotion_transport::decode(&message[..split], &message[split..]).unwrap();
+    assert_eq!((header.sequence, decoded.as_slice()), (1, samples.as_slice()));
+    // One flipped bit anywhere is caught.
+    for byte in [0, 20, split + 9, message.len() - 1] {
+        let mut corrupt = message.clone();
+        corrupt[byte] ^= 0x10;
+        assert!(humotion_transport::decode(&corrupt[..split], &corrupt[split..]).is_err(), "byte {byte}");
+    }
+}
+
+/// A corrupt basis that makes the MAT-file parser panic, a zlib bomb, a cut file: one line
+/// each, naming the file, with no backtrace or debug dump.
+#[test]
+fn corrupt_basis_files_give_one_clear_line() {
+    use std::io::Write;
+    let dir = scratch_dir("hostile_basis");
+    let seed = std::fs::read(workspace_root().join("tests/fuzz/corpus/basis_mat/small_plain.mat")).unwrap();
+    let mut corrupt = seed.clone();
+    // Found by fuzzing: matrw panics on this byte (it reads it as a size and slices past the end).
+    corrupt[136] = 0;
+    let mut encoder = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+    encoder.write_all(&vec![0u8; 200 << 20]).unwrap();
+    let bomb_data = encoder.finish().unwrap();
+    let mut bomb = seed[..128].to_vec();
+    bomb.extend_from_slice(&15u32.to_le_bytes());
+    bomb.extend_from_slice(&(bomb_data.len() as u32).to_le_bytes());
+    bomb.extend_from_slice(&bomb_data);
+    for (name, bytes, fragment) in [
+        ("panics.mat", corrupt, "the MAT-file parser failed on corrupt data"),
+        ("bomb.mat", bomb, "inflates to more than 67108864 bytes"),
+        ("cut.mat", seed[..seed.len() / 2].to_vec(), "claims"),
+    ] {
+        std::fs::write(dir.join(name), &bytes).unwrap();
+        let config = write(
+            &dir,
+            "plan.toml",
+            &demo().replace("[planner.fpc]", &format!("[planner.fpc]\nbasis = {name:?}")),
+        );
+        refused(&["plan", config.to_str().unwrap()], 2, &["planner.fpc.basis", name, fragment]);
+    }
+}

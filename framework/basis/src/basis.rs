@@ -161,8 +161,11 @@ impl Basis {
     /// (column 1 S0, columns 2..6 S1..S5); cells 1-3 in millimetres, converted to metres.
     pub fn from_mat_bytes(bytes: &[u8], path: &Path) -> Result<Self, BasisError> {
         let err = |reason: String| BasisError::MatFile { path: path.into(), reason };
-        // matrw may panic on malformed input; a corrupt file must be an error, not a crash.
-        let parsed = std::panic::catch_unwind(|| matrw::load_matfile_from_u8(bytes))
+        // Compressed elements are inflated under a cap first (matrw would inflate without one).
+        let inflated = crate::mat::inflate_bounded(bytes, crate::mat::INFLATED_LIMIT).map_err(err)?;
+        // matrw may panic on malformed input; a corrupt file must be an error, not a crash
+        // or a backtrace on the user's terminal.
+        let parsed = humotion_sdk::panics::catch_quietly(|| matrw::load_matfile_from_u8(&inflated))
             .map_err(|_| err("the MAT-file parser failed on corrupt data".into()))?
             .map_err(|e| err(one_line(&format!("{e:?}"))))?;
         if !parsed.contains("dof") {

@@ -23,6 +23,7 @@
 #![deny(missing_docs)]
 
 mod basis;
+pub mod mat;
 mod recording;
 mod spline;
 

@@ -135,7 +135,10 @@ impl Chain {
     /// Parses URDF text and extracts the chain from `base` to `tip` (link names). Without a
     /// base, the URDF's root link is used; without a tip, its only leaf.
     pub fn from_urdf_str(urdf: &str, base: Option<&str>, tip: Option<&str>) -> Result<Self, ModelError> {
-        let robot = urdf_rs::read_from_string(urdf).map_err(|e| ModelError::Parse(e.to_string()))?;
+        // A parser bug on hostile text must be an error, not a crash.
+        let robot = humotion_sdk::panics::catch_quietly(|| urdf_rs::read_from_string(urdf))
+            .map_err(|panic| ModelError::Parse(format!("the URDF parser failed on this text ({panic})")))?
+            .map_err(|e| ModelError::Parse(e.to_string().lines().next().unwrap_or_default().to_owned()))?;
         Self::from_urdf(&robot, base, tip)
     }
 

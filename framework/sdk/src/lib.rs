@@ -46,6 +46,7 @@ pub mod abi;
 mod controller;
 pub mod export;
 pub mod files;
+pub mod panics;
 pub mod params;
 mod planner;
 mod types;

@@ -50,7 +50,8 @@ pub mod arm_state;
 mod wire;
 
 pub use wire::{
-    FORMAT_VERSION, MAGIC, TrajectoryHeader, TrajectoryStatus, WireSample, checksum, now_ns, planner_name,
+    FORMAT_VERSION, MAGIC, TrajectoryHeader, TrajectoryStatus, WireSample, checksum, decode, encode, now_ns,
+    planner_name,
 };
 
 use std::time::Duration;

@@ -206,17 +206,107 @@ pub(crate) fn validate(
     if header.dof_count != 3 && header.dof_count != 6 {
         return Err(Problem::Corrupt(format!("dof_count {}", header.dof_count)));
     }
-    if !verify {
-        return Ok(());
+    if verify {
+        let computed = checksum(header, samples);
+        if computed != header.checksum {
+            return Err(Problem::Corrupt(format!(
+                "checksum {:#018x}, computed {computed:#018x}",
+                header.checksum
+            )));
+        }
     }
-    let computed = checksum(header, samples);
-    if computed != header.checksum {
-        return Err(Problem::Corrupt(format!(
-            "checksum {:#018x}, computed {computed:#018x}",
-            header.checksum
-        )));
+    // Whatever the checksum says, what goes on to a controller is finite and in time order.
+    let mut previous = f64::NEG_INFINITY;
+    for (i, s) in samples.iter().enumerate() {
+        if !(s.t.is_finite()
+            && s.position.iter().chain(&s.velocity).chain(&s.acceleration).all(|x| x.is_finite()))
+        {
+            return Err(Problem::Corrupt(format!("sample {i} holds a non-finite value")));
+        }
+        if s.t < previous {
+            return Err(Problem::Corrupt(format!(
+                "sample {i} at t = {} s comes before the one before it",
+                s.t
+            )));
+        }
+        previous = s.t;
     }
     Ok(())
+}
+
+/// Encodes a trajectory message as raw bytes (the header, then the samples), as a capture
+/// or a test vector holds it; [`decode`] reads it back. `publisher_id` and `sequence` are
+/// the publisher's; the send time is left 0.
+pub fn encode(
+    publisher_id: u64,
+    sequence: u64,
+    planner: &str,
+    dof_count: u32,
+    sample_period_s: f64,
+    samples: &[Sample],
+) -> Vec<u8> {
+    let wire: Vec<WireSample> = samples.iter().map(WireSample::from).collect();
+    let mut header = TrajectoryHeader {
+        magic: MAGIC,
+        format_version: FORMAT_VERSION,
+        publisher_id,
+        sequence,
+        planner: planner_name(planner),
+        dof_count,
+        dof_mask: (1u32 << dof_count.min(31)) - 1,
+        sample_count: samples.len() as u64,
+        sample_period_s,
+        start_time_s: samples.first().map_or(0.0, |s| s.t),
+        status: 0,
+        reserved: 0,
+        checksum: 0,
+        send_time_ns: 0,
+    };
+    header.checksum = checksum(&header, &wire);
+    let mut bytes = Vec::with_capacity(size_of::<TrajectoryHeader>() + size_of_val(wire.as_slice()));
+    // SAFETY: plain old data without padding bytes left uninitialised: TrajectoryHeader
+    // and WireSample are #[repr(C)] of 8-byte fields and pairs of 4-byte fields.
+    unsafe {
+        bytes.extend_from_slice(std::slice::from_raw_parts(
+            (&raw const header).cast::<u8>(),
+            size_of::<TrajectoryHeader>(),
+        ));
+        bytes.extend_from_slice(std::slice::from_raw_parts(
+            wire.as_ptr().cast::<u8>(),
+            size_of_val(wire.as_slice()),
+        ));
+    }
+    bytes
+}
+
+/// Decodes a trajectory message from raw bytes, as they would come from a capture, a file
+/// or a foreign process: a [`TrajectoryHeader`] and a payload of [`WireSample`]s, checked
+/// as a subscriber checks them (magic, version, counts, checksum, finite values in time
+/// order). Any bytes give a result or an error, never a panic.
+pub fn decode(header: &[u8], payload: &[u8]) -> Result<(TrajectoryHeader, Vec<Sample>), String> {
+    if header.len() != size_of::<TrajectoryHeader>() {
+        return Err(format!("a header is {} bytes, got {}", size_of::<TrajectoryHeader>(), header.len()));
+    }
+    if !payload.len().is_multiple_of(size_of::<WireSample>()) {
+        return Err(format!(
+            "a payload of {} bytes is not a whole number of {}-byte samples",
+            payload.len(),
+            size_of::<WireSample>()
+        ));
+    }
+    // SAFETY: both types are plain old data (integers and floats, every bit pattern valid),
+    // read unaligned from slices of exactly their size.
+    let header: TrajectoryHeader = unsafe { header.as_ptr().cast::<TrajectoryHeader>().read_unaligned() };
+    let samples: Vec<WireSample> = payload
+        .chunks_exact(size_of::<WireSample>())
+        // SAFETY: as above.
+        .map(|chunk| unsafe { chunk.as_ptr().cast::<WireSample>().read_unaligned() })
+        .collect();
+    validate(&header, &samples, true).map_err(|problem| match problem {
+        Problem::Version(found) => format!("format version {found}, this build reads {FORMAT_VERSION}"),
+        Problem::Corrupt(message) => message,
+    })?;
+    Ok((header, as_sdk_samples(&samples).to_vec()))
 }
 
 /// Nanoseconds since the Unix epoch.
