@@ -155,8 +155,8 @@ fn a_listener_keeps_working_across_a_publisher_restart_and_a_killed_publisher() 
     assert!(ok, "{text}");
     let (ok, text) = listener.finish(LIMIT);
     assert!(ok, "{text}");
-    assert!(!heard[0].contains("(publisher restarted)"), "{heard:?}");
-    assert!(heard[1..].iter().all(|l| l.contains("(publisher restarted)")), "{heard:?}");
+    assert!(!heard[0].contains("(a publisher not heard from before)"), "{heard:?}");
+    assert!(heard[1..].iter().all(|l| l.contains("(a publisher not heard from before)")), "{heard:?}");
 }
 
 #[test]

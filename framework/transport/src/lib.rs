@@ -66,14 +66,16 @@ const TRAJECTORY_EVENT: usize = 1;
 /// last trajectory (iceoryx2 delivers history when the publisher updates its connections).
 const HELLO_EVENT: usize = 2;
 
-/// Subscribers one service admits.
-pub const MAX_SUBSCRIBERS: usize = 16;
+/// Subscribers one service admits. Each subscriber's queue and borrowed samples are slots
+/// of every publisher's shared memory, so this and [`SUBSCRIBER_QUEUE`] set how much memory
+/// a trajectory reserves: (8 × (4 + 2) + 1 + 2) = 51 slots of its size.
+pub const MAX_SUBSCRIBERS: usize = 8;
 /// Publishers one service admits (a publisher restarting while its old process is being
 /// cleaned up needs a second slot).
 pub const MAX_PUBLISHERS: usize = 4;
 /// Trajectories a subscriber's queue holds before the oldest is overwritten (a slow
 /// subscriber then sees a gap in the sequence numbers).
-pub const SUBSCRIBER_QUEUE: usize = 8;
+pub const SUBSCRIBER_QUEUE: usize = 4;
 /// Sample slots reserved before the segment grows.
 const INITIAL_SLICE_LEN: usize = 1024;
 
@@ -186,7 +188,17 @@ where
             .max_subscribers(MAX_SUBSCRIBERS)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| failed(&format!("{kind} service (is another version of humotion using it?)"), &e))?;
+            .map_err(|e| {
+                let found = existing_service(&name).unwrap_or_else(|| "its settings could not be read".into());
+                failed(
+                    &format!(
+                        "cannot open it as a humotion {kind} service ({} header, [{}] samples, at most {MAX_PUBLISHERS} publishers and {MAX_SUBSCRIBERS} subscribers, history 1, queue {SUBSCRIBER_QUEUE}, 2 borrowed samples, safe overflow); {found}",
+                        short_type_name::<H>(),
+                        short_type_name::<S>()
+                    ),
+                    &e,
+                )
+            })?;
         let event = node
             .service_builder(&name)
             .event()
@@ -200,6 +212,46 @@ where
     pub(crate) fn port_error(&self, what: &str, e: &dyn std::fmt::Display) -> TransportError {
         TransportError::Port { service: self.name.clone(), message: format!("{what}: {e}") }
     }
+}
+
+/// Where iceoryx2 keeps shared-memory segments on Linux.
+pub const SHARED_MEMORY_DIR: &str = "/dev/shm";
+
+/// Bytes free for unprivileged use in [`SHARED_MEMORY_DIR`], if it can be told.
+pub fn shared_memory_free() -> Option<u64> {
+    let path = std::ffi::CString::new(SHARED_MEMORY_DIR).ok()?;
+    // SAFETY: statvfs writes into the zeroed struct it is given; the path is NUL-terminated.
+    let mut stats: libc::statvfs = unsafe { std::mem::zeroed() };
+    if unsafe { libc::statvfs(path.as_ptr(), &mut stats) } != 0 {
+        return None;
+    }
+    Some(stats.f_bavail as u64 * stats.f_frsize as u64)
+}
+
+/// The last segment of a Rust type name: `TrajectoryHeader`, not its module path.
+fn short_type_name<T>() -> &'static str {
+    let name = std::any::type_name::<T>();
+    name.rsplit("::").next().unwrap_or(name)
+}
+
+/// What the existing publish-subscribe service `name` carries and admits, for the message
+/// when it cannot be opened with humotion's types and settings.
+fn existing_service(name: &ServiceName) -> Option<String> {
+    let details =
+        ipc::Service::details(name, Config::global_config(), MessagingPattern::PublishSubscribe).ok()??;
+    let config = details.static_details.publish_subscribe();
+    let types = config.message_type_details();
+    Some(format!(
+        "it exists with user header `{}` and payload `{}`, at most {} publishers and {} subscribers, history {}, queue {}, {} borrowed samples, safe overflow {}",
+        types.user_header.type_name(),
+        types.payload.type_name(),
+        config.max_publishers(),
+        config.max_subscribers(),
+        config.history_size(),
+        config.subscriber_max_buffer_size(),
+        config.subscriber_max_borrowed_samples(),
+        if config.has_safe_overflow() { "on" } else { "off" }
+    ))
 }
 
 /// The trajectory service's ports.
@@ -238,7 +290,8 @@ impl TrajectoryPublisher {
             .pubsub
             .publisher_builder()
             .initial_max_slice_len(INITIAL_SLICE_LEN)
-            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            // Grown to what a trajectory needs, not the next power of two.
+            .allocation_strategy(AllocationStrategy::BestFit)
             .max_loaned_samples(2)
             .create()
             .map_err(|e| endpoint.port_error("publisher", &e))?;
@@ -320,6 +373,19 @@ impl TrajectoryPublisher {
         }
         if !(info.sample_period.is_finite() && info.sample_period > 0.0) {
             return Err(invalid(format!("sample period must be > 0 s, got {}", info.sample_period)));
+        }
+        // A segment on a full tmpfs maps fine and faults (SIGBUS) when written: check first.
+        // Growing the segment briefly holds the old and the new one.
+        let needed = 2 * size_of_val(samples) as u64;
+        if let Some(free) = shared_memory_free()
+            && needed > free
+        {
+            return Err(invalid(format!(
+                "{} samples need {} MiB of shared memory and {SHARED_MEMORY_DIR} has {} MiB free",
+                samples.len(),
+                needed >> 20,
+                free >> 20
+            )));
         }
         let sequence = self.sequence + 1;
         let loan = self
@@ -409,8 +475,10 @@ impl Trajectory {
         self.missed
     }
 
-    /// Whether this trajectory comes from another publisher than the previous one received
-    /// (the publisher restarted): `missed` counts from its first trajectory then.
+    /// Whether this trajectory comes from a publisher this subscriber had not heard from
+    /// (a publisher that restarted, or another one on the same service): `missed` then
+    /// counts that publisher's trajectories before this one. Sequence numbers are tracked
+    /// per publisher, so publishers taking turns on one service cause no false misses.
     pub fn publisher_restarted(&self) -> bool {
         self.restarted
     }
@@ -422,7 +490,8 @@ pub struct TrajectorySubscriber {
     endpoint: TrajectoryEndpoint,
     subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, Payload, TrajectoryHeader>,
     listener: iceoryx2::port::listener::Listener<ipc::Service>,
-    last: Option<(u64, u64)>,
+    /// The last sequence received from each publisher heard from, most recent last.
+    last: Vec<(u64, u64)>,
     verify: bool,
 }
 
@@ -443,12 +512,17 @@ impl TrajectorySubscriber {
         hello
             .notify_with_custom_event_id(EventId::new(HELLO_EVENT))
             .map_err(|e| endpoint.port_error("hello", &e))?;
-        Ok(Self { endpoint, subscriber, listener, last: None, verify: true })
+        Ok(Self { endpoint, subscriber, listener, last: Vec::new(), verify: true })
     }
 
     /// The service name.
     pub fn service(&self) -> &str {
         &self.endpoint.name
+    }
+
+    /// How many publishers the service has now.
+    pub fn publishers(&self) -> usize {
+        self.endpoint.pubsub.dynamic_config().number_of_publishers()
     }
 
     /// Whether received trajectories' checksums are verified (default: yes). The header
@@ -498,14 +572,20 @@ impl TrajectorySubscriber {
                 TransportError::Corrupt { service: self.endpoint.name.clone(), message }
             }
         })?;
-        let (missed, restarted) = match self.last {
-            Some((publisher, sequence)) if publisher == header.publisher_id => {
-                (header.sequence.saturating_sub(sequence + 1), false)
-            }
-            Some(_) => (header.sequence - 1, true),
-            None => (0, false),
+        let known = self.last.iter().position(|(publisher, _)| *publisher == header.publisher_id);
+        let (missed, restarted) = match known {
+            Some(i) => (header.sequence.saturating_sub(self.last[i].1 + 1), false),
+            None if self.last.is_empty() => (0, false),
+            None => (header.sequence.saturating_sub(1), true),
         };
-        self.last = Some((header.publisher_id, header.sequence));
+        if let Some(i) = known {
+            self.last.remove(i);
+        }
+        // A bounded memory of publishers: those long silent are forgotten first.
+        if self.last.len() >= 4 * MAX_PUBLISHERS {
+            self.last.remove(0);
+        }
+        self.last.push((header.publisher_id, header.sequence));
         Ok(Some(Trajectory { sample, missed, restarted }))
     }
 }
@@ -587,6 +667,48 @@ mod tests {
         assert_eq!(*received.last().unwrap(), burst + 1, "the newest is kept");
         assert_eq!(received.len() as u64 + missed, burst, "{received:?} + {missed} missed");
         assert_eq!(missed, 5, "the queue holds {SUBSCRIBER_QUEUE}");
+    }
+
+    #[test]
+    fn two_publishers_taking_turns_cause_no_false_misses() {
+        let name = service("two-publishers");
+        let mut a = TrajectoryPublisher::open(&name).unwrap();
+        let mut b = TrajectoryPublisher::open(&name).unwrap();
+        let mut subscriber = TrajectorySubscriber::open(&name).unwrap();
+        assert_eq!(subscriber.publishers(), 2);
+        // Received in turn, as a listener between two planners sees them.
+        let mut received = Vec::new();
+        for k in 0..3 {
+            for (publisher, count) in [(&mut a, 10), (&mut b, 20)] {
+                publisher.publish(&INFO, &trajectory(count, k as f64)).unwrap();
+                let t = subscriber.try_next().unwrap().unwrap();
+                received.push((t.samples().len(), t.header().sequence, t.missed(), t.publisher_restarted()));
+            }
+        }
+        assert_eq!(
+            received,
+            [
+                (10, 1, 0, false),
+                (20, 1, 0, true),
+                (10, 2, 0, false),
+                (20, 2, 0, false),
+                (10, 3, 0, false),
+                (20, 3, 0, false)
+            ]
+        );
+    }
+
+    #[test]
+    fn a_service_of_another_type_is_named_in_the_error() {
+        let name = service("other-type");
+        let _state = crate::arm_state::ArmStatePublisher::open(&name).unwrap();
+        let e = TrajectorySubscriber::open(&name).unwrap_err().to_string();
+        assert!(
+            e.contains("cannot open it as a humotion trajectory service (TrajectoryHeader header"),
+            "{e}"
+        );
+        assert!(e.contains("it exists with user header `humotion::ArmStateHeader/v1`"), "{e}");
+        assert!(!e.contains("another version of humotion"), "{e}");
     }
 
     /// Sends a raw message on `name`'s service with `edit` applied to a valid header, and keeps

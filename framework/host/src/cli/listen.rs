@@ -34,6 +34,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     // Subscribed from here on: scripts (and the tests) wait for this line before publishing.
     eprintln!("humotion: listening on `{service}`");
     let mut received = 0;
+    let mut seen_publishers = 1;
     while args.count.is_none_or(|count| received < count) {
         let Some(trajectory) = subscriber.next(timeout).map_err(Failure::transport)? else {
             return Err(Failure::timeout(format!(
@@ -63,8 +64,15 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             header.sample_count,
             dofs,
             header.planner(),
-            if trajectory.publisher_restarted() { " (publisher restarted)" } else { "" }
+            if trajectory.publisher_restarted() { " (a publisher not heard from before)" } else { "" }
         )?;
+        let publishers = subscriber.publishers();
+        if publishers > 1 && publishers != seen_publishers {
+            eprintln!(
+                "humotion: `{service}` has {publishers} publishers; sequence numbers and misses are counted per publisher"
+            );
+        }
+        seen_publishers = publishers;
     }
     Ok(())
 }
