@@ -115,7 +115,9 @@ fn the_potential_field_clears_an_obstacle_the_plain_dmp_hits() {
         obstacles.polyline_distance(samples.iter().map(|s| [s.position[0], s.position[1], s.position[2]])).0
     };
     let plain = plan(&mut dmp("lambda = 0\nclearance = 0.05"), &request);
-    assert_eq!(distance(&plain), 0.0, "without the field the reach passes through the sphere");
+    // Signed: the plain reach goes 0.07 m deep into the sphere.
+    let depth = -distance(&plain);
+    assert!(depth > 0.05, "without the field the reach passes through the sphere ({depth} m deep)");
     let coupled = plan(&mut dmp("lambda = 1\nbeta = 2\nclearance = 0.05"), &request);
     let clearance = distance(&coupled);
     assert!(clearance > 0.03, "with the field the reach keeps {clearance} m from the sphere");
@@ -218,7 +220,8 @@ fn the_default_field_keeps_the_clearance_where_ginesis_gain_does_not() {
     // the margin). With λ = 10 (the default) the DMP stays outside the margin; with the
     // reference code's λ = 1 most reaches enter it and meet the field's near-surface pushes.
     // (scenarios/compare.sh: 0.0 % against 60.8 % of 1000 scenes.)
-    let scenes = humotion_scenes::generate(humotion_scenes::SceneClass::OneLarge, 40, 11, 0.2, 100.0);
+    let scenes =
+        humotion_scenes::generate(humotion_scenes::SceneClass::OneLarge, 40, 11, 0.2, 100.0).unwrap();
     let inside = |params: &str| {
         let mut planner = dmp(params);
         scenes

@@ -89,7 +89,7 @@ fn velocities_and_accelerations_are_the_derivatives_of_the_positions() {
 fn the_final_error_on_the_published_basis_is_at_floating_point_level() {
     let Some(path) = published_basis() else { return };
     let mut planner = fpc(&format!("basis = {:?}\nseed = 3", path.display().to_string()));
-    for scene in generate(SceneClass::ThreeLarge, 20, 5, 0.2, 100.0) {
+    for scene in generate(SceneClass::ThreeLarge, 20, 5, 0.2, 100.0).unwrap() {
         let (samples, _) = plan(&mut planner, &scene);
         let last = samples.last().unwrap();
         let error = norm3(&[
@@ -106,7 +106,7 @@ fn no_output_segment_of_any_class_touches_an_inflated_obstacle() {
     let mut planner = fpc("samples = 1000\nclearance = 0.2\nseed = 11");
     let mut searched = 0;
     for class in SceneClass::ALL {
-        for scene in generate(class, 30, 2, 0.2, 100.0) {
+        for scene in generate(class, 30, 2, 0.2, 100.0).unwrap() {
             let obstacles = ObstacleSet::new(&scene.obstacles).unwrap();
             let (samples, report) = plan(&mut planner, &scene);
             if report.stage != PlanStage::Direct {
@@ -133,7 +133,7 @@ fn nothing_passes_through_an_obstacle_between_sparse_samples() {
     // chords could cut through a sphere), the dense 1 kHz sampling of the same plan keeps the
     // clearance everywhere, and the two agree at the shared instants.
     let mut planner = fpc("seed = 4");
-    for scene in generate(SceneClass::OneLarge, 10, 9, 0.2, 2.0) {
+    for scene in generate(SceneClass::OneLarge, 10, 9, 0.2, 2.0).unwrap() {
         let (sparse, _) = plan(&mut planner, &scene);
         let dense_request = PlanRequest { rate_hz: 1000.0, ..scene.clone() };
         let (dense, _) = plan(&mut planner, &dense_request);
@@ -295,7 +295,7 @@ fn the_second_stage_is_used_and_reported_when_one_via_point_is_not_enough() {
     let mut one_only = fpc("samples = 5\nsecond_stage = false\nseed = 5");
     let mut two_stage = fpc("samples = 5\nseed = 5");
     let mut found = 0;
-    for scene in generate(SceneClass::FiveSmall, 100, 3, 0.2, 100.0) {
+    for scene in generate(SceneClass::FiveSmall, 100, 3, 0.2, 100.0).unwrap() {
         let one = one_only.plan(&scene, &mut Vec::new());
         let mut samples = Vec::new();
         let two = two_stage.plan(&scene, &mut samples);
@@ -341,7 +341,7 @@ fn starts_goals_and_via_points_inside_obstacles_are_rejected_by_name() {
 
 #[test]
 fn plans_are_deterministic_for_a_seed_and_depend_on_it() {
-    let scenes = generate(SceneClass::FiveSmall, 8, 3, 0.2, 50.0);
+    let scenes = generate(SceneClass::FiveSmall, 8, 3, 0.2, 50.0).unwrap();
     let run = |seed: u64| -> Vec<Vec<ViaPoint>> {
         let mut planner = fpc(&format!("seed = {seed}"));
         scenes.iter().map(|s| plan(&mut planner, s).1.via_points).collect()

@@ -94,6 +94,14 @@ fn sizes_beyond_the_memory_budget_are_refused_before_allocating() {
         2,
         &["100000000 synthetic reaches"],
     );
+    // Scenes that cannot be drawn used to be searched for without end.
+    let scenes = |flag: &str, value: &str| {
+        ["scenes", "--class", "4", "--count", "10", flag, value, "--out", &out("s.toml")].map(str::to_owned)
+    };
+    let args = scenes("--clearance", "1e300");
+    refused(&args.each_ref().map(String::as_str), 2, &["a clearance of 1e300 m is not accepted"]);
+    let args = scenes("--rate-hz", "1e300");
+    refused(&args.each_ref().map(String::as_str), 2, &["a rate of 1e300 Hz is not accepted"]);
     let dmp = demo().replace("plugin = \"fpc\"", "plugin = \"dmp\"");
     let tiny_step = write(&dir, "step.toml", &dmp.replace("k = 1050.0", "k = 1050.0\nstep = 1e-9"));
     refused(&["plan", tiny_step.to_str().unwrap()], 2, &["planner.dmp.step", "expected at least 1e-6 s"]);
@@ -147,6 +155,12 @@ fn outputs_never_overwrite_an_input_or_a_loaded_library_or_follow_a_link() {
     let config = write(&dir, "plan.toml", &demo());
     let config = config.to_str().unwrap();
     refused(&["plan", config, "--out", config], 2, &["refusing to write: is an input of this run"]);
+    // Renamed over, a device would become a file (as root, /dev/null for everyone).
+    refused(
+        &["plan", config, "--out", "/dev/null"],
+        2,
+        &["/dev/null: refusing to write: is not a regular file"],
+    );
     assert_eq!(std::fs::read_to_string(config).unwrap(), demo(), "the configuration is intact");
     let library = artifacts().plugin("fpc");
     let before = std::fs::read(&library).unwrap();

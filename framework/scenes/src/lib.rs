@@ -62,21 +62,48 @@ fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
+/// Largest clearance scenes can be drawn for (m): start, goal and obstacles must fit in the
+/// 1 m cube with the clearance between them.
+pub const MAX_CLEARANCE: f64 = 0.25;
+
+/// Draws before a scene is given up as impossible (a scene takes a few hundred at most).
+const MAX_DRAWS: usize = 1_000_000;
+
 /// Generates `count` scenes of `class` (5 s reaches sampled at `rate_hz`) for a planner
-/// keeping `clearance` from obstacles. Deterministic for a seed.
+/// keeping `clearance` (0 to [`MAX_CLEARANCE`] m) from obstacles. Deterministic for a seed.
+/// Refuses a clearance or rate out of range, and gives up (rather than search for ever) on
+/// a scene it cannot draw.
 pub fn generate(
     class: SceneClass,
     count: usize,
     seed: u64,
     clearance: f64,
     rate_hz: f64,
-) -> Vec<PlanRequest> {
+) -> Result<Vec<PlanRequest>, String> {
+    if !(clearance.is_finite() && (0.0..=MAX_CLEARANCE).contains(&clearance)) {
+        return Err(format!(
+            "a clearance of {} m is not accepted: expected 0 to {MAX_CLEARANCE} m",
+            humotion_sdk::limits::shown(clearance)
+        ));
+    }
+    if !(rate_hz.is_finite() && (1.0..=humotion_sdk::limits::RATE_HZ).contains(&rate_hz)) {
+        return Err(format!(
+            "a rate of {} Hz is not accepted: expected 1 to {:e} Hz",
+            humotion_sdk::limits::shown(rate_hz),
+            humotion_sdk::limits::RATE_HZ
+        ));
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((class as u64) << 32));
     let (spheres, radius) = class.obstacles();
     let keep_out = radius + clearance + 0.01;
+    let mut draws = 0;
     (0..count)
         .map(|_| {
             loop {
+                draws += 1;
+                if draws > MAX_DRAWS * count.max(1) {
+                    return Err(format!("no scene of this class found in {MAX_DRAWS} draws"));
+                }
                 let (start, goal) = loop {
                     let (s, g) = (uniform3(&mut rng, 0.5), uniform3(&mut rng, 0.5));
                     if distance(s, g) >= 0.4 {
@@ -85,24 +112,22 @@ pub fn generate(
                 };
                 let centers: Vec<[f64; 3]> = (0..spheres)
                     .map(|_| {
-                        loop {
-                            let center = uniform3(&mut rng, 0.5);
-                            if distance(center, start) > keep_out && distance(center, goal) > keep_out {
-                                break center;
-                            }
-                        }
+                        (0..MAX_DRAWS)
+                            .map(|_| uniform3(&mut rng, 0.5))
+                            .find(|c| distance(*c, start) > keep_out && distance(*c, goal) > keep_out)
+                            .unwrap_or([f64::NAN; 3])
                     })
                     .collect();
                 let blocks = |c: &[f64; 3]| {
                     humotion_geometry::point_segment_distance(*c, start, goal) < radius + clearance
                 };
-                if centers.iter().any(blocks) {
+                if centers.iter().all(|c| c[0].is_finite()) && centers.iter().any(blocks) {
                     let obstacles =
                         centers.into_iter().map(|center| Obstacle::Sphere { center, radius }).collect();
-                    break PlanRequest {
+                    break Ok(PlanRequest {
                         obstacles,
                         ..PlanRequest::point_to_point(start, goal, 5.0, rate_hz)
-                    };
+                    });
                 }
             }
         })
@@ -115,8 +140,10 @@ mod tests {
 
     #[test]
     fn scenes_are_deterministic_and_keep_start_and_goal_outside_the_clearance() {
-        let a = generate(SceneClass::ThreeLarge, 50, 1, 0.2, 100.0);
-        assert_eq!(a, generate(SceneClass::ThreeLarge, 50, 1, 0.2, 100.0));
+        let a = generate(SceneClass::ThreeLarge, 50, 1, 0.2, 100.0).unwrap();
+        assert_eq!(a, generate(SceneClass::ThreeLarge, 50, 1, 0.2, 100.0).unwrap());
+        assert!(generate(SceneClass::ThreeLarge, 5, 1, 1e300, 100.0).unwrap_err().contains("clearance"));
+        assert!(generate(SceneClass::ThreeLarge, 5, 1, 0.2, 1e300).unwrap_err().contains("rate"));
         for scene in &a {
             assert_eq!(scene.obstacles.len(), 3);
             for o in &scene.obstacles {

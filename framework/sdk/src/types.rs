@@ -30,6 +30,11 @@ pub mod limits {
     pub const HULL_POINTS: usize = 10_000;
     /// Most via points in one request.
     pub const VIA_POINTS: usize = 1_000;
+
+    /// `x` as a user would write it in a message: `-3e284`, not three hundred digits.
+    pub fn shown(x: f64) -> String {
+        if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) { format!("{x:e}") } else { format!("{x}") }
+    }
 }
 
 /// Position, velocity and acceleration of every DoF at one instant.
@@ -196,10 +201,7 @@ fn out_of_range(x: f64, limit: f64, unit: &str) -> String {
     format!("{} is not accepted: expected a value within ±{limit:e} {unit}", shown(x))
 }
 
-/// `x` as a user would write it: `-3e284`, not three hundred digits.
-fn shown(x: f64) -> String {
-    if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) { format!("{x:e}") } else { format!("{x}") }
-}
+use limits::shown;
 
 fn not_finite(x: f64) -> String {
     format!("{x} is not accepted: expected a finite number")

@@ -34,7 +34,7 @@ fn direct(c: &mut Criterion) {
 fn obstacles(c: &mut Criterion) {
     let mut group = c.benchmark_group("obstacle plan");
     for class in SceneClass::ALL {
-        let scenes = generate(class, 200, 7, 0.2, 100.0);
+        let scenes = generate(class, 200, 7, 0.2, 100.0).expect("valid scene arguments");
         for samples in [10, 100, 1000, 10_000] {
             let mut planner = planner(samples);
             let mut output = Vec::new();

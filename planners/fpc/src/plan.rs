@@ -255,23 +255,33 @@ impl Checker<'_> {
     }
 }
 
-/// The default sampling box: the bounds of the waypoints and of every obstacle grown by
-/// the clearance plus 0.15 m (room to pass around it), all grown by 0.1 m.
+/// The default sampling box: the bounds of the waypoints and of the obstacles near the
+/// reach, each grown by the clearance plus 0.15 m (room to pass around it), all grown by
+/// 0.1 m. "Near" is within half the reach's diagonal (at least 0.2 m) of the waypoints'
+/// bounds: obstacles far from the reach cannot be in its way, and counting them would
+/// stretch the box and scatter the candidates (1e5 tiny far-away spheres made paths 8×
+/// longer).
 fn default_workspace(waypoints: &[Waypoint], obstacles: &ObstacleSet, clearance: f64) -> (Point3, Point3) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
-    let mut include = |p: Point3, q: Point3| {
+    for w in waypoints {
+        let p = w.position();
         for d in 0..3 {
             lo[d] = lo[d].min(p[d]);
-            hi[d] = hi[d].max(q[d]);
+            hi[d] = hi[d].max(p[d]);
         }
-    };
-    for w in waypoints {
-        include(w.position(), w.position());
     }
+    let diagonal = (0..3).map(|d| (hi[d] - lo[d]).powi(2)).sum::<f64>().sqrt();
+    let reach = (0.5 * diagonal).max(0.2);
+    let (near_lo, near_hi) = (lo.map(|x| x - reach), hi.map(|x| x + reach));
     for i in 0..obstacles.len() {
         let (a, b) = obstacles.bounds(i, clearance + 0.15);
-        include(a, b);
+        if (0..3).all(|d| a[d] <= near_hi[d] && b[d] >= near_lo[d]) {
+            for d in 0..3 {
+                lo[d] = lo[d].min(a[d]);
+                hi[d] = hi[d].max(b[d]);
+            }
+        }
     }
     (lo.map(|x| x - 0.1), hi.map(|x| x + 0.1))
 }

@@ -178,7 +178,10 @@ fn warn_unused(section: &PluginSection, name: &str) {
 pub fn timeout_flag(seconds: Option<f64>) -> Result<Option<Duration>, Failure> {
     match seconds {
         Some(t) if t.is_finite() && t > 0.0 && t < 1e9 => Ok(Some(Duration::from_secs_f64(t))),
-        Some(t) => Err(Failure::input(format!("--timeout must be a number of seconds in (0, 1e9), got {t}"))),
+        Some(t) => Err(Failure::input(format!(
+            "--timeout must be a number of seconds in (0, 1e9), got {}",
+            humotion_sdk::limits::shown(t)
+        ))),
         None => Ok(None),
     }
 }
@@ -193,7 +196,10 @@ pub fn open_publisher(
     let service = publish.or(transport.map(|t| t.service.as_str()));
     let serve = serve.or(transport.map(|t| t.serve)).unwrap_or(1.0);
     if !(serve.is_finite() && (0.0..1e9).contains(&serve)) {
-        return Err(Failure::input(format!("--serve must be a number of seconds in [0, 1e9), got {serve}")));
+        return Err(Failure::input(format!(
+            "--serve must be a number of seconds in [0, 1e9), got {}",
+            humotion_sdk::limits::shown(serve)
+        )));
     }
     let publisher = service.map(TrajectoryPublisher::open).transpose().map_err(Failure::transport)?;
     Ok((publisher, Duration::from_secs_f64(serve)))

@@ -31,10 +31,11 @@ pub struct Args {
     /// Via-point candidates (fPC `samples`).
     #[arg(long, default_value_t = 1000)]
     samples: usize,
-    /// Clearance kept from obstacle surfaces (m); start and goal are drawn outside it.
+    /// Clearance kept from obstacle surfaces (m, 0 to 0.25); start and goal are drawn
+    /// outside it.
     #[arg(long, default_value_t = 0.2)]
     clearance: f64,
-    /// Output sampling rate (Hz).
+    /// Output sampling rate (Hz, 1 to 1e5).
     #[arg(long, default_value_t = 100.0)]
     rate_hz: f64,
     /// Output batch file.
@@ -47,6 +48,12 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let class = SceneClass::from_number(args.class)
         .ok_or_else(|| Failure::input(format!("unknown scene class {}", args.class)))?;
     let (count, seed, clearance) = (args.count, args.seed, args.clearance);
+    if !(1..=10_000_000).contains(&args.samples) {
+        return Err(Failure::input(format!(
+            "--samples {} is not accepted: expected 1 to 10000000",
+            args.samples
+        )));
+    }
     // A scene and its text take well under 4 KiB.
     super::budget().check(format_args!("{count} scenes"), count as f64 * 4096.0)?;
     let mut text = format!(
@@ -57,7 +64,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         args.samples,
     );
     let fmt = |p: &[f64]| format!("[{:.4}, {:.4}, {:.4}]", p[0], p[1], p[2]);
-    for (i, scene) in generate(class, count, seed, clearance, args.rate_hz).iter().enumerate() {
+    let scenes = generate(class, count, seed, clearance, args.rate_hz).map_err(Failure::input)?;
+    for (i, scene) in scenes.iter().enumerate() {
         let _ = writeln!(
             text,
             "\n[[scenario]]\nid = \"c{}-{i:04}\"\nstart = {}\ngoal = {}\nduration = {}\nrate_hz = {}",

@@ -121,7 +121,10 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
         if !(rate.is_finite() && (1.0..=MAX_SIM_RATE_HZ).contains(&rate)) {
             return Err(source.error(
                 "arm.rate_hz",
-                format!("{rate} is not accepted: expected a number of hertz from 1 to {MAX_SIM_RATE_HZ:e}"),
+                format!(
+                    "{} is not accepted: expected a number of hertz from 1 to {MAX_SIM_RATE_HZ:e}",
+                    humotion_sdk::limits::shown(rate)
+                ),
             ));
         }
         config.settings.rate_hz = rate;
@@ -142,7 +145,10 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
         if !(settle.is_finite() && (0.0..=MAX_SETTLE_S).contains(&settle)) {
             return Err(source.error(
                 "arm.settle",
-                format!("{settle} is not accepted: expected seconds from 0 to {MAX_SETTLE_S}"),
+                format!(
+                    "{} is not accepted: expected seconds from 0 to {MAX_SETTLE_S}",
+                    humotion_sdk::limits::shown(settle)
+                ),
             ));
         }
         config.settle = settle;
@@ -172,7 +178,8 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
                 return Err(source.error(
                     &format!("arm.{key}"),
                     format!(
-                        "{value} is not accepted: expected a number from {} to {}",
+                        "{} is not accepted: expected a number from {} to {}",
+                        humotion_sdk::limits::shown(value),
                         range.start(),
                         range.end()
                     ),

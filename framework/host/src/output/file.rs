@@ -7,7 +7,8 @@
 //! - an input of this run: a configuration, a URDF, a recording, or a file a plugin's
 //!   parameters name ([`protect`] registers them), or any file the process has mapped
 //!   (the host binary, every loaded plugin library);
-//! - a symbolic link: it is neither followed out of the output directory nor replaced.
+//! - a symbolic link: it is neither followed out of the output directory nor replaced;
+//! - a directory, device, pipe or socket.
 
 use std::io::{self, BufWriter, Write};
 use std::os::unix::fs::MetadataExt;
@@ -38,6 +39,12 @@ fn refusal(target: &Path) -> Option<String> {
     }
     if link.is_dir() {
         return Some("is a directory".into());
+    }
+    if !link.is_file() {
+        // Renaming over a device or pipe would replace it with a file.
+        return Some(
+            "is not a regular file (a device, pipe or socket); humotion writes regular files".into(),
+        );
     }
     let id = (link.dev(), link.ino());
     let inputs = INPUTS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -148,6 +155,12 @@ mod tests {
         let _ = std::fs::remove_file(&link);
         std::os::unix::fs::symlink(&input, &link).unwrap();
         assert!(OutputFile::create(&link).unwrap_err().to_string().contains("symbolic link"));
+        assert!(
+            OutputFile::create(Path::new("/dev/null"))
+                .unwrap_err()
+                .to_string()
+                .contains("not a regular file")
+        );
         let binary = std::env::current_exe().unwrap();
         assert!(OutputFile::create(&binary).unwrap_err().to_string().contains("loaded by this process"));
 
