@@ -15,7 +15,7 @@ mod cli;
     name = "humotion",
     version,
     about = "Human-like motion for robot arms and avatars, from functional principal components of human hand motion.",
-    long_about = "Human-like motion for robot arms and avatars.\n\nA TOML configuration names a planner plugin ([planner] plugin = \"fpc\") and a task (start, goal, duration, rate, obstacles); humotion loads the plugin from its dynamic library, plans, and writes the trajectory (SI units: metres, radians, seconds).\n\nPlugins are found by name next to this executable or in the directories of HUMOTION_PLUGIN_PATH; a value containing '/' is a path.\n\nExit status: 0 success, 1 planning failed (no acceptable trajectory), 2 invalid input (file, line and field named), 3 plugin or transport failure, 4 timed out waiting for a trajectory (listen, sim --subscribe)."
+    long_about = "Human-like motion for robot arms and avatars.\n\nA TOML configuration names a planner plugin ([planner] plugin = \"fpc\") and a task (start, goal, duration, rate, obstacles); humotion loads the plugin from its dynamic library, plans, and writes the trajectory (SI units: metres, radians, seconds).\n\nPlugins are found by name next to this executable or in the directories of HUMOTION_PLUGIN_PATH; a value containing '/' is a path.\n\nExit status: 0 success, 1 no acceptable result (no trajectory found, a plan the host found unsafe, a simulated arm that missed, left its limits or collided), 2 invalid input (file, line and field named; out-of-range numbers, over the memory budget), 3 plugin or transport failure, 4 timed out waiting for a trajectory (listen, sim --subscribe)."
 )]
 struct Cli {
     #[command(subcommand)]
