@@ -353,7 +353,7 @@ fn impossible_robots_are_refused_at_load_naming_the_joint_or_link() {
     let dir = scratch_dir("hostile_urdf");
     let first_limits = r#"lower="-2.96705972839" upper="2.96705972839""#;
     type Edit<'a> = Box<dyn Fn(String) -> String + 'a>;
-    let cases: [(&str, Edit<'_>, &[&str]); 4] = [
+    let cases: [(&str, Edit<'_>, &[&str]); 5] = [
         (
             "inverted",
             Box::new(|u| u.replacen(first_limits, r#"lower="1" upper="-1""#, 1)),
@@ -370,6 +370,11 @@ fn impossible_robots_are_refused_at_load_naming_the_joint_or_link() {
             &["joint `lbr_iiwa_joint_1` has a negative effort limit"],
         ),
         ("not_xml", Box::new(|u| u[..u.len() / 2].to_owned()), &["URDF"]),
+        (
+            "negative_inertia",
+            Box::new(|u| u.replacen(r#"ixx="0.1""#, r#"ixx="-0.1""#, 1)),
+            &["link `lbr_iiwa_link_1`: inertia is not positive semi-definite"],
+        ),
     ];
     for (name, edit, fragments) in cases {
         let config = iiwa_sim(&dir, name, edit);
@@ -487,7 +492,11 @@ fn corrupt_basis_files_give_one_clear_line() {
     bomb.extend_from_slice(&15u32.to_le_bytes());
     bomb.extend_from_slice(&(bomb_data.len() as u32).to_le_bytes());
     bomb.extend_from_slice(&bomb_data);
+    let text =
+        std::fs::read_to_string(workspace_root().join("tests/fuzz/corpus/basis_text/small.txt")).unwrap();
+    let garbled = text.replacen("0.6 0.3", "0.6 zebra", 1).into_bytes();
     for (name, bytes, fragment) in [
+        ("garbled.txt", garbled, "garbled.txt:6: `variance` needs 2 numbers"),
         ("panics.mat", corrupt, "the MAT-file parser failed on corrupt data"),
         ("bomb.mat", bomb, "inflates to more than 67108864 bytes"),
         ("cut.mat", seed[..seed.len() / 2].to_vec(), "claims"),

@@ -123,7 +123,7 @@ fn a_panic_while_planning_is_caught_and_the_host_goes_on() {
 #[test]
 fn non_finite_or_unordered_output_is_refused_by_the_host() {
     for (mode, expected) in
-        [("nan_samples", "non-finite value in sample 25"), ("backwards_time", "before sample")]
+        [("nan_samples", "non-finite value in sample 25"), ("backwards_time", "not after sample 24")]
     {
         let mut planner = misbehaving(mode).unwrap();
         let (error, _) = plan_once(&mut planner, &request(), Safety::default()).unwrap_err();
