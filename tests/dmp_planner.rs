@@ -156,7 +156,10 @@ fn bad_parameters_are_rejected_by_name() {
     let library = PlannerLibrary::open(&artifacts().plugin("dmp")).unwrap();
     for (params, key, fragment) in [
         ("kk = 3", "kk", "unknown field `kk`"),
-        ("beta = 0.5", "beta", "0.5 is not accepted: expected a finite number ≥ 1"),
+        ("beta = 0.5", "beta", "0.5 is not accepted: expected a number from 1 to 100"),
+        ("k = 1e300", "k", "expected a number > 0 and ≤ 1e9"),
+        ("lambda = 1e300", "lambda", "expected a number from 0 to 1e9"),
+        ("clearance = 1e300", "clearance", "expected metres from 0 to 1e3"),
         ("basis = \"wavelet\"", "basis", "unknown variant `wavelet`"),
         ("step = 0.5", "step", "expected at most 0.1 s"),
         ("demonstration = \"/nonexistent.csv\"", "demonstration", "/nonexistent.csv"),

@@ -126,6 +126,10 @@ impl Default for Params {
     }
 }
 
+/// Largest gain of any kind: far beyond a stable loop at 1 kHz, small enough that torques
+/// stay finite.
+pub const MAX_GAIN: f64 = 1e9;
+
 impl Params {
     fn validate(&self) -> Result<(), ParamError> {
         let gains = [
@@ -139,10 +143,10 @@ impl Params {
             ("singularity_damping", self.singularity_damping),
         ];
         for (name, value) in gains {
-            if !value.is_finite() || value < 0.0 {
+            if !(value.is_finite() && (0.0..=MAX_GAIN).contains(&value)) {
                 return Err(ParamError::at(
                     name,
-                    format!("{value} is not accepted: expected a finite number ≥ 0"),
+                    format!("{value} is not accepted: expected a number from 0 to {MAX_GAIN:e}"),
                 ));
             }
         }

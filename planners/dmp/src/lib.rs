@@ -60,6 +60,10 @@ use crate::basis::{BasisKind, PhaseBasis};
 use crate::coupling::Field;
 use crate::dmp::{Demonstration, Dmp, Gains, Integration, Integrator, Rollout};
 
+/// Largest stiffness, phase rate or field gain (`k`, `alpha`, `lambda`): beyond it the
+/// rollout's arithmetic overflows long before any motion is meaningful.
+pub const MAX_GAIN: f64 = 1e9;
+
 /// Smallest integration step (s): below it rounding dominates the spring-damper update.
 pub const MIN_STEP: f64 = 1e-6;
 /// Most integration steps of one rollout: its state history (position, velocity and
@@ -118,10 +122,13 @@ impl Default for DmpParams {
 impl DmpParams {
     fn validate(&self) -> Result<(), ParamError> {
         let positive = |x: f64, name: &str| {
-            if x.is_finite() && x > 0.0 {
+            if x.is_finite() && x > 0.0 && x <= MAX_GAIN {
                 Ok(())
             } else {
-                Err(ParamError::at(name, format!("{x} is not accepted: expected a finite number > 0")))
+                Err(ParamError::at(
+                    name,
+                    format!("{x} is not accepted: expected a number > 0 and ≤ {MAX_GAIN:e}"),
+                ))
             }
         };
         positive(self.k, "k")?;
@@ -148,22 +155,23 @@ impl DmpParams {
                 format!("{} is not accepted: expected 2 to 1000", self.basis_functions),
             ));
         }
-        if !(self.lambda.is_finite() && self.lambda >= 0.0) {
+        if !(self.lambda.is_finite() && (0.0..=MAX_GAIN).contains(&self.lambda)) {
             return Err(ParamError::at(
                 "lambda",
-                format!("{} is not accepted: expected a finite number ≥ 0", self.lambda),
+                format!("{} is not accepted: expected a number from 0 to {MAX_GAIN:e}", self.lambda),
             ));
         }
-        if !(self.beta.is_finite() && self.beta >= 1.0) {
+        if !(self.beta.is_finite() && (1.0..=100.0).contains(&self.beta)) {
             return Err(ParamError::at(
                 "beta",
-                format!("{} is not accepted: expected a finite number ≥ 1", self.beta),
+                format!("{} is not accepted: expected a number from 1 to 100", self.beta),
             ));
         }
-        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
+        let size = humotion_sdk::limits::OBSTACLE_SIZE;
+        if !(self.clearance.is_finite() && (0.0..=size).contains(&self.clearance)) {
             return Err(ParamError::at(
                 "clearance",
-                format!("{} is not accepted: expected a finite number of metres ≥ 0", self.clearance),
+                format!("{} is not accepted: expected metres from 0 to {size:e}", self.clearance),
             ));
         }
         Ok(())

@@ -92,18 +92,25 @@ impl FpcParams {
                 format!("{} is not accepted: expected a count between 1 and 10000000", self.samples),
             ));
         }
-        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
+        let size = humotion_sdk::limits::OBSTACLE_SIZE;
+        if !(self.clearance.is_finite() && (0.0..=size).contains(&self.clearance)) {
             return Err(ParamError::at(
                 "clearance",
-                format!("{} is not accepted: expected a finite number of metres ≥ 0", self.clearance),
+                format!("{} is not accepted: expected metres from 0 to {size:e}", self.clearance),
             ));
         }
+        let within = |x: f64| x.is_finite() && x.abs() <= humotion_sdk::limits::POSITION;
         if let Some(w) = &self.workspace
-            && !(0..3).all(|d| w.min[d].is_finite() && w.max[d].is_finite() && w.min[d] <= w.max[d])
+            && !(0..3).all(|d| within(w.min[d]) && within(w.max[d]) && w.min[d] <= w.max[d])
         {
             return Err(ParamError::at(
                 "workspace",
-                format!("min {:?} must be finite and ≤ max {:?} on every axis", w.min, w.max),
+                format!(
+                    "min {:?} must be ≤ max {:?} on every axis, both within ±{:e} m",
+                    w.min,
+                    w.max,
+                    humotion_sdk::limits::POSITION
+                ),
             ));
         }
         Ok(())
