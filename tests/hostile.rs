@@ -51,13 +51,13 @@ fn files_that_are_not_regular_or_too_large_are_refused_without_reading_them() {
     let _ = std::fs::remove_file(&fifo);
     assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
     refused(&["plan", fifo.to_str().unwrap()], 2, &["fifo.toml: cannot read: is not a regular file"]);
-    // A sparse file: 17 MiB by its size, nothing on disk; refused from its size alone.
+    // A sparse file: 9 MiB by its size, nothing on disk; refused from its size alone.
     let huge = dir.join("huge.toml");
-    std::fs::File::create(&huge).unwrap().set_len(17 << 20).unwrap();
+    std::fs::File::create(&huge).unwrap().set_len(9 << 20).unwrap();
     refused(
         &["plan", huge.to_str().unwrap()],
         2,
-        &["huge.toml: cannot read: is 17825792 bytes", "limit of 16777216"],
+        &["huge.toml: cannot read: is 9437184 bytes", "limit of 8388608"],
     );
     let basis =
         write(&dir, "basis.toml", &demo().replace("[planner.fpc]", "[planner.fpc]\nbasis = \"/dev/zero\""));

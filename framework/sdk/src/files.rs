@@ -9,8 +9,10 @@
 use std::io::{self, Read};
 use std::path::Path;
 
-/// Largest configuration file (TOML): 16 MiB, a thousand times the largest shipped one.
-pub const CONFIG_LIMIT: u64 = 16 << 20;
+/// Largest configuration file (TOML): 8 MiB, a hundred times the largest shipped one (a
+/// batch of some 14 000 scenarios). Parsed with the line of every key, a configuration
+/// takes about 45 times its size in memory.
+pub const CONFIG_LIMIT: u64 = 8 << 20;
 /// Largest data file (a basis, a recording, a demonstration, a URDF): 256 MiB.
 pub const DATA_LIMIT: u64 = 256 << 20;
 

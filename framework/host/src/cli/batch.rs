@@ -141,18 +141,23 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         );
         publisher.serve(serve).map_err(Failure::transport)?;
     }
-    let mean_us = tally.plan_us.iter().sum::<f64>() / tally.plan_us.len().max(1) as f64;
-    say!(
-        "{} scenarios: {} ok, {} unsafe, {} failed, {} error; planning time median {:.1} µs, mean {mean_us:.1} µs (successful plans); median mean jerk {:.4} m/s³; largest final error {:.3e} m; wrote {} and {}",
+    let counts = format!(
+        "{} scenarios: {} ok, {} unsafe, {} failed, {} error",
         config.scenarios.len(),
         tally.ok,
         tally.unsafe_plans,
         tally.failed,
-        tally.errors,
+        tally.errors
+    );
+    let files = format!("wrote {} and {}", summary_path.display(), trajectories_path.display());
+    if tally.plan_us.is_empty() {
+        return say!("{counts}; no successful plans; {files}");
+    }
+    let mean_us = tally.plan_us.iter().sum::<f64>() / tally.plan_us.len() as f64;
+    say!(
+        "{counts}; planning time median {:.1} µs, mean {mean_us:.1} µs (successful plans); median mean jerk {:.4} m/s³; largest final error {:.3e} m; {files}",
         median(&mut tally.plan_us),
         median(&mut tally.mean_jerks),
         tally.worst_final_error_m,
-        summary_path.display(),
-        trajectories_path.display()
     )
 }

@@ -60,10 +60,13 @@ impl Source {
     pub fn new(file: impl Into<PathBuf>, text: impl Into<String>) -> Self {
         let text = text.into();
         // A file with a syntax error has no index; `parse` reports the error's own line.
+        // Line starts once, then a binary search per key: counting newlines from the top for
+        // every key was quadratic (a 16 MB batch file took many minutes).
+        let starts = line_starts(&text);
         let lines: HashMap<String, usize> = humotion_sdk::params::key_spans(&text)
             .unwrap_or_default()
             .into_iter()
-            .map(|span| (span.path, line_at(&text, span.key.start)))
+            .map(|span| (span.path, line_in(&starts, span.key.start)))
             .collect();
         Self { file: file.into(), text, lines }
     }
@@ -113,8 +116,17 @@ impl Source {
 }
 
 fn line_at(text: &str, offset: usize) -> usize {
-    let offset = offset.min(text.len());
-    text.as_bytes()[..offset].iter().filter(|b| **b == b'\n').count() + 1
+    line_in(&line_starts(text), offset)
+}
+
+/// Byte offsets where each line starts.
+fn line_starts(text: &str) -> Vec<usize> {
+    std::iter::once(0).chain(text.match_indices('\n').map(|(i, _)| i + 1)).collect()
+}
+
+/// The 1-based line holding byte `offset`, given the line starts.
+fn line_in(starts: &[usize], offset: usize) -> usize {
+    starts.partition_point(|&start| start <= offset).max(1)
 }
 
 #[cfg(test)]
