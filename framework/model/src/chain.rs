@@ -148,7 +148,7 @@ impl Chain {
         base: Option<&str>,
         tip: Option<&str>,
     ) -> Result<Self, ModelError> {
-        let text = humotion_sdk::files::read_to_string(path, humotion_sdk::files::DATA_LIMIT)
+        let text = humotion_sdk::files::read_to_string(path, humotion_sdk::files::MODEL_LIMIT)
             .map_err(|e| ModelError::Parse(format!("{}: {e}", path.display())))?;
         Self::from_urdf_str(&text, base, tip).map_err(|e| e.in_file(path))
     }

@@ -13,8 +13,11 @@ use std::path::Path;
 /// batch of some 14 000 scenarios). Parsed with the line of every key, a configuration
 /// takes about 45 times its size in memory.
 pub const CONFIG_LIMIT: u64 = 8 << 20;
-/// Largest data file (a basis, a recording, a demonstration, a URDF): 256 MiB.
+/// Largest data file (a basis, a recording, a demonstration): 256 MiB.
 pub const DATA_LIMIT: u64 = 256 << 20;
+/// Largest robot description (URDF): 16 MiB, thousands of times a 7-joint arm's (an XML
+/// parser holds several times the text).
+pub const MODEL_LIMIT: u64 = 16 << 20;
 
 /// Reads the regular file at `path`, refusing anything that is not one (named pipes,
 /// devices, directories, sockets) and anything larger than `limit` bytes, with an

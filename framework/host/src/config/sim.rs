@@ -89,7 +89,7 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
     if let Some(urdf) = &spec.urdf {
         let path = source.base_dir().join(urdf);
         crate::output::protect(&path);
-        config.spec.urdf = humotion_sdk::files::read_to_string(&path, humotion_sdk::files::DATA_LIMIT)
+        config.spec.urdf = humotion_sdk::files::read_to_string(&path, humotion_sdk::files::MODEL_LIMIT)
             .map_err(|e| source.error("arm.urdf", format!("cannot read {}: {e}", path.display())))?;
         // Another robot: its links and posture are not the human arm's.
         config.spec.capsules.clear();
