@@ -1,0 +1,138 @@
+"""The Python client against real humotion processes: plan --publish, batch --publish and
+sim --subscribe, with the client joining before and after the publisher."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from humotion_client import (  # noqa: E402
+    ArmStateSubscriber,
+    ChecksumError,
+    Trajectory,
+    TrajectorySubscriber,
+    checksum,
+)
+
+ROOT = Path(__file__).resolve().parents[3]
+HUMOTION = Path(os.environ.get("HUMOTION_BIN", ROOT / "target" / "debug" / "humotion"))
+DEMO = ROOT / "scenarios" / "demo.toml"
+
+
+def service(name: str) -> str:
+    return f"humotion/python-tests/{os.getpid()}/{name}"
+
+
+def humotion(*args: str) -> subprocess.Popen:
+    env = {k: v for k, v in os.environ.items() if k != "HUMOTION_PLUGIN_PATH"}
+    return subprocess.Popen([str(HUMOTION), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def wait_for(process: subprocess.Popen, marker: str, limit: float = 60.0) -> str:
+    """Reads the process's stderr until a line contains `marker`."""
+    deadline = time.monotonic() + limit
+    seen = []
+    while time.monotonic() < deadline:
+        line = process.stderr.readline()
+        if not line:
+            break
+        seen.append(line)
+        if marker in line:
+            return line
+    raise AssertionError(f"`{marker}` not written; got {''.join(seen)}")
+
+
+def finish(process: subprocess.Popen, limit: float = 60.0) -> tuple[int, str, str]:
+    out, err = process.communicate(timeout=limit)
+    return process.returncode, out, err
+
+
+def check_demo(trajectory: Trajectory) -> None:
+    assert trajectory.planner == "fpc"
+    assert trajectory.dof_count == 3
+    assert trajectory.position.shape == (501, 6)
+    assert np.allclose(trajectory.position[0, :3], [-0.30, 0.50, 0.30])
+    assert np.allclose(trajectory.position[-1, :3], [0.30, -0.50, -0.30], atol=1e-9)
+    assert trajectory.t[-1] == pytest.approx(5.0)
+    assert np.all(np.diff(trajectory.t) > 0)
+
+
+def test_a_subscriber_that_joins_first_receives_the_plan() -> None:
+    name = service("first")
+    with TrajectorySubscriber(name) as subscriber:
+        publisher = humotion("plan", str(DEMO), "--publish", name, "--serve", "0.5")
+        trajectory = subscriber.next(timeout=60)
+        assert trajectory is not None
+        check_demo(trajectory)
+        assert trajectory.sequence == 1
+        trajectory.release()
+        assert finish(publisher)[0] == 0
+
+
+def test_a_subscriber_that_joins_late_gets_the_last_trajectory() -> None:
+    name = service("late")
+    publisher = humotion("plan", str(DEMO), "--publish", name, "--serve", "30")
+    wait_for(publisher, "published 501 samples")
+    with TrajectorySubscriber(name) as subscriber:
+        trajectory = subscriber.next(timeout=30)
+        assert trajectory is not None, "the serving publisher hands a late joiner its trajectory"
+        check_demo(trajectory)
+    publisher.kill()
+    publisher.communicate()
+
+
+def test_a_batch_arrives_in_order_without_misses() -> None:
+    name = service("batch")
+    scenes = ROOT / "tests" / "fuzz" / "corpus" / "config" / "batch_class4.toml"
+    out = Path(os.environ.get("TMPDIR", "/tmp")) / f"humotion-python-batch-{os.getpid()}"
+    with TrajectorySubscriber(name) as subscriber:
+        # Read while the publisher serves: its messages live in its shared memory.
+        publisher = humotion("batch", str(scenes), "--out", str(out), "--publish", name, "--serve", "10")
+        received = []
+        while len(received) < 2 and (trajectory := subscriber.next(timeout=60)) is not None:
+            received.append((trajectory.sequence, trajectory.dof_count, trajectory.position.shape[0]))
+            trajectory.release()
+        code, stdout, stderr = finish(publisher)
+        assert code == 0, stderr
+        assert stdout.startswith("2 scenarios: 2 ok"), stdout
+        assert [r[0] for r in received] == [1, 2], received
+        assert all(r[1] == 3 and r[2] > 1 for r in received), received
+
+
+def test_sim_subscribe_answers_with_the_arm_state() -> None:
+    name = service("sim")
+    config = ROOT / "scenarios" / "daily_living" / "block_sun_free.toml"
+    sim = humotion("sim", str(config), "--subscribe", name, "--count", "1", "--timeout", "60")
+    wait_for(sim, "simulating trajectories from")
+    with ArmStateSubscriber(f"{name}/arm_state") as states:
+        plan = humotion("plan", str(config), "--publish", name, "--serve", "5")
+        state = states.next(timeout=60)
+        assert state is not None
+        assert state.header.status == 0
+        assert state.joints == 7
+        assert state.header.final_position_error < 1e-4
+        assert state.position.shape == (state.header.sample_count, 7)
+        assert np.all(np.isfinite(state.position))
+        state.release()
+        plan.kill()
+        plan.communicate()
+    assert finish(sim)[0] == 0
+
+
+def test_the_checksum_matches_the_documented_test_vector() -> None:
+    # tests/fuzz/corpus/wire/five_samples.bin is humotion_transport::encode of a fixed
+    # trajectory; its header holds the checksum humotion computed.
+    message = (ROOT / "tests" / "fuzz" / "corpus" / "wire" / "five_samples.bin").read_bytes()
+    header, payload = message[:112], message[112:]
+    assert checksum(header, payload) == int.from_bytes(header[96:104], "little")
+    corrupt = bytearray(payload)
+    corrupt[9] ^= 0x10
+    assert checksum(header, bytes(corrupt)) != int.from_bytes(header[96:104], "little")
+    assert issubclass(ChecksumError, ValueError)
