@@ -7,7 +7,7 @@
 //!
 //! - publish-subscribe, payload a slice of [`WireSample`] with the user header
 //!   [`TrajectoryHeader`]; history 1 (a subscriber that joins late still gets the last
-//!   trajectory), the data segment grows by powers of two for long trajectories;
+//!   trajectory), the data segment grows to fit long trajectories;
 //! - event: the publisher notifies after each send, so subscribers block on a listener
 //!   instead of polling.
 //!
@@ -36,9 +36,12 @@
 //!   (SI: m, rad, s; entries past dof_count are 0)
 //! ```
 //!
-//! `checksum` is [`checksum`] of the header with `checksum = send_time_ns = 0` followed by the samples, as
-//! little-endian u64 words: four interleaved Fletcher-style sums (`a_k += w; b_k += a_k`,
-//! wrapping), combined as `Σ_k rotl(a_k, 8k) ^ rotl(b_k, 8k + 32)`.
+//! `checksum` is [`checksum`] of the header with `checksum = send_time_ns = 0` followed by
+//! the samples, as little-endian u64 words (word i in lane i mod 4): four interleaved
+//! Fletcher-style sums (`a_k += w; b_k += a_k`, wrapping), combined by XOR over the lanes of
+//! `rotl(a_k, 8k) ^ rotl(b_k, 8k + 32)`. The complete protocol (service settings, event
+//! ids, late joiners, the arm-state message, versioning, a test vector) is
+//! `docs/wire-protocol.md`, checked against these types by `tests/wire_protocol.rs`.
 //!
 //! iceoryx2 itself keeps a sample immutable from `send` until every subscriber has released
 //! it, so a subscriber never sees a torn trajectory; the checksum guards against writers

@@ -1,0 +1,173 @@
+//! docs/wire-protocol.md against the Rust types: every layout table's sizes and offsets, the
+//! service settings, the event ids, the magic numbers and the checksum test vector. A
+//! document a foreign client is written from must not drift from the code.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::mem::{offset_of, size_of};
+
+use humotion_tests::workspace_root;
+use humotion_transport::arm_state::{ARM_STATE_MAGIC, ArmStateHeader, ArmStateSample, MAX_JOINTS};
+use humotion_transport::{
+    FORMAT_VERSION, MAGIC, MAX_PUBLISHERS, MAX_SUBSCRIBERS, SUBSCRIBER_QUEUE, TrajectoryHeader, WireSample,
+};
+
+fn document() -> String {
+    std::fs::read_to_string(workspace_root().join("docs/wire-protocol.md")).unwrap()
+}
+
+/// The rows (offset, type, field) of the table under the heading `### NAME (N bytes)`, and N.
+fn layout(doc: &str, name: &str) -> (usize, Vec<(usize, String, String)>) {
+    let heading = doc
+        .lines()
+        .position(|l| l.starts_with(&format!("### {name} (")))
+        .unwrap_or_else(|| panic!("no ### {name}"));
+    let lines: Vec<&str> = doc.lines().collect();
+    let size: usize = lines[heading].split('(').nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    let rows = lines[heading + 1..]
+        .iter()
+        .skip_while(|l| !l.starts_with('|'))
+        .take_while(|l| l.starts_with('|'))
+        .skip(2)
+        .map(|l| {
+            let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+            (cells[1].parse().unwrap(), cells[2].to_owned(), cells[3].to_owned())
+        })
+        .collect();
+    (size, rows)
+}
+
+/// Bytes of a documented type: `u32`, `f64[6]`, `u8[32]`.
+fn bytes_of(kind: &str) -> usize {
+    let (base, count) = match kind.split_once('[') {
+        Some((base, rest)) => (base, rest.trim_end_matches(']').parse().unwrap()),
+        None => (kind, 1),
+    };
+    count
+        * match base {
+            "u8" => 1,
+            "u32" => 4,
+            "u64" | "f64" => 8,
+            other => panic!("unknown type {other}"),
+        }
+}
+
+macro_rules! check_layout {
+    ($doc:expr, $type:ty, $name:literal, [$($field:ident),+ $(,)?]) => {{
+        let (size, rows) = layout($doc, $name);
+        assert_eq!(size, size_of::<$type>(), "{} size", $name);
+        let fields: Vec<(&str, usize)> = vec![$((stringify!($field), offset_of!($type, $field))),+];
+        assert_eq!(rows.len(), fields.len(), "{}: the table has every field, no more", $name);
+        let mut end = 0;
+        for ((offset, kind, field), (name, actual)) in rows.iter().zip(&fields) {
+            assert_eq!((field.as_str(), *offset), (*name, *actual), "{}.{field}", $name);
+            assert_eq!(*offset, end, "{}.{field}: no gap before it", $name);
+            end = offset + bytes_of(kind);
+        }
+        assert_eq!(end, size, "{}: the fields fill it", $name);
+    }};
+}
+
+#[test]
+fn the_layout_tables_match_the_types() {
+    let doc = document();
+    check_layout!(
+        &doc,
+        TrajectoryHeader,
+        "TrajectoryHeader",
+        [
+            magic,
+            format_version,
+            publisher_id,
+            sequence,
+            planner,
+            dof_count,
+            dof_mask,
+            sample_count,
+            sample_period_s,
+            start_time_s,
+            status,
+            reserved,
+            checksum,
+            send_time_ns,
+        ]
+    );
+    check_layout!(&doc, WireSample, "WireSample", [t, position, velocity, acceleration]);
+    check_layout!(
+        &doc,
+        ArmStateHeader,
+        "ArmStateHeader",
+        [
+            magic,
+            joint_count,
+            sequence,
+            trajectory_sequence,
+            sample_count,
+            period,
+            status,
+            collided,
+            final_position_error,
+            tracking_rms,
+            min_clearance,
+        ]
+    );
+    check_layout!(&doc, ArmStateSample, "ArmStateSample", [t, position, velocity, torque, hand, reference]);
+    assert!(doc.contains(&format!("f64[{MAX_JOINTS}] | position")));
+}
+
+#[test]
+fn settings_ids_magic_and_version_match_the_code() {
+    let doc = document();
+    for row in [
+        format!("| subscriber max buffer size | {SUBSCRIBER_QUEUE} |"),
+        format!("| max publishers | {MAX_PUBLISHERS} |"),
+        format!("| max subscribers | {MAX_SUBSCRIBERS} |"),
+        format!("| event: max notifiers / listeners | {MAX_PUBLISHERS} / {MAX_SUBSCRIBERS} |"),
+        format!("`0x{MAGIC:08X}`"),
+        format!("`0x{ARM_STATE_MAGIC:08X}`"),
+        format!("# humotion's wire protocol (format version {FORMAT_VERSION})"),
+        format!("`humotion::TrajectoryHeader/v{FORMAT_VERSION}`, size {}", size_of::<TrajectoryHeader>()),
+        format!(
+            "`humotion::WireSample/v{FORMAT_VERSION}`, dynamic (slice), size {}",
+            size_of::<WireSample>()
+        ),
+        format!("`humotion::ArmStateSample/v1`, dynamic (slice), size {}", size_of::<ArmStateSample>()),
+        format!("`humotion::ArmStateHeader/v1`, size {}", size_of::<ArmStateHeader>()),
+    ] {
+        assert!(doc.contains(&row), "docs/wire-protocol.md lacks `{row}`");
+    }
+    assert!(doc.contains("| 1 | publisher |") && doc.contains("| 2 | subscriber | hello"));
+}
+
+#[test]
+fn the_checksum_test_vector_is_what_the_encoder_writes() {
+    let doc = document();
+    let samples: Vec<humotion_sdk::Sample> = (0..5)
+        .map(|i| {
+            let t = f64::from(i) * 0.25;
+            humotion_sdk::Sample {
+                t,
+                position: [t, -t, 0.5 * t, 0.1, 0.2, 0.3],
+                velocity: [1.0; 6],
+                acceleration: [0.0; 6],
+            }
+        })
+        .collect();
+    let message = humotion_transport::encode(7, 1, "fpc", 6, 0.25, &samples);
+    let checksum = u64::from_le_bytes(message[96..104].try_into().unwrap());
+    assert!(
+        doc.contains(&format!("checksum **{checksum:#018x}**")),
+        "the documented checksum is {checksum:#018x}"
+    );
+    let hex: String = message[..size_of::<TrajectoryHeader>()].iter().map(|b| format!("{b:02x}")).collect();
+    let documented: String = doc
+        .lines()
+        .skip_while(|l| !l.contains("its header in hex"))
+        .skip(1)
+        .filter(|l| l.starts_with("    "))
+        .take_while(|l| l.trim().chars().all(|c| c.is_ascii_hexdigit()))
+        .map(str::trim)
+        .collect();
+    assert_eq!(documented, hex);
+    assert!(doc.contains(&format!("{}-byte message", message.len())));
+}
