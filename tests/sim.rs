@@ -339,3 +339,51 @@ fn sim_drives_another_robot_from_its_own_urdf() {
     let header = std::fs::read_to_string(out.join("arm.csv")).unwrap();
     assert!(header.lines().next().unwrap().starts_with("t,q_lbr_iiwa_joint_1,"));
 }
+
+#[test]
+fn listen_reads_the_arm_state_that_sim_subscribe_publishes() {
+    let dir = scratch_dir("sim-listen-arm-state");
+    let config = write(&dir, "reach.toml", REACH);
+    let service = format!("humotion/tests/{}/sim-listen", std::process::id());
+    let csv = dir.join("arm_state.csv");
+    // The listener first: the arm-state service does not exist yet, its name says what it is.
+    let mut listen = Watched::spawn(
+        artifacts()
+            .command()
+            .args(["listen", &format!("{service}/arm_state"), "--count", "1", "--timeout", "60"])
+            .arg("--out")
+            .arg(&csv),
+        "listen",
+    );
+    listen.wait_for("listening on", Duration::from_secs(30));
+    let mut sim = Watched::spawn(
+        artifacts().command().arg("sim").arg(&config).args([
+            "--subscribe",
+            &service,
+            "--count",
+            "1",
+            "--timeout",
+            "60",
+        ]),
+        "sim",
+    );
+    sim.wait_for("simulating trajectories from", Duration::from_secs(30));
+    let (output, _, stderr) =
+        run(artifacts().command().arg("plan").arg(&config).args(["--publish", &service, "--serve", "2"]));
+    assert!(output.status.success(), "{stderr}");
+    let (ok, text) = listen.finish(Duration::from_secs(60));
+    assert!(ok, "{text}");
+    assert!(text.contains("arm state 1: 3501 steps of 7 joints for trajectory 1, ok"), "{text}");
+    let (ok, text) = sim.finish(Duration::from_secs(60));
+    assert!(ok, "{text}");
+    let written = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = written.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 1 + 3 * 7 + 12, "{header:?}");
+    assert_eq!((header[1], header[8], header[22]), ("q_joint_1", "qd_joint_1", "hand_x"));
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 3501);
+    // The hand reaches the goal of REACH at t = 3 s.
+    let at_goal = &rows[3000];
+    assert!((at_goal[22] - 0.55).abs() < 1e-4 && (at_goal[24] - 0.05).abs() < 1e-4, "{at_goal:?}");
+}

@@ -231,6 +231,17 @@ pub fn shared_memory_free() -> Option<u64> {
     Some(stats.f_bavail as u64 * stats.f_frsize as u64)
 }
 
+/// What an existing publish-subscribe service `service` carries: its user header's and
+/// payload's iceoryx2 type names (`humotion::TrajectoryHeader/v1`, `humotion::WireSample/v1`);
+/// `None` when there is no such service (or its name is invalid).
+pub fn service_types(service: &str) -> Option<(String, String)> {
+    let name: ServiceName = service.try_into().ok()?;
+    let details =
+        ipc::Service::details(&name, Config::global_config(), MessagingPattern::PublishSubscribe).ok()??;
+    let types = details.static_details.publish_subscribe().message_type_details();
+    Some((types.user_header.type_name().to_string(), types.payload.type_name().to_string()))
+}
+
 /// The last segment of a Rust type name: `TrajectoryHeader`, not its module path.
 fn short_type_name<T>() -> &'static str {
     let name = std::any::type_name::<T>();

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use humotion_transport::TrajectorySubscriber;
+use humotion_transport::arm_state::{ArmStateSample, ArmStateSubscriber};
 
 use super::{Failure, create, say, timeout_flag};
 
@@ -11,6 +12,10 @@ use super::{Failure, create, say, timeout_flag};
 /// Waits (woken by the publisher, no polling) for each trajectory; prints a line per
 /// trajectory, or with --out writes it as `plan --out` does (the same bytes for the same
 /// trajectory). Reports trajectories it missed. Exits 4 when --timeout passes with nothing.
+///
+/// On an arm-state service (what `sim --subscribe SERVICE` publishes on SERVICE/arm_state)
+/// it prints a line per executed trajectory and, with --out, writes the arm's state in
+/// `arm.csv`'s columns (joints named joint_1 …; the message carries no link distances).
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Service name, as given to `plan --publish`.
@@ -30,6 +35,15 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<(), Failure> {
     let service = &args.service;
     let timeout = timeout_flag(args.timeout)?;
+    // An existing service says what it carries; one that does not exist yet is an
+    // arm-state service when its name is `sim --subscribe`'s (…/arm_state).
+    let arm_state = match humotion_transport::service_types(service) {
+        Some((_, payload)) => payload == ARM_STATE_PAYLOAD,
+        None => service.ends_with("/arm_state"),
+    };
+    if arm_state {
+        return listen_arm_state(args, timeout);
+    }
     let mut subscriber = TrajectorySubscriber::open(service).map_err(Failure::transport)?;
     // Subscribed from here on: scripts (and the tests) wait for this line before publishing.
     eprintln!("humotion: listening on `{service}`");
@@ -75,4 +89,78 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         seen_publishers = publishers;
     }
     Ok(())
+}
+
+/// The iceoryx2 payload type name of arm-state services.
+const ARM_STATE_PAYLOAD: &str = "humotion::ArmStateSample/v1";
+
+/// `listen` on an arm-state service (`sim --subscribe`'s SERVICE/arm_state): a line per
+/// executed trajectory; with --out, the arm's state as CSV in `arm.csv`'s columns (joints
+/// named `joint_1` … as the message carries no names, and no link distances).
+fn listen_arm_state(args: &Args, timeout: Option<std::time::Duration>) -> Result<(), Failure> {
+    let service = &args.service;
+    let mut subscriber = ArmStateSubscriber::open(service).map_err(Failure::transport)?;
+    eprintln!("humotion: listening on `{service}` (arm states)");
+    let mut received = 0;
+    while args.count.is_none_or(|count| received < count) {
+        // Without --timeout, wait as long as it takes (a day at a time).
+        let wait = timeout.unwrap_or(std::time::Duration::from_secs(86_400));
+        let Some(state) = subscriber.next(wait).map_err(Failure::transport)? else {
+            if timeout.is_none() {
+                continue;
+            }
+            return Err(Failure::timeout(format!(
+                "service `{service}`: nothing arrived for {:.1} s ({received} arm states received)",
+                wait.as_secs_f64()
+            )));
+        };
+        received += 1;
+        let header = *state.header();
+        let joints = header.joint_count as usize;
+        if let Some(path) = &args.out {
+            let mut file = create(path)?;
+            write_arm_states(&mut file, state.samples(), joints)
+                .and_then(|()| file.commit())
+                .map_err(|e| Failure::io(path, e))?;
+        }
+        let status = match header.status {
+            0 => "ok",
+            1 => "refused",
+            2 => "not ok",
+            _ => "unknown status",
+        };
+        say!(
+            "arm state {}: {} steps of {joints} joints for trajectory {}, {status}; final hand error {:.3e} m, tracking RMS {:.3e} m{}",
+            header.sequence,
+            header.sample_count,
+            header.trajectory_sequence,
+            header.final_position_error,
+            header.tracking_rms,
+            if header.collided != 0 { ", a link collided" } else { "" }
+        )?;
+    }
+    Ok(())
+}
+
+fn write_arm_states(
+    out: &mut impl std::io::Write,
+    states: &[ArmStateSample],
+    joints: usize,
+) -> std::io::Result<()> {
+    let names: Vec<String> = (1..=joints).map(|j| format!("joint_{j}")).collect();
+    let columns = humotion_host::output::arm_columns(names.iter().map(String::as_str), std::iter::empty(), 0);
+    let mut csv = humotion_host::output::ArmCsv::new(out, &columns)?;
+    for s in states {
+        let row = humotion_sim::ArmRow {
+            t: s.t,
+            q: &s.position[..joints],
+            qd: &s.velocity[..joints],
+            tau: &s.torque[..joints],
+            hand: s.hand,
+            reference: s.reference,
+            distances: &[],
+        };
+        csv.row(&row)?;
+    }
+    csv.finish().map(|_| ())
 }
