@@ -136,3 +136,24 @@ def test_the_checksum_matches_the_documented_test_vector() -> None:
     corrupt[9] ^= 0x10
     assert checksum(header, bytes(corrupt)) != int.from_bytes(header[96:104], "little")
     assert issubclass(ChecksumError, ValueError)
+
+
+def test_a_service_created_with_other_settings_is_named_in_humotions_error() -> None:
+    import iceoryx2 as iox2
+
+    from humotion_client import TrajectoryHeader, WireSample
+
+    name = service("foreign-settings")
+    node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
+    # iceoryx2's defaults, not humotion's: what a client that forgets the settings creates.
+    foreign = (
+        node.service_builder(iox2.ServiceName.new(name))
+        .publish_subscribe(iox2.Slice[WireSample])
+        .user_header(TrajectoryHeader)
+        .create()
+    )
+    code, _, stderr = finish(humotion("listen", name, "--timeout", "0.5"))
+    assert code == 3, stderr
+    assert "differs in max publishers 2 (humotion: 4), history 0 (humotion: 1)" in stderr, stderr
+    assert "[W]" not in stderr, "no iceoryx2 warnings on humotion's stderr"
+    del foreign

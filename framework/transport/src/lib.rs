@@ -192,7 +192,8 @@ where
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| {
-                let found = existing_service(&name).unwrap_or_else(|| "its settings could not be read".into());
+                let found =
+                    existing_service::<S, H>(&name).unwrap_or_else(|| "its settings could not be read".into());
                 failed(
                     &format!(
                         "cannot open it as a humotion {kind} service ({} header, [{}] samples, at most {MAX_PUBLISHERS} publishers and {MAX_SUBSCRIBERS} subscribers, history 1, queue {SUBSCRIBER_QUEUE}, 2 borrowed samples, safe overflow); {found}",
@@ -235,6 +236,7 @@ pub fn shared_memory_free() -> Option<u64> {
 /// payload's iceoryx2 type names (`humotion::TrajectoryHeader/v1`, `humotion::WireSample/v1`);
 /// `None` when there is no such service (or its name is invalid).
 pub fn service_types(service: &str) -> Option<(String, String)> {
+    set_log_level_from_env_or(LogLevel::Error);
     let name: ServiceName = service.try_into().ok()?;
     let details =
         ipc::Service::details(&name, Config::global_config(), MessagingPattern::PublishSubscribe).ok()??;
@@ -248,24 +250,43 @@ fn short_type_name<T>() -> &'static str {
     name.rsplit("::").next().unwrap_or(name)
 }
 
-/// What the existing publish-subscribe service `name` carries and admits, for the message
-/// when it cannot be opened with humotion's types and settings.
-fn existing_service(name: &ServiceName) -> Option<String> {
+/// What the existing publish-subscribe service `name` carries and admits, and which of its
+/// types and settings differ from humotion's (`H` header, `[S]` payload), for the message
+/// when it cannot be opened.
+fn existing_service<S: ZeroCopySend, H: ZeroCopySend>(name: &ServiceName) -> Option<String> {
     let details =
         ipc::Service::details(name, Config::global_config(), MessagingPattern::PublishSubscribe).ok()??;
     let config = details.static_details.publish_subscribe();
     let types = config.message_type_details();
-    Some(format!(
-        "it exists with user header `{}` and payload `{}`, at most {} publishers and {} subscribers, history {}, queue {}, {} borrowed samples, safe overflow {}",
-        types.user_header.type_name(),
-        types.payload.type_name(),
-        config.max_publishers(),
-        config.max_subscribers(),
-        config.history_size(),
-        config.subscriber_max_buffer_size(),
-        config.subscriber_max_borrowed_samples(),
-        if config.has_safe_overflow() { "on" } else { "off" }
-    ))
+    let (header, payload) =
+        (types.user_header.type_name().to_string(), types.payload.type_name().to_string());
+    // SAFETY: `type_name` only returns the name the type was derived with; it is unsafe for
+    // implementers (the name must be unique), not for callers.
+    let (our_header, our_payload) =
+        unsafe { (<H as ZeroCopySend>::type_name(), <S as ZeroCopySend>::type_name()) };
+    let mut differ = Vec::new();
+    let mut compare = |what: &str, there: String, here: String| {
+        if there != here {
+            differ.push(format!("{what} {there} (humotion: {here})"));
+        }
+    };
+    compare("user header", format!("`{header}`"), format!("`{our_header}`"));
+    compare("payload", format!("`{payload}`"), format!("`{our_payload}`"));
+    compare("max publishers", config.max_publishers().to_string(), MAX_PUBLISHERS.to_string());
+    compare("max subscribers", config.max_subscribers().to_string(), MAX_SUBSCRIBERS.to_string());
+    compare("history", config.history_size().to_string(), "1".into());
+    compare(
+        "subscriber queue",
+        config.subscriber_max_buffer_size().to_string(),
+        SUBSCRIBER_QUEUE.to_string(),
+    );
+    compare("borrowed samples", config.subscriber_max_borrowed_samples().to_string(), "2".into());
+    compare("safe overflow", config.has_safe_overflow().to_string(), "true".into());
+    Some(if differ.is_empty() {
+        format!("it exists with user header `{header}`, payload `{payload}` and humotion's settings")
+    } else {
+        format!("it exists, and differs in {}", differ.join(", "))
+    })
 }
 
 /// The trajectory service's ports.
@@ -721,7 +742,10 @@ mod tests {
             e.contains("cannot open it as a humotion trajectory service (TrajectoryHeader header"),
             "{e}"
         );
-        assert!(e.contains("it exists with user header `humotion::ArmStateHeader/v1`"), "{e}");
+        assert!(
+            e.contains("differs in user header `humotion::ArmStateHeader/v1` (humotion: `humotion::TrajectoryHeader/v1`)"),
+            "{e}"
+        );
         assert!(!e.contains("another version of humotion"), "{e}");
     }
 
