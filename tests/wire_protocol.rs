@@ -171,3 +171,92 @@ fn the_checksum_test_vector_is_what_the_encoder_writes() {
     assert_eq!(documented, hex);
     assert!(doc.contains(&format!("{}-byte message", message.len())));
 }
+
+/// framework/transport/include/humotion_wire.h, compiled by the system C compiler (and as
+/// C++): every size and offset it gives is the Rust type's, and its checksum function
+/// accepts the protocol's test vector.
+#[test]
+fn the_c_header_agrees_with_the_rust_types_and_the_test_vector() {
+    let root = workspace_root();
+    let include = root.join("framework/transport/include");
+    let out = humotion_tests::scratch_dir("wire-c-header").join("wire_layout");
+    let status = std::process::Command::new("cc")
+        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(&include)
+        .arg("-o")
+        .arg(&out)
+        .arg(root.join("tests/c/wire_layout.c"))
+        .status()
+        .expect("a C compiler (cc) builds the header's test");
+    assert!(status.success());
+    let cxx = std::process::Command::new("c++")
+        .args(["-x", "c++", "-std=c++17", "-fsyntax-only", "-Wall", "-Werror", "-I"])
+        .arg(&include)
+        .arg(root.join("tests/c/wire_layout.c"))
+        .status()
+        .expect("a C++ compiler (c++) checks the header");
+    assert!(cxx.success(), "the header compiles as C++");
+    let output = std::process::Command::new(&out)
+        .arg(root.join("tests/fuzz/corpus/wire/five_samples.bin"))
+        .output()
+        .unwrap();
+    assert!(output.status.success());
+    let text = String::from_utf8(output.stdout).unwrap();
+    let value = |key: &str| -> usize {
+        text.lines()
+            .find_map(|l| l.strip_prefix(&format!("{key} ")))
+            .unwrap_or_else(|| panic!("{key} not printed in {text}"))
+            .parse()
+            .unwrap()
+    };
+    macro_rules! same {
+        ($type:ty, $c:literal, [$($field:ident),+ $(,)?]) => {{
+            assert_eq!(value($c.trim_start_matches("Humotion")), size_of::<$type>(), "{} size", $c);
+            $(assert_eq!(value(&format!("{}.{}", $c, stringify!($field))), offset_of!($type, $field), "{}.{}", $c, stringify!($field));)+
+        }};
+    }
+    same!(
+        TrajectoryHeader,
+        "HumotionTrajectoryHeader",
+        [
+            magic,
+            format_version,
+            publisher_id,
+            sequence,
+            planner,
+            dof_count,
+            dof_mask,
+            sample_count,
+            sample_period_s,
+            start_time_s,
+            status,
+            reserved,
+            checksum,
+            send_time_ns,
+        ]
+    );
+    same!(WireSample, "HumotionWireSample", [t, position, velocity, acceleration]);
+    same!(
+        ArmStateHeader,
+        "HumotionArmStateHeader",
+        [
+            magic,
+            joint_count,
+            sequence,
+            trajectory_sequence,
+            sample_count,
+            period,
+            status,
+            collided,
+            final_position_error,
+            tracking_rms,
+            min_clearance,
+        ]
+    );
+    same!(ArmStateSample, "HumotionArmStateSample", [t, position, velocity, torque, hand, reference]);
+    let constants = format!(
+        "constants {FORMAT_VERSION} {MAGIC} {ARM_STATE_MAGIC} 2 {SUBSCRIBER_QUEUE} {MAX_PUBLISHERS} {MAX_SUBSCRIBERS} {MAX_JOINTS}"
+    );
+    assert!(text.contains(&constants), "{constants} not in {text}");
+    assert!(text.contains("checksum ok b5a3f678c6f3f762"), "{text}");
+}

@@ -1,0 +1,139 @@
+/* humotion's wire format, version 1, for C and C++ readers (docs/wire-protocol.md).
+ *
+ * The message types of the trajectory and arm-state services and the checksum, in C. Every
+ * size and offset is asserted here at compile time and against the Rust types by
+ * tests/wire_protocol.rs, which also runs humotion_wire_checksum on the protocol's test
+ * vector. Receiving needs iceoryx2's C or C++ binding (0.10, built from the iceoryx2
+ * repository; not on crates.io): open the service with the settings below and the type
+ * names HUMOTION_*_TYPE_NAME, then read the user header and the payload slice in place. */
+#ifndef HUMOTION_WIRE_H
+#define HUMOTION_WIRE_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define HUMOTION_FORMAT_VERSION 1u
+#define HUMOTION_TRAJECTORY_MAGIC 0x48544D48u /* bytes H, M, T, H */
+#define HUMOTION_ARM_STATE_MAGIC 0x53414D48u  /* bytes H, M, A, S */
+#define HUMOTION_MAX_JOINTS 12
+
+/* Event ids on the event service of the same name. */
+#define HUMOTION_EVENT_TRAJECTORY 1u /* a publisher sent a message */
+#define HUMOTION_EVENT_HELLO 2u      /* a subscriber joined (send it after subscribing) */
+
+/* Service settings every process on a humotion service must use. */
+#define HUMOTION_HISTORY_SIZE 1
+#define HUMOTION_SUBSCRIBER_MAX_BUFFER_SIZE 4
+#define HUMOTION_SUBSCRIBER_MAX_BORROWED_SAMPLES 2
+#define HUMOTION_MAX_PUBLISHERS 4
+#define HUMOTION_MAX_SUBSCRIBERS 8
+#define HUMOTION_SAFE_OVERFLOW 1
+
+#define HUMOTION_TRAJECTORY_HEADER_TYPE_NAME "humotion::TrajectoryHeader/v1"
+#define HUMOTION_WIRE_SAMPLE_TYPE_NAME "humotion::WireSample/v1"
+#define HUMOTION_ARM_STATE_HEADER_TYPE_NAME "humotion::ArmStateHeader/v1"
+#define HUMOTION_ARM_STATE_SAMPLE_TYPE_NAME "humotion::ArmStateSample/v1"
+
+typedef struct HumotionTrajectoryHeader {
+    uint32_t magic;          /* HUMOTION_TRAJECTORY_MAGIC */
+    uint32_t format_version; /* HUMOTION_FORMAT_VERSION */
+    uint64_t publisher_id;   /* random per publisher */
+    uint64_t sequence;       /* 1, 2, ... per publisher */
+    uint8_t planner[32];     /* UTF-8, NUL-padded */
+    uint32_t dof_count;      /* 3 or 6 */
+    uint32_t dof_mask;       /* bit i: DoF i planned */
+    uint64_t sample_count;   /* samples in the slice */
+    double sample_period_s;
+    double start_time_s;
+    uint32_t status;   /* 0: planned */
+    uint32_t reserved; /* 0 */
+    uint64_t checksum; /* humotion_wire_checksum */
+    uint64_t send_time_ns;
+} HumotionTrajectoryHeader;
+
+typedef struct HumotionWireSample {
+    double t;               /* s */
+    double position[6];     /* x, y, z (m), roll, pitch, yaw (rad) */
+    double velocity[6];
+    double acceleration[6];
+} HumotionWireSample;
+
+typedef struct HumotionArmStateHeader {
+    uint32_t magic; /* HUMOTION_ARM_STATE_MAGIC */
+    uint32_t joint_count;
+    uint64_t sequence;
+    uint64_t trajectory_sequence;
+    uint64_t sample_count;
+    double period;   /* s */
+    uint32_t status; /* 0 ok, 1 refused, 2 executed but not ok */
+    uint32_t collided;
+    double final_position_error; /* m */
+    double tracking_rms;         /* m */
+    double min_clearance;        /* m */
+} HumotionArmStateHeader;
+
+typedef struct HumotionArmStateSample {
+    double t;
+    double position[HUMOTION_MAX_JOINTS];
+    double velocity[HUMOTION_MAX_JOINTS];
+    double torque[HUMOTION_MAX_JOINTS];
+    double hand[6];
+    double reference[6];
+} HumotionArmStateSample;
+
+#ifdef __cplusplus
+#define HUMOTION_ASSERT(c, m) static_assert(c, m)
+#else
+#define HUMOTION_ASSERT(c, m) _Static_assert(c, m)
+#endif
+HUMOTION_ASSERT(sizeof(HumotionTrajectoryHeader) == 112, "TrajectoryHeader is 112 bytes");
+HUMOTION_ASSERT(offsetof(HumotionTrajectoryHeader, checksum) == 96, "checksum at 96");
+HUMOTION_ASSERT(offsetof(HumotionTrajectoryHeader, send_time_ns) == 104, "send_time_ns at 104");
+HUMOTION_ASSERT(sizeof(HumotionWireSample) == 152, "WireSample is 152 bytes");
+HUMOTION_ASSERT(sizeof(HumotionArmStateHeader) == 72, "ArmStateHeader is 72 bytes");
+HUMOTION_ASSERT(sizeof(HumotionArmStateSample) == 392, "ArmStateSample is 392 bytes");
+
+static inline uint64_t humotion_rotl64(uint64_t x, unsigned r) {
+    r &= 63u;
+    return r ? (x << r) | (x >> (64u - r)) : x;
+}
+
+/* The checksum of a trajectory message: the header with checksum and send_time_ns taken as
+ * 0, then the samples, as little-endian u64 words; word i in lane i mod 4; per lane
+ * a += w, b += a (mod 2^64); XOR over the lanes of rotl(a_k, 8k) ^ rotl(b_k, 8k + 32).
+ * For little-endian hosts. */
+static inline uint64_t humotion_wire_checksum(const HumotionTrajectoryHeader *header,
+                                              const HumotionWireSample *samples, size_t count) {
+    uint64_t a[4] = {0, 0, 0, 0}, b[4] = {0, 0, 0, 0};
+    size_t lane = 0;
+    HumotionTrajectoryHeader h;
+    memcpy(&h, header, sizeof h);
+    h.checksum = 0;
+    h.send_time_ns = 0;
+    const uint64_t *words = (const uint64_t *)(const void *)&h;
+    for (size_t i = 0; i < sizeof h / 8; i++, lane = (lane + 1) & 3u) {
+        a[lane] += words[i];
+        b[lane] += a[lane];
+    }
+    const uint64_t *sample_words = (const uint64_t *)(const void *)samples;
+    for (size_t i = 0; i < count * (sizeof(HumotionWireSample) / 8); i++, lane = (lane + 1) & 3u) {
+        a[lane] += sample_words[i];
+        b[lane] += a[lane];
+    }
+    uint64_t sum = 0;
+    for (unsigned k = 0; k < 4; k++) {
+        sum ^= humotion_rotl64(a[k], 8u * k) ^ humotion_rotl64(b[k], 8u * k + 32u);
+    }
+    return sum;
+}
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* HUMOTION_WIRE_H */
