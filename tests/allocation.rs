@@ -16,6 +16,7 @@ use humotion_sdk::{
 
 thread_local! {
     static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+    static LARGEST: Cell<usize> = const { Cell::new(0) };
 }
 
 struct Counting;
@@ -25,6 +26,7 @@ struct Counting;
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        let _ = LARGEST.try_with(|c| c.set(c.get().max(layout.size())));
         // SAFETY: as the caller guarantees.
         unsafe { System.alloc(layout) }
     }
@@ -34,6 +36,7 @@ unsafe impl GlobalAlloc for Counting {
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        let _ = LARGEST.try_with(|c| c.set(c.get().max(new_size)));
         // SAFETY: as the caller guarantees.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -112,4 +115,43 @@ fn an_fpc_plan_into_a_reused_buffer_allocates_nothing() {
         assert_eq!(report.via_points.len(), expected, "{name}");
         assert_eq!(count, 100 * expected as u64, "{name}: 100 plans allocated {count} times");
     }
+}
+
+/// With `--publish`, a planner writes its samples straight into the loaned shared memory:
+/// no buffer of the trajectory's size is allocated on the way, and what a subscriber
+/// receives is bit for bit what the planner writes into a `Vec`.
+#[test]
+fn a_plan_published_through_a_loan_is_written_in_place_in_shared_memory() {
+    use humotion_transport::{TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus, TrajectorySubscriber};
+    let service = format!("humotion/tests/{}/zero-copy", std::process::id());
+    let mut publisher = TrajectoryPublisher::open(&service).unwrap();
+    let mut subscriber = TrajectorySubscriber::open(&service).unwrap();
+    let mut planner = FpcPlanner::from_config("", std::path::Path::new(".")).unwrap();
+    // 10 001 samples: 1.5 MB of trajectory.
+    let request = PlanRequest::point_to_point([-0.3, 0.2, 0.1], [0.3, -0.2, 0.2], 10.0, 1000.0);
+    let mut reference = Vec::new();
+    planner.plan(&request, &mut reference).unwrap();
+    let trajectory_bytes = reference.len() * size_of::<Sample>();
+    // Warm the loan path once (iceoryx2 grows its segment on the first large loan).
+    let mut warm = publisher.loan();
+    humotion_host::plan_into(&mut planner, &request, Default::default(), &mut warm).unwrap();
+    drop(warm);
+    let mut loan = publisher.loan();
+    LARGEST.with(|c| c.set(0));
+    let result = humotion_host::plan_into(&mut planner, &request, Default::default(), &mut loan).unwrap();
+    let largest = LARGEST.with(Cell::get);
+    assert!(result.verdict.is_ok());
+    assert!(
+        largest < trajectory_bytes / 10,
+        "the largest allocation while planning into the loan was {largest} bytes; the trajectory is {trajectory_bytes}"
+    );
+    let info = TrajectoryInfo {
+        planner: "fpc",
+        dof_count: 3,
+        sample_period: 1e-3,
+        status: TrajectoryStatus::Planned,
+    };
+    loan.seal(&info).unwrap().send().unwrap();
+    let received = subscriber.next(Some(std::time::Duration::from_secs(5))).unwrap().unwrap();
+    assert_eq!(received.samples(), reference.as_slice());
 }

@@ -30,7 +30,7 @@ pub mod verify;
 use std::time::{Duration, Instant};
 
 use humotion_geometry::ObstacleSet;
-use humotion_sdk::{PlanError, PlanReport, PlanRequest, Planner, Sample};
+use humotion_sdk::{PlanError, PlanReport, PlanRequest, Planner, Sample, SampleBuffer};
 
 use crate::metrics::Metrics;
 use crate::verify::{Safety, Verdict};
@@ -40,6 +40,39 @@ use crate::verify::{Safety, Verdict};
 pub struct PlanOutcome {
     /// The samples.
     pub samples: Vec<Sample>,
+    /// What the planner reported.
+    pub report: PlanReport,
+    /// Wall-clock time of the planner call.
+    pub planning_time: Duration,
+    /// Measures computed by the host from the samples.
+    pub metrics: Metrics,
+    /// The host's safety check: only [`Verdict::Ok`] may be used as a plan.
+    pub verdict: Verdict,
+}
+
+/// Where a plan's samples go: a [`SampleBuffer`] the planner writes into, read back by the
+/// host's check. A `Vec` for files; a loan of shared memory for publishing, so that the
+/// planner writes straight into what subscribers read.
+pub trait OutputBuffer: SampleBuffer {
+    /// The samples the planner wrote.
+    fn samples(&self) -> &[Sample];
+}
+
+impl OutputBuffer for Vec<Sample> {
+    fn samples(&self) -> &[Sample] {
+        self
+    }
+}
+
+impl OutputBuffer for humotion_transport::TrajectoryLoan<'_> {
+    fn samples(&self) -> &[Sample] {
+        humotion_transport::TrajectoryLoan::samples(self)
+    }
+}
+
+/// A plan written into an [`OutputBuffer`], with the host's check and measurements.
+#[derive(Debug, Clone)]
+pub struct PlanResult {
     /// What the planner reported.
     pub report: PlanReport,
     /// Wall-clock time of the planner call.
@@ -61,17 +94,31 @@ pub fn plan_once(
     request: &PlanRequest,
     safety: Safety,
 ) -> Result<PlanOutcome, (PlanError, Duration)> {
+    let mut samples = Vec::new();
+    let result = plan_into(planner, request, safety, &mut samples)?;
+    let PlanResult { report, planning_time, metrics, verdict } = result;
+    Ok(PlanOutcome { samples, report, planning_time, metrics, verdict })
+}
+
+/// [`plan_once`] into `output`: the planner writes its samples there, and the host checks
+/// them there.
+pub fn plan_into(
+    planner: &mut dyn Planner,
+    request: &PlanRequest,
+    safety: Safety,
+    output: &mut dyn OutputBuffer,
+) -> Result<PlanResult, (PlanError, Duration)> {
     let info = planner.describe();
     verify::admit(request, &info.name, info.capabilities).map_err(|e| (e, Duration::ZERO))?;
     let obstacles =
         ObstacleSet::new(&request.obstacles).map_err(|e| (PlanError::InvalidRequest(e), Duration::ZERO))?;
-    let mut samples = Vec::new();
     let started = Instant::now();
-    let result = planner.plan(request, &mut samples);
+    let result = planner.plan(request, output);
     let planning_time = started.elapsed();
     let report = result.map_err(|e| (e, planning_time))?;
-    let verdict = verify::verify(request, &samples, &info.name, info.capabilities, &obstacles, safety)
+    let samples = output.samples();
+    let verdict = verify::verify(request, samples, &info.name, info.capabilities, &obstacles, safety)
         .map_err(|e| (e, planning_time))?;
-    let metrics = Metrics::measure(request, &samples, &obstacles);
-    Ok(PlanOutcome { samples, report, planning_time, metrics, verdict })
+    let metrics = Metrics::measure(request, samples, &obstacles);
+    Ok(PlanResult { report, planning_time, metrics, verdict })
 }

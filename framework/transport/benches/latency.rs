@@ -132,6 +132,54 @@ fn iceoryx2(mode: &str, size: usize, rounds: usize, gap: Duration) -> Vec<f64> {
     collect(child, lines)
 }
 
+/// From the end of planning to the subscriber holding the trajectory (µs, sorted), over
+/// iceoryx2 with a busy-polling subscriber. `in_place`: the planner wrote into a loan of
+/// shared memory, so only the seal (header and checksum) and the hand-over remain; else it
+/// wrote a `Vec`, which is copied into shared memory first (the publish path before the
+/// loan). The planner's own writing is not timed in either case.
+fn plan_end(in_place: bool, size: usize, rounds: usize, gap: Duration) -> Vec<f64> {
+    use humotion_sdk::SampleBuffer;
+    let name = format!("humotion/bench/{}/plan-end-{in_place}/{size}", std::process::id());
+    let mut publisher = TrajectoryPublisher::open(&name).unwrap();
+    let (child, lines) = spawn("busy", &name, size, rounds);
+    let samples = trajectory(size);
+    let info = TrajectoryInfo {
+        planner: "bench",
+        dof_count: 6,
+        sample_period: 0.01,
+        status: TrajectoryStatus::Planned,
+    };
+    publisher.serve(Duration::from_millis(100)).unwrap();
+    let mut before_send = Vec::with_capacity(rounds);
+    for _ in 0..rounds {
+        let started = if in_place {
+            let mut loan = publisher.loan();
+            loan.allocate(size).unwrap().copy_from_slice(&samples);
+            let started = Instant::now();
+            let sealed = loan.seal(&info).unwrap();
+            before_send.push(started.elapsed().as_secs_f64() * 1e6);
+            sealed.send().unwrap();
+            started
+        } else {
+            let started = Instant::now();
+            let prepared = publisher.prepare(&info, &samples).unwrap();
+            before_send.push(started.elapsed().as_secs_f64() * 1e6);
+            prepared.send().unwrap();
+            started
+        };
+        std::hint::black_box(started);
+        std::thread::sleep(gap);
+    }
+    // The child's values are send → receipt, in send order; add each round's time before
+    // the send. (`collect` sorts, so read them unsorted here.)
+    let mut child = child;
+    let transit: Vec<f64> = lines.lines().map(|l| l.unwrap().parse::<f64>().unwrap() / 1000.0).collect();
+    assert!(child.wait().unwrap().success());
+    let mut total: Vec<f64> = transit.iter().zip(&before_send).map(|(t, b)| t + b).collect();
+    total.sort_by(f64::total_cmp);
+    total
+}
+
 /// The same bytes over a Unix domain socket; returns sorted latencies (µs).
 fn socket(size: usize, rounds: usize, gap: Duration) -> Vec<f64> {
     let path = std::env::temp_dir().join(format!("humotion-bench-{}-{size}.sock", std::process::id()));
@@ -201,5 +249,17 @@ fn main() {
             percentile(&uds, 0.5) / percentile(&busy, 0.5),
             checksum_us
         );
+    }
+    println!();
+    println!("end of planning → subscriber holding the trajectory (busy-polling), median / p99 in µs");
+    println!(
+        "| samples | planner wrote a Vec, copied into shared memory | planner wrote into the loan (zero-copy) |"
+    );
+    println!("|---|---|---|");
+    for size in [1_000, 10_000] {
+        let copied = plan_end(false, size, rounds, gap);
+        let in_place = plan_end(true, size, rounds, gap);
+        let cell = |v: &[f64]| format!("{:.2} / {:.2}", percentile(v, 0.5), percentile(v, 0.99));
+        println!("| {size} | {} | {} |", cell(&copied), cell(&in_place));
     }
 }

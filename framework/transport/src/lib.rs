@@ -409,25 +409,50 @@ impl TrajectoryPublisher {
         if !(info.sample_period.is_finite() && info.sample_period > 0.0) {
             return Err(invalid(format!("sample period must be > 0 s, got {}", info.sample_period)));
         }
-        // A segment on a full tmpfs maps fine and faults (SIGBUS) when written: check first.
-        // Growing the segment briefly holds the old and the new one.
-        let needed = 2 * size_of_val(samples) as u64;
-        if let Some(free) = shared_memory_free()
-            && needed > free
-        {
-            return Err(invalid(format!(
-                "{} samples need {} MiB of shared memory and {SHARED_MEMORY_DIR} has {} MiB free",
-                samples.len(),
-                needed >> 20,
-                free >> 20
-            )));
-        }
+        self.check_room(samples.len())?;
         let sequence = self.sequence + 1;
         let loan = self
             .publisher
             .loan_slice_uninit(samples.len())
             .map_err(|e| self.endpoint.port_error("loan", &e))?;
         let mut sample = loan.write_from_fn(|i| WireSample::from(&samples[i]));
+        self.seal(&mut sample, info, sequence);
+        Ok(PreparedTrajectory { publisher: self, sample, sequence })
+    }
+
+    /// A loan for a planner to write its samples into, in place in shared memory: hand it
+    /// to `Planner::plan` as the output buffer (it is a `SampleBuffer`), then
+    /// [`TrajectoryLoan::seal`] and send it, or drop it to discard it. No copy is made.
+    pub fn loan(&mut self) -> TrajectoryLoan<'_> {
+        TrajectoryLoan { publisher: self, sample: None, error: None }
+    }
+
+    /// Refuses `count` samples that /dev/shm has no room for: a segment on a full tmpfs
+    /// maps fine and faults (SIGBUS) when written. Growing the segment briefly holds the old
+    /// and the new one.
+    fn check_room(&self, count: usize) -> Result<(), TransportError> {
+        let needed = 2 * (count * size_of::<WireSample>()) as u64;
+        match shared_memory_free() {
+            Some(free) if needed > free => Err(TransportError::Invalid {
+                service: self.endpoint.name.clone(),
+                message: format!(
+                    "{count} samples need {} MiB of shared memory and {SHARED_MEMORY_DIR} has {} MiB free",
+                    needed >> 20,
+                    free >> 20
+                ),
+            }),
+            _ => Ok(()),
+        }
+    }
+
+    /// Writes the header, with its checksum over the samples now in `sample`.
+    fn seal(
+        &self,
+        sample: &mut iceoryx2::sample_mut::SampleMut<ipc::Service, Payload, TrajectoryHeader>,
+        info: &TrajectoryInfo<'_>,
+        sequence: u64,
+    ) {
+        let payload = sample.payload();
         let mut header = TrajectoryHeader {
             magic: MAGIC,
             format_version: FORMAT_VERSION,
@@ -436,17 +461,89 @@ impl TrajectoryPublisher {
             planner: planner_name(info.planner),
             dof_count: info.dof_count as u32,
             dof_mask: (1u32 << info.dof_count) - 1,
-            sample_count: samples.len() as u64,
+            sample_count: payload.len() as u64,
             sample_period_s: info.sample_period,
-            start_time_s: samples.first().map_or(0.0, |s| s.t),
+            start_time_s: payload.first().map_or(0.0, |s| s.t),
             status: info.status as u32,
             reserved: 0,
             checksum: 0,
             send_time_ns: 0,
         };
-        header.checksum = checksum(&header, sample.payload());
+        header.checksum = checksum(&header, payload);
         *sample.user_header_mut() = header;
-        Ok(PreparedTrajectory { publisher: self, sample, sequence })
+    }
+}
+
+/// Shared memory loaned for one trajectory, written in place by a planner (see
+/// [`TrajectoryPublisher::loan`]).
+pub struct TrajectoryLoan<'a> {
+    publisher: &'a mut TrajectoryPublisher,
+    sample: Option<iceoryx2::sample_mut::SampleMut<ipc::Service, Payload, TrajectoryHeader>>,
+    /// Why the last allocation failed, for the caller (the planner only sees a PlanError).
+    error: Option<TransportError>,
+}
+
+impl std::fmt::Debug for TrajectoryLoan<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TrajectoryLoan").field("samples", &self.samples().len()).finish_non_exhaustive()
+    }
+}
+
+impl<'a> TrajectoryLoan<'a> {
+    /// The samples written so far (empty before the planner allocated).
+    pub fn samples(&self) -> &[Sample] {
+        self.sample.as_ref().map_or(&[], |s| wire::as_sdk_samples(s.payload()))
+    }
+
+    /// Why the shared memory could not be loaned, when that is why planning failed.
+    pub fn take_error(&mut self) -> Option<TransportError> {
+        self.error.take()
+    }
+
+    /// Seals the written samples (header, checksum) for sending.
+    pub fn seal(self, info: &TrajectoryInfo<'_>) -> Result<PreparedTrajectory<'a>, TransportError> {
+        let invalid = |message: String| TransportError::Invalid {
+            service: self.publisher.endpoint.name.clone(),
+            message,
+        };
+        if info.dof_count != 3 && info.dof_count != 6 {
+            return Err(invalid(format!("dof_count must be 3 or 6, got {}", info.dof_count)));
+        }
+        if !(info.sample_period.is_finite() && info.sample_period > 0.0) {
+            return Err(invalid(format!("sample period must be > 0 s, got {}", info.sample_period)));
+        }
+        let Some(mut sample) = self.sample else {
+            return Err(invalid("no samples were written into the loan".into()));
+        };
+        let sequence = self.publisher.sequence + 1;
+        self.publisher.seal(&mut sample, info, sequence);
+        Ok(PreparedTrajectory { publisher: self.publisher, sample, sequence })
+    }
+}
+
+impl humotion_sdk::SampleBuffer for TrajectoryLoan<'_> {
+    fn allocate(&mut self, count: usize) -> Result<&mut [Sample], humotion_sdk::PlanError> {
+        if self.sample.as_ref().is_none_or(|s| s.payload().len() != count) {
+            // A previous loan of another length goes back first.
+            self.sample = None;
+            let loaned = self.publisher.check_room(count).and_then(|()| {
+                self.publisher
+                    .publisher
+                    .loan_slice(count)
+                    .map_err(|e| self.publisher.endpoint.port_error("loan", &e))
+            });
+            match loaned {
+                Ok(sample) => self.sample = Some(sample),
+                Err(e) => {
+                    self.error = Some(e);
+                    return Err(humotion_sdk::PlanError::OutputAllocation { requested: count });
+                }
+            }
+        }
+        let Some(sample) = self.sample.as_mut() else {
+            return Err(humotion_sdk::PlanError::OutputAllocation { requested: count });
+        };
+        Ok(wire::as_sdk_samples_mut(sample.payload_mut()))
     }
 }
 

@@ -103,6 +103,12 @@ pub(crate) fn as_sdk_samples(samples: &[WireSample]) -> &[Sample] {
     unsafe { std::slice::from_raw_parts(samples.as_ptr().cast::<Sample>(), samples.len()) }
 }
 
+/// Views wire samples as SDK samples, mutably, without a copy.
+pub(crate) fn as_sdk_samples_mut(samples: &mut [WireSample]) -> &mut [Sample] {
+    // SAFETY: as in `as_sdk_samples`; the borrow is exclusive.
+    unsafe { std::slice::from_raw_parts_mut(samples.as_mut_ptr().cast::<Sample>(), samples.len()) }
+}
+
 /// A planner name as the header's NUL-padded field (cut at 31 bytes on a char boundary).
 pub fn planner_name(name: &str) -> [u8; 32] {
     let mut field = [0u8; 32];

@@ -4,10 +4,12 @@ use std::path::{Path, PathBuf};
 
 use humotion_host::config::PlanConfig;
 use humotion_host::verify::Verdict;
-use humotion_host::{PlanOutcome, plan_once};
+use humotion_host::{PlanResult, plan_into};
+use humotion_sdk::Sample;
 use humotion_sdk::{PlanStage, Planner};
+use humotion_transport::{TrajectoryInfo, TrajectoryStatus};
 
-use super::{Failure, create, open_publisher, publish_outcome, say};
+use super::{Failure, create, open_publisher, say};
 
 /// Plan one task from a configuration file.
 ///
@@ -41,55 +43,82 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let (mut publisher, serve) =
         open_publisher(args.publish.as_deref(), args.serve, config.transport.as_ref())?;
     let mut planner = super::planner(&config.planner)?;
-    let safety = config.planner.safety_for(&planner.describe().name)?;
-    let outcome = plan_once(&mut planner, &config.request, safety)
-        .map_err(|(e, _)| Failure::from_plan(&e, &config.source, "task"))?;
-    let unsafe_plan = match outcome.verdict {
-        Verdict::Ok => None,
-        Verdict::Unsafe(violation) => {
-            let failure = Failure::unsafe_plan(&config.source.file, &violation);
-            if !args.write_unsafe {
-                return Err(failure);
-            }
-            Some(failure)
+    let name = planner.describe().name;
+    let safety = config.planner.safety_for(&name)?;
+    let request = &config.request;
+    let failed = |e: &humotion_sdk::PlanError| Failure::from_plan(e, &config.source, "task");
+    let Some(publisher) = publisher.as_mut() else {
+        let mut samples = Vec::new();
+        let result = plan_into(&mut planner, request, safety, &mut samples).map_err(|(e, _)| failed(&e))?;
+        let unsafe_plan = judge(&result, &config, args.write_unsafe)?;
+        match &args.out {
+            Some(path) => written(path, &samples, &result, request.dof_count)?,
+            None => print_summary(&planner, &config, &result, samples.len())?,
         }
+        return unsafe_plan.map_or(Ok(()), Err);
     };
-    match &args.out {
-        Some(path) => {
-            write_csv(path, &outcome, config.request.dof_count)?;
-            eprintln!(
-                "humotion: wrote {} samples to {} ({}, planned in {:.1} µs)",
-                outcome.samples.len(),
-                path.display(),
-                outcome.report.stage.name(),
-                outcome.planning_time.as_secs_f64() * 1e6
-            );
-        }
-        None if publisher.is_none() => print_summary(&planner, &config, &outcome)?,
-        None => {}
+    // Published: the planner writes straight into the loaned shared memory, which the host
+    // checks, writes to --out if asked, seals and sends. No copy of the samples is made.
+    let mut loan = publisher.loan();
+    let result = match plan_into(&mut planner, request, safety, &mut loan) {
+        Ok(result) => result,
+        Err((e, _)) => return Err(loan.take_error().map_or_else(|| failed(&e), Failure::transport)),
+    };
+    let unsafe_plan = judge(&result, &config, args.write_unsafe)?;
+    if let Some(path) = &args.out {
+        written(path, loan.samples(), &result, request.dof_count)?;
     }
-    if let Some(publisher) = publisher.as_mut() {
-        let sequence =
-            publish_outcome(publisher, &planner.describe().name, &config.request, &outcome.samples)?;
-        eprintln!(
-            "humotion: published {} samples on `{}` (sequence {sequence}); serving for {} s",
-            outcome.samples.len(),
-            publisher.service(),
-            serve.as_secs_f64()
-        );
-        publisher.serve(serve).map_err(Failure::transport)?;
-    }
+    let count = loan.samples().len();
+    let info = TrajectoryInfo {
+        planner: &name,
+        dof_count: request.dof_count,
+        sample_period: 1.0 / request.rate_hz,
+        status: TrajectoryStatus::Planned,
+    };
+    let sequence = loan.seal(&info).and_then(|sealed| sealed.send()).map_err(Failure::transport)?;
+    eprintln!(
+        "humotion: published {count} samples on `{}` (sequence {sequence}); serving for {} s",
+        publisher.service(),
+        serve.as_secs_f64()
+    );
+    publisher.serve(serve).map_err(Failure::transport)?;
     unsafe_plan.map_or(Ok(()), Err)
 }
 
-fn write_csv(path: &Path, outcome: &PlanOutcome, dof_count: usize) -> Result<(), Failure> {
-    let mut file = create(path)?;
-    humotion_host::output::write_trajectory(&mut file, &outcome.samples, dof_count)
-        .and_then(|()| file.commit())
-        .map_err(|e| Failure::io(path, e))
+/// The host's verdict: an unsafe plan ends the command (exit 1) unless --write-unsafe, and
+/// then still fails it once the trajectory is out.
+fn judge(result: &PlanResult, config: &PlanConfig, write_unsafe: bool) -> Result<Option<Failure>, Failure> {
+    match result.verdict {
+        Verdict::Ok => Ok(None),
+        Verdict::Unsafe(violation) => {
+            let failure = Failure::unsafe_plan(&config.source.file, &violation);
+            if write_unsafe { Ok(Some(failure)) } else { Err(failure) }
+        }
+    }
 }
 
-fn print_summary(planner: &dyn Planner, config: &PlanConfig, outcome: &PlanOutcome) -> Result<(), Failure> {
+/// Writes the samples to `path` as CSV and says so.
+fn written(path: &Path, samples: &[Sample], result: &PlanResult, dof_count: usize) -> Result<(), Failure> {
+    let mut file = create(path)?;
+    humotion_host::output::write_trajectory(&mut file, samples, dof_count)
+        .and_then(|()| file.commit())
+        .map_err(|e| Failure::io(path, e))?;
+    eprintln!(
+        "humotion: wrote {} samples to {} ({}, planned in {:.1} µs)",
+        samples.len(),
+        path.display(),
+        result.report.stage.name(),
+        result.planning_time.as_secs_f64() * 1e6
+    );
+    Ok(())
+}
+
+fn print_summary(
+    planner: &dyn Planner,
+    config: &PlanConfig,
+    outcome: &PlanResult,
+    sample_count: usize,
+) -> Result<(), Failure> {
     let info = planner.describe();
     let request = &config.request;
     let m = &outcome.metrics;
@@ -104,7 +133,7 @@ fn print_summary(planner: &dyn Planner, config: &PlanConfig, outcome: &PlanOutco
     say!("planning time: {:.1} µs", outcome.planning_time.as_secs_f64() * 1e6)?;
     say!(
         "samples:       {} ({} s at {} Hz, {} DoFs)",
-        outcome.samples.len(),
+        sample_count,
         request.duration,
         request.rate_hz,
         request.dof_count
