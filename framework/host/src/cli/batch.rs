@@ -4,10 +4,11 @@ use std::path::{Path, PathBuf};
 
 use humotion_host::config::BatchConfig;
 use humotion_host::output::{BatchSummaryCsv, BatchTrajectoriesCsv, OutputFile, SummaryRow};
-use humotion_host::plan_once;
+use humotion_host::{OutputBuffer, plan_into};
 use humotion_sdk::{PlanError, Planner};
+use humotion_transport::{TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus};
 
-use super::{Failure, create, open_publisher, publish_outcome, say};
+use super::{Failure, create, open_publisher, say};
 
 /// Plan many scenarios with one planner and write summary.csv and trajectories.csv.
 ///
@@ -78,6 +79,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut tally = Tally::default();
+    let mut buffer: Vec<humotion_sdk::Sample> = Vec::new();
     for scenario in &config.scenarios {
         progress.inc(1);
         let checked = scenario
@@ -94,22 +96,35 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 continue;
             }
         };
-        match plan_once(&mut planner, request, safety) {
-            Ok(outcome) if !outcome.verdict.is_ok() => {
+        // Published, the planner writes straight into a loan of shared memory; otherwise into
+        // one buffer reused across scenarios.
+        let mut loan = publisher.as_mut().map(TrajectoryPublisher::loan);
+        let output: &mut dyn OutputBuffer = match loan.as_mut() {
+            Some(loan) => loan,
+            None => &mut buffer,
+        };
+        match plan_into(&mut planner, request, safety, output) {
+            Ok(result) if !result.verdict.is_ok() => {
                 tally.unsafe_plans += 1;
-                summary.row(&scenario.id, SummaryRow::Planned(&outcome)).map_err(io(&summary_path))?;
+                summary.row(&scenario.id, SummaryRow::Planned(&result)).map_err(io(&summary_path))?;
             }
-            Ok(outcome) => {
+            Ok(result) => {
                 tally.ok += 1;
-                tally.plan_us.push(outcome.planning_time.as_secs_f64() * 1e6);
-                tally.mean_jerks.push(outcome.metrics.mean_jerk_m_s3);
-                tally.worst_final_error_m = tally.worst_final_error_m.max(outcome.metrics.final_error_m);
-                summary.row(&scenario.id, SummaryRow::Planned(&outcome)).map_err(io(&summary_path))?;
+                tally.plan_us.push(result.planning_time.as_secs_f64() * 1e6);
+                tally.mean_jerks.push(result.metrics.mean_jerk_m_s3);
+                tally.worst_final_error_m = tally.worst_final_error_m.max(result.metrics.final_error_m);
+                summary.row(&scenario.id, SummaryRow::Planned(&result)).map_err(io(&summary_path))?;
                 trajectories
-                    .trajectory(&scenario.id, &outcome.samples, request.dof_count)
+                    .trajectory(&scenario.id, output.samples(), request.dof_count)
                     .map_err(io(&trajectories_path))?;
-                if let Some(publisher) = publisher.as_mut() {
-                    publish_outcome(publisher, &planner_name, request, &outcome.samples)?;
+                if let Some(loan) = loan {
+                    let info = TrajectoryInfo {
+                        planner: &planner_name,
+                        dof_count: request.dof_count,
+                        sample_period: 1.0 / request.rate_hz,
+                        status: TrajectoryStatus::Planned,
+                    };
+                    loan.seal(&info).and_then(|sealed| sealed.send()).map_err(Failure::transport)?;
                 }
             }
             Err((error, time)) => {

@@ -19,8 +19,8 @@ use humotion_host::budget::{MemoryBudget, OverBudget};
 use humotion_host::config::{ConfigError, PluginSection, Source, TransportConfig};
 use humotion_host::output::OutputFile;
 use humotion_host::plugin::{PluginController, PluginPlanner, SetupError};
-use humotion_sdk::{PlanError, PlanRequest, Sample};
-use humotion_transport::{TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus, TransportError};
+use humotion_sdk::PlanError;
+use humotion_transport::{TrajectoryPublisher, TransportError};
 
 /// Exit status: the plan could not be found (e.g. no collision-free trajectory), or the
 /// host's check found it unsafe, or (`sim`) the arm did not do what was asked.
@@ -203,22 +203,6 @@ pub fn open_publisher(
     }
     let publisher = service.map(TrajectoryPublisher::open).transpose().map_err(Failure::transport)?;
     Ok((publisher, Duration::from_secs_f64(serve)))
-}
-
-/// Publishes one planned trajectory of `request`; returns its sequence number.
-pub fn publish_outcome(
-    publisher: &mut TrajectoryPublisher,
-    planner: &str,
-    request: &PlanRequest,
-    samples: &[Sample],
-) -> Result<u64, Failure> {
-    let info = TrajectoryInfo {
-        planner,
-        dof_count: request.dof_count,
-        sample_period: 1.0 / request.rate_hz,
-        status: TrajectoryStatus::Planned,
-    };
-    publisher.publish(&info, samples).map_err(Failure::transport)
 }
 
 /// Starts writing the output file `path` (see [`OutputFile`]: complete or not at all, never

@@ -6,7 +6,7 @@ use std::io::{self, Write};
 use humotion_sdk::Sample;
 
 use super::{Numbers, trajectory_columns, write_sample_fields};
-use crate::PlanOutcome;
+use crate::PlanResult;
 use crate::verify::Verdict;
 
 /// The columns of `summary.csv`.
@@ -31,7 +31,7 @@ pub const SUMMARY_COLUMNS: [&str; 13] = [
 pub enum SummaryRow<'a> {
     /// Planned: its measurements, with status `ok` or (the host's check found it entering an
     /// obstacle or its clearance) `unsafe` and the violation as the message.
-    Planned(&'a PlanOutcome),
+    Planned(&'a PlanResult),
     /// Not planned: `failed` (no acceptable trajectory) or `error` (bad request, plugin
     /// error), the planning time when the planner ran, and why.
     NotPlanned {
