@@ -657,8 +657,9 @@ impl TrajectorySubscriber {
         self.endpoint.pubsub.dynamic_config().number_of_publishers()
     }
 
-    /// Whether received trajectories' checksums are verified (default: yes). The header
-    /// checks (magic, version, counts) always run; the checksum reads every byte, so a
+    /// Whether received trajectories' checksums and values (finite, in time order) are
+    /// verified (default: yes). The header checks (magic, version, counts) always run; the
+    /// others read every byte, so a
     /// latency-critical subscriber next to a trusted publisher may skip it (iceoryx2 keeps a
     /// sent sample immutable; the checksum guards against foreign or broken writers).
     pub fn verify_checksums(&mut self, verify: bool) {

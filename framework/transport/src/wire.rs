@@ -212,14 +212,17 @@ pub(crate) fn validate(
     if header.dof_count != 3 && header.dof_count != 6 {
         return Err(Problem::Corrupt(format!("dof_count {}", header.dof_count)));
     }
-    if verify {
-        let computed = checksum(header, samples);
-        if computed != header.checksum {
-            return Err(Problem::Corrupt(format!(
-                "checksum {:#018x}, computed {computed:#018x}",
-                header.checksum
-            )));
-        }
+    if !verify {
+        // A latency-critical subscriber next to a trusted publisher skips the per-sample
+        // checks (both read every byte).
+        return Ok(());
+    }
+    let computed = checksum(header, samples);
+    if computed != header.checksum {
+        return Err(Problem::Corrupt(format!(
+            "checksum {:#018x}, computed {computed:#018x}",
+            header.checksum
+        )));
     }
     // Whatever the checksum says, what goes on to a controller is finite and in time order.
     let mut previous = f64::NEG_INFINITY;
