@@ -447,18 +447,7 @@ fn the_fuzz_seeds_are_valid_inputs_of_their_parsers() {
             humotion_model::Chain::from_urdf_str(&std::fs::read_to_string(&path).unwrap(), None, None);
         assert!(chain.is_ok(), "{}: {chain:?}", path.display());
     }
-    let samples: Vec<humotion_sdk::Sample> = (0..5)
-        .map(|i| {
-            let t = f64::from(i) * 0.25;
-            humotion_sdk::Sample {
-                t,
-                position: [t, -t, 0.5 * t, 0.1, 0.2, 0.3],
-                velocity: [1.0; 6],
-                acceleration: [0.0; 6],
-            }
-        })
-        .collect();
-    let message = humotion_transport::encode(7, 1, "fpc", 6, 0.25, &samples);
+    let (samples, message) = humotion_tests::wire_test_vector();
     let seed = corpus.join("wire/five_samples.bin");
     if std::env::var_os("HUMOTION_REGENERATE_SEEDS").is_some() {
         std::fs::write(&seed, &message).unwrap();

@@ -142,18 +142,7 @@ fn settings_ids_magic_and_version_match_the_code() {
 #[test]
 fn the_checksum_test_vector_is_what_the_encoder_writes() {
     let doc = document();
-    let samples: Vec<humotion_sdk::Sample> = (0..5)
-        .map(|i| {
-            let t = f64::from(i) * 0.25;
-            humotion_sdk::Sample {
-                t,
-                position: [t, -t, 0.5 * t, 0.1, 0.2, 0.3],
-                velocity: [1.0; 6],
-                acceleration: [0.0; 6],
-            }
-        })
-        .collect();
-    let message = humotion_transport::encode(7, 1, "fpc", 6, 0.25, &samples);
+    let (_, message) = humotion_tests::wire_test_vector();
     let checksum = u64::from_le_bytes(message[96..104].try_into().unwrap());
     assert!(
         doc.contains(&format!("checksum **{checksum:#018x}**")),

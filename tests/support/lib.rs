@@ -257,3 +257,23 @@ impl Watched {
         }
     }
 }
+
+/// The wire protocol's test vector (docs/wire-protocol.md): five samples with t = 0.25 i,
+/// position [t, -t, t/2, 0.1, 0.2, 0.3], velocity 1, acceleration 0, and the message
+/// `humotion_transport::encode` makes of them (publisher 7, sequence 1, planner `fpc`,
+/// 6 DoFs, period 0.25 s).
+pub fn wire_test_vector() -> (Vec<humotion_sdk::Sample>, Vec<u8>) {
+    let samples: Vec<humotion_sdk::Sample> = (0..5)
+        .map(|i| {
+            let t = f64::from(i) * 0.25;
+            humotion_sdk::Sample {
+                t,
+                position: [t, -t, 0.5 * t, 0.1, 0.2, 0.3],
+                velocity: [1.0; 6],
+                acceleration: [0.0; 6],
+            }
+        })
+        .collect();
+    let message = humotion_transport::encode(7, 1, "fpc", 6, 0.25, &samples);
+    (samples, message)
+}

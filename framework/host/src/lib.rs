@@ -117,8 +117,9 @@ pub fn plan_into(
     let planning_time = started.elapsed();
     let report = result.map_err(|e| (e, planning_time))?;
     let samples = output.samples();
-    let verdict = verify::verify(request, samples, &info.name, info.capabilities, &obstacles, safety)
+    let closest = verify::path_clearance(samples, &obstacles);
+    let verdict = verify::verify(request, samples, &info.name, info.capabilities, closest, safety)
         .map_err(|e| (e, planning_time))?;
-    let metrics = Metrics::measure(request, samples, &obstacles);
+    let metrics = Metrics::measure(request, samples, closest);
     Ok(PlanResult { report, planning_time, metrics, verdict })
 }

@@ -1,7 +1,7 @@
 //! Measures of a sampled trajectory, computed by the host from the samples alone (so they
 //! hold for any planner): final error, path length, clearance, jerk, speed-profile shape.
 
-use humotion_geometry::ObstacleSet;
+use humotion_geometry::PathClearance;
 use humotion_sdk::{PlanRequest, Sample};
 
 /// Summary measures of one trajectory.
@@ -28,13 +28,10 @@ fn norm3(v: &[f64]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
-fn position(s: &Sample) -> [f64; 3] {
-    [s.position[0], s.position[1], s.position[2]]
-}
-
 impl Metrics {
-    /// Measures `samples` planned for `request`, with `obstacles` built from its obstacles.
-    pub fn measure(request: &PlanRequest, samples: &[Sample], obstacles: &ObstacleSet) -> Self {
+    /// Measures `samples` planned for `request`; `closest` is the path's clearance
+    /// ([`crate::verify::path_clearance`]), computed once per plan.
+    pub fn measure(request: &PlanRequest, samples: &[Sample], closest: Option<PathClearance>) -> Self {
         let Some(last) = samples.last() else {
             return Self {
                 final_error_m: f64::NAN,
@@ -59,7 +56,8 @@ impl Metrics {
                 ])
             })
             .sum();
-        let (min_clearance_m, closest_obstacle) = obstacles.polyline_distance(samples.iter().map(position));
+        let (min_clearance_m, closest_obstacle) =
+            closest.map_or((f64::INFINITY, None), |c| (c.distance, Some(c.obstacle)));
         let jerks: Vec<f64> = samples
             .windows(2)
             .filter(|w| w[1].t > w[0].t)

@@ -19,7 +19,7 @@
 
 use std::fmt;
 
-use humotion_geometry::ObstacleSet;
+use humotion_geometry::{ObstacleSet, PathClearance};
 use humotion_sdk::{Capabilities, PlanError, PlanRequest, Sample};
 
 /// How close the last sample must be to the goal (m, or rad for orientation DoFs) when the
@@ -106,14 +106,21 @@ pub fn admit(request: &PlanRequest, name: &str, capabilities: Capabilities) -> R
     Ok(())
 }
 
-/// Checks `samples` planned by `name` for `request` (see the module docs): `Err` when the
-/// plugin broke the output contract or a promise, otherwise the safety verdict.
+/// Where the path through `samples` comes closest to (or goes deepest into) `obstacles`:
+/// computed once per plan, for [`verify`] and the metrics.
+pub fn path_clearance(samples: &[Sample], obstacles: &ObstacleSet) -> Option<PathClearance> {
+    obstacles.polyline_clearance(samples.iter().map(|s| [s.position[0], s.position[1], s.position[2]]))
+}
+
+/// Checks `samples` planned by `name` for `request` (see the module docs), with `closest`
+/// from [`path_clearance`]: `Err` when the plugin broke the output contract or a promise,
+/// otherwise the safety verdict.
 pub fn verify(
     request: &PlanRequest,
     samples: &[Sample],
     name: &str,
     capabilities: Capabilities,
-    obstacles: &ObstacleSet,
+    closest: Option<PathClearance>,
     safety: Safety,
 ) -> Result<Verdict, PlanError> {
     let broken = |what: String| Err(PlanError::Internal(format!("planner `{name}` {what}")));
@@ -139,9 +146,7 @@ pub fn verify(
             (last.position[k] - request.goal.position[k]).abs()
         ));
     }
-    let Some(closest) =
-        obstacles.polyline_clearance(samples.iter().map(|s| [s.position[0], s.position[1], s.position[2]]))
-    else {
+    let Some(closest) = closest else {
         return Ok(Verdict::Ok);
     };
     if closest.distance >= safety.clearance_m {
@@ -306,7 +311,8 @@ mod tests {
         let set = ObstacleSet::new(&request.obstacles).unwrap();
         let samples = straight(&request);
         let Verdict::Unsafe(v) =
-            verify(&request, &samples, "test", EVERYTHING, &set, Safety::default()).unwrap()
+            verify(&request, &samples, "test", EVERYTHING, path_clearance(&samples, &set), Safety::default())
+                .unwrap()
         else {
             panic!("a path through the sphere passed");
         };
@@ -321,8 +327,17 @@ mod tests {
         request.obstacles = vec![Obstacle::Sphere { center: [0.5, 0.2, 0.0], radius: 0.1 }];
         let set = ObstacleSet::new(&request.obstacles).unwrap();
         let samples = straight(&request);
-        let verdict =
-            |clearance_m| verify(&request, &samples, "t", EVERYTHING, &set, Safety { clearance_m }).unwrap();
+        let verdict = |clearance_m| {
+            verify(
+                &request,
+                &samples,
+                "t",
+                EVERYTHING,
+                path_clearance(&samples, &set),
+                Safety { clearance_m },
+            )
+            .unwrap()
+        };
         assert!(verdict(0.09).is_ok());
         let Verdict::Unsafe(v) = verdict(0.11) else {
             panic!("0.1 m from the surface passed a clearance of 0.11 m")
@@ -336,7 +351,9 @@ mod tests {
     fn broken_promises_and_malformed_output_are_plugin_errors() {
         let request = PlanRequest::point_to_point([0.0; 3], [1.0, 0.0, 0.0], 1.0, 100.0);
         let set = ObstacleSet::default();
-        let check = |samples: &[Sample]| verify(&request, samples, "p", EVERYTHING, &set, Safety::default());
+        let check = |samples: &[Sample]| {
+            verify(&request, samples, "p", EVERYTHING, path_clearance(samples, &set), Safety::default())
+        };
         let good = straight(&request);
         assert!(check(&good).unwrap().is_ok());
         let mut short = good.clone();
@@ -352,7 +369,11 @@ mod tests {
         late[0].position[0] = 0.1;
         assert!(check(&late).unwrap_err().to_string().contains("not the start"));
         let inexact = Capabilities { exact_goal: false, ..EVERYTHING };
-        assert!(verify(&request, &missed, "p", inexact, &set, Safety::default()).unwrap().is_ok());
+        assert!(
+            verify(&request, &missed, "p", inexact, path_clearance(&missed, &set), Safety::default())
+                .unwrap()
+                .is_ok()
+        );
     }
 
     #[test]

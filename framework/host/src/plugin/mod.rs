@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use humotion_sdk::ControllerSetup;
 
 pub use controller::{ControllerLibrary, PluginController, load_controller};
-pub use planner::{PlannerLibrary, PluginPlanner, check_output};
+pub use planner::{PlannerLibrary, PluginPlanner};
 
 use crate::config::{ConfigError, PluginSection};
 

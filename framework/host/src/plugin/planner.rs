@@ -213,28 +213,3 @@ impl Planner for PluginPlanner {
         })
     }
 }
-
-/// Rejects samples a planner returned that the host cannot pass on: non-finite values or
-/// times that go backwards.
-pub fn check_output(samples: &[Sample]) -> Result<(), PlanError> {
-    let mut previous = f64::NEG_INFINITY;
-    for (i, s) in samples.iter().enumerate() {
-        let finite = s.t.is_finite()
-            && s.position.iter().chain(&s.velocity).chain(&s.acceleration).all(|x| x.is_finite());
-        if !finite {
-            return Err(PlanError::Internal(format!(
-                "plugin returned a non-finite value in sample {i} (t = {})",
-                s.t
-            )));
-        }
-        if s.t < previous {
-            return Err(PlanError::Internal(format!(
-                "plugin returned sample {i} at t = {} before sample {} at t = {previous}",
-                s.t,
-                i - 1
-            )));
-        }
-        previous = s.t;
-    }
-    Ok(())
-}
