@@ -127,10 +127,11 @@ fn sim_subscribe_executes_a_published_plan_and_publishes_the_arm_state() {
     assert_eq!(header.trajectory_sequence, 1);
     assert_eq!(header.status, 0);
     assert_eq!(header.joint_count, 7);
-    assert_eq!(header.sample_count, 3501);
+    assert_eq!(header.step_count, 3501);
+    assert_eq!(header.joint_names().next(), Some("shoulder_flexion"));
     assert!(header.final_position_error < 1e-5, "{header:?}");
     assert!(header.tracking_rms < 2e-5, "{header:?}");
-    let last = state.samples()[3000];
+    let last = state.row(3000).unwrap();
     assert!((last.hand[0] - 0.55).abs() < 1e-4 && (last.hand[2] - 0.05).abs() < 1e-4, "{last:?}");
     assert!((last.t - 3.0).abs() < 1e-9);
     drop(state);
@@ -341,11 +342,35 @@ fn sim_drives_another_robot_from_its_own_urdf() {
 }
 
 #[test]
-fn listen_reads_the_arm_state_that_sim_subscribe_publishes() {
+fn sim_subscribe_refuses_a_scene_whose_arm_state_does_not_fit_the_format() {
+    // 3 capsules × 1400 obstacles = 4200 distances per step, past the format's 4096.
+    let dir = scratch_dir("sim-too-many-distances");
+    let mut text = REACH.to_owned();
+    for i in 0..1400 {
+        text.push_str(&format!(
+            "[[obstacles]]\nshape = \"sphere\"\ncenter = [{}, 5.0, 5.0]\nradius = 0.01\n",
+            i as f64 * 0.05
+        ));
+    }
+    let config = write(&dir, "crowded.toml", &text);
+    let service = format!("humotion/tests/{}/sim-crowded", std::process::id());
+    let (output, _, stderr) =
+        run(artifacts().command().arg("sim").arg(&config).args(["--subscribe", &service, "--timeout", "5"]));
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("crowded.toml: cannot publish its arm state: 3 capsules × 1400 obstacles are 4200 distances per step; the arm-state format carries at most 4096"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn listen_writes_the_arm_state_as_sim_out_writes_arm_csv() {
+    // A daily-living task with obstacles: the rows carry every capsule's distance from each.
     let dir = scratch_dir("sim-listen-arm-state");
-    let config = write(&dir, "reach.toml", REACH);
+    let config = humotion_tests::workspace_root().join("scenarios/daily_living/exultation_path.toml");
     let service = format!("humotion/tests/{}/sim-listen", std::process::id());
     let csv = dir.join("arm_state.csv");
+    let sim_out = dir.join("sim");
     // The listener first: the arm-state service does not exist yet, its name says what it is.
     let mut listen = Watched::spawn(
         artifacts()
@@ -357,14 +382,13 @@ fn listen_reads_the_arm_state_that_sim_subscribe_publishes() {
     );
     listen.wait_for("listening on", Duration::from_secs(30));
     let mut sim = Watched::spawn(
-        artifacts().command().arg("sim").arg(&config).args([
-            "--subscribe",
-            &service,
-            "--count",
-            "1",
-            "--timeout",
-            "60",
-        ]),
+        artifacts()
+            .command()
+            .arg("sim")
+            .arg(&config)
+            .args(["--subscribe", &service, "--count", "1", "--timeout", "60"])
+            .arg("--out")
+            .arg(&sim_out),
         "sim",
     );
     sim.wait_for("simulating trajectories from", Duration::from_secs(30));
@@ -373,17 +397,15 @@ fn listen_reads_the_arm_state_that_sim_subscribe_publishes() {
     assert!(output.status.success(), "{stderr}");
     let (ok, text) = listen.finish(Duration::from_secs(60));
     assert!(ok, "{text}");
-    assert!(text.contains("arm state 1: 3501 steps of 7 joints for trajectory 1, ok"), "{text}");
+    assert!(text.contains("steps of 7 joints for trajectory 1, ok"), "{text}");
     let (ok, text) = sim.finish(Duration::from_secs(60));
     assert!(ok, "{text}");
     let written = std::fs::read_to_string(&csv).unwrap();
-    let mut lines = written.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    assert_eq!(header.len(), 1 + 3 * 7 + 12, "{header:?}");
-    assert_eq!((header[1], header[8], header[22]), ("q_joint_1", "qd_joint_1", "hand_x"));
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
-    assert_eq!(rows.len(), 3501);
-    // The hand reaches the goal of REACH at t = 3 s.
-    let at_goal = &rows[3000];
-    assert!((at_goal[22] - 0.55).abs() < 1e-4 && (at_goal[24] - 0.05).abs() < 1e-4, "{at_goal:?}");
+    let expected = std::fs::read_to_string(sim_out.join("arm.csv")).unwrap();
+    let header: Vec<&str> = written.lines().next().unwrap().split(',').collect();
+    let obstacles = 1;
+    assert_eq!(header.len(), 1 + 3 * 7 + 12 + 3 * obstacles, "{header:?}");
+    assert_eq!((header[1], header[22], header[34]), ("q_shoulder_flexion", "hand_x", "d_upper_arm_0"));
+    assert!(written == expected, "listen's CSV is sim --out's arm.csv, byte for byte");
+    assert!(written.lines().count() > 1000);
 }

@@ -7,7 +7,10 @@
 use std::mem::{offset_of, size_of};
 
 use humotion_tests::workspace_root;
-use humotion_transport::arm_state::{ARM_STATE_MAGIC, ArmStateHeader, ArmStateSample, MAX_JOINTS};
+use humotion_transport::arm_state::{
+    ARM_STATE_MAGIC, ARM_STATE_VERSION, ArmStateHeader, ArmStateLayout, ArmStateStatus, ArmStateSummary,
+    ArmStateValue, MAX_DISTANCES, MAX_JOINTS, NAMES_LEN,
+};
 use humotion_transport::{
     FORMAT_VERSION, MAGIC, MAX_PUBLISHERS, MAX_SUBSCRIBERS, SUBSCRIBER_QUEUE, TrajectoryHeader, WireSample,
 };
@@ -99,20 +102,29 @@ fn the_layout_tables_match_the_types() {
         "ArmStateHeader",
         [
             magic,
-            joint_count,
+            format_version,
             sequence,
             trajectory_sequence,
-            sample_count,
+            step_count,
+            joint_count,
+            capsule_count,
+            obstacle_count,
+            row_len,
             period,
             status,
             collided,
             final_position_error,
             tracking_rms,
             min_clearance,
+            names,
         ]
     );
-    check_layout!(&doc, ArmStateSample, "ArmStateSample", [t, position, velocity, torque, hand, reference]);
-    assert!(doc.contains(&format!("f64[{MAX_JOINTS}] | position")));
+    check_layout!(&doc, ArmStateValue, "ArmStateValue", [value]);
+    assert!(doc.contains(&format!("| J, at most {MAX_JOINTS} |")));
+    assert!(doc.contains(&format!("(C × O at most {MAX_DISTANCES})")));
+    assert!(doc.contains(&format!("| u8[{NAMES_LEN}] | names |")));
+    assert!(doc.contains(&format!("## Arm-state message (format version {ARM_STATE_VERSION})")));
+    assert!(doc.contains(&format!("| 4 | u32 | format_version | {ARM_STATE_VERSION} |")));
 }
 
 #[test]
@@ -131,8 +143,11 @@ fn settings_ids_magic_and_version_match_the_code() {
             "`humotion::WireSample/v{FORMAT_VERSION}`, dynamic (slice), size {}",
             size_of::<WireSample>()
         ),
-        format!("`humotion::ArmStateSample/v1`, dynamic (slice), size {}", size_of::<ArmStateSample>()),
-        format!("`humotion::ArmStateHeader/v1`, size {}", size_of::<ArmStateHeader>()),
+        format!(
+            "`humotion::ArmStateValue/v{ARM_STATE_VERSION}`, dynamic (slice), size {}",
+            size_of::<ArmStateValue>()
+        ),
+        format!("`humotion::ArmStateHeader/v{ARM_STATE_VERSION}`, size {}", size_of::<ArmStateHeader>()),
     ] {
         assert!(doc.contains(&row), "docs/wire-protocol.md lacks `{row}`");
     }
@@ -230,22 +245,65 @@ fn the_c_header_agrees_with_the_rust_types_and_the_test_vector() {
         "HumotionArmStateHeader",
         [
             magic,
-            joint_count,
+            format_version,
             sequence,
             trajectory_sequence,
-            sample_count,
+            step_count,
+            joint_count,
+            capsule_count,
+            obstacle_count,
+            row_len,
             period,
             status,
             collided,
             final_position_error,
             tracking_rms,
             min_clearance,
+            names,
         ]
     );
-    same!(ArmStateSample, "HumotionArmStateSample", [t, position, velocity, torque, hand, reference]);
+    same!(ArmStateValue, "HumotionArmStateValue", [value]);
     let constants = format!(
-        "constants {FORMAT_VERSION} {MAGIC} {ARM_STATE_MAGIC} 2 {SUBSCRIBER_QUEUE} {MAX_PUBLISHERS} {MAX_SUBSCRIBERS} {MAX_JOINTS}"
+        "constants {FORMAT_VERSION} {MAGIC} {ARM_STATE_MAGIC} {ARM_STATE_VERSION} 2 {SUBSCRIBER_QUEUE} {MAX_PUBLISHERS} {MAX_SUBSCRIBERS} {MAX_JOINTS} {MAX_DISTANCES} {NAMES_LEN}"
     );
     assert!(text.contains(&constants), "{constants} not in {text}");
     assert!(text.contains("checksum ok b5a3f678c6f3f762"), "{text}");
+    // A C reader walks the names table and finds the rows where the header says they are.
+    let names = ["shoulder", "elbow"];
+    let layout = ArmStateLayout::new(names, ["forearm", "hand"], 3).unwrap();
+    let summary = ArmStateSummary {
+        trajectory_sequence: 4,
+        period: 1e-3,
+        status: ArmStateStatus::Ok,
+        collided: false,
+        final_position_error: 1e-6,
+        tracking_rms: 2e-6,
+        min_clearance: 0.05,
+    };
+    let steps = 3;
+    let header = layout.header(&summary, steps);
+    let values: Vec<f64> = (0..steps as usize * layout.row_len()).map(|i| i as f64 / 7.0).collect();
+    // SAFETY: ArmStateHeader is repr(C) plain data without padding (the layout test above).
+    let header_bytes =
+        unsafe { std::slice::from_raw_parts((&raw const header).cast::<u8>(), size_of::<ArmStateHeader>()) };
+    let mut message = header_bytes.to_vec();
+    message.extend(values.iter().flat_map(|v| v.to_le_bytes()));
+    let path = out.with_file_name("arm_state.bin");
+    std::fs::write(&path, &message).unwrap();
+    let output = std::process::Command::new(&out)
+        .arg(root.join("tests/fuzz/corpus/wire/five_samples.bin"))
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "the C reader accepts the message: {output:?}");
+    let text = String::from_utf8(output.stdout).unwrap();
+    assert!(text.contains("names shoulder elbow forearm hand\n"), "{text}");
+    let last: Vec<f64> = text
+        .lines()
+        .find_map(|l| l.strip_prefix("last row "))
+        .unwrap()
+        .split(' ')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(last, values[(steps as usize - 1) * layout.row_len()..]);
 }

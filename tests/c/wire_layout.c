@@ -30,26 +30,27 @@ int main(int argc, char **argv) {
     FIELD(HumotionWireSample, acceleration);
     printf("ArmStateHeader %zu\n", sizeof(HumotionArmStateHeader));
     FIELD(HumotionArmStateHeader, magic);
-    FIELD(HumotionArmStateHeader, joint_count);
+    FIELD(HumotionArmStateHeader, format_version);
     FIELD(HumotionArmStateHeader, sequence);
     FIELD(HumotionArmStateHeader, trajectory_sequence);
-    FIELD(HumotionArmStateHeader, sample_count);
+    FIELD(HumotionArmStateHeader, step_count);
+    FIELD(HumotionArmStateHeader, joint_count);
+    FIELD(HumotionArmStateHeader, capsule_count);
+    FIELD(HumotionArmStateHeader, obstacle_count);
+    FIELD(HumotionArmStateHeader, row_len);
     FIELD(HumotionArmStateHeader, period);
     FIELD(HumotionArmStateHeader, status);
     FIELD(HumotionArmStateHeader, collided);
     FIELD(HumotionArmStateHeader, final_position_error);
     FIELD(HumotionArmStateHeader, tracking_rms);
     FIELD(HumotionArmStateHeader, min_clearance);
-    printf("ArmStateSample %zu\n", sizeof(HumotionArmStateSample));
-    FIELD(HumotionArmStateSample, t);
-    FIELD(HumotionArmStateSample, position);
-    FIELD(HumotionArmStateSample, velocity);
-    FIELD(HumotionArmStateSample, torque);
-    FIELD(HumotionArmStateSample, hand);
-    FIELD(HumotionArmStateSample, reference);
-    printf("constants %u %u %u %u %d %d %d %d\n", HUMOTION_FORMAT_VERSION, HUMOTION_TRAJECTORY_MAGIC,
-           HUMOTION_ARM_STATE_MAGIC, HUMOTION_EVENT_HELLO, HUMOTION_SUBSCRIBER_MAX_BUFFER_SIZE,
-           HUMOTION_MAX_PUBLISHERS, HUMOTION_MAX_SUBSCRIBERS, HUMOTION_MAX_JOINTS);
+    FIELD(HumotionArmStateHeader, names);
+    printf("ArmStateValue %zu\n", sizeof(HumotionArmStateValue));
+    FIELD(HumotionArmStateValue, value);
+    printf("constants %u %u %u %u %u %d %d %d %d %d %d\n", HUMOTION_FORMAT_VERSION, HUMOTION_TRAJECTORY_MAGIC,
+           HUMOTION_ARM_STATE_MAGIC, HUMOTION_ARM_STATE_VERSION, HUMOTION_EVENT_HELLO,
+           HUMOTION_SUBSCRIBER_MAX_BUFFER_SIZE, HUMOTION_MAX_PUBLISHERS, HUMOTION_MAX_SUBSCRIBERS,
+           HUMOTION_MAX_JOINTS, HUMOTION_MAX_DISTANCES, HUMOTION_ARM_STATE_NAMES_LEN);
     if (argc > 1) {
         FILE *f = fopen(argv[1], "rb");
         if (!f) return 2;
@@ -65,6 +66,32 @@ int main(int argc, char **argv) {
                humotion_wire_checksum(&header, samples, count) == header.checksum ? "ok" : "WRONG",
                (unsigned long long)header.checksum);
         free(samples);
+    }
+    if (argc > 2) {
+        /* An arm-state message (header, then the values): print its column names and last row. */
+        FILE *f = fopen(argv[2], "rb");
+        if (!f) return 2;
+        static unsigned char message[1 << 16];
+        size_t n = fread(message, 1, sizeof message, f);
+        fclose(f);
+        HumotionArmStateHeader header;
+        if (n < sizeof header) return 3;
+        memcpy(&header, message, sizeof header);
+        size_t row_len = humotion_arm_state_row_len(header.joint_count, header.capsule_count, header.obstacle_count);
+        if (header.magic != HUMOTION_ARM_STATE_MAGIC || header.format_version != HUMOTION_ARM_STATE_VERSION ||
+            row_len != header.row_len || n != sizeof header + header.step_count * row_len * sizeof(double))
+            return 4;
+        printf("names");
+        const char *name = header.names;
+        for (uint32_t i = 0; i < header.joint_count + header.capsule_count; i++) {
+            printf(" %s", name);
+            name += strlen(name) + 1;
+        }
+        printf("\n");
+        const double *last = (const double *)(message + sizeof header) + (header.step_count - 1) * row_len;
+        printf("last row");
+        for (size_t k = 0; k < row_len; k++) printf(" %.17g", last[k]);
+        printf("\n");
     }
     return 0;
 }

@@ -23,10 +23,11 @@ import iceoryx2 as iox2
 import numpy as np
 
 __all__ = [
+    "ARM_STATE_VERSION",
     "ArmState",
     "ArmStateHeader",
-    "ArmStateSample",
     "ArmStateSubscriber",
+    "ArmStateValue",
     "ChecksumError",
     "FORMAT_VERSION",
     "Trajectory",
@@ -39,7 +40,10 @@ __all__ = [
 FORMAT_VERSION = 1
 MAGIC = int.from_bytes(b"HMTH", "little")
 ARM_STATE_MAGIC = int.from_bytes(b"HMAS", "little")
+ARM_STATE_VERSION = 2
 MAX_JOINTS = 12
+MAX_DISTANCES = 4096
+NAMES_LEN = 1024
 
 # Event ids on the event service of the same name.
 TRAJECTORY_EVENT = 1  # a publisher sent a message
@@ -91,42 +95,40 @@ class WireSample(ctypes.Structure):
 
 
 class ArmStateHeader(ctypes.Structure):
-    """The user header of an arm-state message (72 bytes)."""
+    """The user header of an arm-state message (1112 bytes): the summary and the column names."""
 
     _fields_ = [
         ("magic", ctypes.c_uint32),
-        ("joint_count", ctypes.c_uint32),
+        ("format_version", ctypes.c_uint32),
         ("sequence", ctypes.c_uint64),
         ("trajectory_sequence", ctypes.c_uint64),
-        ("sample_count", ctypes.c_uint64),
+        ("step_count", ctypes.c_uint64),
+        ("joint_count", ctypes.c_uint32),
+        ("capsule_count", ctypes.c_uint32),
+        ("obstacle_count", ctypes.c_uint32),
+        ("row_len", ctypes.c_uint32),
         ("period", F64),
         ("status", ctypes.c_uint32),
         ("collided", ctypes.c_uint32),
         ("final_position_error", F64),
         ("tracking_rms", F64),
         ("min_clearance", F64),
+        ("names", ctypes.c_uint8 * NAMES_LEN),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "humotion::ArmStateHeader/v1"
+        return "humotion::ArmStateHeader/v2"
 
 
-class ArmStateSample(ctypes.Structure):
-    """The arm at one control step (392 bytes)."""
+class ArmStateValue(ctypes.Structure):
+    """One value of an arm-state row (8 bytes)."""
 
-    _fields_ = [
-        ("t", F64),
-        ("position", F64 * MAX_JOINTS),
-        ("velocity", F64 * MAX_JOINTS),
-        ("torque", F64 * MAX_JOINTS),
-        ("hand", F64 * 6),
-        ("reference", F64 * 6),
-    ]
+    _fields_ = [("value", F64)]
 
     @staticmethod
     def type_name() -> str:
-        return "humotion::ArmStateSample/v1"
+        return "humotion::ArmStateValue/v2"
 
 
 class ChecksumError(ValueError):
@@ -207,6 +209,12 @@ class _Endpoint:
             self.listener.timed_wait(iox2.Duration.from_micros(max(1, int(left * 1e6))))
 
 
+def _slice_bytes(sample) -> int:
+    """Bytes in a received sample's slice. The 0.10 binding's `Slice.len()` counts bytes, not
+    elements (iceoryx2 issue #1533, open); the pin in requirements.txt keeps it so."""
+    return sample.payload().len()
+
+
 def _view(address: int, count: int, sample_type: type) -> np.ndarray:
     """A structured numpy view of `count` samples at `address` (no copy)."""
     size = ctypes.sizeof(sample_type)
@@ -230,6 +238,10 @@ class Trajectory:
             raise ChecksumError(f"magic {header.magic:#010x}, expected {MAGIC:#010x}")
         if header.format_version != FORMAT_VERSION:
             raise ChecksumError(f"format version {header.format_version}, this client reads {FORMAT_VERSION}")
+        # The header's count must be the slice's: a view past the slice would read other memory.
+        size = ctypes.sizeof(WireSample)
+        if _slice_bytes(sample) != count * size:
+            raise ChecksumError(f"sample_count {count}, but the slice holds {_slice_bytes(sample) / size:g} samples")
         self.samples = _view(address, count, WireSample)
         if verify:
             header_bytes = ctypes.string_at(ctypes.addressof(header), ctypes.sizeof(TrajectoryHeader))
@@ -295,25 +307,93 @@ class TrajectorySubscriber:
 
 
 class ArmState:
-    """A received arm state: the summary header and the state at every control step."""
+    """A received arm state: the summary header and one row per control step.
+
+    `rows` is a (step_count, row_len) numpy view of the shared memory whose columns are
+    `columns`, exactly `humotion sim --out`'s arm.csv: t, q_JOINT…, qd_JOINT…, tau_JOINT…,
+    hand_x … hand_yaw, ref_x … ref_yaw, d_CAPSULE_OBSTACLE (m)."""
 
     def __init__(self, sample) -> None:
         self._sample = sample
-        self.header = sample.user_header().contents
-        if self.header.magic != ARM_STATE_MAGIC or self.header.joint_count > MAX_JOINTS:
-            raise ChecksumError("arm-state header does not check out")
-        self.samples = _view(sample.payload_ptr, self.header.sample_count, ArmStateSample)
+        header = sample.user_header().contents
+        self.header = header
+        if header.magic != ARM_STATE_MAGIC:
+            raise ChecksumError(f"arm state: magic {header.magic:#010x}, expected {ARM_STATE_MAGIC:#010x}")
+        if header.format_version != ARM_STATE_VERSION:
+            raise ChecksumError(
+                f"arm state: format version {header.format_version}, this client reads {ARM_STATE_VERSION}"
+            )
+        joints, capsules, obstacles = header.joint_count, header.capsule_count, header.obstacle_count
+        row_len = 13 + 3 * joints + capsules * obstacles
+        if joints > MAX_JOINTS or capsules * obstacles > MAX_DISTANCES or header.row_len != row_len:
+            raise ChecksumError(
+                f"arm state: row_len {header.row_len} for {joints} joints, {capsules} capsules, {obstacles} obstacles"
+            )
+        values = _slice_bytes(sample) // 8
+        if _slice_bytes(sample) != header.step_count * row_len * 8:
+            raise ChecksumError(f"arm state: {values} values for {header.step_count} rows of {row_len}")
+        names = bytes(header.names).split(b"\0")
+        if len(names) <= joints + capsules or any(not n for n in names[: joints + capsules]) or any(
+            names[joints + capsules :]
+        ):
+            raise ChecksumError(f"arm state: the names table does not hold {joints} joint and {capsules} capsule names")
+        decoded = [n.decode("utf-8") for n in names[: joints + capsules]]
+        self.joint_names = decoded[:joints]
+        self.capsule_names = decoded[joints:]
+        count = header.step_count * row_len
+        buffer = (ctypes.c_double * count).from_address(sample.payload_ptr) if count else bytearray()
+        self.rows = np.frombuffer(buffer, dtype=np.float64, count=count).reshape(header.step_count, row_len)
+
+    @property
+    def columns(self) -> list[str]:
+        """The column names of `rows`, as in arm.csv."""
+        pose = ["x", "y", "z", "roll", "pitch", "yaw"]
+        columns = ["t"]
+        for prefix in ("q", "qd", "tau"):
+            columns += [f"{prefix}_{j}" for j in self.joint_names]
+        columns += [f"hand_{c}" for c in pose] + [f"ref_{c}" for c in pose]
+        for capsule in self.capsule_names:
+            columns += [f"d_{capsule}_{o}" for o in range(self.header.obstacle_count)]
+        return columns
 
     @property
     def joints(self) -> int:
         return self.header.joint_count
 
     @property
+    def t(self) -> np.ndarray:
+        return self.rows[:, 0]
+
+    @property
     def position(self) -> np.ndarray:
-        return self.samples["position"][:, : self.joints]
+        return self.rows[:, 1 : 1 + self.joints]
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self.rows[:, 1 + self.joints : 1 + 2 * self.joints]
+
+    @property
+    def torque(self) -> np.ndarray:
+        return self.rows[:, 1 + 2 * self.joints : 1 + 3 * self.joints]
+
+    @property
+    def hand(self) -> np.ndarray:
+        start = 1 + 3 * self.joints
+        return self.rows[:, start : start + 6]
+
+    @property
+    def reference(self) -> np.ndarray:
+        start = 7 + 3 * self.joints
+        return self.rows[:, start : start + 6]
+
+    @property
+    def distances(self) -> np.ndarray:
+        """(step_count, capsule_count, obstacle_count) signed distances (m)."""
+        start = 13 + 3 * self.joints
+        return self.rows[:, start:].reshape(-1, self.header.capsule_count, self.header.obstacle_count)
 
     def release(self) -> None:
-        self.samples = None
+        self.rows = None
         self._sample = None
 
 
@@ -321,7 +401,7 @@ class ArmStateSubscriber:
     """Subscribes to a humotion arm-state service (`sim --subscribe`'s SERVICE/arm_state)."""
 
     def __init__(self, name: str) -> None:
-        self._ports = _Endpoint(name, ArmStateHeader, ArmStateSample)
+        self._ports = _Endpoint(name, ArmStateHeader, ArmStateValue)
 
     def next(self, timeout: Optional[float] = None) -> Optional[ArmState]:
         sample = self._ports.receive(timeout)

@@ -3,6 +3,7 @@ sim --subscribe, with the client joining before and after the publisher."""
 
 from __future__ import annotations
 
+import ctypes
 import os
 import subprocess
 import sys
@@ -108,8 +109,9 @@ def test_a_batch_arrives_in_order_without_misses() -> None:
 
 def test_sim_subscribe_answers_with_the_arm_state() -> None:
     name = service("sim")
-    config = ROOT / "scenarios" / "daily_living" / "block_sun_free.toml"
-    sim = humotion("sim", str(config), "--subscribe", name, "--count", "1", "--timeout", "60")
+    config = ROOT / "scenarios" / "daily_living" / "exultation_path.toml"
+    out = Path(os.environ.get("TMPDIR", "/tmp")) / f"humotion-python-sim-{os.getpid()}"
+    sim = humotion("sim", str(config), "--subscribe", name, "--count", "1", "--timeout", "60", "--out", str(out))
     wait_for(sim, "simulating trajectories from")
     with ArmStateSubscriber(f"{name}/arm_state") as states:
         plan = humotion("plan", str(config), "--publish", name, "--serve", "5")
@@ -118,12 +120,24 @@ def test_sim_subscribe_answers_with_the_arm_state() -> None:
         assert state.header.status == 0
         assert state.joints == 7
         assert state.header.final_position_error < 1e-4
-        assert state.position.shape == (state.header.sample_count, 7)
-        assert np.all(np.isfinite(state.position))
+        assert state.joint_names[0] == "shoulder_flexion"
+        assert state.capsule_names == ["upper_arm", "forearm", "hand"]
+        assert state.position.shape == (state.header.step_count, 7)
+        assert state.distances.shape == (state.header.step_count, 3, 1)
+        assert np.all(np.isfinite(state.rows))
+        rows, columns = state.rows.copy(), state.columns
+        min_distance = float(state.distances.min())
         state.release()
         plan.kill()
         plan.communicate()
     assert finish(sim)[0] == 0
+    # The rows are sim --out's arm.csv: the same columns, the same values.
+    csv = (out / "arm.csv").read_text().splitlines()
+    assert csv[0].split(",") == columns
+    expected = np.array([[float(v) for v in line.split(",")] for line in csv[1:]])
+    assert expected.shape == rows.shape
+    assert np.array_equal(expected, rows)
+    assert min_distance > 0, "the executed reach kept every link clear of the obstacle"
 
 
 def test_the_checksum_matches_the_documented_test_vector() -> None:
@@ -136,6 +150,24 @@ def test_the_checksum_matches_the_documented_test_vector() -> None:
     corrupt[9] ^= 0x10
     assert checksum(header, bytes(corrupt)) != int.from_bytes(header[96:104], "little")
     assert issubclass(ChecksumError, ValueError)
+
+
+def test_a_header_that_claims_more_samples_than_its_slice_is_refused() -> None:
+    from humotion_client import MAGIC, FORMAT_VERSION, TrajectoryHeader, WireSample, _Endpoint
+
+    name = service("short-slice")
+    # A foreign writer with humotion's settings whose header overstates its slice: reading
+    # the header's count would run past the slice into other memory.
+    writer = _Endpoint(name, TrajectoryHeader, WireSample)
+    publisher = writer.pubsub.publisher_builder().initial_max_slice_len(16).create()
+    with TrajectorySubscriber(name, verify_checksums=False) as subscriber:
+        sample = publisher.loan_slice_uninit(2)
+        header = sample.user_header().contents
+        header.magic, header.format_version, header.dof_count, header.sample_count = MAGIC, FORMAT_VERSION, 3, 10
+        ctypes.memset(sample.payload_ptr, 0, 2 * ctypes.sizeof(WireSample))
+        sample.assume_init().send()
+        with pytest.raises(ChecksumError, match="sample_count 10, but the slice holds 2 samples"):
+            subscriber.next(timeout=5)
 
 
 def test_a_service_created_with_other_settings_is_named_in_humotions_error() -> None:

@@ -1,4 +1,5 @@
-/* humotion's wire format, version 1, for C and C++ readers (docs/wire-protocol.md).
+/* humotion's wire format, for C and C++ readers (docs/wire-protocol.md): trajectories at
+ * format version 1, arm states at version 2.
  *
  * The message types of the trajectory and arm-state services and the checksum, in C. Every
  * size and offset is asserted here at compile time and against the Rust types by
@@ -20,7 +21,10 @@ extern "C" {
 #define HUMOTION_FORMAT_VERSION 1u
 #define HUMOTION_TRAJECTORY_MAGIC 0x48544D48u /* bytes H, M, T, H */
 #define HUMOTION_ARM_STATE_MAGIC 0x53414D48u  /* bytes H, M, A, S */
+#define HUMOTION_ARM_STATE_VERSION 2u
 #define HUMOTION_MAX_JOINTS 12
+#define HUMOTION_MAX_DISTANCES 4096 /* capsules x obstacles per arm-state row */
+#define HUMOTION_ARM_STATE_NAMES_LEN 1024
 
 /* Event ids on the event service of the same name. */
 #define HUMOTION_EVENT_TRAJECTORY 1u /* a publisher sent a message */
@@ -36,8 +40,8 @@ extern "C" {
 
 #define HUMOTION_TRAJECTORY_HEADER_TYPE_NAME "humotion::TrajectoryHeader/v1"
 #define HUMOTION_WIRE_SAMPLE_TYPE_NAME "humotion::WireSample/v1"
-#define HUMOTION_ARM_STATE_HEADER_TYPE_NAME "humotion::ArmStateHeader/v1"
-#define HUMOTION_ARM_STATE_SAMPLE_TYPE_NAME "humotion::ArmStateSample/v1"
+#define HUMOTION_ARM_STATE_HEADER_TYPE_NAME "humotion::ArmStateHeader/v2"
+#define HUMOTION_ARM_STATE_VALUE_TYPE_NAME "humotion::ArmStateValue/v2"
 
 typedef struct HumotionTrajectoryHeader {
     uint32_t magic;          /* HUMOTION_TRAJECTORY_MAGIC */
@@ -63,28 +67,37 @@ typedef struct HumotionWireSample {
     double acceleration[6];
 } HumotionWireSample;
 
+/* The arm-state message: this header, then step_count rows of row_len doubles each (the
+ * payload is a slice of HumotionArmStateValue). A row is a line of `sim --out`'s arm.csv:
+ * t, q[J], qd[J], tau[J], hand[6], reference[6], d[C * O] (capsule-major). */
 typedef struct HumotionArmStateHeader {
-    uint32_t magic; /* HUMOTION_ARM_STATE_MAGIC */
-    uint32_t joint_count;
+    uint32_t magic;          /* HUMOTION_ARM_STATE_MAGIC */
+    uint32_t format_version; /* HUMOTION_ARM_STATE_VERSION */
     uint64_t sequence;
     uint64_t trajectory_sequence;
-    uint64_t sample_count;
-    double period;   /* s */
-    uint32_t status; /* 0 ok, 1 refused, 2 executed but not ok */
+    uint64_t step_count;     /* rows in the slice */
+    uint32_t joint_count;    /* J <= HUMOTION_MAX_JOINTS */
+    uint32_t capsule_count;  /* C */
+    uint32_t obstacle_count; /* O; C * O <= HUMOTION_MAX_DISTANCES */
+    uint32_t row_len;        /* 1 + 3 J + 12 + C * O */
+    double period;           /* s */
+    uint32_t status;         /* 0 ok, 1 refused, 2 executed but not ok */
     uint32_t collided;
-    double final_position_error; /* m */
+    double final_position_error; /* m; NaN when refused */
     double tracking_rms;         /* m */
     double min_clearance;        /* m */
+    /* J joint names then C capsule names, each NUL-terminated; the rest 0. */
+    char names[HUMOTION_ARM_STATE_NAMES_LEN];
 } HumotionArmStateHeader;
 
-typedef struct HumotionArmStateSample {
-    double t;
-    double position[HUMOTION_MAX_JOINTS];
-    double velocity[HUMOTION_MAX_JOINTS];
-    double torque[HUMOTION_MAX_JOINTS];
-    double hand[6];
-    double reference[6];
-} HumotionArmStateSample;
+typedef struct HumotionArmStateValue {
+    double value;
+} HumotionArmStateValue;
+
+/* Values per arm-state row. */
+static inline size_t humotion_arm_state_row_len(uint32_t joints, uint32_t capsules, uint32_t obstacles) {
+    return 13u + 3u * (size_t)joints + (size_t)capsules * (size_t)obstacles;
+}
 
 #ifdef __cplusplus
 #define HUMOTION_ASSERT(c, m) static_assert(c, m)
@@ -95,8 +108,9 @@ HUMOTION_ASSERT(sizeof(HumotionTrajectoryHeader) == 112, "TrajectoryHeader is 11
 HUMOTION_ASSERT(offsetof(HumotionTrajectoryHeader, checksum) == 96, "checksum at 96");
 HUMOTION_ASSERT(offsetof(HumotionTrajectoryHeader, send_time_ns) == 104, "send_time_ns at 104");
 HUMOTION_ASSERT(sizeof(HumotionWireSample) == 152, "WireSample is 152 bytes");
-HUMOTION_ASSERT(sizeof(HumotionArmStateHeader) == 72, "ArmStateHeader is 72 bytes");
-HUMOTION_ASSERT(sizeof(HumotionArmStateSample) == 392, "ArmStateSample is 392 bytes");
+HUMOTION_ASSERT(sizeof(HumotionArmStateHeader) == 1112, "ArmStateHeader is 1112 bytes");
+HUMOTION_ASSERT(offsetof(HumotionArmStateHeader, names) == 88, "names at 88");
+HUMOTION_ASSERT(sizeof(HumotionArmStateValue) == 8, "ArmStateValue is 8 bytes");
 
 static inline uint64_t humotion_rotl64(uint64_t x, unsigned r) {
     r &= 63u;

@@ -118,11 +118,13 @@ pub enum TransportError {
         /// [`FORMAT_VERSION`].
         expected: u32,
     },
-    /// A trajectory whose header or samples do not check out.
-    #[error("service `{service}`: corrupt trajectory: {message}")]
+    /// A message whose header or samples do not check out.
+    #[error("service `{service}`: corrupt {kind}: {message}")]
     Corrupt {
         /// The service.
         service: String,
+        /// `trajectory` or `arm state`.
+        kind: &'static str,
         /// What is wrong.
         message: String,
     },
@@ -551,7 +553,7 @@ impl TrajectorySubscriber {
                 expected: FORMAT_VERSION,
             },
             wire::Problem::Corrupt(message) => {
-                TransportError::Corrupt { service: self.endpoint.name.clone(), message }
+                TransportError::Corrupt { service: self.endpoint.name.clone(), kind: "trajectory", message }
             }
         })?;
         let known = self.last.iter().position(|(publisher, _)| *publisher == header.publisher_id);

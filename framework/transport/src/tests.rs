@@ -105,12 +105,16 @@ fn two_publishers_taking_turns_cause_no_false_misses() {
 #[test]
 fn a_service_of_another_type_is_named_in_the_error() {
     let name = service("other-type");
-    let _state = crate::arm_state::ArmStatePublisher::open(&name).unwrap();
+    let _state = crate::arm_state::ArmStatePublisher::open(
+        &name,
+        crate::arm_state::ArmStateLayout::new(["joint"], [], 0).unwrap(),
+    )
+    .unwrap();
     let e = TrajectorySubscriber::open(&name).unwrap_err().to_string();
     assert!(e.contains("cannot open it as a humotion trajectory service (TrajectoryHeader header"), "{e}");
     assert!(
         e.contains(
-            "differs in user header `humotion::ArmStateHeader/v1` (humotion: `humotion::TrajectoryHeader/v1`)"
+            "differs in user header `humotion::ArmStateHeader/v2` (humotion: `humotion::TrajectoryHeader/v1`)"
         ),
         "{e}"
     );

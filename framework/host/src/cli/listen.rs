@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use humotion_transport::TrajectorySubscriber;
-use humotion_transport::arm_state::{ArmStateSample, ArmStateSubscriber};
+use humotion_transport::arm_state::{ArmState, ArmStateSubscriber};
 
 use super::{Failure, create, say, timeout_flag};
 
@@ -14,8 +14,8 @@ use super::{Failure, create, say, timeout_flag};
 /// trajectory). Reports trajectories it missed. Exits 4 when --timeout passes with nothing.
 ///
 /// On an arm-state service (what `sim --subscribe SERVICE` publishes on SERVICE/arm_state)
-/// it prints a line per executed trajectory and, with --out, writes the arm's state in
-/// `arm.csv`'s columns (joints named joint_1 …; the message carries no link distances).
+/// it prints a line per executed trajectory and, with --out, writes the arm's state as
+/// `sim --out` writes `arm.csv` (the same columns, and the same bytes for the same run).
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Service name, as given to `plan --publish`.
@@ -92,11 +92,10 @@ pub fn run(args: &Args) -> Result<(), Failure> {
 }
 
 /// The iceoryx2 payload type name of arm-state services.
-const ARM_STATE_PAYLOAD: &str = "humotion::ArmStateSample/v1";
+const ARM_STATE_PAYLOAD: &str = "humotion::ArmStateValue/v2";
 
 /// `listen` on an arm-state service (`sim --subscribe`'s SERVICE/arm_state): a line per
-/// executed trajectory; with --out, the arm's state as CSV in `arm.csv`'s columns (joints
-/// named `joint_1` … as the message carries no names, and no link distances).
+/// executed trajectory; with --out, the arm's state as `arm.csv`.
 fn listen_arm_state(args: &Args, timeout: Option<std::time::Duration>) -> Result<(), Failure> {
     let service = &args.service;
     let mut subscriber = ArmStateSubscriber::open(service).map_err(Failure::transport)?;
@@ -119,20 +118,15 @@ fn listen_arm_state(args: &Args, timeout: Option<std::time::Duration>) -> Result
         let joints = header.joint_count as usize;
         if let Some(path) = &args.out {
             let mut file = create(path)?;
-            write_arm_states(&mut file, state.samples(), joints)
+            write_arm_state(&mut file, &state)
                 .and_then(|()| file.commit())
                 .map_err(|e| Failure::io(path, e))?;
         }
-        let status = match header.status {
-            0 => "ok",
-            1 => "refused",
-            2 => "not ok",
-            _ => "unknown status",
-        };
+        let status = header.outcome().map_or("unknown status", |s| s.as_str());
         say!(
             "arm state {}: {} steps of {joints} joints for trajectory {}, {status}; final hand error {:.3e} m, tracking RMS {:.3e} m{}",
             header.sequence,
-            header.sample_count,
+            header.step_count,
             header.trajectory_sequence,
             header.final_position_error,
             header.tracking_rms,
@@ -142,25 +136,24 @@ fn listen_arm_state(args: &Args, timeout: Option<std::time::Duration>) -> Result
     Ok(())
 }
 
-fn write_arm_states(
-    out: &mut impl std::io::Write,
-    states: &[ArmStateSample],
-    joints: usize,
-) -> std::io::Result<()> {
-    let names: Vec<String> = (1..=joints).map(|j| format!("joint_{j}")).collect();
-    let columns = humotion_host::output::arm_columns(names.iter().map(String::as_str), std::iter::empty(), 0);
+fn write_arm_state(out: &mut impl std::io::Write, state: &ArmState) -> std::io::Result<()> {
+    let header = state.header();
+    let columns = humotion_host::output::arm_columns(
+        header.joint_names(),
+        header.capsule_names(),
+        header.obstacle_count as usize,
+    );
     let mut csv = humotion_host::output::ArmCsv::new(out, &columns)?;
-    for s in states {
-        let row = humotion_sim::ArmRow {
-            t: s.t,
-            q: &s.position[..joints],
-            qd: &s.velocity[..joints],
-            tau: &s.torque[..joints],
-            hand: s.hand,
-            reference: s.reference,
-            distances: &[],
-        };
-        csv.row(&row)?;
+    for row in state.rows() {
+        csv.row(&humotion_sim::ArmRow {
+            t: row.t,
+            q: row.position,
+            qd: row.velocity,
+            tau: row.torque,
+            hand: row.hand,
+            reference: row.reference,
+            distances: row.distances,
+        })?;
     }
     csv.finish().map(|_| ())
 }

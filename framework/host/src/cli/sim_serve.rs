@@ -8,19 +8,25 @@ use humotion_host::output::{ArmCsv, sim_summary_toml};
 use humotion_sdk::Sample;
 use humotion_sim::ArmRow;
 use humotion_transport::TrajectorySubscriber;
-use humotion_transport::arm_state::{ArmStateHeader, ArmStatePublisher, ArmStateSample, MAX_JOINTS};
+use humotion_transport::arm_state::{
+    ArmStateLayout, ArmStatePublisher, ArmStateRow, ArmStateStatus, ArmStateSummary,
+};
 
 use super::sim::{Args, arm_columns, controller_for, simulator, status_line, summary_line, write_outputs};
 use super::{Failure, say, timeout_flag};
 
-fn arm_state(row: &ArmRow<'_>) -> ArmStateSample {
-    let mut state =
-        ArmStateSample { t: row.t, hand: row.hand, reference: row.reference, ..ArmStateSample::default() };
-    let n = row.q.len().min(MAX_JOINTS);
-    state.position[..n].copy_from_slice(&row.q[..n]);
-    state.velocity[..n].copy_from_slice(&row.qd[..n]);
-    state.torque[..n].copy_from_slice(&row.tau[..n]);
-    state
+/// Appends `row` to `rows` as the arm-state message carries it: arm.csv's columns.
+fn push_row(rows: &mut Vec<f64>, row: &ArmRow<'_>) {
+    let wire = ArmStateRow {
+        t: row.t,
+        position: row.q,
+        velocity: row.qd,
+        torque: row.tau,
+        hand: row.hand,
+        reference: row.reference,
+        distances: row.distances,
+    };
+    wire.extend_into(rows);
 }
 
 /// Runs `humotion sim --subscribe`.
@@ -28,15 +34,17 @@ pub fn run(args: &Args, service: &str) -> Result<(), Failure> {
     let config = SimConfig::load(&args.config)?;
     let timeout = timeout_flag(args.timeout)?;
     let mut sim = simulator(&config)?;
-    if sim.chain().dof() > MAX_JOINTS {
-        return Err(Failure::input(format!(
-            "the arm has {} joints; the arm-state format carries {MAX_JOINTS}",
-            sim.chain().dof()
-        )));
-    }
+    // The arm-state rows carry arm.csv's columns; an arm or scene they cannot carry is
+    // refused before anything runs.
+    let layout = ArmStateLayout::new(
+        sim.chain().joints().iter().map(|j| j.name.as_str()),
+        sim.capsule_names(),
+        config.obstacles.len(),
+    )
+    .map_err(|e| Failure::input(format!("{}: cannot publish its arm state: {e}", args.config.display())))?;
     let mut controller = controller_for(&config)?;
     let state_service = args.state_service.clone().unwrap_or_else(|| format!("{service}/arm_state"));
-    let mut publisher = ArmStatePublisher::open(&state_service).map_err(Failure::transport)?;
+    let mut publisher = ArmStatePublisher::open(&state_service, layout).map_err(Failure::transport)?;
     let mut subscriber = TrajectorySubscriber::open(service).map_err(Failure::transport)?;
     eprintln!("humotion: simulating trajectories from `{service}`, arm state on `{state_service}`");
     let columns = arm_columns(&sim, config.obstacles.len());
@@ -61,7 +69,7 @@ pub fn run(args: &Args, service: &str) -> Result<(), Failure> {
             .map(|_| ArmCsv::new(Vec::with_capacity(1 << 20), &columns))
             .transpose()
             .map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
-        let mut states = Vec::new();
+        let mut rows = Vec::new();
         let mut written = Ok(());
         let result = sim.run(
             &mut controller,
@@ -70,21 +78,24 @@ pub fn run(args: &Args, service: &str) -> Result<(), Failure> {
             &config.obstacles,
             config.arm.settle,
             |row| {
-                states.push(arm_state(row));
+                push_row(&mut rows, row);
                 if let (Some(csv), Ok(())) = (arm_csv.as_mut(), &written) {
                     written = csv.row(row);
                 }
             },
         );
-        let mut state = ArmStateHeader {
-            joint_count: sim.chain().dof() as u32,
+        let mut state = ArmStateSummary {
             trajectory_sequence: header.sequence,
             period: 1.0 / config.arm.settings.rate_hz,
-            ..ArmStateHeader::default()
+            status: ArmStateStatus::Ok,
+            collided: false,
+            final_position_error: f64::NAN,
+            tracking_rms: f64::NAN,
+            min_clearance: f64::NAN,
         };
         match &result {
             Ok(summary) => {
-                state.collided = u32::from(summary.first_collision.is_some());
+                state.collided = summary.first_collision.is_some();
                 state.final_position_error = summary.final_position_error;
                 state.tracking_rms = summary.tracking_rms_position;
                 state.min_clearance = summary.min_clearance;
@@ -95,7 +106,7 @@ pub fn run(args: &Args, service: &str) -> Result<(), Failure> {
                 );
                 if !problems.is_empty() {
                     failed += 1;
-                    state.status = 2;
+                    state.status = ArmStateStatus::NotOk;
                 }
                 say!("sequence {}: {}", header.sequence, summary_line(summary))?;
                 status_line(&problems)?;
@@ -103,12 +114,11 @@ pub fn run(args: &Args, service: &str) -> Result<(), Failure> {
             Err(e) => {
                 // A trajectory the arm cannot execute is reported, and the process goes on.
                 refused += 1;
-                state.status = 1;
-                state.final_position_error = f64::NAN;
+                state.status = ArmStateStatus::Refused;
                 eprintln!("humotion: sequence {}: refused: {e}", header.sequence);
             }
         }
-        publisher.publish(state, &states).map_err(Failure::transport)?;
+        publisher.publish(&state, &rows).map_err(Failure::transport)?;
         if let (Some(dir), Ok(summary), Some(csv)) = (&args.out, &result, arm_csv) {
             let csv =
                 written.and_then(|()| csv.finish()).map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
