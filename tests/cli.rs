@@ -397,10 +397,30 @@ fn plugins_are_found_through_humotion_plugin_path() {
     );
     let (out, _, stderr) = run(artifacts().command().arg("plan").arg(&config));
     assert_eq!(out.status.code(), Some(3), "not found without the path: {stderr}");
+    assert!(stderr.contains("plugin `elsewhere` not found: no libhumotion_elsewhere.so in"), "{stderr}");
+    // Found through the path, but a library found by name must carry that name.
+    let (out, _, stderr) =
+        run(artifacts().command().arg("plan").arg(&config).env("HUMOTION_PLUGIN_PATH", &plugins));
+    assert_eq!(out.status.code(), Some(3), "{stderr}");
+    assert!(
+        stderr.contains(
+            "libhumotion_elsewhere.so: asked for plugin `elsewhere`, but the library is plugin `misbehaving`"
+        ),
+        "{stderr}"
+    );
+    // The path comes before the executable's directory, which holds the original.
+    let copy = plugins.join(humotion_host::plugin::library_file_name("misbehaving"));
+    std::fs::copy(artifacts().plugin("misbehaving"), &copy).unwrap();
+    let config = write(
+        &dir,
+        "plan.toml",
+        &std::fs::read_to_string(&config).unwrap().replace("elsewhere", "misbehaving"),
+    );
     let (out, stdout, stderr) =
         run(artifacts().command().arg("plan").arg(&config).env("HUMOTION_PLUGIN_PATH", &plugins));
     assert!(out.status.success(), "{stderr}");
-    assert!(stdout.contains("misbehaving"), "{stdout}");
+    assert!(stdout.contains("planner:       misbehaving 0.0.1"), "{stdout}");
+    assert!(stdout.contains(&format!("library:       {}", copy.display())), "{stdout}");
 }
 
 #[test]

@@ -299,6 +299,10 @@ fn broken_plugin_files_and_tables_are_refused_before_anything_is_called() {
         ("BROKEN_PLAN", "invalid plugin table: the `plan` function pointer is null"),
         ("BROKEN_SIZE", "invalid plugin table: planner table of 16 bytes"),
         ("BROKEN_UTF8", "invalid plugin table: the plugin's name is not UTF-8"),
+        (
+            "BROKEN_RULE",
+            "invalid plugin table: the plugin's name \"Broken-1\" is not a plugin name: a plugin name starts with a lowercase ASCII letter",
+        ),
     ] {
         let library = broken_c_plugin(&dir, define);
         let config = plan_with(&library, "c.toml");

@@ -300,7 +300,6 @@ impl Controller for ComputedTorque {
     fn describe(&self) -> ControllerInfo {
         ControllerInfo {
             name: Self::NAME.into(),
-            version: Self::VERSION.into(),
             description: format!(
                 "Cartesian computed torque on `{}` ({} joints), Kp {}/{}, {} repulsion points, {:?} null space",
                 self.chain.tip_link(),

@@ -55,10 +55,9 @@ pub struct ControlInput<'a> {
 /// A controller's self-description.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct ControllerInfo {
-    /// Short name, e.g. `computed_torque`.
+    /// Short name, e.g. `computed_torque`. For a plugin the host takes it from the plugin's
+    /// table ([`ControllerPlugin::NAME`]); the version is [`ControllerPlugin::VERSION`] alone.
     pub name: String,
-    /// Version of the implementation.
-    pub version: String,
     /// One line for humans.
     pub description: String,
 }

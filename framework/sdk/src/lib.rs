@@ -46,6 +46,7 @@ pub mod abi;
 mod controller;
 pub mod export;
 pub mod files;
+pub mod naming;
 pub mod panics;
 pub mod params;
 mod planner;

@@ -49,10 +49,10 @@ impl Capabilities {
 /// A planner's self-description.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct PlannerInfo {
-    /// Short name, e.g. `fpc`.
+    /// Short name, e.g. `fpc`. For a plugin the host takes it from the plugin's table
+    /// ([`PlannerPlugin::NAME`]); what `describe` returns here does not cross the ABI. The
+    /// version likewise is [`PlannerPlugin::VERSION`] alone.
     pub name: String,
-    /// Version of the planner implementation.
-    pub version: String,
     /// One line for humans, e.g. which basis it was configured with.
     pub description: String,
     /// What it promises.

@@ -309,7 +309,6 @@ impl Planner for DmpPlanner {
     fn describe(&self) -> PlannerInfo {
         PlannerInfo {
             name: Self::NAME.into(),
-            version: Self::VERSION.into(),
             description: format!(
                 "DMP with {} {:?} basis functions learned from {}, K {}, α {}, field λ {} β {}",
                 self.params.basis_functions,

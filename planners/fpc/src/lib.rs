@@ -227,7 +227,6 @@ impl Planner for FpcPlanner {
     fn describe(&self) -> PlannerInfo {
         PlannerInfo {
             name: Self::NAME.into(),
-            version: Self::VERSION.into(),
             description: format!(
                 "fPC planner on basis {} ({} DoFs), {} samples, clearance {} m",
                 self.basis_source,

@@ -1,5 +1,6 @@
 /* A planner plugin written in C whose function table is broken on purpose, one way per
- * build (-DBROKEN_NAME, -DBROKEN_PLAN, -DBROKEN_SIZE, -DBROKEN_UTF8). The host must refuse
+ * build (-DBROKEN_NAME, -DBROKEN_PLAN, -DBROKEN_SIZE, -DBROKEN_UTF8,
+ * -DBROKEN_RULE: a name against humotion_sdk::naming). The host must refuse
  * each with a message, never call through it. Built by tests/hostile.rs with the system C
  * compiler. Layout: HmPlannerVTable of humotion's planner ABI v1 (framework/sdk/src/abi.rs). */
 #include <stddef.h>
@@ -46,6 +47,8 @@ static const HmPlannerVTable TABLE = {
     .name = { NULL, 6 },
 #elif defined(BROKEN_UTF8)
     .name = { (const uint8_t *)"bad\xff", 4 },
+#elif defined(BROKEN_RULE)
+    .name = { (const uint8_t *)"Broken-1", 8 },
 #else
     .name = { (const uint8_t *)"broken", 6 },
 #endif

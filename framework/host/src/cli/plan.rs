@@ -114,7 +114,7 @@ fn written(path: &Path, samples: &[Sample], result: &PlanResult, dof_count: usiz
 }
 
 fn print_summary(
-    planner: &dyn Planner,
+    planner: &humotion_host::plugin::PluginPlanner,
     config: &PlanConfig,
     outcome: &PlanResult,
     sample_count: usize,
@@ -129,7 +129,9 @@ fn print_summary(
         other => other.name(),
     };
     say!("status:        {} ({stage})", outcome.verdict.status())?;
-    say!("planner:       {} {} ({})", info.name, info.version, info.description)?;
+    let library = planner.library();
+    say!("planner:       {} {} ({})", info.name, library.version(), info.description)?;
+    say!("library:       {}", library.path().display())?;
     say!("planning time: {:.1} µs", outcome.planning_time.as_secs_f64() * 1e6)?;
     say!(
         "samples:       {} ({} s at {} Hz, {} DoFs)",

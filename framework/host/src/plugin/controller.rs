@@ -7,8 +7,8 @@ use std::path::Path;
 use humotion_sdk::abi::*;
 use humotion_sdk::{ControlError, ControlInput, Controller, ControllerInfo, ControllerSetup, JointState};
 
+use super::LoadError;
 use super::library::{created, open_table};
-use super::{LoadError, resolve};
 
 /// An opened controller library.
 #[derive(Debug, Clone, Copy)]
@@ -24,10 +24,21 @@ impl ControllerLibrary {
         Ok(Self { path, vtable })
     }
 
+    /// The library file.
+    pub fn path(&self) -> &Path {
+        self.path
+    }
+
     /// The plugin's name.
     pub fn name(&self) -> &'static str {
         // SAFETY: validated as UTF-8 static data in `open`.
         unsafe { self.vtable.name.as_str() }.unwrap_or("?")
+    }
+
+    /// The plugin's version.
+    pub fn version(&self) -> &'static str {
+        // SAFETY: validated as UTF-8 static data in `open`.
+        unsafe { self.vtable.version.as_str() }.unwrap_or("?")
     }
 
     /// Configures a controller instance.
@@ -62,7 +73,7 @@ pub fn load_controller(
     base_dir: &Path,
     setup: &ControllerSetup<'_>,
 ) -> Result<PluginController, LoadError> {
-    ControllerLibrary::open(&resolve(plugin, base_dir)?)?.configure(setup)
+    super::open_controller(plugin, base_dir)?.configure(setup)
 }
 
 /// A controller instance living in a plugin.
@@ -110,8 +121,6 @@ impl Controller for PluginController {
         let status = unsafe { (self.library.vtable.describe)(self.instance, &mut info) };
         ControllerInfo {
             name: self.library.name().into(),
-            // SAFETY: validated as UTF-8 static data in `open`.
-            version: unsafe { self.library.vtable.version.as_str() }.unwrap_or("?").into(),
             description: if status == STATUS_OK { info.description.text() } else { String::new() },
         }
     }

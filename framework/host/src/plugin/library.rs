@@ -226,6 +226,10 @@ unsafe fn check_raw_table<T: PluginTable>(table: *const u8, path: &Path) -> Resu
             Ok(text) if text.chars().any(char::is_control) => {
                 return Err(bad(format!("the plugin's {field} {text:?} contains control characters")));
             }
+            Ok(text) if field == "name" && humotion_sdk::naming::name_problem(text).is_some() => {
+                let rule = humotion_sdk::naming::name_problem(text).unwrap_or_default();
+                return Err(bad(format!("the plugin's name {text:?} is not a plugin name: {rule}")));
+            }
             Ok(_) => {}
             Err(_) => return Err(bad(format!("the plugin's {field} is not UTF-8"))),
         }

@@ -71,6 +71,16 @@ pub enum LoadError {
         /// What is wrong.
         reason: String,
     },
+    /// The library found for a plugin name carries another name.
+    #[error("{}: asked for plugin `{requested}`, but the library is plugin `{found}`; a library found by name must carry that name (humotion_sdk::naming)", path.display())]
+    NameMismatch {
+        /// The library.
+        path: PathBuf,
+        /// The name in the configuration.
+        requested: String,
+        /// The name in the library's table.
+        found: String,
+    },
     /// The plugin rejected its parameters.
     #[error("{}: plugin `{plugin}` rejected its parameters: {}{message}", path.display(), key.as_ref().map_or(String::new(), |k| format!("{k}: ")))]
     InvalidParams {
@@ -104,10 +114,7 @@ fn format_dirs(dirs: &[PathBuf]) -> String {
     dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
 }
 
-/// The platform's library file name for plugin `name`: `libhumotion_NAME.so` on Linux.
-pub fn library_file_name(name: &str) -> String {
-    format!("{}humotion_{name}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX)
-}
+pub use humotion_sdk::naming::library_file_name;
 
 /// Directories searched for plugins by name: `HUMOTION_PLUGIN_PATH` entries first, then the
 /// directory of the running executable.
@@ -121,10 +128,43 @@ pub fn search_directories() -> Vec<PathBuf> {
     dirs
 }
 
+/// Whether a `plugin = "..."` value is a plugin name, searched for, rather than a path.
+pub fn is_name(plugin: &str) -> bool {
+    !(plugin.contains(std::path::MAIN_SEPARATOR) || plugin.contains('/'))
+}
+
+/// A library found for the `plugin = "..."` value `plugin` must carry that name when the
+/// value is a name ([`humotion_sdk::naming`]).
+pub(crate) fn check_name(plugin: &str, path: &Path, found: &str) -> Result<(), LoadError> {
+    if is_name(plugin) && found != plugin {
+        return Err(LoadError::NameMismatch {
+            path: path.into(),
+            requested: plugin.into(),
+            found: found.into(),
+        });
+    }
+    Ok(())
+}
+
+/// Opens the planner library a `plugin = "..."` value names (see [`resolve`]), checking
+/// that a library found by name carries that name.
+pub fn open_planner(plugin: &str, base_dir: &Path) -> Result<PlannerLibrary, LoadError> {
+    let library = PlannerLibrary::open(&resolve(plugin, base_dir)?)?;
+    check_name(plugin, library.path(), library.name())?;
+    Ok(library)
+}
+
+/// Opens the controller library a `plugin = "..."` value names, as [`open_planner`].
+pub fn open_controller(plugin: &str, base_dir: &Path) -> Result<ControllerLibrary, LoadError> {
+    let library = ControllerLibrary::open(&resolve(plugin, base_dir)?)?;
+    check_name(plugin, library.path(), library.name())?;
+    Ok(library)
+}
+
 /// Resolves a `plugin = "..."` value: a value with a path separator is a path (relative to
 /// `base_dir`); otherwise the platform library name is searched in [`search_directories`].
 pub fn resolve(plugin: &str, base_dir: &Path) -> Result<PathBuf, LoadError> {
-    if plugin.contains(std::path::MAIN_SEPARATOR) || plugin.contains('/') {
+    if !is_name(plugin) {
         let path = Path::new(plugin);
         return Ok(if path.is_relative() { base_dir.join(path) } else { path.to_path_buf() });
     }
@@ -147,7 +187,7 @@ pub fn resolve(plugin: &str, base_dir: &Path) -> Result<PathBuf, LoadError> {
 /// Loads plugin `plugin` (a name or a path, see [`resolve`]) and configures it with
 /// `params_toml` (for callers without a configuration file; see [`configure_planner`]).
 pub fn load_planner(plugin: &str, params_toml: &str, base_dir: &Path) -> Result<PluginPlanner, LoadError> {
-    PlannerLibrary::open(&resolve(plugin, base_dir)?)?.configure(params_toml, base_dir)
+    open_planner(plugin, base_dir)?.configure(params_toml, base_dir)
 }
 
 /// Why a configured plugin could not be set up.
@@ -195,9 +235,7 @@ impl SetupError {
 /// Loads the planner a `[planner]` section names and configures it with its parameters.
 pub fn configure_planner(section: &PluginSection) -> Result<PluginPlanner, SetupError> {
     let base_dir = section.base_dir();
-    let library = resolve(&section.plugin, &base_dir)
-        .and_then(|path| PlannerLibrary::open(&path))
-        .map_err(|e| SetupError::plugin(section, e))?;
+    let library = open_planner(&section.plugin, &base_dir).map_err(|e| SetupError::plugin(section, e))?;
     let params = section.params_for(library.name()).map_err(SetupError::Params)?;
     library.configure(&params.toml, &base_dir).map_err(|e| SetupError::from_load(section, &params, e))
 }
@@ -209,9 +247,7 @@ pub fn configure_controller(
     setup: &ControllerSetup<'_>,
 ) -> Result<PluginController, SetupError> {
     let base_dir = section.base_dir();
-    let library = resolve(&section.plugin, &base_dir)
-        .and_then(|path| ControllerLibrary::open(&path))
-        .map_err(|e| SetupError::plugin(section, e))?;
+    let library = open_controller(&section.plugin, &base_dir).map_err(|e| SetupError::plugin(section, e))?;
     let params = section.params_for(library.name()).map_err(SetupError::Params)?;
     let base = base_dir.to_string_lossy();
     let setup = ControllerSetup { params_toml: &params.toml, base_dir: &base, ..*setup };

@@ -145,7 +145,6 @@ impl Planner for PluginPlanner {
         let description = info.description.text();
         PlannerInfo {
             name: self.library.name().into(),
-            version: self.library.version().into(),
             description: if status == STATUS_OK {
                 description
             } else {

@@ -287,6 +287,10 @@ pub fn controller_vtable<C: ControllerPlugin>() -> &'static HmControllerVTable {
 #[macro_export]
 macro_rules! export_controller {
     ($controller:ty) => {
+        const _: () = assert!(
+            $crate::naming::name_problem(<$controller as $crate::ControllerPlugin>::NAME).is_none(),
+            "ControllerPlugin::NAME is not a valid plugin name: lowercase ASCII letters, digits and `_`, starting with a letter, at most 64 bytes (humotion_sdk::naming)"
+        );
         /// Entry point of this controller plugin (humotion controller ABI v1).
         #[unsafe(no_mangle)]
         pub extern "C" fn humotion_controller_v1() -> *const $crate::abi::HmControllerVTable {

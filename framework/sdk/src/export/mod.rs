@@ -295,6 +295,10 @@ pub fn vtable<P: PlannerPlugin>() -> &'static HmPlannerVTable {
 #[macro_export]
 macro_rules! export_planner {
     ($planner:ty) => {
+        const _: () = assert!(
+            $crate::naming::name_problem(<$planner as $crate::PlannerPlugin>::NAME).is_none(),
+            "PlannerPlugin::NAME is not a valid plugin name: lowercase ASCII letters, digits and `_`, starting with a letter, at most 64 bytes (humotion_sdk::naming)"
+        );
         /// Entry point of this planner plugin (humotion planner ABI v1).
         #[unsafe(no_mangle)]
         pub extern "C" fn humotion_planner_v1() -> *const $crate::abi::HmPlannerVTable {

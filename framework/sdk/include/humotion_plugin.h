@@ -1,0 +1,278 @@
+/* humotion's plugin ABI for C and C++: planner ABI v1 and controller ABI v1.
+ *
+ * The same definitions as framework/sdk/src/abi.rs; tests/plugin_header.rs compiles this
+ * header as C11 and C++17 and compares every size, offset and constant with the Rust types.
+ * The guide is docs/plugins.md; examples/c_planner/min_jerk.c is a complete planner.
+ *
+ * Rules of the ABI:
+ * - A planner library exports `humotion_planner_v1` (returning its static table) and
+ *   `humotion_plugin_abi_version` (returning HUMOTION_PLANNER_ABI_VERSION); a controller
+ *   library `humotion_controller_v1` and `humotion_controller_abi_version`.
+ * - Every struct and table starts with `struct_size`. Fields are only appended; a reader
+ *   accepts any struct_size at least as large as the version it was built for.
+ * - Strings cross as pointer + length (HmStr), UTF-8, never NUL-terminated.
+ * - The host owns all output memory: samples and via points through the callbacks in
+ *   HmPlanOutput, texts in the inline HmMessage buffers.
+ * - No entry point may unwind or longjmp into the host, and none may keep a pointer the host
+ *   passed in beyond the call, except the instance it returns.
+ * - One instance is used by one thread at a time, but not always the same thread.
+ * - Units are SI: metres, radians, seconds, newtons.
+ */
+#ifndef HUMOTION_PLUGIN_H
+#define HUMOTION_PLUGIN_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define HUMOTION_PLANNER_ABI_VERSION 1u
+#define HUMOTION_CONTROLLER_ABI_VERSION 1u
+#define HUMOTION_PLANNER_ENTRY_SYMBOL "humotion_planner_v1"
+#define HUMOTION_PLANNER_ABI_VERSION_SYMBOL "humotion_plugin_abi_version"
+#define HUMOTION_CONTROLLER_ENTRY_SYMBOL "humotion_controller_v1"
+#define HUMOTION_CONTROLLER_ABI_VERSION_SYMBOL "humotion_controller_abi_version"
+
+/* Most degrees of freedom: x, y, z (m), then roll, pitch, yaw (rad). */
+#define HUMOTION_MAX_DOFS 6
+/* Bytes of an HmMessage. */
+#define HUMOTION_MESSAGE_CAPACITY 2048
+/* Longest plugin name (lowercase ASCII letters, digits, '_', starting with a letter). */
+#define HUMOTION_MAX_NAME_LEN 64
+
+/* Status codes every entry point returns. */
+#define HUMOTION_STATUS_OK 0
+#define HUMOTION_STATUS_NO_SOLUTION 1     /* valid request, no acceptable trajectory */
+#define HUMOTION_STATUS_INVALID_REQUEST 2 /* the request was rejected */
+#define HUMOTION_STATUS_INVALID_CONFIG 3  /* the parameters were rejected */
+#define HUMOTION_STATUS_ALLOCATION 4      /* a host buffer could not be obtained */
+#define HUMOTION_STATUS_PANIC 5           /* the plugin caught its own crash */
+#define HUMOTION_STATUS_INTERNAL 6        /* any other failure */
+#define HUMOTION_STATUS_ABI 7             /* a struct passed in was too small */
+
+/* Capability bits of HmPlannerInfo.capabilities: what a planner promises. */
+#define HUMOTION_CAP_ORIENTATION (1ull << 0)    /* plans 6 DoFs */
+#define HUMOTION_CAP_OBSTACLES (1ull << 1)      /* takes obstacles into account */
+#define HUMOTION_CAP_VIA_POINTS (1ull << 2)     /* passes forced via points */
+#define HUMOTION_CAP_EXACT_GOAL (1ull << 3)     /* ends exactly (1e-9) at the goal state */
+#define HUMOTION_CAP_MOVING_START (1ull << 4)   /* honours start velocity and acceleration */
+#define HUMOTION_CAP_COLLISION_FREE (1ull << 5) /* guarantees the configured clearance */
+
+/* Obstacle shapes of HmObstacle.kind. */
+#define HUMOTION_OBSTACLE_SPHERE 1u      /* center, radius */
+#define HUMOTION_OBSTACLE_BOX 2u         /* center, half_extents, rotation_rpy */
+#define HUMOTION_OBSTACLE_CAPSULE 3u     /* a, b, radius */
+#define HUMOTION_OBSTACLE_CONVEX_HULL 4u /* points, point_count */
+
+/* Plan stages of HmPlanOutput.stage. */
+#define HUMOTION_STAGE_DIRECT 0u         /* start to goal through forced via points only */
+#define HUMOTION_STAGE_ONE_VIA_POINT 1u  /* one sampled via point per colliding leg */
+#define HUMOTION_STAGE_TWO_VIA_POINTS 2u /* two sampled via points in a leg */
+#define HUMOTION_STAGE_NOT_APPLICABLE 3u /* the planner does not use via points */
+
+/* A borrowed UTF-8 string (not NUL-terminated). */
+typedef struct HmStr {
+    const uint8_t *ptr;
+    size_t len;
+} HmStr;
+
+/* A message the plugin writes: `len` bytes of UTF-8 in `bytes`. */
+typedef struct HmMessage {
+    size_t len;
+    uint8_t bytes[HUMOTION_MESSAGE_CAPACITY];
+} HmMessage;
+
+/* Position, velocity and acceleration of every DoF at one instant. */
+typedef struct HmBoundaryState {
+    double position[HUMOTION_MAX_DOFS];
+    double velocity[HUMOTION_MAX_DOFS];
+    double acceleration[HUMOTION_MAX_DOFS];
+} HmBoundaryState;
+
+/* One output sample; entries past the request's dof_count must be 0. */
+typedef struct HmSample {
+    double t; /* s since the start */
+    double position[HUMOTION_MAX_DOFS];
+    double velocity[HUMOTION_MAX_DOFS];
+    double acceleration[HUMOTION_MAX_DOFS];
+} HmSample;
+
+/* A point the hand passes through at `time` (strictly inside (0, duration)). */
+typedef struct HmViaPoint {
+    double position[3];
+    double time;
+} HmViaPoint;
+
+/* One obstacle; which fields matter depends on `kind`. */
+typedef struct HmObstacle {
+    uint32_t kind;
+    double center[3];
+    double half_extents[3];
+    double rotation_rpy[3]; /* roll, pitch, yaw about fixed x, y, z, in that order */
+    double a[3];
+    double b[3];
+    double radius;
+    const double (*points)[3];
+    size_t point_count;
+} HmObstacle;
+
+/* A planning request. The host has validated it (finite, within humotion_sdk::limits,
+ * times and via points in order) before a plugin sees it. */
+typedef struct HmPlanRequest {
+    size_t struct_size;
+    uint32_t dof_count; /* 3 or 6 */
+    HmBoundaryState start;
+    HmBoundaryState goal;
+    double duration; /* s */
+    double rate_hz;  /* samples: round(duration * rate_hz) + 1, the last at t = duration */
+    const HmViaPoint *via_points;
+    size_t via_point_count;
+    const HmObstacle *obstacles;
+    size_t obstacle_count;
+} HmPlanRequest;
+
+/* Host callbacks: a buffer of exactly `count` elements, or NULL (then return
+ * HUMOTION_STATUS_ALLOCATION). A buffer stays valid until the plan call returns or the same
+ * callback is called again; call each at most once per plan. */
+typedef HmSample *(*HmAllocateSamples)(void *ctx, size_t count);
+typedef HmViaPoint *(*HmAllocateViaPoints)(void *ctx, size_t count);
+
+/* What a plan call writes besides the samples. */
+typedef struct HmPlanOutput {
+    size_t struct_size;
+    void *ctx; /* pass to the callbacks */
+    HmAllocateSamples allocate_samples;
+    HmAllocateViaPoints allocate_via_points;
+    uint32_t dof_count; /* out: the request's dof_count */
+    uint32_t stage;     /* out: HUMOTION_STAGE_* */
+    uint64_t candidates_evaluated;
+    HmMessage message; /* out: why, when the status is not OK */
+} HmPlanOutput;
+
+/* A planner's self-description. */
+typedef struct HmPlannerInfo {
+    size_t struct_size;
+    uint64_t capabilities; /* HUMOTION_CAP_* */
+    HmMessage description; /* one line for humans */
+} HmPlannerInfo;
+
+/* Arguments of `create`. */
+typedef struct HmCreateArgs {
+    size_t struct_size;
+    HmStr params_toml; /* the plugin's parameter table as TOML text */
+    HmStr base_dir;    /* directory for relative paths in the parameters */
+    /* Where to write the key of a rejected parameter (may be NULL; read only when
+     * struct_size covers it): the host then points at the line the user wrote it on. */
+    HmMessage *error_key;
+} HmCreateArgs;
+
+/* The table a planner library exports through humotion_planner_v1. */
+typedef struct HmPlannerVTable {
+    size_t struct_size; /* sizeof(HmPlannerVTable) */
+    uint32_t abi_version; /* HUMOTION_PLANNER_ABI_VERSION */
+    HmStr name;    /* static; the library is libhumotion_<name>.so */
+    HmStr version; /* static; shown by the host */
+    /* Builds an instance from its parameters; on failure writes `error` and returns
+     * HUMOTION_STATUS_INVALID_CONFIG (or another status). */
+    int32_t (*create)(const HmCreateArgs *args, void **instance, HmMessage *error);
+    void (*destroy)(void *instance);
+    int32_t (*describe)(void *instance, HmPlannerInfo *info);
+    /* Whether `request` can be planned, without planning it. */
+    int32_t (*can_service)(void *instance, const HmPlanRequest *request, HmMessage *error);
+    /* Plans `request`: allocate_samples once, fill every sample, set dof_count and stage. */
+    int32_t (*plan)(void *instance, const HmPlanRequest *request, HmPlanOutput *output);
+} HmPlannerVTable;
+
+/* ---- Controllers ---------------------------------------------------------------------- */
+
+/* Arguments of `configure`: the robot, the scene and the parameters. */
+typedef struct HmControllerSetup {
+    size_t struct_size;
+    HmStr params_toml;
+    HmStr base_dir;
+    HmStr urdf; /* robot model, URDF text */
+    HmStr base_link;
+    HmStr tip_link;
+    const double *rest_posture; /* one value per joint */
+    size_t rest_posture_count;
+    const HmObstacle *obstacles; /* in the base frame */
+    size_t obstacle_count;
+    HmMessage *error_key; /* as HmCreateArgs.error_key */
+} HmControllerSetup;
+
+/* Joint positions and velocities of `dof_count` joints. */
+typedef struct HmJointState {
+    size_t dof_count;
+    const double *position;
+    const double *velocity;
+} HmJointState;
+
+/* One control period's input. */
+typedef struct HmControlInput {
+    size_t struct_size;
+    double time;   /* s since activation */
+    double period; /* s */
+    HmJointState state;
+    HmSample reference; /* the reference hand state at `time` */
+    uint32_t reference_dofs; /* 3: hold the orientation from activation; 6: track it */
+} HmControlInput;
+
+/* A controller's self-description. */
+typedef struct HmControllerInfo {
+    size_t struct_size;
+    HmMessage description;
+} HmControllerInfo;
+
+/* The table a controller library exports through humotion_controller_v1. */
+typedef struct HmControllerVTable {
+    size_t struct_size;
+    uint32_t abi_version; /* HUMOTION_CONTROLLER_ABI_VERSION */
+    HmStr name;
+    HmStr version;
+    int32_t (*configure)(const HmControllerSetup *setup, void **instance, HmMessage *error);
+    void (*destroy)(void *instance);
+    int32_t (*describe)(void *instance, HmControllerInfo *info);
+    int32_t (*activate)(void *instance, const HmJointState *state, HmMessage *error);
+    /* Writes `torque_count` joint torques (N m or N) for one period. */
+    int32_t (*update)(void *instance, const HmControlInput *input, double *torques, size_t torque_count,
+                      HmMessage *error);
+    void (*deactivate)(void *instance);
+} HmControllerVTable;
+
+/* Entry points a plugin library defines (one kind or both). */
+typedef const HmPlannerVTable *(*HmPlannerEntry)(void);
+typedef const HmControllerVTable *(*HmControllerEntry)(void);
+typedef uint32_t (*HmAbiVersionFn)(void);
+
+#ifdef __cplusplus
+#define HUMOTION_PLUGIN_ASSERT(c, m) static_assert(c, m)
+#else
+#define HUMOTION_PLUGIN_ASSERT(c, m) _Static_assert(c, m)
+#endif
+/* The layouts of x86-64 and AArch64 Linux; tests/plugin_header.rs checks every field. */
+HUMOTION_PLUGIN_ASSERT(sizeof(HmMessage) == 2056, "HmMessage is 2056 bytes");
+HUMOTION_PLUGIN_ASSERT(sizeof(HmSample) == 152, "HmSample is 152 bytes");
+HUMOTION_PLUGIN_ASSERT(sizeof(HmObstacle) == 152, "HmObstacle is 152 bytes");
+HUMOTION_PLUGIN_ASSERT(sizeof(HmPlannerVTable) == 88, "HmPlannerVTable is 88 bytes");
+
+/* Copies `text` (NUL-terminated) into `message`, truncated to its capacity. */
+static inline void hm_message_set(HmMessage *message, const char *text) {
+    size_t n = 0;
+    if (!message) return;
+    while (text[n] && n < HUMOTION_MESSAGE_CAPACITY) {
+        message->bytes[n] = (uint8_t)text[n];
+        n++;
+    }
+    message->len = n;
+}
+
+/* An HmStr over a string literal. */
+#define HM_STR(literal) {(const uint8_t *)(literal), sizeof(literal) - 1}
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* HUMOTION_PLUGIN_H */
