@@ -25,7 +25,6 @@ impl Planner for Misbehaving {
                 exact_goal: matches!(self.mode.as_str(), "ignore_obstacles" | "miss_goal"),
                 ..Capabilities::default()
             },
-            ..PlannerInfo::default()
         }
     }
 
