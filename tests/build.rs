@@ -3,6 +3,9 @@
 //! against framework/sdk/include/humotion_plugin.h alone. The tests find it through
 //! `HUMOTION_C_PLANNER`.
 
+// A build script fails by panicking, with the reason.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::PathBuf;
 use std::process::Command;
 

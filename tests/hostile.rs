@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use humotion_tests::{Watched, artifacts, scratch_dir, workspace_root};
+use humotion_tests::{Watched, artifacts, broken_c_plugin, scratch_dir, workspace_root};
 
 /// Runs humotion with `args` for at most 60 s; returns its exit code and everything it wrote.
 fn humotion(args: &[&str], label: &str) -> (Option<i32>, String) {
@@ -210,22 +210,6 @@ fn outputs_never_overwrite_an_input_or_a_loaded_library_or_follow_a_link() {
     assert_eq!(std::fs::read_to_string(&target).unwrap(), "precious");
     let leftovers: Vec<_> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(leftovers.len(), 1, "no temporary files left: {leftovers:?}");
-}
-
-/// Builds tests/plugins/c_broken/broken_table.c with `define` into `dir`.
-fn broken_c_plugin(dir: &Path, define: &str) -> PathBuf {
-    let source = workspace_root().join("tests/plugins/c_broken/broken_table.c");
-    let library = dir.join(format!("lib{}.so", define.to_lowercase()));
-    let status = std::process::Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
-        .args(["-shared", "-fPIC", "-O1", "-Wall", "-Werror"])
-        .arg(format!("-D{define}"))
-        .arg("-o")
-        .arg(&library)
-        .arg(&source)
-        .status()
-        .expect("a C compiler (cc) is needed to build the broken C plugins");
-    assert!(status.success(), "cc failed for {define}");
-    library
 }
 
 #[test]

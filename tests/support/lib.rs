@@ -277,3 +277,19 @@ pub fn wire_test_vector() -> (Vec<humotion_sdk::Sample>, Vec<u8>) {
     let message = humotion_transport::encode(7, 1, "fpc", 6, 0.25, &samples);
     (samples, message)
 }
+
+/// Builds tests/plugins/c_broken/broken_table.c with `define` into `dir`.
+pub fn broken_c_plugin(dir: &Path, define: &str) -> PathBuf {
+    let source = workspace_root().join("tests/plugins/c_broken/broken_table.c");
+    let library = dir.join(format!("lib{}.so", define.to_lowercase()));
+    let status = std::process::Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
+        .args(["-shared", "-fPIC", "-O1", "-Wall", "-Werror"])
+        .arg(format!("-D{define}"))
+        .arg("-o")
+        .arg(&library)
+        .arg(&source)
+        .status()
+        .expect("a C compiler (cc) is needed to build the broken C plugins");
+    assert!(status.success(), "cc failed for {define}");
+    library
+}

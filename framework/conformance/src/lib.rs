@@ -88,6 +88,19 @@ const CHECKS: &[(&str, Check)] = &[
     ("planning is deterministic", check_determinism),
 ];
 
+/// The checks' names, in the order [`run`] runs them ([`run_check`] takes an index here).
+pub fn check_names() -> impl ExactSizeIterator<Item = &'static str> {
+    CHECKS.iter().map(|(name, _)| *name)
+}
+
+/// Runs check `index` of [`check_names`] alone (for tools that isolate each check in its own
+/// process); `None` past the last.
+pub fn run_check(planner: &mut dyn Planner, index: usize, options: &Options) -> Option<Outcome> {
+    let (_, check) = CHECKS.get(index)?;
+    let capabilities = planner.describe().capabilities;
+    Some(check(planner, &capabilities, options))
+}
+
 /// Runs every check on `planner`.
 pub fn run(planner: &mut dyn Planner, options: &Options) -> Report {
     let capabilities = planner.describe().capabilities;
@@ -286,7 +299,8 @@ fn check_obstacles(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> 
         set.polyline_distance(samples.iter().map(|s| [s.position[0], s.position[1], s.position[2]]));
     ensure!(
         d >= o.clearance - o.clearance_tolerance,
-        "the path comes within {d:.4} m of obstacles[{index:?}], clearance {}",
+        "the path comes within {d:.4} m of obstacles[{}], clearance {}",
+        index.map_or_else(|| "?".to_owned(), |i| i.to_string()),
         o.clearance
     );
     Outcome::Passed

@@ -21,6 +21,7 @@
 #![deny(missing_docs)]
 
 pub mod budget;
+pub mod check;
 pub mod config;
 pub mod metrics;
 pub mod output;

@@ -35,6 +35,7 @@ enum Command {
     Fpca(cli::basis::FpcaArgs),
     Scenes(cli::scenes::Args),
     SynthReaches(cli::basis::SynthReachesArgs),
+    CheckPlugin(cli::check_plugin::Args),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +49,7 @@ fn main() -> ExitCode {
         Command::Fpca(args) => cli::basis::fpca(&args),
         Command::Scenes(args) => cli::scenes::run(&args),
         Command::SynthReaches(args) => cli::basis::synth_reaches(&args),
+        Command::CheckPlugin(args) => cli::check_plugin::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,7 @@
 /* A planner plugin written in C whose function table is broken on purpose, one way per
  * build (-DBROKEN_NAME, -DBROKEN_PLAN, -DBROKEN_SIZE, -DBROKEN_UTF8,
- * -DBROKEN_RULE: a name against humotion_sdk::naming). The host must refuse
+ * -DBROKEN_RULE: a name against humotion_sdk::naming; -DCRASH_IN_PLAN: a valid
+ * table whose plan crashes, for check-plugin). The host must refuse
  * each with a message, never call through it. Built by tests/hostile.rs with the system C
  * compiler. Layout: HmPlannerVTable of humotion's planner ABI v1 (framework/sdk/src/abi.rs). */
 #include <stddef.h>
@@ -21,6 +22,9 @@ static int32_t can_service(void *instance, const void *request, void *error) {
 }
 __attribute__((unused)) static int32_t plan(void *instance, const void *request, void *output) {
     (void)instance; (void)request; (void)output;
+#ifdef CRASH_IN_PLAN
+    *(volatile int *)(uintptr_t)instance = 0; /* instance is (void *)1: a segmentation fault */
+#endif
     return 0;
 }
 

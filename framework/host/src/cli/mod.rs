@@ -4,6 +4,7 @@
 
 pub mod basis;
 pub mod batch;
+pub mod check_plugin;
 pub mod listen;
 pub mod plan;
 pub mod scenes;

@@ -59,7 +59,7 @@ impl PlannerLibrary {
         // SAFETY: valid arguments for the duration of the call; the shim catches panics.
         let status = unsafe { (self.vtable.create)(&args, &mut instance, &mut *message) };
         let instance = created(status, instance, &message, &key, self.path, self.name())?;
-        Ok(PluginPlanner { library: *self, instance })
+        Ok(PluginPlanner { library: *self, instance, checks_requests: true })
     }
 }
 
@@ -68,6 +68,8 @@ impl PlannerLibrary {
 pub struct PluginPlanner {
     library: PlannerLibrary,
     instance: *mut c_void,
+    /// Whether requests are validated before the plugin sees them (the host's gate).
+    checks_requests: bool,
 }
 
 // SAFETY: an instance is only ever used through `&mut self` or `&self` from one thread at a
@@ -131,6 +133,43 @@ impl PluginPlanner {
     pub fn library(&self) -> &PlannerLibrary {
         &self.library
     }
+
+    /// This planner without the host's request validation: the plugin sees every request
+    /// as given, malformed ones included. For `check-plugin`, which tests how a plugin
+    /// handles them itself (other hosts may not validate for it).
+    pub fn without_request_checks(mut self) -> Self {
+        self.checks_requests = false;
+        self
+    }
+
+    /// Calls the plugin's `plan` with `raw` as it is (its `struct_size` included), and
+    /// returns the plugin's status and message, and the error the host's callbacks
+    /// recorded (a buffer `output` refused). For `check-plugin`'s probes of the raw ABI.
+    pub fn plan_raw(
+        &mut self,
+        raw: &HmPlanRequest,
+        output: &mut dyn SampleBuffer,
+    ) -> (i32, String, Option<PlanError>) {
+        let mut context = OutputContext { samples: output, via_points: Vec::new(), error: None };
+        let mut out = Self::output_for(&mut context);
+        // SAFETY: valid instance and output for the call; `raw` is the caller's (its
+        // pointers must be valid for the call); the shim catches panics.
+        let status = unsafe { (self.library.vtable.plan)(self.instance, raw, &mut *out) };
+        (status, out.message.text(), context.error.take())
+    }
+
+    fn output_for(context: &mut OutputContext<'_>) -> Box<HmPlanOutput> {
+        Box::new(HmPlanOutput {
+            struct_size: size_of::<HmPlanOutput>(),
+            ctx: (context as *mut OutputContext<'_>).cast(),
+            allocate_samples,
+            allocate_via_points,
+            dof_count: 0,
+            stage: 0,
+            candidates_evaluated: 0,
+            message: HmMessage::default(),
+        })
+    }
 }
 
 impl Planner for PluginPlanner {
@@ -159,7 +198,9 @@ impl Planner for PluginPlanner {
     }
 
     fn can_service(&self, request: &PlanRequest) -> Result<(), PlanError> {
-        request.validate()?;
+        if self.checks_requests {
+            request.validate()?;
+        }
         let encoded = EncodedRequest::new(request);
         let raw = encoded.raw();
         let mut message = Box::<HmMessage>::default();
@@ -174,20 +215,13 @@ impl Planner for PluginPlanner {
         output: &mut dyn SampleBuffer,
     ) -> Result<PlanReport, PlanError> {
         // The gate: a plugin never sees NaN or nonsense from the host.
-        request.validate()?;
+        if self.checks_requests {
+            request.validate()?;
+        }
         let encoded = EncodedRequest::new(request);
         let raw = encoded.raw();
         let mut context = OutputContext { samples: output, via_points: Vec::new(), error: None };
-        let mut out = Box::new(HmPlanOutput {
-            struct_size: size_of::<HmPlanOutput>(),
-            ctx: (&mut context as *mut OutputContext<'_>).cast(),
-            allocate_samples,
-            allocate_via_points,
-            dof_count: 0,
-            stage: 0,
-            candidates_evaluated: 0,
-            message: HmMessage::default(),
-        });
+        let mut out = Self::output_for(&mut context);
         // SAFETY: valid instance, request and output for the call; the shim catches panics.
         let status = unsafe { (self.library.vtable.plan)(self.instance, &raw, &mut *out) };
         if let Some(error) = context.error.take() {
