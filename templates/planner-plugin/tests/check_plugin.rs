@@ -1,0 +1,53 @@
+//! The built plugin library through `humotion check-plugin`: what the host will see. Needs
+//! the `humotion` executable: `HUMOTION=/path/to/humotion`, or `humotion` on PATH.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use humotion_sdk::{PlanRequest, Planner, PlannerPlugin};
+use humotion_template_planner::TemplatePlanner;
+
+/// The `humotion` executable to check with.
+fn humotion() -> PathBuf {
+    std::env::var_os("HUMOTION").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("humotion"))
+}
+
+/// The plugin library cargo built next to this test's directory (target/<profile>).
+fn library() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable");
+    let profile_dir = exe.parent().and_then(|deps| deps.parent()).expect("target/<profile>/deps");
+    profile_dir.join(format!(
+        "{}humotion_{}{}",
+        std::env::consts::DLL_PREFIX,
+        TemplatePlanner::NAME,
+        std::env::consts::DLL_SUFFIX
+    ))
+}
+
+#[test]
+fn check_plugin_passes_every_claim() {
+    let library = library();
+    assert!(library.is_file(), "{} was not built", library.display());
+    let output = Command::new(humotion()).arg("check-plugin").arg(&library).output().unwrap_or_else(|e| {
+        panic!("cannot run `{}` ({e}): set HUMOTION to the humotion executable", humotion().display())
+    });
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{stdout}{}", String::from_utf8_lossy(&output.stderr));
+    assert!(stdout.contains("every claimed capability holds"), "{stdout}");
+}
+
+#[test]
+fn an_unknown_or_bad_parameter_names_its_key() {
+    let error = TemplatePlanner::from_config("max_sped = 2.0", ".".as_ref()).unwrap_err();
+    assert_eq!(error.key.as_deref(), Some("max_sped"));
+    let error = TemplatePlanner::from_config("max_speed = -1.0", ".".as_ref()).unwrap_err();
+    assert_eq!(error.key.as_deref(), Some("max_speed"));
+}
+
+#[test]
+fn a_reach_faster_than_max_speed_is_refused() {
+    let mut planner = TemplatePlanner::from_config("max_speed = 0.5", ".".as_ref()).unwrap();
+    let request = PlanRequest::point_to_point([0.0; 3], [1.0, 0.0, 0.0], 1.0, 100.0);
+    let error = planner.plan(&request, &mut Vec::new()).unwrap_err();
+    assert!(error.to_string().contains("more than max_speed = 0.5"), "{error}");
+}
