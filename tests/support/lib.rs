@@ -5,6 +5,12 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::path::{Path, PathBuf};
+
+/// docs/plugins.md, whose Rust examples run here as doc tests (its other code blocks are
+/// compiled or run by tests/plugins_doc.rs).
+#[doc = include_str!("../../docs/plugins.md")]
+#[allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags, rustdoc::bare_urls)]
+pub mod plugins_guide {}
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 

@@ -8,6 +8,15 @@
 //! the host loads the resulting `cdylib` and sees the same [`Planner`] trait. Controller
 //! plugins do the same with [`Controller`], [`ControllerPlugin`] and [`export_controller!`].
 //!
+//! A plugin crate depends on this one by path (`humotion-sdk = { path =
+//! "…/humotion/framework/sdk" }`; it is not on crates.io), is built as `crate-type =
+//! ["cdylib", "rlib"]` with `[lib] name = "humotion_NAME"` (the host finds plugin `NAME` as
+//! `libhumotion_NAME.so`, see [`naming`]), parses its parameters with [`params::parse`],
+//! and is checked with `humotion check-plugin` on the built library. The guide is
+//! `docs/plugins.md` in the repository; `templates/planner-plugin` and
+//! `templates/controller-plugin` are complete crates to start from, and
+//! `include/humotion_plugin.h` is the same ABI for C.
+//!
 //! ```
 //! use humotion_sdk::{PlanError, PlanReport, PlanRequest, Planner, PlannerInfo, SampleBuffer};
 //!

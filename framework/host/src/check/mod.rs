@@ -3,7 +3,7 @@
 //! process, so that a plugin that crashes fails its row instead of ending the check).
 //!
 //! A row's [`Outcome`] is `Passed`, `Skipped` (the plugin does not claim what the row
-//! checks) or `Failed` with what went wrong. Planner rows are [`planner::ROWS`] (the
+//! checks) or `Failed` with what went wrong. Planner rows are [`planner::rows`] (the
 //! conformance suite's checks among them), controller rows [`controller::ROWS`].
 
 pub mod controller;
