@@ -51,14 +51,51 @@ fn build_and_test(template: &str) -> String {
     text
 }
 
+/// Where the templates' libraries are built (the target directory of [`build_and_test`]).
+fn built() -> std::path::PathBuf {
+    artifacts().dir.parent().unwrap().join("templates").join("debug")
+}
+
 #[test]
 fn the_planner_template_builds_and_passes_check_plugin_outside_the_workspace() {
     let text = build_and_test("planner-plugin");
     assert!(text.contains("test result: ok. 3 passed"), "{text}");
+    // And the host finds it by name, as a configuration names it.
+    let dir = scratch_dir("template-planner-by-name");
+    let config = dir.join("plan.toml");
+    std::fs::write(
+        &config,
+        "[planner]\nplugin = \"template_planner\"\n[planner.params]\nmax_speed = 2.0\n\
+         [task]\nstart = [-0.3, 0.4, 0.2]\ngoal = [0.3, 0.1, -0.1]\nduration = 2.0\nrate_hz = 100\n",
+    )
+    .unwrap();
+    let (output, stdout, stderr) = humotion_tests::run(
+        artifacts().command().arg("plan").arg(&config).env("HUMOTION_PLUGIN_PATH", built()),
+    );
+    assert!(output.status.success(), "{stderr}");
+    assert!(
+        stdout.contains("planner:       template_planner 0.1.0 (minimum-jerk quintics, at most 2 m/s)"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("status:        ok"), "{stdout}");
 }
 
 #[test]
 fn the_controller_template_builds_and_passes_check_plugin_outside_the_workspace() {
     let text = build_and_test("controller-plugin");
     assert!(text.contains("test result: ok. 1 passed"), "{text}");
+    // And `humotion sim` drives the human arm with it, found by name.
+    let dir = scratch_dir("template-controller-by-name");
+    let config = dir.join("sim.toml");
+    std::fs::write(
+        &config,
+        "[planner]\nplugin = \"fpc\"\n[task]\nstart = [0.4054, -0.1624, -0.1735]\ngoal = [0.55, -0.1, 0.05]\n\
+         duration = 3.0\nrate_hz = 100\n[controller]\nplugin = \"template_controller\"\n",
+    )
+    .unwrap();
+    let (output, stdout, stderr) = humotion_tests::run(
+        artifacts().command().arg("sim").arg(&config).env("HUMOTION_PLUGIN_PATH", built()),
+    );
+    assert!(output.status.success(), "{stdout}{stderr}");
+    assert!(stdout.contains("status: ok"), "{stdout}");
 }
