@@ -58,6 +58,10 @@ impl Body {
     fn absorb(&mut self, mass: f64, com: Vector3<f64>, inertia: Matrix3<f64>) {
         let total = self.mass + mass;
         if total <= 0.0 {
+            // Massless parts still have rotational inertia (a URDF gives intermediate links
+            // a small one so that the mass matrix stays regular where their joint axes
+            // align). Without mass the parallel-axis terms vanish: the tensors add as they are.
+            self.inertia += inertia;
             return;
         }
         let new_com = (self.com * self.mass + com * mass) / total;

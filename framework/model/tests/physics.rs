@@ -398,3 +398,68 @@ fn bad_models_and_inputs_are_refused_with_the_culprit_named() {
     assert!(message.contains("elbow_flexion"), "{message}");
     assert!(arm.update(&mut ws, &[0.0; 6], &[0.0; 7]).is_err());
 }
+
+/// The smallest eigenvalue of the mass matrix at `q`.
+fn smallest_eigenvalue(chain: &Chain, q: &[f64]) -> f64 {
+    let mut ws = Workspace::new(chain);
+    let m = mass_matrix(chain, &mut ws, q);
+    m.symmetric_eigenvalues().min()
+}
+
+#[test]
+fn massless_links_keep_their_rotational_inertia() {
+    // The human arm's intermediate links have no mass but 1e-4 kg·m² about each axis: the
+    // bodies they are folded into carry that inertia, and the shoulder's first body (a
+    // massless link alone) has exactly it.
+    let arm = human_arm();
+    let first = &arm.bodies()[0];
+    assert_eq!(first.mass, 0.0);
+    assert!(
+        (first.inertia - humotion_model::nalgebra::Matrix3::identity() * 1e-4).norm() < 1e-15,
+        "{first:?}"
+    );
+}
+
+#[test]
+fn the_mass_matrix_stays_regular_at_singular_postures() {
+    let arm = human_arm();
+    let rest = [0.0, 0.3, 0.0, 1.2, 0.0, 0.0, 0.0];
+    // Shoulder gimbal lock (abduction 90°: flexion and rotation axes align), a straight
+    // elbow, and both with the wrist's axes aligned too.
+    let singular: [(&str, [f64; 7]); 3] = [
+        ("gimbal lock", [0.4, std::f64::consts::FRAC_PI_2, 0.0, 1.2, 0.0, 0.0, 0.0]),
+        ("straight elbow", [0.4, 0.3, 0.2, 0.0, 0.0, 0.0, 0.0]),
+        ("gimbal lock, straight elbow", [0.0, std::f64::consts::FRAC_PI_2, 0.0, 0.0, 0.0, 0.0, 0.0]),
+    ];
+    let regular = smallest_eigenvalue(&arm, &rest);
+    for (what, q) in singular {
+        let smallest = smallest_eigenvalue(&arm, &q);
+        // The massless links' 1e-4 kg·m² bounds it from below; without them it was ~1e-17.
+        assert!(smallest > 5e-5, "{what}: smallest eigenvalue of M {smallest:e} (at rest {regular:e})");
+        // Forward dynamics works there and inverts inverse dynamics.
+        let mut ws = Workspace::new(&arm);
+        let qd = [0.3, -0.2, 0.5, 0.1, -0.4, 0.2, 0.1];
+        arm.update(&mut ws, &q, &qd).unwrap();
+        let tau = [1.0, -2.0, 0.5, 0.3, 0.1, -0.05, 0.02];
+        let mut qdd = [0.0; 7];
+        arm.forward_dynamics(&mut ws, &tau, &mut qdd).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let mut back = [0.0; 7];
+        arm.update(&mut ws, &q, &qd).unwrap();
+        arm.inverse_dynamics(&mut ws, &qdd, &mut back);
+        for j in 0..7 {
+            // Damping: forward dynamics subtracts D q̇, inverse dynamics does not add it.
+            let expected = tau[j] - arm.joints()[j].damping * qd[j];
+            assert!((back[j] - expected).abs() < 1e-8, "{what}: joint {j}: {} vs {expected}", back[j]);
+        }
+    }
+    // A real robot at its kinematic singularity (the iiwa stretched straight up): its mass
+    // matrix stays positive definite, as every link has mass and inertia.
+    let iiwa = iiwa();
+    let straight = vec![0.0; iiwa.dof()];
+    assert!(smallest_eigenvalue(&iiwa, &straight) > 1e-4);
+    let mut ws = Workspace::new(&iiwa);
+    iiwa.update(&mut ws, &straight, &straight).unwrap();
+    let mut qdd = vec![0.0; iiwa.dof()];
+    iiwa.forward_dynamics(&mut ws, &vec![0.5; iiwa.dof()], &mut qdd).unwrap();
+    assert!(qdd.iter().all(|a| a.is_finite()));
+}
