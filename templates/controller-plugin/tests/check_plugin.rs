@@ -11,10 +11,26 @@ fn humotion() -> PathBuf {
     std::env::var_os("HUMOTION").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("humotion"))
 }
 
-/// The plugin library cargo built next to this test's directory (target/<profile>).
+/// The plugin library, built here: `cargo test` builds the crate as an `rlib` for its
+/// tests, not the `cdylib` the host loads, so the test asks cargo for it (into the target
+/// directory and profile this test was built in).
 fn library() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable");
     let profile_dir = exe.parent().and_then(|deps| deps.parent()).expect("target/<profile>/deps");
+    let target = profile_dir.parent().expect("the target directory");
+    let mut cargo = Command::new(env!("CARGO"));
+    cargo.args(["build", "--lib", "--quiet", "--target-dir"]).arg(target);
+    match profile_dir.file_name().and_then(|p| p.to_str()) {
+        Some("debug") | None => {}
+        Some("release") => {
+            cargo.arg("--release");
+        }
+        Some(other) => {
+            cargo.args(["--profile", other]);
+        }
+    }
+    let status = cargo.current_dir(env!("CARGO_MANIFEST_DIR")).status().expect("run cargo build");
+    assert!(status.success(), "cargo build --lib failed");
     profile_dir.join(format!(
         "{}humotion_{}{}",
         std::env::consts::DLL_PREFIX,
