@@ -341,6 +341,51 @@ fn sim_drives_another_robot_from_its_own_urdf() {
     assert!(header.lines().next().unwrap().starts_with("t,q_lbr_iiwa_joint_1,"));
 }
 
+/// A 2 s reach by `offset` from the hand at rest posture `rest`: the summary and stdout.
+fn reach_from_posture(name: &str, rest: [f64; 7], offset: [f64; 3]) -> (toml::Table, String) {
+    let arm = humotion_model::human_arm();
+    let mut ws = humotion_model::Workspace::new(&arm);
+    arm.update(&mut ws, &rest, &[0.0; 7]).unwrap();
+    let start = arm.frame_pose(&ws, &arm.tip()).translation.vector;
+    let goal = start + humotion_model::nalgebra::Vector3::from(offset);
+    let config = format!(
+        "[planner]\nplugin = \"fpc\"\n[task]\nstart = [{}, {}, {}]\ngoal = [{}, {}, {}]\nduration = 2.0\nrate_hz = 100\n\
+         [controller]\nplugin = \"computed_torque\"\n[arm]\nrest_posture = {rest:?}\n",
+        start.x, start.y, start.z, goal.x, goal.y, goal.z
+    );
+    let dir = scratch_dir(name);
+    let path = write(&dir, "reach.toml", &config);
+    let out = dir.join("out");
+    let (output, stdout, stderr) = run(artifacts().command().arg("sim").arg(&path).arg("--out").arg(&out));
+    assert!(output.status.success(), "{stdout}{stderr}");
+    (summary(&out), stdout)
+}
+
+/// Shoulder gimbal lock: abduction 90°, the flexion and rotation axes aligned.
+const GIMBAL_LOCK: [f64; 7] = [0.3, std::f64::consts::FRAC_PI_2, 0.0, 1.0, 0.0, 0.0, 0.0];
+
+#[test]
+fn the_arm_moves_out_of_shoulder_gimbal_lock() {
+    // The massless links' inertia keeps the mass matrix regular there (before, its smallest
+    // eigenvalue was 3e-17 and forward dynamics blew up): the reach is tracked to micrometres.
+    let (s, stdout) = reach_from_posture("sim-gimbal-lock", GIMBAL_LOCK, [-0.05, 0.05, -0.05]);
+    assert!(stdout.contains("status: ok"), "{stdout}");
+    assert!(number(&s, "final_position_error_m") < 1e-4, "{s:?}");
+    assert!(number(&s, "tracking_rms_position_m") < 1e-4, "{s:?}");
+}
+
+#[test]
+fn joints_stay_within_their_limits_and_the_hand_still_arrives() {
+    // From gimbal lock the other way, shoulder rotation and wrist deviation run into their
+    // limits: they are held there, the other joints keep the hand's position, and the held
+    // orientation gives (before, the joints went past their limits).
+    let (s, stdout) = reach_from_posture("sim-joint-limits", GIMBAL_LOCK, [0.05, -0.05, 0.05]);
+    assert!(stdout.contains("status: ok"), "{stdout}");
+    assert!(number(&s, "max_limit_excursion_rad") <= 0.01, "{s:?}");
+    assert!(number(&s, "final_position_error_m") < 1e-3, "{s:?}");
+    assert!(number(&s, "final_orientation_error_rad") > 0.1, "the orientation gave: {s:?}");
+}
+
 #[test]
 fn sim_subscribe_refuses_a_scene_whose_arm_state_does_not_fit_the_format() {
     // 3 capsules × 1400 obstacles = 4200 distances per step, past the format's 4096.

@@ -8,7 +8,15 @@
 //! τ = Jᵀ Λ (ẍ_d + K_d ė + K_p e − J̇ q̇) + h(q, q̇) + D q̇ + Nᵀ (τ_obs + τ_posture)
 //!
 //! with Λ = (J M⁻¹ Jᵀ)⁻¹, e = [x_d − x; log(R_d Rᵀ)], D the model's viscous joint damping
-//! (zero for the human arm), and Nᵀ = I − Jᵀ J̄ᵀ, J̄ = M⁻¹ Jᵀ Λ.
+//! (zero for the human arm), and Nᵀ = I − Jᵀ J̄ᵀ, J̄ = M⁻¹ Jᵀ Λ. It is computed as joint
+//! accelerations (see `limits`): the hand position's task acceleration first, then the
+//! orientation's in the consistent null space of the position, then M⁻¹ (τ_obs +
+//! τ_posture) in what is left, and τ = M q̈ + h + D q̇. With every joint free of its limits
+//! that is exactly the law above. **Joint limits** (`joint_limits`, on by default) bound
+//! each joint's acceleration so that it stops `limit_margin` inside its URDF range; a joint
+//! at its bound is held there and the others take over the task, the orientation giving
+//! before the position when too few remain (saturation in the null space, Flacco, De Luca
+//! and Khatib 2012).
 //!
 //! **The null-space projector differs from the paper's.** The paper writes P = I − J Jᵀ.
 //! That is a projector only when J has orthonormal rows, which an arm's Jacobian (metres in
@@ -42,6 +50,8 @@
 //! assert!(torques[3] > 0.5, "the elbow holds the forearm up: {torques:?}");
 //! ```
 #![deny(missing_docs)]
+
+mod limits;
 
 use humotion_geometry::ObstacleSet;
 use humotion_model::nalgebra::{Cholesky, Matrix3, Matrix6, Matrix6xX, UnitQuaternion, Vector3, Vector6};
@@ -98,9 +108,19 @@ pub struct Params {
     pub repulsion_points: Vec<RepulsionPoint>,
     /// Null-space projector.
     pub null_space: NullSpace,
-    /// Tikhonov damping added to J M⁻¹ Jᵀ before inversion (keeps Λ bounded near
-    /// singular postures).
+    /// Tikhonov damping added to J M⁻¹ Jᵀ (of each task level) before inversion: keeps the
+    /// accelerations bounded near singular postures.
     pub singularity_damping: f64,
+    /// Keep every joint inside its URDF limits (with the dynamically consistent null
+    /// space): the joint accelerations are bounded so that no joint passes
+    /// `limit - limit_margin`, and the other joints take over the hand's task.
+    pub joint_limits: bool,
+    /// How far inside its limits a joint is held (rad or m).
+    pub limit_margin: f64,
+    /// Look-ahead of the acceleration bounds (s): the longer, the earlier a joint slows.
+    pub limit_horizon: f64,
+    /// Deceleration a joint is assumed to manage when it brakes for a limit (rad/s²).
+    pub limit_deceleration: f64,
 }
 
 impl Default for Params {
@@ -122,6 +142,10 @@ impl Default for Params {
             ],
             null_space: NullSpace::DynamicallyConsistent,
             singularity_damping: 1e-8,
+            joint_limits: true,
+            limit_margin: 0.005,
+            limit_horizon: 0.05,
+            limit_deceleration: 200.0,
         }
     }
 }
@@ -141,6 +165,8 @@ impl Params {
             ("posture_damping", self.posture_damping),
             ("repulsion_gain", self.repulsion_gain),
             ("singularity_damping", self.singularity_damping),
+            ("limit_margin", self.limit_margin),
+            ("limit_deceleration", self.limit_deceleration),
         ];
         for (name, value) in gains {
             if !(value.is_finite() && (0.0..=MAX_GAIN).contains(&value)) {
@@ -149,6 +175,15 @@ impl Params {
                     format!("{value} is not accepted: expected a number from 0 to {MAX_GAIN:e}"),
                 ));
             }
+        }
+        if !(self.limit_horizon.is_finite() && (1e-4..=10.0).contains(&self.limit_horizon)) {
+            return Err(ParamError::at("limit_horizon", "expected seconds from 1e-4 to 10"));
+        }
+        if self.null_space == NullSpace::Paper && self.joint_limits {
+            return Err(ParamError::at(
+                "joint_limits",
+                "the paper's projector (null_space = \"paper\") does not keep joint limits; set joint_limits = false with it",
+            ));
         }
         Ok(())
     }
@@ -184,6 +219,12 @@ pub struct ComputedTorque {
     scratch: Vec<f64>,
     /// The hand orientation latched at activation; `None` while inactive.
     held_orientation: Option<UnitQuaternion<f64>>,
+    /// The prioritised solution within the joints' acceleration bounds.
+    solver: limits::Prioritized,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// Joints whose limits bounded the last update's accelerations.
+    limited: usize,
 }
 
 impl ComputedTorque {
@@ -237,6 +278,10 @@ impl ComputedTorque {
             rest: rest.to_vec(),
             points,
             obstacles,
+            solver: limits::Prioritized::new(n),
+            lower: vec![0.0; n],
+            upper: vec![0.0; n],
+            limited: 0,
             params,
             chain,
             held_orientation: None,
@@ -293,6 +338,105 @@ impl ComputedTorque {
                 self.apply_point_force(&frame, &x, &force);
             }
         }
+    }
+}
+
+impl ComputedTorque {
+    /// Joints whose limits bounded the accelerations of the last update.
+    pub fn limited_joints(&self) -> usize {
+        self.limited
+    }
+
+    /// The torques of the prioritised solution of [`limits`]: the hand's position, then its
+    /// orientation, then the null-space acceleration M⁻¹ τ₀, with joint accelerations within
+    /// the limits' bounds; τ = M q̈ + h + D q̇. With no bound active this is the
+    /// operational-space law with the dynamically consistent null space.
+    fn bounded_torques(
+        &mut self,
+        a: &Vector6<f64>,
+        q: &[f64],
+        qd: &[f64],
+        torques: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let n = self.chain.dof();
+        let p = &self.params;
+        // q̈₀ = M⁻¹ τ₀.
+        self.scratch.copy_from_slice(&self.null_torque);
+        self.chain.solve_mass_matrix(&self.ws, &mut self.scratch);
+        for j in 0..n {
+            let joint = &self.chain.joints()[j];
+            (self.lower[j], self.upper[j]) =
+                if p.joint_limits && joint.lower.is_finite() && joint.upper.is_finite() {
+                    limits::acceleration_bounds(
+                        q[j],
+                        qd[j],
+                        (joint.lower, joint.upper),
+                        p.limit_margin,
+                        p.limit_horizon,
+                        p.limit_deceleration,
+                    )
+                } else {
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                };
+        }
+        let held = self.solver.solve(
+            self.ws.last_mass_matrix(),
+            &self.jacobian,
+            a,
+            &self.scratch,
+            (&self.lower, &self.upper),
+            p.singularity_damping,
+        );
+        self.limited =
+            held.ok_or_else(|| ControlError::Failed("the mass matrix is not positive definite".into()))?;
+        // τ = M q̈ + h(q, q̇) at the state of this update, plus the model's viscous damping.
+        self.chain.inverse_dynamics(&mut self.ws, self.solver.x(), torques);
+        for j in 0..n {
+            torques[j] += self.chain.joints()[j].damping * qd[j];
+        }
+        Ok(())
+    }
+
+    /// The paper's projector (for comparison): τ = Jᵀ Λ a + h + D q̇ + P τ₀, P = I − J Jᵀ.
+    fn paper_torques(
+        &mut self,
+        task_acceleration: &Vector6<f64>,
+        qd: &[f64],
+        time: f64,
+        torques: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let n = self.chain.dof();
+        // Λ = (J M⁻¹ Jᵀ)⁻¹.
+        for r in 0..6 {
+            for j in 0..n {
+                self.scratch[j] = self.jacobian[(r, j)];
+            }
+            self.chain.solve_mass_matrix(&self.ws, &mut self.scratch);
+            self.minv_jt[r * n..(r + 1) * n].copy_from_slice(&self.scratch);
+        }
+        let mut inverse_inertia = Matrix6::zeros();
+        for r in 0..6 {
+            for c in 0..6 {
+                let column = &self.minv_jt[c * n..(c + 1) * n];
+                inverse_inertia[(r, c)] = (0..n).map(|j| self.jacobian[(r, j)] * column[j]).sum();
+            }
+        }
+        inverse_inertia += Matrix6::identity() * self.params.singularity_damping;
+        let Some(factor) = Cholesky::new(inverse_inertia) else {
+            return Err(ControlError::Failed(format!("task-space inertia is singular at t = {time} s")));
+        };
+        let force = factor.solve(task_acceleration);
+        self.chain.nonlinear_effects(&mut self.ws, &mut self.h);
+        let mut hand = Vector6::zeros();
+        for r in 0..6 {
+            hand[r] = (0..n).map(|j| self.jacobian[(r, j)] * self.null_torque[j]).sum();
+        }
+        for j in 0..n {
+            let damping = self.chain.joints()[j].damping * qd[j];
+            torques[j] = self.jacobian.column(j).dot(&force) + self.h[j] + damping + self.null_torque[j]
+                - self.jacobian.column(j).dot(&hand);
+        }
+        Ok(())
     }
 }
 
@@ -382,38 +526,8 @@ impl Controller for ComputedTorque {
         let task_acceleration =
             Vector6::new(linear.x, linear.y, linear.z, angular.x, angular.y, angular.z) - bias;
 
-        // Λ = (J M⁻¹ Jᵀ)⁻¹.
         self.chain.factor_mass_matrix(&mut self.ws).map_err(|e| ControlError::Failed(e.to_string()))?;
-        for r in 0..6 {
-            for j in 0..n {
-                self.scratch[j] = self.jacobian[(r, j)];
-            }
-            self.chain.solve_mass_matrix(&self.ws, &mut self.scratch);
-            self.minv_jt[r * n..(r + 1) * n].copy_from_slice(&self.scratch);
-        }
-        let mut inverse_inertia = Matrix6::zeros();
-        for r in 0..6 {
-            for c in 0..6 {
-                let column = &self.minv_jt[c * n..(c + 1) * n];
-                inverse_inertia[(r, c)] = (0..n).map(|j| self.jacobian[(r, j)] * column[j]).sum();
-            }
-        }
-        inverse_inertia += Matrix6::identity() * self.params.singularity_damping;
-        let Some(factor) = Cholesky::new(inverse_inertia) else {
-            return Err(ControlError::Failed(format!(
-                "task-space inertia is singular at t = {} s",
-                input.time
-            )));
-        };
-        let force = factor.solve(&task_acceleration);
-        self.chain.nonlinear_effects(&mut self.ws, &mut self.h);
-        for j in 0..n {
-            // h(q, q̇) plus the model's viscous joint damping (zero for the human arm).
-            let damping = self.chain.joints()[j].damping * qd[j];
-            torques[j] = self.jacobian.column(j).dot(&force) + self.h[j] + damping;
-        }
-
-        // Null space: repulsion (eqs. 15–16) and posture (eq. 17), projected.
+        // Null space: repulsion (eqs. 15–16) and posture (eq. 17).
         for j in 0..n {
             self.null_torque[j] =
                 -self.params.posture_damping * qd[j] + self.params.posture_stiffness * (self.rest[j] - q[j]);
@@ -422,29 +536,8 @@ impl Controller for ComputedTorque {
             self.add_repulsion();
         }
         match self.params.null_space {
-            NullSpace::DynamicallyConsistent => {
-                // Nᵀ τ₀ = τ₀ − Jᵀ Λ J M⁻¹ τ₀.
-                self.scratch.copy_from_slice(&self.null_torque);
-                self.chain.solve_mass_matrix(&self.ws, &mut self.scratch);
-                let mut hand = Vector6::zeros();
-                for r in 0..6 {
-                    hand[r] = (0..n).map(|j| self.jacobian[(r, j)] * self.scratch[j]).sum();
-                }
-                let reaction = factor.solve(&hand);
-                for j in 0..n {
-                    torques[j] += self.null_torque[j] - self.jacobian.column(j).dot(&reaction);
-                }
-            }
-            NullSpace::Paper => {
-                // P τ₀ = τ₀ − Jᵀ (J τ₀).
-                let mut hand = Vector6::zeros();
-                for r in 0..6 {
-                    hand[r] = (0..n).map(|j| self.jacobian[(r, j)] * self.null_torque[j]).sum();
-                }
-                for j in 0..n {
-                    torques[j] += self.null_torque[j] - self.jacobian.column(j).dot(&hand);
-                }
-            }
+            NullSpace::DynamicallyConsistent => self.bounded_torques(&task_acceleration, q, qd, torques)?,
+            NullSpace::Paper => self.paper_torques(&task_acceleration, qd, input.time, torques)?,
         }
         Ok(())
     }

@@ -45,6 +45,12 @@ pub struct Workspace {
 }
 
 impl Workspace {
+    /// The mass matrix the last [`Chain::mass_matrix`] or [`Chain::factor_mass_matrix`]
+    /// computed (for controllers that need M after factoring it, without a second CRBA).
+    pub fn last_mass_matrix(&self) -> &DMatrix<f64> {
+        &self.mass_matrix
+    }
+
     /// Buffers sized for `chain`.
     pub fn new(chain: &Chain) -> Self {
         let n = chain.dof();

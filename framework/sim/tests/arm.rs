@@ -130,7 +130,10 @@ fn null_space_torques_do_not_accelerate_the_hand_with_the_consistent_projector_o
         for (k, stiffness) in [0.0, 20.0].iter().enumerate() {
             let mut c = controller(
                 &spec,
-                &format!("posture_stiffness = {stiffness:.1}\nnull_space = \"{projector}\""),
+                &format!(
+                    "posture_stiffness = {stiffness:.1}\nnull_space = \"{projector}\"\njoint_limits = {}",
+                    projector != "paper"
+                ),
                 &[],
             );
             let state = JointState { position: &q, velocity: &qd };
@@ -147,7 +150,7 @@ fn null_space_torques_do_not_accelerate_the_hand_with_the_consistent_projector_o
     };
     let consistent = hand_acceleration("dynamically_consistent");
     let paper = hand_acceleration("paper");
-    // The consistent projector leaves only the residue of Λ's 1e-8 Tikhonov damping.
+    // The consistent law leaves only the residue of its 1e-8 weight of the null space.
     assert!(consistent < 1e-5, "consistent projector moves the hand: {consistent:e}");
     assert!(
         paper > 1e-2 && paper > 1e4 * consistent,

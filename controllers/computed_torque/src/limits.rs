@@ -1,0 +1,316 @@
+//! Joint limits as bounds on the joint accelerations, and the prioritised solution of the
+//! hand task within them (saturation in the null space, Flacco, De Luca and Khatib 2012).
+//!
+//! Each period the controller asks for joint accelerations q̈ that meet, in this order: the
+//! hand position's task acceleration, the hand orientation's, and in what freedom is left
+//! the null-space acceleration q̈₀ = M⁻¹ τ₀ (posture and repulsion). Each level is solved in
+//! the dynamically consistent null space of the ones before (Khatib 1987; the recursive
+//! form of Siciliano and Slotine 1991), so that without limits the result is the
+//! operational-space law q̈ = J̄ a + (I − J̄ J) q̈₀, J̄ = M⁻¹ Jᵀ (J M⁻¹ Jᵀ)⁻¹, whose torque
+//! M q̈ + h is the paper's eq. 14 with the consistent projector. A joint whose acceleration
+//! would leave its bounds is held at the bound and removed from the problem, and the others
+//! take over (at most one joint per pass, at most n passes). When too few joints remain
+//! for everything, the orientation gives before the position does.
+
+use humotion_model::nalgebra::{DMatrix, Matrix3, Matrix6xX, Vector3, Vector6};
+use humotion_model::{cholesky_in_place, cholesky_solve};
+
+/// Bounds on the joint accelerations (rad/s²) that keep joint positions within
+/// `[lower + margin, upper − margin]`: over the horizon `horizon` (s) a joint may not run
+/// past the limit at constant acceleration, nor move so fast that `max_deceleration`
+/// cannot stop it there. A joint already outside (or too fast) gets the acceleration that
+/// brings it back, in both bounds.
+pub(crate) fn acceleration_bounds(
+    q: f64,
+    qd: f64,
+    (lower, upper): (f64, f64),
+    margin: f64,
+    horizon: f64,
+    max_deceleration: f64,
+) -> (f64, f64) {
+    let (lo, hi) = (lower + margin, upper - margin);
+    if lo > hi {
+        // A range narrower than the margins: hold the middle.
+        let middle = 0.5 * (lower + upper);
+        let a = 2.0 * (middle - q - qd * horizon) / (horizon * horizon);
+        return (a, a);
+    }
+    let t2 = horizon * horizon;
+    // Position after the horizon within the limits: q + q̇ T + ½ q̈ T² ∈ [lo, hi].
+    let mut upper_bound = 2.0 * (hi - q - qd * horizon) / t2;
+    let mut lower_bound = 2.0 * (lo - q - qd * horizon) / t2;
+    // Velocity after the horizon small enough to stop, braking at `max_deceleration`, in the
+    // room that is left then.
+    let braking = |room: f64| (2.0 * max_deceleration * room.max(0.0)).sqrt();
+    let ahead = q + qd * horizon;
+    upper_bound = upper_bound.min((braking(hi - ahead) - qd) / horizon);
+    lower_bound = lower_bound.max((-braking(ahead - lo) - qd) / horizon);
+    if lower_bound > upper_bound {
+        // Outside the range or too fast to stop: the acceleration that heads back inside.
+        let toward = if q > hi || (q >= lo && qd > 0.0) { upper_bound } else { lower_bound };
+        return (toward, toward);
+    }
+    (lower_bound, upper_bound)
+}
+
+/// The prioritised solution (see the module documentation), with its buffers: nothing is
+/// allocated after [`Prioritized::new`].
+#[derive(Debug, Clone)]
+pub(crate) struct Prioritized {
+    /// M with the rows and columns of held joints replaced by the identity, factored.
+    mass: DMatrix<f64>,
+    /// The task Jacobian with the columns of held joints zeroed.
+    jacobian: Matrix6xX<f64>,
+    /// M⁻¹ Jᵀ of the free joints (n × 6, zero rows for held joints).
+    minv_jt: Matrix6xX<f64>,
+    column: Vec<f64>,
+    x: Vec<f64>,
+    held: Vec<bool>,
+}
+
+impl Prioritized {
+    pub(crate) fn new(n: usize) -> Self {
+        Self {
+            mass: DMatrix::zeros(n, n),
+            jacobian: Matrix6xX::zeros(n),
+            minv_jt: Matrix6xX::zeros(n),
+            column: vec![0.0; n],
+            x: vec![0.0; n],
+            held: vec![false; n],
+        }
+    }
+
+    /// Joint accelerations for task acceleration `a` (rows 0..3 position, 3..6 orientation)
+    /// with Jacobian `j`, mass matrix `m`, null-space acceleration `qdd0`, within `lo..hi`;
+    /// `damping` regularises each level near singular postures. Returns the number of joints
+    /// held at a bound, or `None` when the mass matrix is not positive definite.
+    pub(crate) fn solve(
+        &mut self,
+        m: &DMatrix<f64>,
+        j: &Matrix6xX<f64>,
+        a: &Vector6<f64>,
+        qdd0: &[f64],
+        (lo, hi): (&[f64], &[f64]),
+        damping: f64,
+    ) -> Option<usize> {
+        let n = self.x.len();
+        self.held.fill(false);
+        for _ in 0..=n {
+            self.solve_with_held(m, j, a, qdd0, damping)?;
+            // The free joint furthest outside its bounds is held there next.
+            let mut worst: Option<(usize, f64, f64)> = None;
+            for i in (0..n).filter(|&i| !self.held[i]) {
+                let (below, above) = (lo[i] - self.x[i], self.x[i] - hi[i]);
+                let (by, bound) = if below > above { (below, lo[i]) } else { (above, hi[i]) };
+                if by > 1e-9 && worst.is_none_or(|(_, w, _)| by > w) {
+                    worst = Some((i, by, bound));
+                }
+            }
+            let Some((i, _, bound)) = worst else { break };
+            self.held[i] = true;
+            self.x[i] = bound;
+        }
+        // Every joint within its bounds, whatever the passes left.
+        for i in 0..n {
+            self.x[i] = self.x[i].clamp(lo[i], hi[i].max(lo[i]));
+        }
+        Some(self.held.iter().filter(|h| **h).count())
+    }
+
+    /// One pass: the held joints at their values in `x`, the free ones by priority.
+    fn solve_with_held(
+        &mut self,
+        m: &DMatrix<f64>,
+        j: &Matrix6xX<f64>,
+        a: &Vector6<f64>,
+        qdd0: &[f64],
+        damping: f64,
+    ) -> Option<()> {
+        let n = self.x.len();
+        for r in 0..n {
+            for c in 0..n {
+                self.mass[(r, c)] =
+                    if self.held[r] || self.held[c] { if r == c { 1.0 } else { 0.0 } } else { m[(r, c)] };
+            }
+        }
+        cholesky_in_place(&mut self.mass).ok()?;
+        // Start from q̈₀ on the free joints; the task residual then accounts for everything.
+        for i in 0..n {
+            if !self.held[i] {
+                self.x[i] = qdd0[i];
+            }
+        }
+        self.jacobian.copy_from(j);
+        for i in (0..n).filter(|&i| self.held[i]) {
+            self.jacobian.column_mut(i).fill(0.0);
+        }
+        // M⁻¹ Jᵀ of the free joints, row by row of J.
+        for r in 0..6 {
+            for i in 0..n {
+                self.column[i] = self.jacobian[(r, i)];
+            }
+            cholesky_solve(&self.mass, &mut self.column);
+            for i in 0..n {
+                self.minv_jt[(r, i)] = if self.held[i] { 0.0 } else { self.column[i] };
+            }
+        }
+        // Level 1, position: x += Y A⁻¹ (a_P − J_P x), Y = M⁻¹ J_Pᵀ, A = J_P Y + δ I.
+        let residual = |x: &[f64], rows: std::ops::Range<usize>| -> Vector3<f64> {
+            Vector3::from_fn(|k, _| {
+                let r = rows.start + k;
+                a[r] - (0..n).map(|i| j[(r, i)] * x[i]).sum::<f64>()
+            })
+        };
+        let gram = |rows: (usize, usize), minv_jt: &Matrix6xX<f64>, jac: &Matrix6xX<f64>| -> Matrix3<f64> {
+            Matrix3::from_fn(|p, q| (0..n).map(|i| jac[(rows.0 + p, i)] * minv_jt[(rows.1 + q, i)]).sum())
+        };
+        let a_p = gram((0, 0), &self.minv_jt, &self.jacobian) + Matrix3::identity() * damping;
+        let weights = a_p.cholesky()?.solve(&residual(&self.x, 0..3));
+        for i in 0..n {
+            self.x[i] += (0..3).map(|k| self.minv_jt[(k, i)] * weights[k]).sum::<f64>();
+        }
+        // Level 2, orientation, in the consistent null space of level 1: Ĵ = J_O N with
+        // N = I − Y A⁻¹ J_P, so Ĵ = J_O − (J_O Y) A⁻¹ J_P, and M⁻¹ Ĵᵀ = (N M⁻¹ J_Oᵀ).
+        let coupling = gram((3, 0), &self.minv_jt, &self.jacobian); // J_O Y (3 × 3)
+        let a_p_inverse = a_p.try_inverse()?;
+        let mix = coupling * a_p_inverse; // (J_O Y) A⁻¹
+        for k in 0..3 {
+            for i in 0..n {
+                let projected = self.jacobian[(3 + k, i)]
+                    - (0..3).map(|l| mix[(k, l)] * self.jacobian[(l, i)]).sum::<f64>();
+                let projected_inverse = self.minv_jt[(3 + k, i)]
+                    - (0..3).map(|l| mix[(k, l)] * self.minv_jt[(l, i)]).sum::<f64>();
+                // Rows 3..6 now hold Ĵ and M⁻¹ Ĵᵀ.
+                self.jacobian[(3 + k, i)] = projected;
+                self.minv_jt[(3 + k, i)] = projected_inverse;
+            }
+        }
+        // When the joints left cannot turn the hand every way, Ĵ loses rank: damped least
+        // squares there, with a damping that grows as the smallest eigenvalue falls below a
+        // thousandth of the largest and is zero above (Chiaverini's variable damping).
+        let a_o = gram((3, 3), &self.minv_jt, &self.jacobian);
+        let eigenvalues = a_o.symmetric_eigenvalues();
+        let (smallest, largest) = (eigenvalues.min(), eigenvalues.max().max(0.0));
+        let threshold = 1e-3 * largest;
+        let variable =
+            if smallest < threshold { 1e-2 * largest * (1.0 - smallest.max(0.0) / threshold) } else { 0.0 };
+        let a_o = a_o + Matrix3::identity() * damping.max(variable);
+        let weights = a_o.cholesky()?.solve(&residual(&self.x, 3..6));
+        for i in 0..n {
+            self.x[i] += (0..3).map(|k| self.minv_jt[(3 + k, i)] * weights[k]).sum::<f64>();
+        }
+        // The first level once more, for what rounding in the second took from it.
+        let correction = a_p_inverse * residual(&self.x, 0..3);
+        for i in 0..n {
+            self.x[i] += (0..3).map(|k| self.minv_jt[(k, i)] * correction[k]).sum::<f64>();
+        }
+        Some(())
+    }
+
+    /// The last solution.
+    pub(crate) fn x(&self) -> &[f64] {
+        &self.x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounds_stop_a_joint_at_its_limit() {
+        // At rest in the middle: symmetric room.
+        let (lo, hi) = acceleration_bounds(0.0, 0.0, (-1.0, 1.0), 0.01, 0.05, 100.0);
+        assert!(lo < 0.0 && hi > 0.0 && (lo + hi).abs() < 1e-9);
+        // Racing towards the upper limit: it must decelerate.
+        let (_, hi) = acceleration_bounds(0.9, 3.0, (-1.0, 1.0), 0.01, 0.05, 100.0);
+        assert!(hi < 0.0, "{hi}");
+        // Past the limit: both bounds bring it back.
+        let (lo, hi) = acceleration_bounds(1.05, 0.0, (-1.0, 1.0), 0.01, 0.05, 100.0);
+        assert!(lo <= hi && hi < 0.0, "{lo} {hi}");
+        let (lo, hi) = acceleration_bounds(-1.2, -1.0, (-1.0, 1.0), 0.01, 0.05, 100.0);
+        assert!(lo <= hi && lo > 0.0, "{lo} {hi}");
+        // Driven at its upper bound (50 rad/s² at most, braking at no more than the assumed
+        // deceleration), a joint thrown at its limit stops at the margin, not past it.
+        for (deceleration, speed) in [(100.0, 1.0), (200.0, 4.0), (400.0, 8.0)] {
+            let (mut q, mut qd, dt) = (0.5, speed, 1e-3);
+            let mut highest: f64 = q;
+            for _ in 0..3000 {
+                let (_, hi) = acceleration_bounds(q, qd, (-1.0, 1.0), 0.01, 0.05, deceleration);
+                qd += hi.clamp(-deceleration, 50.0) * dt;
+                q += qd * dt;
+                highest = highest.max(q);
+            }
+            assert!(highest <= 0.99 + 1e-9, "{deceleration} rad/s², {speed} rad/s: reached {highest}");
+            assert!(q > 0.98, "and stays near it: {q}");
+        }
+    }
+
+    /// A 4-joint planar-ish toy: M diagonal, J of full rank.
+    fn toy() -> (DMatrix<f64>, Matrix6xX<f64>) {
+        let m = DMatrix::from_diagonal(&humotion_model::nalgebra::DVector::from_vec(vec![
+            2.0, 1.5, 1.0, 0.5, 0.3, 0.2, 0.1,
+        ]));
+        let mut j = Matrix6xX::zeros(7);
+        for r in 0..6 {
+            for c in 0..7 {
+                j[(r, c)] = ((r * 7 + c) as f64 * 0.7).sin() + if r == c { 2.0 } else { 0.0 };
+            }
+        }
+        (m, j)
+    }
+
+    #[test]
+    fn without_bounds_it_is_the_operational_space_law() {
+        let (m, j) = toy();
+        let a = Vector6::new(1.0, -2.0, 0.5, 0.3, -0.1, 0.2);
+        let qdd0 = [0.3, -0.2, 0.1, 0.5, -0.4, 0.2, 0.6];
+        let wide = ([f64::NEG_INFINITY; 7], [f64::INFINITY; 7]);
+        let mut solver = Prioritized::new(7);
+        assert_eq!(solver.solve(&m, &j, &a, &qdd0, (&wide.0, &wide.1), 0.0), Some(0));
+        let x = solver.x().to_vec();
+        // Meets the whole task...
+        for r in 0..6 {
+            let achieved: f64 = (0..7).map(|i| j[(r, i)] * x[i]).sum();
+            assert!((achieved - a[r]).abs() < 1e-6 * a[r].abs().max(1.0), "row {r}: {achieved} vs {}", a[r]);
+        }
+        // ...and differs from q̈₀ only by M⁻¹ Jᵀ λ: M (x − q̈₀) is in the row space of J.
+        let mj = j.clone() * m.clone().try_inverse().unwrap() * j.transpose();
+        let difference = humotion_model::nalgebra::DVector::from_fn(7, |i, _| {
+            (0..7).map(|k| m[(i, k)] * (x[k] - qdd0[k])).sum()
+        });
+        let lambda = mj.try_inverse().unwrap() * (&j * m.clone().try_inverse().unwrap() * &difference);
+        let back = j.transpose() * lambda;
+        assert!((&back - &difference).norm() < 1e-6 * difference.norm().max(1.0));
+    }
+
+    #[test]
+    fn a_bound_holds_its_joint_and_the_position_task_is_kept() {
+        let (m, j) = toy();
+        let a = Vector6::new(5.0, -4.0, 3.0, 2.0, -2.0, 1.0);
+        let qdd0 = [0.0; 7];
+        let free = |solver: &mut Prioritized, lo: [f64; 7], hi: [f64; 7]| {
+            solver.solve(&m, &j, &a, &qdd0, (&lo, &hi), 1e-12).unwrap();
+            solver.x().to_vec()
+        };
+        let mut solver = Prioritized::new(7);
+        let unbounded = free(&mut solver, [f64::NEG_INFINITY; 7], [f64::INFINITY; 7]);
+        // Bound the two joints that move most to a fraction of what they would do.
+        let mut order: Vec<usize> = (0..7).collect();
+        order.sort_by(|p, q| unbounded[*q].abs().total_cmp(&unbounded[*p].abs()));
+        let (mut lo, mut hi) = ([f64::NEG_INFINITY; 7], [f64::INFINITY; 7]);
+        for &i in &order[..2] {
+            let limit = 0.3 * unbounded[i].abs();
+            (lo[i], hi[i]) = (-limit, limit);
+        }
+        let x = free(&mut solver, lo, hi);
+        for i in 0..7 {
+            assert!(x[i] >= lo[i] - 1e-12 && x[i] <= hi[i] + 1e-12, "joint {i}: {}", x[i]);
+        }
+        // Five free joints: the position (first level) is still met exactly.
+        for r in 0..3 {
+            let achieved: f64 = (0..7).map(|i| j[(r, i)] * x[i]).sum();
+            assert!((achieved - a[r]).abs() < 1e-6, "row {r}: {achieved} vs {}", a[r]);
+        }
+    }
+}
