@@ -379,15 +379,31 @@ fn a_run_that_leaves_its_limits_saturates_or_misses_the_goal_is_not_ok() {
         command.arg("sim").arg(config).arg("--out").arg(&out);
         Watched::spawn(&mut command, "sim").finish_code(Duration::from_secs(120))
     };
-    // Within the edited limits at rest, but the reach needs more of joint 2 than they allow.
-    let tight = iiwa_sim(&dir, "tight", |u| {
+    // Within the edited limits at rest, but the reach needs more of joint 2 than they allow:
+    // a controller that ignores limits takes it past them, and the run is not ok.
+    let tight_limits = |u: String| {
         u.replacen(r#"lower="-2.09439510239" upper="2.09439510239""#, r#"lower="0.55" upper="0.65""#, 1)
-    });
-    let (code, text) = sim(&tight);
+    };
+    let tight = iiwa_sim(&dir, "tight", tight_limits);
+    let careless = write(
+        &dir,
+        "careless.toml",
+        &std::fs::read_to_string(&tight).unwrap().replace(
+            "[controller]\nplugin = \"computed_torque\"\n",
+            "[controller]\nplugin = \"computed_torque\"\n[controller.params]\njoint_limits = false\n",
+        ),
+    );
+    let (code, text) = sim(&careless);
     assert_eq!(code, Some(1), "{text}");
     assert!(text.contains("status: FAILED") && text.contains("joint `lbr_iiwa_joint_2` went"), "{text}");
     let summary = std::fs::read_to_string(out.join("summary.toml")).unwrap();
     assert!(summary.contains("status = \"failed\"") && summary.contains("lbr_iiwa_joint_2"), "{summary}");
+    // The default controller keeps joint 2 inside them; the other joints make up for it.
+    let (code, text) = sim(&tight);
+    assert!(!text.contains("went"), "{text}");
+    let summary: toml::Table = std::fs::read_to_string(out.join("summary.toml")).unwrap().parse().unwrap();
+    assert!(summary["max_limit_excursion_rad"].as_float().unwrap() <= 0.01, "{summary:?}");
+    assert_eq!(code, Some(0), "{text}");
     // Motors of a toy: every torque saturates and the hand falls short.
     let weak = iiwa_sim(&dir, "weak", |u| u.replace(r#"effort="300""#, r#"effort="0.5""#));
     let (code, text) = sim(&weak);

@@ -380,7 +380,7 @@ impl ComputedTorque {
                 };
         }
         let held = self.solver.solve(
-            self.ws.last_mass_matrix(),
+            &self.ws.mass_matrix,
             &self.jacobian,
             a,
             &self.scratch,

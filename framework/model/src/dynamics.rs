@@ -38,19 +38,17 @@ pub struct Workspace {
     // RNEA scratch.
     force: Vec<Vector3<f64>>,
     moment: Vec<Vector3<f64>>,
-    /// The joint-space mass matrix after [`Chain::mass_matrix`].
+    /// CRBA scratch: each joint's motion subspace as a twist at the base origin.
+    motion_angular: Vec<Vector3<f64>>,
+    motion_linear: Vec<Vector3<f64>>,
+    /// The joint-space mass matrix after [`Chain::mass_matrix`] (also after
+    /// [`Chain::factor_mass_matrix`], which computes it first).
     pub mass_matrix: DMatrix<f64>,
     factor: DMatrix<f64>,
     has_state: bool,
 }
 
 impl Workspace {
-    /// The mass matrix the last [`Chain::mass_matrix`] or [`Chain::factor_mass_matrix`]
-    /// computed (for controllers that need M after factoring it, without a second CRBA).
-    pub fn last_mass_matrix(&self) -> &DMatrix<f64> {
-        &self.mass_matrix
-    }
-
     /// Buffers sized for `chain`.
     pub fn new(chain: &Chain) -> Self {
         let n = chain.dof();
@@ -69,7 +67,9 @@ impl Workspace {
             bias_acc: v.clone(),
             qd: vec![0.0; n],
             force: v.clone(),
-            moment: v,
+            moment: v.clone(),
+            motion_angular: v.clone(),
+            motion_linear: v,
             mass_matrix: DMatrix::zeros(n, n),
             factor: DMatrix::zeros(n, n),
             has_state: false,
@@ -79,10 +79,23 @@ impl Workspace {
 
 #[inline]
 fn rotation_about(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
-    // Rodrigues; `axis` is a unit vector.
+    // Rodrigues, R = c I + s [a]× + (1 − c) a aᵀ for the unit vector a, entry by entry
+    // (no matrix products).
     let (s, c) = angle.sin_cos();
-    let k = axis.cross_matrix();
-    Matrix3::identity() + k * s + k * k * (1.0 - c)
+    let t = 1.0 - c;
+    let (x, y, z) = (axis.x, axis.y, axis.z);
+    let (txy, txz, tyz) = (t * x * y, t * x * z, t * y * z);
+    Matrix3::new(
+        t * x * x + c,
+        txy - s * z,
+        txz + s * y,
+        txy + s * z,
+        t * y * y + c,
+        tyz - s * x,
+        txz - s * y,
+        tyz + s * x,
+        t * z * z + c,
+    )
 }
 
 impl Chain {
@@ -358,6 +371,15 @@ impl Chain {
         let n = self.dof();
         // Composite inertia of bodies i..n about the base origin: mass, first moment, and the
         // rotational inertia Ī = Σ I_c + m(|c|² 1 − c cᵀ).
+        // Motion subspace of each joint as a twist at the base origin, once (the inner loop
+        // below then takes two dot products per entry).
+        for j in 0..n {
+            let z = ws.axis[j];
+            (ws.motion_angular[j], ws.motion_linear[j]) = match self.joints[j].kind {
+                JointKind::Revolute => (z, ws.pos[j].cross(&z)),
+                JointKind::Prismatic => (Vector3::zeros(), z),
+            };
+        }
         let mut mass = 0.0;
         let mut first = Vector3::zeros();
         let mut rotational = Matrix3::zeros();
@@ -367,21 +389,12 @@ impl Chain {
             mass += m;
             first += c * m;
             rotational += ws.inertia[i] + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * m;
-            // Motion subspace of joint i as a twist at the base origin.
-            let z = ws.axis[i];
-            let (w, v) = match self.joints[i].kind {
-                JointKind::Revolute => (z, ws.pos[i].cross(&z)),
-                JointKind::Prismatic => (Vector3::zeros(), z),
-            };
+            let (w, v) = (ws.motion_angular[i], ws.motion_linear[i]);
             // Momentum of the composite moving with that twist.
             let angular = rotational * w + first.cross(&v);
             let linear = v * mass + w.cross(&first);
             for j in 0..=i {
-                let zj = ws.axis[j];
-                let value = match self.joints[j].kind {
-                    JointKind::Revolute => zj.dot(&angular) + ws.pos[j].cross(&zj).dot(&linear),
-                    JointKind::Prismatic => zj.dot(&linear),
-                };
+                let value = ws.motion_angular[j].dot(&angular) + ws.motion_linear[j].dot(&linear);
                 ws.mass_matrix[(i, j)] = value;
                 ws.mass_matrix[(j, i)] = value;
             }
