@@ -23,10 +23,20 @@
 
   Shoulder joint centre: 0.18 m to the right of and 0.10 m above the chest centre (assumed:
   half a 0.41 m biacromial breadth less 2.5 cm to the joint centre; the chest centre at mid
-  sternum). Joint limits: typical active ranges of motion of adults (flexion -60..180 deg,
-  abduction -30..180, internal rotation -90..70, elbow 0..150, pronation -85..80,
-  wrist flexion -70..75, radial deviation -35..20). Positive angles: shoulder flexion,
-  abduction, internal rotation; elbow flexion; pronation; wrist flexion; radial deviation.
+  sternum). Joint limits: the normal active ranges of motion of the American Academy of
+  Orthopaedic Surgeons, "Joint Motion: Method of Measuring and Recording" (AAOS, 1965), as
+  tabulated with measured adult values by Soucie J.M. et al. (2011), "Range of motion
+  measurements: reference values and a database for comparison studies", Haemophilia
+  17(3):500-507. Mapped onto this model's joints (positive angles: shoulder flexion,
+  abduction, internal rotation; elbow flexion; pronation; wrist flexion; radial deviation):
+    shoulder_flexion    extension 60, flexion 180 deg        -> -60 .. 180
+    shoulder_abduction  adduction 30, abduction 180          -> -30 .. 180
+    shoulder_rotation   external 90, internal 70             -> -90 .. 70
+    elbow_flexion       0 .. 150                             ->   0 .. 150
+    pronation           supination 80, pronation 80          -> -80 .. 80
+    wrist_flexion       extension 70, flexion 80             -> -70 .. 80
+    wrist_deviation     ulnar 30, radial 20                  -> -30 .. 20
+  (adduction past the midline is not in the AAOS table; 30 deg is its common clinical value).
   No joint damping: the simulator adds none unless a model says so.
   The massless intermediate links of the shoulder, elbow and wrist (a ball joint modelled as
   revolute joints in series) carry a rotor-like 1e-4 kg m^2 so that the mass matrix stays
@@ -83,7 +93,7 @@
     <child link="forearm"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.4835" upper="1.3963" effort="10" velocity="10"/>
+    <limit lower="-1.3963" upper="1.3963" effort="10" velocity="10"/>
   </joint>
   <link name="forearm">
     <inertial>
@@ -98,7 +108,7 @@
     <child link="wrist_link"/>
     <origin xyz="0 0 -0.2689" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-1.2217" upper="1.3090" effort="10" velocity="10"/>
+    <limit lower="-1.2217" upper="1.3963" effort="10" velocity="10"/>
   </joint>
   <link name="wrist_link"><inertial><mass value="0"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>
 
@@ -107,7 +117,7 @@
     <child link="hand_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-0.6109" upper="0.3491" effort="10" velocity="10"/>
+    <limit lower="-0.5236" upper="0.3491" effort="10" velocity="10"/>
   </joint>
   <link name="hand_link">
     <inertial>
