@@ -144,7 +144,7 @@ impl Default for Params {
             singularity_damping: 1e-8,
             joint_limits: true,
             limit_margin: 0.005,
-            limit_horizon: 0.05,
+            limit_horizon: 0.1,
             limit_deceleration: 200.0,
         }
     }
