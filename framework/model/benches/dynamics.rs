@@ -26,16 +26,17 @@ fn dynamics(c: &mut Criterion) {
             black_box(tau[0])
         })
     });
+    // From q alone, as Pinocchio's crba(q) and computeFrameJacobian(q): the pass at rest.
     group.bench_function("mass matrix, CRBA (from q)", |b| {
         b.iter(|| {
-            arm.update_unchecked(&mut ws, black_box(&q), black_box(&qd));
+            arm.update_at_rest_unchecked(&mut ws, black_box(&q));
             black_box(arm.mass_matrix(&mut ws)[(0, 0)])
         })
     });
     let mut jacobian = Matrix6xX::zeros(7);
     group.bench_function("hand Jacobian (from q)", |b| {
         b.iter(|| {
-            arm.update_unchecked(&mut ws, black_box(&q), black_box(&qd));
+            arm.update_at_rest_unchecked(&mut ws, black_box(&q));
             arm.frame_jacobian(&ws, &tip, &mut jacobian);
             black_box(jacobian[(0, 0)])
         })

@@ -135,6 +135,18 @@ impl Chain {
     /// [`Chain::update`] without the size and finiteness checks (hot loops that checked once).
     pub fn update_unchecked(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) {
         debug_assert!(q.len() == self.dof() && qd.len() == self.dof() && ws.n == self.dof());
+        self.update_pass::<true>(ws, q, qd);
+    }
+
+    /// [`Chain::update`] at rest (q̇ = 0): poses, axes and inertias only, the velocity terms
+    /// set to zero without being computed. What the mass matrix, Jacobians and gravity
+    /// torques need; q must be finite and of the chain's size (unchecked).
+    pub fn update_at_rest_unchecked(&self, ws: &mut Workspace, q: &[f64]) {
+        debug_assert!(q.len() == self.dof() && ws.n == self.dof());
+        self.update_pass::<false>(ws, q, &[]);
+    }
+
+    fn update_pass<const VELOCITIES: bool>(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) {
         let mut r_prev = Matrix3::identity();
         let mut p_prev = Vector3::zeros();
         let mut w_prev = Vector3::zeros();
@@ -145,34 +157,42 @@ impl Chain {
             let r_origin = r_prev * joint.origin.rotation.to_rotation_matrix().matrix();
             let p_origin = p_prev + r_prev * joint.origin.translation.vector;
             let z = r_origin * joint.axis;
-            let (rot, pos, omega, dw) = match joint.kind {
-                JointKind::Revolute => (
-                    r_origin * rotation_about(&joint.axis, q[i]),
-                    p_origin,
-                    w_prev + z * qd[i],
-                    dw_prev + w_prev.cross(&z) * qd[i],
-                ),
-                JointKind::Prismatic => (r_origin, p_origin + z * q[i], w_prev, dw_prev),
+            let (rot, pos) = match joint.kind {
+                JointKind::Revolute => (r_origin * rotation_about(&joint.axis, q[i]), p_origin),
+                JointKind::Prismatic => (r_origin, p_origin + z * q[i]),
             };
-            let r = pos - p_prev;
-            let mut vel = v_prev + w_prev.cross(&r);
-            let mut acc = a_prev + dw_prev.cross(&r) + w_prev.cross(&w_prev.cross(&r));
-            if joint.kind == JointKind::Prismatic {
-                vel += z * qd[i];
-                acc += w_prev.cross(&z) * (2.0 * qd[i]);
-            }
             let body = &self.bodies[i];
             ws.rot[i] = rot;
             ws.pos[i] = pos;
             ws.axis[i] = z;
             ws.com[i] = pos + rot * body.com;
             ws.inertia[i] = rot * body.inertia * rot.transpose();
-            ws.omega[i] = omega;
-            ws.vel[i] = vel;
-            ws.bias_domega[i] = dw;
-            ws.bias_acc[i] = acc;
-            ws.qd[i] = qd[i];
-            (r_prev, p_prev, w_prev, v_prev, dw_prev, a_prev) = (rot, pos, omega, vel, dw, acc);
+            if VELOCITIES {
+                let (omega, dw) = match joint.kind {
+                    JointKind::Revolute => (w_prev + z * qd[i], dw_prev + w_prev.cross(&z) * qd[i]),
+                    JointKind::Prismatic => (w_prev, dw_prev),
+                };
+                let r = pos - p_prev;
+                let mut vel = v_prev + w_prev.cross(&r);
+                let mut acc = a_prev + dw_prev.cross(&r) + w_prev.cross(&w_prev.cross(&r));
+                if joint.kind == JointKind::Prismatic {
+                    vel += z * qd[i];
+                    acc += w_prev.cross(&z) * (2.0 * qd[i]);
+                }
+                ws.omega[i] = omega;
+                ws.vel[i] = vel;
+                ws.bias_domega[i] = dw;
+                ws.bias_acc[i] = acc;
+                ws.qd[i] = qd[i];
+                (w_prev, v_prev, dw_prev, a_prev) = (omega, vel, dw, acc);
+            } else {
+                ws.omega[i] = Vector3::zeros();
+                ws.vel[i] = Vector3::zeros();
+                ws.bias_domega[i] = Vector3::zeros();
+                ws.bias_acc[i] = Vector3::zeros();
+                ws.qd[i] = 0.0;
+            }
+            (r_prev, p_prev) = (rot, pos);
         }
         ws.has_state = true;
     }

@@ -463,3 +463,24 @@ fn the_mass_matrix_stays_regular_at_singular_postures() {
     iiwa.forward_dynamics(&mut ws, &vec![0.5; iiwa.dof()], &mut qdd).unwrap();
     assert!(qdd.iter().all(|a| a.is_finite()));
 }
+
+#[test]
+fn the_pass_at_rest_is_the_full_pass_with_zero_velocities() {
+    for (name, chain) in robots() {
+        let mut rng = Lcg(11);
+        let q = rng.posture(&chain);
+        let n = chain.dof();
+        let (mut full, mut rest) = (Workspace::new(&chain), Workspace::new(&chain));
+        // The full pass at some velocity first, so that stale velocity terms would show.
+        chain.update(&mut rest, &q, &rng.vector(n, 1.0)).unwrap();
+        chain.update_at_rest_unchecked(&mut rest, &q);
+        chain.update(&mut full, &q, &vec![0.0; n]).unwrap();
+        assert_eq!(chain.mass_matrix(&mut full).clone(), chain.mass_matrix(&mut rest).clone(), "{name}");
+        let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+        chain.nonlinear_effects(&mut full, &mut a);
+        chain.nonlinear_effects(&mut rest, &mut b);
+        assert_eq!(a, b, "{name}: h(q, 0) = g(q) either way");
+        let tip = chain.tip();
+        assert_eq!(chain.frame_velocity(&full, &tip), chain.frame_velocity(&rest, &tip), "{name}");
+    }
+}
