@@ -223,8 +223,6 @@ pub struct ComputedTorque {
     solver: limits::Prioritized,
     lower: Vec<f64>,
     upper: Vec<f64>,
-    /// Joints whose limits bounded the last update's accelerations.
-    limited: usize,
 }
 
 impl ComputedTorque {
@@ -281,7 +279,6 @@ impl ComputedTorque {
             solver: limits::Prioritized::new(n),
             lower: vec![0.0; n],
             upper: vec![0.0; n],
-            limited: 0,
             params,
             chain,
             held_orientation: None,
@@ -342,11 +339,6 @@ impl ComputedTorque {
 }
 
 impl ComputedTorque {
-    /// Joints whose limits bounded the accelerations of the last update.
-    pub fn limited_joints(&self) -> usize {
-        self.limited
-    }
-
     /// The torques of the prioritised solution of [`limits`]: the hand's position, then its
     /// orientation, then the null-space acceleration M⁻¹ τ₀, with joint accelerations within
     /// the limits' bounds; τ = M q̈ + h + D q̇. With no bound active this is the
@@ -379,16 +371,16 @@ impl ComputedTorque {
                     (f64::NEG_INFINITY, f64::INFINITY)
                 };
         }
-        let held = self.solver.solve(
-            &self.ws.mass_matrix,
-            &self.jacobian,
-            a,
-            &self.scratch,
-            (&self.lower, &self.upper),
-            p.singularity_damping,
-        );
-        self.limited =
-            held.ok_or_else(|| ControlError::Failed("the mass matrix is not positive definite".into()))?;
+        self.solver
+            .solve(
+                &self.ws.mass_matrix,
+                &self.jacobian,
+                a,
+                &self.scratch,
+                (&self.lower, &self.upper),
+                p.singularity_damping,
+            )
+            .ok_or_else(|| ControlError::Failed("the mass matrix is not positive definite".into()))?;
         // τ = M q̈ + h(q, q̇) at the state of this update, plus the model's viscous damping.
         self.chain.inverse_dynamics(&mut self.ws, self.solver.x(), torques);
         for j in 0..n {

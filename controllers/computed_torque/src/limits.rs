@@ -165,14 +165,15 @@ impl Prioritized {
             Matrix3::from_fn(|p, q| (0..n).map(|i| jac[(rows.0 + p, i)] * minv_jt[(rows.1 + q, i)]).sum())
         };
         let a_p = gram((0, 0), &self.minv_jt, &self.jacobian) + Matrix3::identity() * damping;
-        let weights = a_p.cholesky()?.solve(&residual(&self.x, 0..3));
+        // Its inverse serves this level, the projection of the next and the final correction.
+        let a_p_inverse = a_p.try_inverse()?;
+        let weights = a_p_inverse * residual(&self.x, 0..3);
         for i in 0..n {
             self.x[i] += (0..3).map(|k| self.minv_jt[(k, i)] * weights[k]).sum::<f64>();
         }
         // Level 2, orientation, in the consistent null space of level 1: Ĵ = J_O N with
         // N = I − Y A⁻¹ J_P, so Ĵ = J_O − (J_O Y) A⁻¹ J_P, and M⁻¹ Ĵᵀ = (N M⁻¹ J_Oᵀ).
         let coupling = gram((3, 0), &self.minv_jt, &self.jacobian); // J_O Y (3 × 3)
-        let a_p_inverse = a_p.try_inverse()?;
         let mix = coupling * a_p_inverse; // (J_O Y) A⁻¹
         for k in 0..3 {
             for i in 0..n {

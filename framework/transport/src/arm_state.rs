@@ -329,16 +329,6 @@ impl ArmStateLayout {
         self.header.row_len as usize
     }
 
-    /// Joints per row.
-    pub fn joint_count(&self) -> usize {
-        self.header.joint_count as usize
-    }
-
-    /// Distances per row.
-    pub fn distance_count(&self) -> usize {
-        self.header.capsule_count as usize * self.header.obstacle_count as usize
-    }
-
     /// The header of a message of `step_count` rows of this layout (sequence 0: the
     /// publisher numbers its messages).
     pub fn header(&self, summary: &ArmStateSummary, step_count: u64) -> ArmStateHeader {
