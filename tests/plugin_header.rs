@@ -91,7 +91,26 @@ fn every_struct_has_the_rust_layout() {
             via_points,
             via_point_count,
             obstacles,
-            obstacle_count
+            obstacle_count,
+            arm
+        ]
+    );
+    same_layout!(c, HmLinkCapsule, "HmLinkCapsule", [name, from, to, radius]);
+    same_layout!(
+        c,
+        HmArm,
+        "HmArm",
+        [
+            struct_size,
+            urdf,
+            base_link,
+            tip_link,
+            joint_count,
+            start_posture,
+            rest_posture,
+            capsules,
+            capsule_count,
+            link_clearance
         ]
     );
     same_layout!(
@@ -185,18 +204,20 @@ fn constants_and_symbols_are_the_rust_ones() {
         ("HUMOTION_STAGE_ONE_VIA_POINT", PlanStage::OneViaPoint as i64),
         ("HUMOTION_STAGE_TWO_VIA_POINTS", PlanStage::TwoViaPoints as i64),
         ("HUMOTION_STAGE_NOT_APPLICABLE", PlanStage::NotApplicable as i64),
+        ("HUMOTION_PLAN_REQUEST_V1_SIZE", PLAN_REQUEST_V1_SIZE as i64),
     ];
     for (name, value) in expected {
         assert_eq!(constant(name), *value, "{name}");
     }
     // Each capability bit is the one Capabilities::to_bits sets for that flag alone.
-    let flags: [(&str, Capabilities); 6] = [
+    let flags: [(&str, Capabilities); 7] = [
         ("HUMOTION_CAP_ORIENTATION", Capabilities { orientation: true, ..Default::default() }),
         ("HUMOTION_CAP_OBSTACLES", Capabilities { obstacles: true, ..Default::default() }),
         ("HUMOTION_CAP_VIA_POINTS", Capabilities { via_points: true, ..Default::default() }),
         ("HUMOTION_CAP_EXACT_GOAL", Capabilities { exact_goal: true, ..Default::default() }),
         ("HUMOTION_CAP_MOVING_START", Capabilities { moving_start: true, ..Default::default() }),
         ("HUMOTION_CAP_COLLISION_FREE", Capabilities { collision_free: true, ..Default::default() }),
+        ("HUMOTION_CAP_ARM", Capabilities { arm: true, ..Default::default() }),
     ];
     for (name, flag) in flags {
         assert_eq!(constant(name) as u64, flag.to_bits(), "{name}");

@@ -22,7 +22,12 @@ int main(void) {
     SIZE(HmPlanRequest); FIELD(HmPlanRequest, struct_size); FIELD(HmPlanRequest, dof_count);
     FIELD(HmPlanRequest, start); FIELD(HmPlanRequest, goal); FIELD(HmPlanRequest, duration);
     FIELD(HmPlanRequest, rate_hz); FIELD(HmPlanRequest, via_points); FIELD(HmPlanRequest, via_point_count);
-    FIELD(HmPlanRequest, obstacles); FIELD(HmPlanRequest, obstacle_count);
+    FIELD(HmPlanRequest, obstacles); FIELD(HmPlanRequest, obstacle_count); FIELD(HmPlanRequest, arm);
+    SIZE(HmLinkCapsule); FIELD(HmLinkCapsule, name); FIELD(HmLinkCapsule, from); FIELD(HmLinkCapsule, to);
+    FIELD(HmLinkCapsule, radius);
+    SIZE(HmArm); FIELD(HmArm, struct_size); FIELD(HmArm, urdf); FIELD(HmArm, base_link); FIELD(HmArm, tip_link);
+    FIELD(HmArm, joint_count); FIELD(HmArm, start_posture); FIELD(HmArm, rest_posture);
+    FIELD(HmArm, capsules); FIELD(HmArm, capsule_count); FIELD(HmArm, link_clearance);
     SIZE(HmPlanOutput); FIELD(HmPlanOutput, struct_size); FIELD(HmPlanOutput, ctx);
     FIELD(HmPlanOutput, allocate_samples); FIELD(HmPlanOutput, allocate_via_points);
     FIELD(HmPlanOutput, dof_count); FIELD(HmPlanOutput, stage); FIELD(HmPlanOutput, candidates_evaluated);
@@ -57,6 +62,7 @@ int main(void) {
     CONSTANT(HUMOTION_STATUS_INTERNAL); CONSTANT(HUMOTION_STATUS_ABI);
     CONSTANT(HUMOTION_CAP_ORIENTATION); CONSTANT(HUMOTION_CAP_OBSTACLES); CONSTANT(HUMOTION_CAP_VIA_POINTS);
     CONSTANT(HUMOTION_CAP_EXACT_GOAL); CONSTANT(HUMOTION_CAP_MOVING_START); CONSTANT(HUMOTION_CAP_COLLISION_FREE);
+    CONSTANT(HUMOTION_CAP_ARM); CONSTANT(HUMOTION_PLAN_REQUEST_V1_SIZE);
     CONSTANT(HUMOTION_OBSTACLE_SPHERE); CONSTANT(HUMOTION_OBSTACLE_BOX); CONSTANT(HUMOTION_OBSTACLE_CAPSULE);
     CONSTANT(HUMOTION_OBSTACLE_CONVEX_HULL);
     CONSTANT(HUMOTION_STAGE_DIRECT); CONSTANT(HUMOTION_STAGE_ONE_VIA_POINT); CONSTANT(HUMOTION_STAGE_TWO_VIA_POINTS);

@@ -302,6 +302,7 @@ mod tests {
         exact_goal: true,
         moving_start: false,
         collision_free: false,
+        arm: false,
     };
 
     #[test]

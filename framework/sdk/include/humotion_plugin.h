@@ -59,6 +59,7 @@ extern "C" {
 #define HUMOTION_CAP_EXACT_GOAL (1ull << 3)     /* ends exactly (1e-9) at the goal state */
 #define HUMOTION_CAP_MOVING_START (1ull << 4)   /* honours start velocity and acceleration */
 #define HUMOTION_CAP_COLLISION_FREE (1ull << 5) /* guarantees the configured clearance */
+#define HUMOTION_CAP_ARM (1ull << 6)            /* keeps the request's arm's links clear too */
 
 /* Obstacle shapes of HmObstacle.kind. */
 #define HUMOTION_OBSTACLE_SPHERE 1u      /* center, radius */
@@ -118,6 +119,29 @@ typedef struct HmObstacle {
     size_t point_count;
 } HmObstacle;
 
+/* A link of the executing arm: every point within `radius` of the segment between the
+ * origins of links `from` and `to`. */
+typedef struct HmLinkCapsule {
+    HmStr name;
+    HmStr from;
+    HmStr to;
+    double radius; /* m */
+} HmLinkCapsule;
+
+/* The arm that will execute the plan (humotion_sdk::ArmDescription). */
+typedef struct HmArm {
+    size_t struct_size;
+    HmStr urdf; /* URDF text */
+    HmStr base_link;
+    HmStr tip_link;
+    size_t joint_count;           /* entries of start_posture and rest_posture */
+    const double *start_posture;  /* joint positions when the motion starts */
+    const double *rest_posture;   /* the posture the redundancy is pulled towards */
+    const HmLinkCapsule *capsules;
+    size_t capsule_count;
+    double link_clearance; /* m every capsule keeps from every obstacle surface */
+} HmArm;
+
 /* A planning request. The host has validated it (finite, within humotion_sdk::limits,
  * times and via points in order) before a plugin sees it. */
 typedef struct HmPlanRequest {
@@ -131,7 +155,14 @@ typedef struct HmPlanRequest {
     size_t via_point_count;
     const HmObstacle *obstacles;
     size_t obstacle_count;
+    /* Appended in 0.1: read only when struct_size covers it (older hosts send
+     * HUMOTION_PLAN_REQUEST_V1_SIZE bytes). NULL when the request describes no arm; set only
+     * for planners that claim HUMOTION_CAP_ARM. */
+    const HmArm *arm;
 } HmPlanRequest;
+
+/* Bytes of HmPlanRequest before `arm` was appended. */
+#define HUMOTION_PLAN_REQUEST_V1_SIZE offsetof(HmPlanRequest, arm)
 
 /* Host callbacks: a buffer of exactly `count` elements, or NULL (then return
  * HUMOTION_STATUS_ALLOCATION). A buffer stays valid until the plan call returns or the same

@@ -175,6 +175,52 @@ pub struct HmPlanRequest {
     pub obstacles: *const HmObstacle,
     /// Number of obstacles.
     pub obstacle_count: usize,
+    /// Appended in 0.1 (read only when `struct_size` covers it; null for none): the arm that
+    /// will execute the plan ([`PlanRequest::arm`]).
+    pub arm: *const HmArm,
+}
+
+/// Bytes of [`HmPlanRequest`] before `arm` was appended: what older hosts send.
+pub const PLAN_REQUEST_V1_SIZE: usize = std::mem::offset_of!(HmPlanRequest, arm);
+
+/// A link capsule of [`HmArm`] ([`crate::LinkCapsule`]).
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct HmLinkCapsule {
+    /// Name.
+    pub name: HmStr,
+    /// Link of one end.
+    pub from: HmStr,
+    /// Link of the other end.
+    pub to: HmStr,
+    /// Radius (m).
+    pub radius: f64,
+}
+
+/// The executing arm ([`crate::ArmDescription`]).
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct HmArm {
+    /// `size_of::<HmArm>()` as built by the sender.
+    pub struct_size: usize,
+    /// URDF text.
+    pub urdf: HmStr,
+    /// Base link.
+    pub base_link: HmStr,
+    /// Hand link.
+    pub tip_link: HmStr,
+    /// Entries of `start_posture` and `rest_posture` (one per joint).
+    pub joint_count: usize,
+    /// Joint positions when the motion starts.
+    pub start_posture: *const f64,
+    /// Rest posture.
+    pub rest_posture: *const f64,
+    /// Link capsules.
+    pub capsules: *const HmLinkCapsule,
+    /// Number of capsules.
+    pub capsule_count: usize,
+    /// Margin every capsule keeps from every obstacle surface (m).
+    pub link_clearance: f64,
 }
 
 /// Host callback returning a buffer of `count` elements, or null on failure. The buffer
@@ -284,14 +330,40 @@ pub type HmAbiVersionFn = unsafe extern "C" fn() -> u32;
 #[derive(Debug)]
 pub struct EncodedRequest<'a> {
     obstacles: Vec<HmObstacle>,
+    capsules: Vec<HmLinkCapsule>,
+    arm: Option<HmArm>,
     request: &'a PlanRequest,
 }
 
 impl<'a> EncodedRequest<'a> {
-    /// Encodes `request`; the result borrows its via points and hull points.
+    /// Encodes `request`; the result borrows its via points, hull points and arm.
     pub fn new(request: &'a PlanRequest) -> Self {
         let obstacles = request.obstacles.iter().map(encode_obstacle).collect();
-        Self { obstacles, request }
+        let capsules: Vec<HmLinkCapsule> = request.arm.as_ref().map_or_else(Vec::new, |arm| {
+            arm.capsules
+                .iter()
+                .map(|c| HmLinkCapsule {
+                    name: HmStr::new(&c.name),
+                    from: HmStr::new(&c.from),
+                    to: HmStr::new(&c.to),
+                    radius: c.radius,
+                })
+                .collect()
+        });
+        // The capsule array's heap buffer does not move when the Vec is moved into `Self`.
+        let arm = request.arm.as_ref().map(|arm| HmArm {
+            struct_size: size_of::<HmArm>(),
+            urdf: HmStr::new(&arm.urdf),
+            base_link: HmStr::new(&arm.base_link),
+            tip_link: HmStr::new(&arm.tip_link),
+            joint_count: arm.start_posture.len().min(arm.rest_posture.len()),
+            start_posture: arm.start_posture.as_ptr(),
+            rest_posture: arm.rest_posture.as_ptr(),
+            capsules: capsules.as_ptr(),
+            capsule_count: capsules.len(),
+            link_clearance: arm.link_clearance,
+        });
+        Self { obstacles, capsules, arm, request }
     }
 
     /// The plain-data request, valid while `self` lives.
@@ -308,6 +380,10 @@ impl<'a> EncodedRequest<'a> {
             via_point_count: r.via_points.len(),
             obstacles: self.obstacles.as_ptr(),
             obstacle_count: self.obstacles.len(),
+            arm: self.arm.as_ref().map_or(std::ptr::null(), |arm| {
+                debug_assert_eq!(arm.capsules, self.capsules.as_ptr());
+                arm as *const HmArm
+            }),
         }
     }
 }
@@ -372,13 +448,18 @@ unsafe fn slice_or_empty<'a, T>(ptr: *const T, count: usize) -> Result<&'a [T], 
 /// `raw` must have been built by [`EncodedRequest::raw`] (or an equivalent C caller) and its
 /// pointers must be valid for the duration of the call.
 pub unsafe fn decode_request(raw: &HmPlanRequest) -> Result<PlanRequest, String> {
-    if raw.struct_size < size_of::<HmPlanRequest>() {
+    if raw.struct_size < PLAN_REQUEST_V1_SIZE {
         return Err(format!(
-            "request struct of {} bytes is smaller than the {} bytes of ABI v{PLANNER_ABI_VERSION}",
+            "request struct of {} bytes is smaller than the {PLAN_REQUEST_V1_SIZE} bytes of ABI v{PLANNER_ABI_VERSION}",
             raw.struct_size,
-            size_of::<HmPlanRequest>()
         ));
     }
+    let arm = if raw.struct_size >= size_of::<HmPlanRequest>() && !raw.arm.is_null() {
+        // SAFETY: guaranteed by the caller.
+        Some(std::sync::Arc::new(unsafe { decode_arm(&*raw.arm) }?))
+    } else {
+        None
+    };
     // SAFETY: guaranteed by the caller.
     let via_points = unsafe { slice_or_empty(raw.via_points, raw.via_point_count) }?.to_vec();
     // SAFETY: guaranteed by the caller.
@@ -391,6 +472,62 @@ pub unsafe fn decode_request(raw: &HmPlanRequest) -> Result<PlanRequest, String>
         rate_hz: raw.rate_hz,
         via_points,
         obstacles,
+        arm,
+    })
+}
+
+/// Decodes a plain-data arm (plugin side).
+///
+/// # Safety
+/// The pointers of `raw` must be valid for the duration of the call.
+unsafe fn decode_arm(raw: &HmArm) -> Result<crate::ArmDescription, String> {
+    if raw.struct_size < size_of::<HmArm>() {
+        return Err(format!(
+            "arm struct of {} bytes is smaller than {}",
+            raw.struct_size,
+            size_of::<HmArm>()
+        ));
+    }
+    if raw.joint_count > crate::MAX_ARM_JOINTS || raw.capsule_count > crate::MAX_ARM_CAPSULES {
+        return Err(format!(
+            "arm with {} joints and {} capsules: at most {} and {}",
+            raw.joint_count,
+            raw.capsule_count,
+            crate::MAX_ARM_JOINTS,
+            crate::MAX_ARM_CAPSULES
+        ));
+    }
+    let text = |s: HmStr, field: &str| -> Result<String, String> {
+        if s.len > crate::MAX_URDF_BYTES {
+            return Err(format!("arm.{field}: {} bytes, more than {}", s.len, crate::MAX_URDF_BYTES));
+        }
+        if s.len > 0 && s.ptr.is_null() {
+            return Err(format!("arm.{field}: null pointer for {} bytes", s.len));
+        }
+        // SAFETY: guaranteed by the caller.
+        unsafe { s.as_str() }.map(str::to_owned).map_err(|e| format!("arm.{field} is not UTF-8: {e}"))
+    };
+    // SAFETY: guaranteed by the caller.
+    let raw_capsules = unsafe { slice_or_empty(raw.capsules, raw.capsule_count) }?;
+    let mut capsules = Vec::with_capacity(raw_capsules.len());
+    for (i, c) in raw_capsules.iter().enumerate() {
+        capsules.push(crate::LinkCapsule {
+            name: text(c.name, &format!("capsules[{i}].name"))?,
+            from: text(c.from, &format!("capsules[{i}].from"))?,
+            to: text(c.to, &format!("capsules[{i}].to"))?,
+            radius: c.radius,
+        });
+    }
+    Ok(crate::ArmDescription {
+        urdf: text(raw.urdf, "urdf")?,
+        base_link: text(raw.base_link, "base_link")?,
+        tip_link: text(raw.tip_link, "tip_link")?,
+        // SAFETY: guaranteed by the caller.
+        start_posture: unsafe { slice_or_empty(raw.start_posture, raw.joint_count) }?.to_vec(),
+        // SAFETY: guaranteed by the caller.
+        rest_posture: unsafe { slice_or_empty(raw.rest_posture, raw.joint_count) }?.to_vec(),
+        capsules,
+        link_clearance: raw.link_clearance,
     })
 }
 
@@ -549,3 +686,70 @@ unsafe impl Sync for HmControllerVTable {}
 
 /// Signature of the exported controller entry symbol.
 pub type HmControllerEntry = unsafe extern "C" fn() -> *const HmControllerVTable;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{ArmDescription, LinkCapsule};
+
+    fn request_with_arm() -> PlanRequest {
+        let mut request = PlanRequest::point_to_point([0.1, 0.2, 0.3], [0.4, 0.0, 0.1], 2.0, 50.0);
+        request.obstacles = vec![Obstacle::Sphere { center: [0.2, 0.1, 0.2], radius: 0.03 }];
+        request.arm = Some(std::sync::Arc::new(ArmDescription {
+            urdf: "<robot name=\"r\"/>".into(),
+            base_link: "chest".into(),
+            tip_link: "hand".into(),
+            start_posture: vec![0.1, -0.2, 0.3],
+            rest_posture: vec![0.0, 0.5, 1.0],
+            capsules: vec![
+                LinkCapsule { name: "upper_arm".into(), from: "a".into(), to: "b".into(), radius: 0.05 },
+                LinkCapsule { name: "forearm".into(), from: "b".into(), to: "c".into(), radius: 0.04 },
+            ],
+            link_clearance: 0.005,
+        }));
+        request
+    }
+
+    #[test]
+    fn a_request_with_an_arm_round_trips_through_the_abi() {
+        let request = request_with_arm();
+        let encoded = EncodedRequest::new(&request);
+        // SAFETY: built by `EncodedRequest::raw`, which `encoded` keeps alive.
+        let decoded = unsafe { decode_request(&encoded.raw()) }.unwrap();
+        assert_eq!(decoded, request);
+    }
+
+    #[test]
+    fn a_request_from_a_host_before_the_arm_was_appended_has_no_arm() {
+        let request = request_with_arm();
+        let encoded = EncodedRequest::new(&request);
+        let mut raw = encoded.raw();
+        raw.struct_size = PLAN_REQUEST_V1_SIZE;
+        // SAFETY: as above; the reader must not look past the v1 size.
+        let decoded = unsafe { decode_request(&raw) }.unwrap();
+        assert_eq!(decoded.arm, None);
+        assert_eq!(decoded.obstacles, request.obstacles);
+        raw.struct_size = PLAN_REQUEST_V1_SIZE - 1;
+        // SAFETY: as above.
+        let error = unsafe { decode_request(&raw) }.unwrap_err();
+        assert!(error.contains("smaller than"), "{error}");
+    }
+
+    #[test]
+    fn a_malformed_arm_is_refused_with_its_field() {
+        let request = request_with_arm();
+        let encoded = EncodedRequest::new(&request);
+        let raw = encoded.raw();
+        // SAFETY: `raw.arm` points into `encoded`, alive here.
+        let mut arm = unsafe { *raw.arm };
+        arm.urdf = HmStr { ptr: std::ptr::null(), len: 10 };
+        let raw = HmPlanRequest { arm: &arm, ..raw };
+        // SAFETY: every pointer but the one under test is valid.
+        let error = unsafe { decode_request(&raw) }.unwrap_err();
+        assert!(error.contains("arm.urdf") && error.contains("null"), "{error}");
+        let mut invalid = request_with_arm();
+        std::sync::Arc::make_mut(invalid.arm.as_mut().unwrap()).start_posture[1] = f64::NAN;
+        let error = invalid.validate().unwrap_err();
+        assert_eq!(error.field, "arm.start_posture[1]", "{error}");
+    }
+}

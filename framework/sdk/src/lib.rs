@@ -52,6 +52,7 @@
 #![deny(missing_docs)]
 
 pub mod abi;
+mod arm;
 mod controller;
 pub mod export;
 pub mod files;
@@ -61,6 +62,7 @@ pub mod params;
 mod planner;
 mod types;
 
+pub use arm::{ArmDescription, LinkCapsule, MAX_ARM_CAPSULES, MAX_ARM_JOINTS, MAX_URDF_BYTES};
 pub use controller::{
     ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
 };

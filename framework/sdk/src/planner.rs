@@ -20,6 +20,10 @@ pub struct Capabilities {
     /// (a potential field) claims `obstacles` but not this; its collisions are measured and
     /// reported by the host, never hidden.
     pub collision_free: bool,
+    /// Keeps the links of the arm described in [`PlanRequest::arm`] clear of obstacles by
+    /// its `link_clearance` (checked on the planner's own rollout of the arm), not only the
+    /// hand. A request without an arm is planned for the hand alone.
+    pub arm: bool,
 }
 
 impl Capabilities {
@@ -31,6 +35,7 @@ impl Capabilities {
             | u64::from(self.exact_goal) << 3
             | u64::from(self.moving_start) << 4
             | u64::from(self.collision_free) << 5
+            | u64::from(self.arm) << 6
     }
 
     /// Decodes ABI bit flags; unknown bits are ignored.
@@ -42,6 +47,7 @@ impl Capabilities {
             exact_goal: bits & 8 != 0,
             moving_start: bits & 16 != 0,
             collision_free: bits & 32 != 0,
+            arm: bits & 64 != 0,
         }
     }
 }
@@ -132,6 +138,11 @@ pub trait Planner {
         }
         if !request.via_points.is_empty() && !caps.via_points {
             return Err(PlanError::InvalidRequest("this planner does not support via points".into()));
+        }
+        if request.arm.is_some() && !caps.arm {
+            return Err(PlanError::InvalidRequest(
+                "this planner does not check an arm's links (the request describes an arm)".into(),
+            ));
         }
         Ok(())
     }

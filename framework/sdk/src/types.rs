@@ -250,6 +250,10 @@ pub struct PlanRequest {
     pub via_points: Vec<ViaPoint>,
     /// Obstacles to keep clear of.
     pub obstacles: Vec<Obstacle>,
+    /// The arm that will execute the plan, for planners that keep its links clear too
+    /// ([`crate::Capabilities::arm`]); `None` plans for the hand alone. Shared, not copied,
+    /// when a request is cloned.
+    pub arm: Option<std::sync::Arc<crate::arm::ArmDescription>>,
 }
 
 impl PlanRequest {
@@ -264,6 +268,7 @@ impl PlanRequest {
             rate_hz,
             via_points: Vec::new(),
             obstacles: Vec::new(),
+            arm: None,
         }
     }
 
@@ -399,6 +404,9 @@ impl PlanRequest {
         }
         for (i, obstacle) in self.obstacles.iter().enumerate() {
             obstacle.validate().map_err(|e| e.within(&format!("obstacles[{i}]")))?;
+        }
+        if let Some(arm) = &self.arm {
+            arm.validate().map_err(|e| e.within("arm"))?;
         }
         Ok(())
     }

@@ -49,6 +49,7 @@ fn elbow_obstacle(
         rate_hz: 100.0,
         via_points: Vec::new(),
         obstacles: obstacles.to_vec(),
+        arm: None,
     };
     let mut planner =
         FpcPlanner::from_config("samples = 1000\nclearance = 0.1\nseed = 1", std::path::Path::new("."))

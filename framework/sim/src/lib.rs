@@ -36,6 +36,8 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod rollout;
+
 use humotion_geometry::ObstacleSet;
 use humotion_model::nalgebra::{Isometry3, Vector3};
 use humotion_model::{Chain, Frame, IkOptions, Workspace, pose_error, pose_from_rpy, rpy_of};

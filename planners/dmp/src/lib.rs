@@ -303,6 +303,7 @@ impl Planner for DmpPlanner {
             exact_goal: false,
             moving_start: false,
             collision_free: false,
+            arm: false,
         }
     }
 

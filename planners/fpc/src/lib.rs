@@ -31,6 +31,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod arm;
 pub mod fused;
 pub mod model;
 pub mod plan;
@@ -45,6 +46,7 @@ use humotion_sdk::{
 };
 use serde::Deserialize;
 
+use crate::arm::{ArmCache, ArmGate, ArmSettings};
 use crate::fused::FusedModel;
 use crate::model::{DofModel, GroupModel};
 use crate::plan::{SamplingScratch, Scratch, SearchSettings};
@@ -75,11 +77,25 @@ pub struct FpcParams {
     pub workspace: Option<Workspace>,
     /// Try two via points when one is not enough.
     pub second_stage: bool,
+    /// Poses per second of the arm rollout that checks candidates when the request describes
+    /// the arm (`arm`); the rollout's clearance is continuous between poses.
+    pub arm_check_rate_hz: f64,
+    /// Hand-clear candidates per leg the arm is rolled out on before the search gives up.
+    pub arm_candidates: usize,
 }
 
 impl Default for FpcParams {
     fn default() -> Self {
-        Self { samples: 1000, clearance: 0.2, seed: 0, basis: None, workspace: None, second_stage: true }
+        Self {
+            samples: 1000,
+            clearance: 0.2,
+            seed: 0,
+            basis: None,
+            workspace: None,
+            second_stage: true,
+            arm_check_rate_hz: 50.0,
+            arm_candidates: 200,
+        }
     }
 }
 
@@ -97,6 +113,18 @@ impl FpcParams {
             return Err(ParamError::at(
                 "clearance",
                 format!("{} is not accepted: expected metres from 0 to {size:e}", self.clearance),
+            ));
+        }
+        if !(self.arm_check_rate_hz.is_finite() && (1.0..=10_000.0).contains(&self.arm_check_rate_hz)) {
+            return Err(ParamError::at(
+                "arm_check_rate_hz",
+                format!("{} is not accepted: expected hertz from 1 to 10000", self.arm_check_rate_hz),
+            ));
+        }
+        if !(1..=1_000_000).contains(&self.arm_candidates) {
+            return Err(ParamError::at(
+                "arm_candidates",
+                format!("{} is not accepted: expected a count from 1 to 1000000", self.arm_candidates),
             ));
         }
         let within = |x: f64| x.is_finite() && x.abs() <= humotion_sdk::limits::POSITION;
@@ -130,6 +158,9 @@ pub struct FpcPlanner {
     sampling: SamplingScratch,
     /// The request's obstacles, rebuilt in place for every plan.
     obstacles: ObstacleSet,
+    arm_settings: ArmSettings,
+    /// The last arm's rollout, kept across plans.
+    arm: ArmCache,
 }
 
 impl FpcPlanner {
@@ -178,6 +209,11 @@ impl FpcPlanner {
             scratch: Scratch::default(),
             sampling: SamplingScratch::default(),
             obstacles: ObstacleSet::default(),
+            arm_settings: ArmSettings {
+                rate_hz: params.arm_check_rate_hz,
+                candidates: params.arm_candidates,
+            },
+            arm: ArmCache::default(),
         })
     }
 
@@ -221,6 +257,7 @@ impl Planner for FpcPlanner {
             exact_goal: true,
             moving_start: true,
             collision_free: true,
+            arm: true,
         }
     }
 
@@ -247,7 +284,15 @@ impl Planner for FpcPlanner {
         self.obstacles.rebuild(&request.obstacles).map_err(PlanError::InvalidRequest)?;
         let obstacles = &self.obstacles;
         self.check_waypoints(request, obstacles)?;
-        let path = plan::plan_path(&self.groups[0], request, obstacles, &self.settings, &mut self.scratch)?;
+        let mut arm = ArmGate::new(&mut self.arm, &self.groups, request, self.arm_settings)?;
+        let path = plan::plan_path(
+            &self.groups[0],
+            request,
+            obstacles,
+            &self.settings,
+            &mut self.scratch,
+            &mut arm,
+        )?;
         let samples = output.allocate(request.sample_count())?;
         plan::sample(&self.groups, self.fused.as_ref(), request, &path, samples, &mut self.sampling);
         let (stage, via_points, candidates_evaluated) = self.scratch.recycle(path);

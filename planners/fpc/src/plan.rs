@@ -26,6 +26,7 @@ use humotion_sdk::{PlanError, PlanRequest, PlanStage, Sample, ViaPoint};
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+use crate::arm::ArmGate;
 use crate::fused::FusedModel;
 use crate::model::{GroupModel, SegmentBoundary, locate, write_between};
 
@@ -67,14 +68,14 @@ impl Waypoint {
 /// One fPC segment of the position DoFs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Segment {
-    start_time: f64,
-    duration: f64,
+    pub(crate) start_time: f64,
+    pub(crate) duration: f64,
     boundary: [SegmentBoundary; 3],
 }
 
 impl Segment {
     /// τ-domain right-hand sides of the three DoFs.
-    fn tau_rhs(&self) -> [[f64; 6]; 3] {
+    pub(crate) fn tau_rhs(&self) -> [[f64; 6]; 3] {
         std::array::from_fn(|d| self.boundary[d].tau_rhs(self.duration))
     }
 
@@ -293,6 +294,7 @@ pub fn plan_path(
     obstacles: &ObstacleSet,
     settings: &SearchSettings,
     scratch: &mut Scratch,
+    arm: &mut Option<ArmGate<'_>>,
 ) -> Result<PlannedPath, PlanError> {
     let start = request.start;
     let goal = request.goal;
@@ -320,7 +322,7 @@ pub fn plan_path(
         time: request.duration,
         state: std::array::from_fn(|d| [goal.position[d], goal.velocity[d], goal.acceleration[d]]),
     });
-    let result = plan_legs(position, obstacles, settings, &waypoints, scratch);
+    let result = plan_legs(position, obstacles, settings, &waypoints, scratch, arm);
     scratch.waypoints = waypoints;
     result
 }
@@ -333,6 +335,7 @@ fn plan_legs(
     settings: &SearchSettings,
     waypoints: &[Waypoint],
     scratch: &mut Scratch,
+    arm: &mut Option<ArmGate<'_>>,
 ) -> Result<PlannedPath, PlanError> {
     let checker = Checker { position, obstacles, clearance: settings.clearance };
     let workspace =
@@ -346,9 +349,13 @@ fn plan_legs(
         if leg > 0 {
             path.via_points.push(ViaPoint { position: a.position(), time: a.time });
         }
+        if let Some(gate) = arm.as_mut() {
+            gate.begin_leg();
+        }
         let direct = Segment::between(&a, &b);
         path.candidates_evaluated += 1;
-        if checker.segment_is_clear(&direct, scratch) {
+        if checker.segment_is_clear(&direct, scratch) && arm_accepts(arm, &checker, &path.segments, &[direct])
+        {
             path.segments.push(direct);
             continue;
         }
@@ -368,20 +375,31 @@ fn plan_legs(
             stage = this_stage;
             found = search(
                 &checker,
-                &a,
-                &b,
+                (&a, &b),
                 via_count,
                 settings,
                 workspace,
                 &mut rng,
                 scratch,
                 &mut path.candidates_evaluated,
+                (arm, &path.segments),
             );
             if found.is_some() {
                 break;
             }
         }
         let Some((vias, via_count)) = found else {
+            if let Some(gate) = arm.as_ref().filter(|g| g.rejected_any()) {
+                return Err(PlanError::NoSolution(format!(
+                    "no trajectory for leg {} ({:.3} s to {:.3} s) that both the hand and the arm clear: of the {} hand-clear candidates the arm was rolled out on, {} ({} candidate trajectories checked)",
+                    leg + 1,
+                    a.time,
+                    b.time,
+                    gate.leg_rollouts(),
+                    gate.explain(),
+                    path.candidates_evaluated
+                )));
+            }
             return Err(PlanError::NoSolution(format!(
                 "no collision-free trajectory for leg {} ({:.3} s to {:.3} s): the direct plan collides and none of the {} one-via-point candidates{} clears every obstacle by {} m ({} candidate trajectories checked)",
                 leg + 1,
@@ -432,17 +450,34 @@ fn via_waypoints(a: &Waypoint, b: &Waypoint, points: &[Point3], length: f64) -> 
     out
 }
 
+/// Whether the arm (when the request describes one) follows the path made of `fixed` and
+/// then `new` with every link clear.
+fn arm_accepts(
+    arm: &mut Option<ArmGate<'_>>,
+    checker: &Checker<'_>,
+    fixed: &[Segment],
+    new: &[Segment],
+) -> bool {
+    match arm {
+        None => true,
+        Some(gate) => {
+            let segments: Vec<&Segment> = fixed.iter().chain(new).collect();
+            gate.accepts(checker.position, checker.obstacles, &segments)
+        }
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn search(
     checker: &Checker<'_>,
-    a: &Waypoint,
-    b: &Waypoint,
+    (a, b): (&Waypoint, &Waypoint),
     via_count: usize,
     settings: &SearchSettings,
     (lo, hi): (Point3, Point3),
     rng: &mut Xoshiro256PlusPlus,
     scratch: &mut Scratch,
     evaluated: &mut u64,
+    (arm, fixed): (&mut Option<ArmGate<'_>>, &[Segment]),
 ) -> Option<([Waypoint; 2], usize)> {
     let (pa, pb) = (a.position(), b.position());
     // Uniform in [lo, hi) from the top 53 bits: portable, so plans match on every machine.
@@ -491,9 +526,20 @@ fn search(
             }
             previous = *next;
         }
-        if clear {
-            result = Some((all, via_count));
+        if clear && arm.as_ref().is_some_and(|g| g.exhausted()) {
             break;
+        }
+        if clear {
+            let mut previous = *a;
+            let mut segments = [Segment::between(a, a); 3];
+            for (slot, next) in segments.iter_mut().zip(vias.iter().chain(std::iter::once(b))) {
+                *slot = Segment::between(&previous, next);
+                previous = *next;
+            }
+            if arm_accepts(arm, checker, fixed, &segments[..via_count + 1]) {
+                result = Some((all, via_count));
+                break;
+            }
         }
     }
     scratch.heap = heap.into_vec();

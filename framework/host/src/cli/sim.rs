@@ -10,7 +10,7 @@ use humotion_host::output::{ArmCsv, sim_summary_toml};
 use humotion_host::plan_once;
 use humotion_host::plugin::PluginController;
 use humotion_host::verify::Verdict;
-use humotion_sdk::{ControllerSetup, Planner};
+use humotion_sdk::{ArmDescription, ControllerSetup, LinkCapsule, PlanRequest, Planner};
 use humotion_sim::{SimSummary, Simulator};
 
 use super::{Failure, say};
@@ -126,6 +126,23 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     let mut controller = controller_for(&config)?;
     let mut planner = super::planner(planner_section)?;
     let safety = planner_section.safety_for(&planner.describe().name)?;
+    // Without obstacles or capsules there is nothing for the arm to clear.
+    let plans_for_arm = config.arm.plan_for_arm
+        && planner.capabilities().arm
+        && !config.obstacles.is_empty()
+        && !config.arm.spec.capsules.is_empty();
+    let request = if plans_for_arm {
+        &with_arm(&mut sim, &config, request)
+            .map_err(|e| Failure::input(format!("{}: {e}", path.display())))?
+    } else {
+        if config.arm.plan_for_arm && !config.obstacles.is_empty() {
+            eprintln!(
+                "humotion: planner `{}` keeps the hand clear, not the arm's links (it does not claim `arm`)",
+                planner.describe().name
+            );
+        }
+        request
+    };
     let outcome = plan_once(&mut planner, request, safety)
         .map_err(|(e, _)| Failure::from_plan(&e, &config.source, "task"))?;
     let mut arm_csv = ArmCsv::new(Vec::with_capacity(1 << 20), &arm_columns(&sim, config.obstacles.len()))
@@ -159,6 +176,7 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
         ("planner", toml::Value::String(planner.describe().name)),
         ("controller", toml::Value::String(config.controller.plugin.clone())),
         ("planning_time_us", toml::Value::Float(outcome.planning_time.as_secs_f64() * 1e6)),
+        ("planned_for_arm", toml::Value::Boolean(plans_for_arm)),
         // The plan's own distance from the goal at the final time (the paper's planner
         // error); `final_position_error_m` is the arm's distance from the plan.
         ("plan_final_error_m", toml::Value::Float(outcome.metrics.final_error_m)),
@@ -191,6 +209,38 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
             ),
         })
     }
+}
+
+/// `request` with the simulated arm attached ([`humotion_sdk::PlanRequest::arm`]): its
+/// model, capsules and the start posture the simulation will begin in.
+fn with_arm(sim: &mut Simulator, config: &SimConfig, request: &PlanRequest) -> Result<PlanRequest, String> {
+    let spec = &config.arm.spec;
+    let start = humotion_sdk::Sample {
+        position: request.start.position,
+        velocity: request.start.velocity,
+        acceleration: request.start.acceleration,
+        t: 0.0,
+    };
+    let start_posture = sim.initial_posture(&start, request.dof_count).map_err(|e| format!("arm: {e}"))?;
+    let arm = ArmDescription {
+        urdf: spec.urdf.clone(),
+        base_link: spec.base_link.clone(),
+        tip_link: spec.tip_link.clone(),
+        start_posture,
+        rest_posture: spec.rest_posture.clone(),
+        capsules: spec
+            .capsules
+            .iter()
+            .map(|c| LinkCapsule {
+                name: c.name.clone(),
+                from: c.from.clone(),
+                to: c.to.clone(),
+                radius: c.radius,
+            })
+            .collect(),
+        link_clearance: config.arm.link_clearance,
+    };
+    Ok(PlanRequest { arm: Some(std::sync::Arc::new(arm)), ..request.clone() })
 }
 
 /// `status: ok`, or `status: FAILED` and one line per problem.

@@ -27,7 +27,17 @@ pub struct ArmConfig {
     pub settle: f64,
     /// What a run must achieve to be ok.
     pub checks: crate::verify::ArmChecks,
+    /// Hand the arm to a planner that can keep its links clear (`plan_for_arm`, default
+    /// true; planners without the `arm` capability plan for the hand alone).
+    pub plan_for_arm: bool,
+    /// The margin such a planner keeps between every link capsule and every obstacle
+    /// (`link_clearance`, m, default [`DEFAULT_LINK_CLEARANCE`]).
+    pub link_clearance: f64,
 }
+
+/// Default `[arm] link_clearance` (m): covers the difference between the planner's
+/// kinematic rollout of the arm and the controlled arm's own redundancy resolution.
+pub const DEFAULT_LINK_CLEARANCE: f64 = 0.0;
 
 /// A simulation file: a planner and task (for `humotion sim FILE --out DIR`), the scene,
 /// the controller and the arm. `[planner]` and `[task]` may be left out by a file that is
@@ -66,6 +76,8 @@ struct ArmSection {
     orientation_tolerance: Option<f64>,
     limit_tolerance: Option<f64>,
     max_saturated_fraction: Option<f64>,
+    plan_for_arm: Option<bool>,
+    link_clearance: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -83,6 +95,8 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
         settings: humotion_sim::SimSettings::default(),
         settle: 0.5,
         checks: crate::verify::ArmChecks::default(),
+        plan_for_arm: true,
+        link_clearance: DEFAULT_LINK_CLEARANCE,
     };
     let Some(section) = table.remove("arm") else { return Ok(config) };
     let spec: ArmSection = typed(source, "arm", section)?;
@@ -155,6 +169,21 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
     }
     if let Some(limits) = spec.torque_limits {
         config.settings.torque_limits = limits;
+    }
+    if let Some(plan_for_arm) = spec.plan_for_arm {
+        config.plan_for_arm = plan_for_arm;
+    }
+    if let Some(clearance) = spec.link_clearance {
+        if !(clearance.is_finite() && (0.0..=1.0).contains(&clearance)) {
+            return Err(source.error(
+                "arm.link_clearance",
+                format!(
+                    "{} is not accepted: expected metres from 0 to 1",
+                    humotion_sdk::limits::shown(clearance)
+                ),
+            ));
+        }
+        config.link_clearance = clearance;
     }
     let checks = &mut config.checks;
     for (key, given, slot, range) in [

@@ -219,6 +219,7 @@ pub(crate) fn request(
         rate_hz: spec.rate_hz,
         via_points: spec.via_points.iter().map(|v| ViaPoint { position: v.position, time: v.time }).collect(),
         obstacles,
+        arm: None,
     };
     request.validate().map_err(|e| source.error(&config_field(fields, &e.field), e.message))?;
     Ok(request)

@@ -1,0 +1,348 @@
+//! A kinematic rollout of the arm along a hand trajectory: where the links go when the hand
+//! follows a candidate path, fast enough for a planner to check hundreds of candidates.
+//!
+//! At every pose of the path the posture takes damped-least-squares steps on the 6-D pose
+//! error; the redundancy (the null space of the hand's Jacobian) is moved towards the rest
+//! posture and away from obstacles: every capsule's closest point to every obstacle within
+//! the influence distance ρ is pushed along the obstacle's outward direction with a gain
+//! `(1 − d/ρ)²` that vanishes smoothly at ρ (Khatib 1986's control points, with Flacco et
+//! al. 2012's distance-scaled gains). The joints are clamped to their limits. It is the
+//! controller's redundancy resolution at velocity level, without dynamics: it predicts the
+//! posture the torque controller reaches (the elbow's swivel) to a few centimetres, which is
+//! what the link clearance a planner keeps must cover.
+//!
+//! Clearance is checked continuously under the assumption that each capsule's ends move
+//! straight between two poses: the distance from a segment to a convex set is 1-Lipschitz in
+//! the segment's ends, so between poses with clearances d₀ and d₁ whose ends moved at most Δ
+//! the clearance is at least (d₀ + d₁ − Δ) / 2.
+
+use humotion_geometry::ObstacleSet;
+use humotion_model::nalgebra::{Isometry3, Matrix6, Matrix6xX, Vector3, Vector6};
+use humotion_model::{Chain, Frame, Workspace, pose_error};
+
+use crate::{ArmSpec, SimError};
+
+/// How the rollout resolves the arm's redundancy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RolloutSettings {
+    /// Damping λ of the least-squares step (m or rad).
+    pub damping: f64,
+    /// Fraction of the distance to the rest posture closed per pose in the null space.
+    pub rest_gain: f64,
+    /// Joint step per pose (rad) of a link point at distance 0 from an obstacle, along the
+    /// obstacle's outward direction mapped through the point's Jacobian transpose.
+    pub repulsion_gain: f64,
+    /// Influence distance ρ (m): obstacles farther from a link surface do not push it.
+    pub influence: f64,
+    /// Least-squares steps per pose.
+    pub iterations: usize,
+}
+
+impl Default for RolloutSettings {
+    fn default() -> Self {
+        Self { damping: 1e-3, rest_gain: 0.02, repulsion_gain: 0.05, influence: 0.1, iterations: 2 }
+    }
+}
+
+/// Where an arm rollout went closest to an obstacle, or could not follow the hand.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RolloutReport {
+    /// Smallest clearance of any capsule from any obstacle surface, continuous between
+    /// poses (m; +inf without obstacles).
+    pub min_clearance: f64,
+    /// That capsule's index, the obstacle's index and the time of the pose after it (s).
+    pub closest: Option<(usize, usize, f64)>,
+    /// Largest hand position error after the steps at a pose (m): how far the joint limits
+    /// kept the arm from the path.
+    pub max_hand_error: f64,
+    /// When the largest hand error occurred (s).
+    pub max_hand_error_time: f64,
+}
+
+/// A reusable kinematic rollout of one arm (allocates nothing per run once built).
+#[derive(Debug)]
+pub struct ArmRollout {
+    chain: Chain,
+    ws: Workspace,
+    tip: Frame,
+    capsules: Vec<(String, Frame, Frame, f64)>,
+    rest: Vec<f64>,
+    q: Vec<f64>,
+    null: Vec<f64>,
+    dq: Vec<f64>,
+    locked: Vec<bool>,
+    ends: Vec<[[f64; 3]; 2]>,
+    clearances: Vec<f64>,
+    jacobian: Matrix6xX<f64>,
+    point_a: Matrix6xX<f64>,
+    point_b: Matrix6xX<f64>,
+    settings: RolloutSettings,
+}
+
+impl ArmRollout {
+    /// The rollout of the arm in `spec`.
+    pub fn new(spec: &ArmSpec, settings: RolloutSettings) -> Result<Self, SimError> {
+        let chain = Chain::from_urdf_str(&spec.urdf, Some(&spec.base_link), Some(&spec.tip_link))
+            .map_err(|e| SimError::Arm(e.to_string()))?;
+        if spec.rest_posture.len() != chain.dof() || spec.rest_posture.iter().any(|v| !v.is_finite()) {
+            return Err(SimError::Arm(format!(
+                "rest posture has {} values; the chain has {} joints",
+                spec.rest_posture.len(),
+                chain.dof()
+            )));
+        }
+        let mut capsules = Vec::with_capacity(spec.capsules.len());
+        for c in &spec.capsules {
+            let frame = |link: &str| {
+                chain.frame(link).map_err(|e| SimError::Arm(format!("capsule `{}`: {e}", c.name)))
+            };
+            if !(c.radius.is_finite() && c.radius >= 0.0) {
+                return Err(SimError::Arm(format!(
+                    "capsule `{}`: radius {} is not a length ≥ 0",
+                    c.name, c.radius
+                )));
+            }
+            capsules.push((c.name.clone(), frame(&c.from)?, frame(&c.to)?, c.radius));
+        }
+        let n = chain.dof();
+        Ok(Self {
+            ws: Workspace::new(&chain),
+            tip: chain.tip(),
+            rest: spec.rest_posture.clone(),
+            q: vec![0.0; n],
+            null: vec![0.0; n],
+            dq: vec![0.0; n],
+            locked: vec![false; n],
+            ends: vec![[[0.0; 3]; 2]; capsules.len()],
+            clearances: Vec::new(),
+            jacobian: Matrix6xX::zeros(n),
+            point_a: Matrix6xX::zeros(n),
+            point_b: Matrix6xX::zeros(n),
+            capsules,
+            chain,
+            settings,
+        })
+    }
+
+    /// The arm model.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// Capsule names, in index order.
+    pub fn capsule_name(&self, index: usize) -> &str {
+        &self.capsules[index].0
+    }
+
+    /// The hand's orientation at posture `q`.
+    pub fn hand_rotation(
+        &mut self,
+        q: &[f64],
+    ) -> Result<humotion_model::nalgebra::UnitQuaternion<f64>, SimError> {
+        if q.len() != self.chain.dof() || q.iter().any(|v| !v.is_finite()) {
+            return Err(SimError::Arm(format!(
+                "posture: expected {} finite joint positions",
+                self.chain.dof()
+            )));
+        }
+        self.chain.update_at_rest_unchecked(&mut self.ws, q);
+        Ok(self.chain.frame_pose(&self.ws, &self.tip).rotation)
+    }
+
+    /// The posture the last run ended in.
+    pub fn posture(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Rolls the arm out from posture `start` (the executing arm's posture at the first
+    /// pose) through `poses` (time, hand pose), measuring the links' clearance from
+    /// `obstacles`. Stops early, returning what it measured so far, once the clearance falls
+    /// below `stop_below` (a planner rejecting a candidate needs no more).
+    pub fn run(
+        &mut self,
+        start: &[f64],
+        obstacles: &ObstacleSet,
+        poses: impl IntoIterator<Item = (f64, Isometry3<f64>)>,
+        stop_below: f64,
+    ) -> Result<RolloutReport, SimError> {
+        let n = self.chain.dof();
+        if start.len() != n || start.iter().any(|v| !v.is_finite()) {
+            return Err(SimError::Arm(format!("start posture: expected {n} finite joint positions")));
+        }
+        self.q.copy_from_slice(start);
+        self.clearances.clear();
+        self.clearances.resize(self.capsules.len() * obstacles.len(), f64::INFINITY);
+        let mut report = RolloutReport {
+            min_clearance: f64::INFINITY,
+            closest: None,
+            max_hand_error: 0.0,
+            max_hand_error_time: 0.0,
+        };
+        let mut first = true;
+        for (time, target) in poses {
+            for _ in 0..self.settings.iterations {
+                self.step(obstacles, &target);
+            }
+            self.chain.update_at_rest_unchecked(&mut self.ws, &self.q);
+            let pose = self.chain.frame_pose(&self.ws, &self.tip);
+            let hand_error = (target.translation.vector - pose.translation.vector).norm();
+            if hand_error > report.max_hand_error {
+                report.max_hand_error = hand_error;
+                report.max_hand_error_time = time;
+            }
+            self.measure(obstacles, first, time, &mut report);
+            first = false;
+            if report.min_clearance < stop_below {
+                break;
+            }
+        }
+        Ok(report)
+    }
+
+    /// One damped least-squares step towards `target` with the null-space motion. A joint
+    /// at a limit that the step would push further is taken out of the step (its column of
+    /// the Jacobian and its null-space motion zeroed) and the step is solved again, so the
+    /// other joints take over the hand's task, as the controller's limit handling does.
+    fn step(&mut self, obstacles: &ObstacleSet, target: &Isometry3<f64>) {
+        let n = self.chain.dof();
+        let s = self.settings;
+        self.chain.update_at_rest_unchecked(&mut self.ws, &self.q);
+        let pose = self.chain.frame_pose(&self.ws, &self.tip);
+        let error = pose_error(&pose, target);
+        self.chain.frame_jacobian(&self.ws, &self.tip, &mut self.jacobian);
+        for j in 0..n {
+            self.null[j] = s.rest_gain * (self.rest[j] - self.q[j]);
+        }
+        if s.repulsion_gain > 0.0 {
+            self.add_repulsion(obstacles);
+        }
+        self.locked.fill(false);
+        for _ in 0..3 {
+            if !self.solve_step(&error) {
+                return;
+            }
+            let mut changed = false;
+            for k in 0..n {
+                let joint = &self.chain.joints()[k];
+                let next = self.q[k] + self.dq[k];
+                if !self.locked[k] && (next > joint.upper || next < joint.lower) {
+                    self.locked[k] = true;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        for k in 0..n {
+            self.q[k] += self.dq[k];
+        }
+        self.chain.clamp_to_limits(&mut self.q);
+    }
+
+    /// dq = J⁺ e + (I − J⁺ J) z with J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹ over the joints not locked.
+    fn solve_step(&mut self, error: &Vector6<f64>) -> bool {
+        let n = self.chain.dof();
+        let damping = self.settings.damping;
+        let (j, locked) = (&self.jacobian, &self.locked);
+        let column = |r: usize, k: usize| if locked[k] { 0.0 } else { j[(r, k)] };
+        let null = |k: usize| if locked[k] { 0.0 } else { self.null[k] };
+        let mut jjt = Matrix6::identity() * (damping * damping);
+        for r in 0..6 {
+            for c in r..6 {
+                let v: f64 = (0..n).map(|k| column(r, k) * column(c, k)).sum();
+                jjt[(r, c)] += v;
+                if c != r {
+                    jjt[(c, r)] += v;
+                }
+            }
+        }
+        let Some(factor) = jjt.cholesky() else { return false };
+        let jz = Vector6::from_fn(|r, _| (0..n).map(|k| column(r, k) * null(k)).sum());
+        let w = factor.solve(&(error - jz));
+        for k in 0..n {
+            let task: f64 = (0..6).map(|r| column(r, k) * w[r]).sum();
+            self.dq[k] = task + null(k);
+        }
+        true
+    }
+
+    /// Adds to `null` the push of every obstacle within the influence distance on every
+    /// capsule's closest point.
+    fn add_repulsion(&mut self, obstacles: &ObstacleSet) {
+        let n = self.chain.dof();
+        let (rho, gain) = (self.settings.influence, self.settings.repulsion_gain);
+        let zero = Vector3::zeros();
+        for c in 0..self.capsules.len() {
+            let (_, from, to, radius) = &self.capsules[c];
+            let a = self.chain.point_position(&self.ws, from, &zero);
+            let b = self.chain.point_position(&self.ws, to, &zero);
+            let mut jacobians_ready = false;
+            for o in 0..obstacles.len() {
+                let (centre_distance, s) = obstacles.segment_signed_distance_to(o, a.into(), b.into());
+                let d = centre_distance - radius;
+                if d >= rho {
+                    continue;
+                }
+                let x = a + (b - a) * s;
+                let outward = outward_direction(obstacles, o, x);
+                if !jacobians_ready {
+                    self.chain.point_jacobian(&self.ws, from.body, &a, &mut self.point_a);
+                    self.chain.point_jacobian(&self.ws, to.body, &b, &mut self.point_b);
+                    jacobians_ready = true;
+                }
+                let weight = gain * (1.0 - d.max(0.0) / rho).powi(2);
+                for k in 0..n {
+                    let column = self.point_a.fixed_view::<3, 1>(0, k) * (1.0 - s)
+                        + self.point_b.fixed_view::<3, 1>(0, k) * s;
+                    self.null[k] += weight * column.dot(&outward);
+                }
+            }
+        }
+    }
+
+    /// Clearances at the current posture; the continuous bound against the previous pose.
+    fn measure(&mut self, obstacles: &ObstacleSet, first: bool, time: f64, report: &mut RolloutReport) {
+        let zero = Vector3::zeros();
+        for c in 0..self.capsules.len() {
+            let (_, from, to, radius) = &self.capsules[c];
+            let a: [f64; 3] = self.chain.point_position(&self.ws, from, &zero).into();
+            let b: [f64; 3] = self.chain.point_position(&self.ws, to, &zero).into();
+            let [pa, pb] = self.ends[c];
+            let moved = if first { 0.0 } else { distance(a, pa).max(distance(b, pb)) };
+            self.ends[c] = [a, b];
+            for o in 0..obstacles.len() {
+                let d = obstacles.segment_signed_distance_to(o, a, b).0 - radius;
+                let slot = &mut self.clearances[c * obstacles.len() + o];
+                let between = if first { d } else { 0.5 * (d + *slot - moved) };
+                *slot = d;
+                let worst = d.min(between);
+                if worst < report.min_clearance {
+                    report.min_clearance = worst;
+                    report.closest = Some((c, o, time));
+                }
+            }
+        }
+    }
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Unit direction from obstacle `index` towards `x` (out of the obstacle when `x` is inside).
+fn outward_direction(obstacles: &ObstacleSet, index: usize, x: Vector3<f64>) -> Vector3<f64> {
+    let (from, inside) = match obstacles.sphere(index) {
+        Some((centre, _)) => (Vector3::from(centre), false),
+        None => {
+            let (closest, inside) = obstacles.closest_point(index, x.into());
+            (Vector3::from(closest), inside)
+        }
+    };
+    let away = x - from;
+    let norm = away.norm();
+    if norm < 1e-12 {
+        return Vector3::zeros();
+    }
+    if inside { -away / norm } else { away / norm }
+}
