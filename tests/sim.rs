@@ -75,7 +75,7 @@ fn sim_tracks_a_planned_reach_and_writes_the_arm_and_its_summary() {
 }
 
 #[test]
-fn an_obstacle_by_the_elbow_is_kept_clear_only_with_null_space_repulsion() {
+fn an_obstacle_by_the_elbow_is_kept_clear_by_the_arm_aware_plan_and_by_the_controller() {
     let dir = scratch_dir("sim-elbow");
     // The fPC planner keeps the hand 0.1 m from the sphere; the sphere sits where the upper
     // arm passes on this reach.
@@ -89,10 +89,20 @@ fn an_obstacle_by_the_elbow_is_kept_clear_only_with_null_space_repulsion() {
         assert_eq!(output.status.code(), Some(code), "{stdout}{stderr}");
         (summary(&out), stdout)
     };
-    let (plain, stdout) = run_with("plain", "[controller.params]\nrepulsion_gain = 0.0\n", 1);
+    let hand_only = "[arm]\nplan_for_arm = false\n";
+    let no_repulsion = "[controller.params]\nrepulsion_gain = 0.0\nlink_repulsion_gain = 0.0\n";
+    let (plain, stdout) = run_with("plain", &format!("{no_repulsion}{hand_only}"), 1);
     assert!(stdout.contains("status: FAILED\n  - link `upper_arm` entered obstacles[0] at t = "), "{stdout}");
     assert_eq!(plain["status"].as_str(), Some("failed"));
-    let (repelled, stdout) = run_with("repelled", "", 0);
+    assert_eq!(plain["planned_for_arm"].as_bool(), Some(false));
+    // The defaults: the plan made for the arm (whose rollout assumes the controller's link
+    // repulsion), executed with it.
+    let (planned, stdout) = run_with("planned", "", 0);
+    assert!(stdout.contains("status: ok"), "{stdout}");
+    assert_eq!(planned["planned_for_arm"].as_bool(), Some(true));
+    assert!(number(&planned, "min_clearance_m") > 0.0, "{planned:?}");
+    // The controller alone, on the hand-only plan.
+    let (repelled, stdout) = run_with("repelled", hand_only, 0);
     assert!(stdout.contains("status: ok"), "{stdout}");
     assert_eq!(repelled["status"].as_str(), Some("ok"));
     assert_eq!(plain["collided"].as_bool(), Some(true), "{plain:?}");
@@ -453,4 +463,98 @@ fn listen_writes_the_arm_state_as_sim_out_writes_arm_csv() {
     assert_eq!((header[1], header[22], header[34]), ("q_shoulder_flexion", "hand_x", "d_upper_arm_0"));
     assert!(written == expected, "listen's CSV is sim --out's arm.csv, byte for byte");
     assert!(written.lines().count() > 1000);
+}
+
+/// An obstacle on the upper arm where the motion starts: no hand trajectory helps, and the
+/// planner says which link is in the way.
+#[test]
+fn an_obstacle_on_the_arm_at_the_start_is_reported_with_the_link() {
+    let dir = scratch_dir("sim-arm-blocked");
+    // The rest posture's upper-arm capsule passes through this point (mid upper arm).
+    let scene = "\n[[obstacles]]\nshape = \"sphere\"\ncenter = [0.0, -0.2, -0.14]\nradius = 0.03\n";
+    let config = write(&dir, "blocked.toml", &format!("{REACH}{scene}"));
+    let (output, stdout, stderr) = run(artifacts().command().arg("sim").arg(&config));
+    assert_eq!(output.status.code(), Some(1), "{stdout}{stderr}");
+    assert!(
+        stderr.contains("that both the hand and the arm clear") && stderr.contains("`upper_arm`"),
+        "{stderr}"
+    );
+}
+
+/// Random reaches with an obstacle beside the upper arm or forearm, away from the hand's
+/// path (`humotion_sim::scenes`, as `scenarios/elbow_side.sh` measures on 100): with the
+/// defaults, no run touches the obstacle with a link and the hand arrives; a scene the
+/// planner finds no trajectory for is refused before anything moves, naming the link.
+#[test]
+fn random_elbow_side_obstacles_are_cleared_by_the_whole_arm() {
+    use humotion_computed_torque::{ComputedTorque, Params};
+    use humotion_sdk::{Obstacle, Planner, PlannerPlugin};
+    let dir = scratch_dir("sim-elbow-side");
+    let mut planner =
+        humotion_fpc::FpcPlanner::from_config("samples = 1000\nclearance = 0.1\nseed = 1", Path::new("."))
+            .unwrap();
+    let mut plan = |request: &humotion_sdk::PlanRequest| {
+        let mut samples = Vec::new();
+        planner.plan(request, &mut samples).ok().map(|_| samples)
+    };
+    let spec = humotion_sim::ArmSpec::human();
+    let params = Params { repulsion_gain: 0.0, ..Params::default() };
+    let (mut ok, mut refused, mut hand_only_collisions, mut scenes) = (0, 0, 0, 0);
+    let mut seed = 0;
+    while scenes < 8 {
+        seed += 1;
+        let mut controller =
+            ComputedTorque::new(humotion_model::human_arm(), params.clone(), &spec.rest_posture, &[])
+                .unwrap();
+        let Some(scene) =
+            humotion_sim::scenes::elbow_side_scene(seed, 0.1, &mut plan, &mut controller).unwrap()
+        else {
+            continue;
+        };
+        scenes += 1;
+        let r = &scene.request;
+        let v = |s: &[f64]| format!("[{}, {}, {}]", s[0], s[1], s[2]);
+        let Obstacle::Sphere { center, radius } = &r.obstacles[0] else { unreachable!() };
+        let text = format!(
+            "[planner]\nplugin = \"fpc\"\n[planner.params]\nclearance = 0.1\n[planner.fpc]\nsamples = 1000\nseed = 1\n[task]\nstart = {}\nstart_orientation = {}\ngoal = {}\ngoal_orientation = {}\nduration = 3.0\nrate_hz = 100\n[[obstacles]]\nshape = \"sphere\"\ncenter = {}\nradius = {radius}\n[controller]\nplugin = \"computed_torque\"\n",
+            v(&r.start.position[..3]),
+            v(&r.start.position[3..]),
+            v(&r.goal.position[..3]),
+            v(&r.goal.position[3..]),
+            v(center),
+        );
+        let config = write(&dir, &format!("scene_{seed}.toml"), &text);
+        let out = dir.join(format!("scene_{seed}"));
+        let (output, stdout, stderr) =
+            run(artifacts().command().arg("sim").arg(&config).arg("--out").arg(&out));
+        if output.status.success() {
+            let s = summary(&out);
+            assert_eq!(s["collided"].as_bool(), Some(false), "seed {seed}: {s:?}");
+            assert!(number(&s, "final_position_error_m") < 0.005, "seed {seed}: {s:?}");
+            assert_eq!(s["planned_for_arm"].as_bool(), Some(true));
+            ok += 1;
+        } else {
+            // Only a refused plan may fail, never a run that touches the obstacle.
+            assert!(stderr.contains("that both the hand and the arm clear"), "seed {seed}: {stdout}{stderr}");
+            refused += 1;
+        }
+        // The same scene planned for the hand alone, no repulsion: does a link collide?
+        let bare = write(
+            &dir,
+            &format!("bare_{seed}.toml"),
+            &format!(
+                "{text}[controller.params]\nrepulsion_gain = 0.0\nlink_repulsion_gain = 0.0\n[arm]\nplan_for_arm = false\n"
+            ),
+        );
+        let (_, stdout, _) = run(artifacts().command().arg("sim").arg(&bare));
+        hand_only_collisions += usize::from(stdout.contains("COLLISION"));
+    }
+    eprintln!(
+        "{ok} of {scenes} ok, {refused} refused; planned for the hand alone, {hand_only_collisions} collide"
+    );
+    assert!(ok >= 6, "{ok} of {scenes} scenes ok ({refused} refused)");
+    assert!(
+        hand_only_collisions >= 5,
+        "the scenes must need whole-arm avoidance: {hand_only_collisions} of {scenes}"
+    );
 }

@@ -84,6 +84,19 @@ pub struct RepulsionPoint {
     pub offset: [f64; 3],
 }
 
+/// A link segment that obstacles repel at its closest point: the axis between two link
+/// frames' origins, with the link's radius.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RepulsionLink {
+    /// Link whose frame origin is one end of the axis.
+    pub from: String,
+    /// Link whose frame origin is the other end.
+    pub to: String,
+    /// The link's radius (m): distances are from its surface.
+    pub radius: f64,
+}
+
 /// `[controller.params]` of the computed-torque plugin.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -106,6 +119,19 @@ pub struct Params {
     /// Points repelled by obstacles; by default the human arm's mid upper arm, elbow and
     /// mid forearm (eq. 15).
     pub repulsion_points: Vec<RepulsionPoint>,
+    /// Links repelled at their closest point to every obstacle within `influence_distance`
+    /// (several moving control points along the arm, Khatib 1986), with the force
+    /// `link_repulsion_gain · (1 − d/ρ)²` along the obstacle's outward direction, which
+    /// vanishes smoothly at ρ (distance-scaled, Flacco et al. 2012), and a damping
+    /// `link_repulsion_damping` on the approach speed. By default the human arm's upper arm
+    /// and forearm, with the simulator's capsule radii.
+    pub repulsion_links: Vec<RepulsionLink>,
+    /// Influence distance ρ of the link repulsion (m, from the link surface).
+    pub influence_distance: f64,
+    /// Link repulsion force at contact (N). Zero switches it off.
+    pub link_repulsion_gain: f64,
+    /// Damping of the link's approach speed within the influence distance (N·s/m).
+    pub link_repulsion_damping: f64,
     /// Null-space projector.
     pub null_space: NullSpace,
     /// Tikhonov damping added to J M⁻¹ Jᵀ (of each task level) before inversion: keeps the
@@ -140,6 +166,13 @@ impl Default for Params {
                 RepulsionPoint { link: "elbow_link".into(), offset: [0.0; 3] },
                 RepulsionPoint { link: "forearm".into(), offset: [0.0, 0.0, -0.134] },
             ],
+            repulsion_links: vec![
+                RepulsionLink { from: "upper_arm".into(), to: "elbow_link".into(), radius: 0.05 },
+                RepulsionLink { from: "forearm".into(), to: "wrist_link".into(), radius: 0.04 },
+            ],
+            influence_distance: 0.15,
+            link_repulsion_gain: 20.0,
+            link_repulsion_damping: 10.0,
             null_space: NullSpace::DynamicallyConsistent,
             singularity_damping: 1e-8,
             joint_limits: true,
@@ -164,6 +197,8 @@ impl Params {
             ("posture_stiffness", self.posture_stiffness),
             ("posture_damping", self.posture_damping),
             ("repulsion_gain", self.repulsion_gain),
+            ("link_repulsion_gain", self.link_repulsion_gain),
+            ("link_repulsion_damping", self.link_repulsion_damping),
             ("singularity_damping", self.singularity_damping),
             ("limit_margin", self.limit_margin),
             ("limit_deceleration", self.limit_deceleration),
@@ -175,6 +210,16 @@ impl Params {
                     format!("{value} is not accepted: expected a number from 0 to {MAX_GAIN:e}"),
                 ));
             }
+        }
+        if !(self.influence_distance.is_finite() && (1e-4..=10.0).contains(&self.influence_distance)) {
+            return Err(ParamError::at("influence_distance", "expected metres from 1e-4 to 10"));
+        }
+        if let Some(i) = self.repulsion_links.iter().position(|l| !(l.radius.is_finite() && l.radius >= 0.0))
+        {
+            return Err(ParamError::at(
+                format!("repulsion_links[{i}].radius"),
+                "expected a length ≥ 0 in metres",
+            ));
         }
         if !(self.limit_horizon.is_finite() && (1e-4..=10.0).contains(&self.limit_horizon)) {
             return Err(ParamError::at("limit_horizon", "expected seconds from 1e-4 to 10"));
@@ -209,6 +254,8 @@ pub struct ComputedTorque {
     tip: Frame,
     rest: Vec<f64>,
     points: Vec<(Frame, Vector3<f64>)>,
+    links: Vec<(Frame, Frame, f64)>,
+    point_jacobian_b: Matrix6xX<f64>,
     obstacles: ObstacleSet,
     jacobian: Matrix6xX<f64>,
     point_jacobian: Matrix6xX<f64>,
@@ -263,8 +310,33 @@ impl ComputedTorque {
         } else {
             Vec::new()
         };
+        let links = if params.link_repulsion_gain > 0.0 && !obstacles.is_empty() {
+            params
+                .repulsion_links
+                .iter()
+                .enumerate()
+                .map(|(i, l)| {
+                    let frame = |link: &str, key: &str| {
+                        chain.frame(link).map_err(|e| {
+                            ControlError::InvalidParams(ParamError::at(
+                                format!("repulsion_links[{i}].{key}"),
+                                format!(
+                                    "{e}; this robot's links: {}",
+                                    chain.link_names().collect::<Vec<_>>().join(", ")
+                                ),
+                            ))
+                        })
+                    };
+                    Ok((frame(&l.from, "from")?, frame(&l.to, "to")?, l.radius))
+                })
+                .collect::<Result<Vec<_>, _>>()?
+        } else {
+            Vec::new()
+        };
         let obstacles = ObstacleSet::new(obstacles).map_err(ControlError::InvalidConfig)?;
         Ok(Self {
+            links,
+            point_jacobian_b: Matrix6xX::zeros(n),
             ws: Workspace::new(&chain),
             tip: chain.tip(),
             jacobian: Matrix6xX::zeros(n),
@@ -339,6 +411,62 @@ impl ComputedTorque {
 }
 
 impl ComputedTorque {
+    /// The link repulsion into `null_torque` (added): for every link and obstacle within the
+    /// influence distance, a force at the link's closest point (see [`Params::repulsion_links`]).
+    fn add_link_repulsion(&mut self, qd: &[f64]) {
+        let n = self.chain.dof();
+        let (rho, gain, damping) = (
+            self.params.influence_distance,
+            self.params.link_repulsion_gain,
+            self.params.link_repulsion_damping,
+        );
+        let zero = Vector3::zeros();
+        for l in 0..self.links.len() {
+            let (from, to, radius) = self.links[l];
+            let a = self.chain.point_position(&self.ws, &from, &zero);
+            let b = self.chain.point_position(&self.ws, &to, &zero);
+            let mut jacobians = false;
+            for o in 0..self.obstacles.len() {
+                let (centre_distance, s) = self.obstacles.segment_signed_distance_to(o, a.into(), b.into());
+                let d = centre_distance - radius;
+                if d >= rho {
+                    continue;
+                }
+                let x = a + (b - a) * s;
+                let (closest, inside) = match self.obstacles.sphere(o) {
+                    Some((centre, _)) => (Vector3::from(centre), false),
+                    None => {
+                        let (p, inside) = self.obstacles.closest_point(o, x.into());
+                        (Vector3::from(p), inside)
+                    }
+                };
+                let away = x - closest;
+                let norm = away.norm();
+                if norm < 1e-12 {
+                    continue;
+                }
+                let normal = if inside { -away / norm } else { away / norm };
+                if !jacobians {
+                    self.chain.point_jacobian(&self.ws, from.body, &a, &mut self.point_jacobian);
+                    self.chain.point_jacobian(&self.ws, to.body, &b, &mut self.point_jacobian_b);
+                    jacobians = true;
+                }
+                // The closest point's Jacobian along the normal, and its approach speed.
+                let mut approach = 0.0;
+                for j in 0..n {
+                    let column = self.point_jacobian.fixed_view::<3, 1>(0, j) * (1.0 - s)
+                        + self.point_jacobian_b.fixed_view::<3, 1>(0, j) * s;
+                    self.scratch[j] = column.dot(&normal);
+                    approach += self.scratch[j] * qd[j];
+                }
+                let force = gain * (1.0 - d.max(0.0) / rho).powi(2) - damping * approach.min(0.0);
+                for j in 0..n {
+                    self.null_torque[j] += self.scratch[j] * force;
+                }
+            }
+        }
+    }
+
     /// The torques of the prioritised solution of [`limits`]: the hand's position, then its
     /// orientation, then the null-space acceleration M⁻¹ τ₀, with joint accelerations within
     /// the limits' bounds; τ = M q̈ + h + D q̇. With no bound active this is the
@@ -526,6 +654,9 @@ impl Controller for ComputedTorque {
         }
         if self.params.repulsion_gain > 0.0 && !self.obstacles.is_empty() {
             self.add_repulsion();
+        }
+        if !self.links.is_empty() {
+            self.add_link_repulsion(qd);
         }
         match self.params.null_space {
             NullSpace::DynamicallyConsistent => self.bounded_torques(&task_acceleration, q, qd, torques)?,

@@ -26,6 +26,7 @@ use humotion_fpc::FpcPlanner;
 use humotion_model::nalgebra::Vector3;
 use humotion_model::{Workspace, human_arm, rpy_of};
 use humotion_sdk::{BoundaryState, Obstacle, PlanRequest, Planner, PlannerPlugin};
+use humotion_sim::scenes::nearest_branch;
 use humotion_sim::{ArmSpec, HUMAN_REST_POSTURE, SimSettings, Simulator};
 
 /// Shoulder, elbow and wrist positions.
@@ -156,23 +157,4 @@ fn main() {
         }
         println!("{name}: goal {} rpy {}", v(goal), a(goal_rpy));
     }
-}
-
-/// The roll-pitch-yaw triple for the same rotation nearest `reference`: the two equivalent
-/// triples, each shifted by multiples of 2π.
-fn nearest_branch(rpy: [f64; 3], reference: [f64; 3]) -> [f64; 3] {
-    use std::f64::consts::PI;
-    let shift = |a: f64, r: f64| a + 2.0 * PI * ((r - a) / (2.0 * PI)).round();
-    let candidates = [rpy, [rpy[0] + PI, PI - rpy[1], rpy[2] + PI]];
-    let mut best = rpy;
-    let mut best_distance = f64::INFINITY;
-    for c in candidates {
-        let shifted = [shift(c[0], reference[0]), shift(c[1], reference[1]), shift(c[2], reference[2])];
-        let distance: f64 = shifted.iter().zip(reference).map(|(a, b)| (a - b).powi(2)).sum();
-        if distance < best_distance {
-            best = shifted;
-            best_distance = distance;
-        }
-    }
-    best
 }

@@ -37,6 +37,7 @@
 #![deny(missing_docs)]
 
 pub mod rollout;
+pub mod scenes;
 
 use humotion_geometry::ObstacleSet;
 use humotion_model::nalgebra::{Isometry3, Vector3};
@@ -99,6 +100,28 @@ impl ArmSpec {
             ],
         }
     }
+}
+
+/// Each capsule's name, end frames and radius on `chain`, or which capsule is unusable.
+pub(crate) fn resolve_capsules(
+    chain: &Chain,
+    capsules: &[Capsule],
+) -> Result<Vec<(String, Frame, Frame, f64)>, SimError> {
+    capsules
+        .iter()
+        .map(|c| {
+            let frame = |link: &str| {
+                chain.frame(link).map_err(|e| SimError::Arm(format!("capsule `{}`: {e}", c.name)))
+            };
+            if !(c.radius.is_finite() && c.radius >= 0.0) {
+                return Err(SimError::Arm(format!(
+                    "capsule `{}`: radius {} is not a length ≥ 0",
+                    c.name, c.radius
+                )));
+            }
+            Ok((c.name.clone(), frame(&c.from)?, frame(&c.to)?, c.radius))
+        })
+        .collect()
 }
 
 /// Fixed-step integrators.
@@ -327,19 +350,7 @@ impl Simulator {
                 "rest posture is outside the limits of joint {i} (`{joint}`)"
             )));
         }
-        let mut capsules = Vec::with_capacity(spec.capsules.len());
-        for c in &spec.capsules {
-            let frame = |link: &str| {
-                chain.frame(link).map_err(|e| SimError::Arm(format!("capsule `{}`: {e}", c.name)))
-            };
-            if !(c.radius.is_finite() && c.radius >= 0.0) {
-                return Err(SimError::Arm(format!(
-                    "capsule `{}`: radius {} is not a length ≥ 0",
-                    c.name, c.radius
-                )));
-            }
-            capsules.push((c.name.clone(), frame(&c.from)?, frame(&c.to)?, c.radius));
-        }
+        let capsules = resolve_capsules(&chain, &spec.capsules)?;
         Ok(Self { ws: Workspace::new(&chain), chain, spec, settings, capsules })
     }
 

@@ -40,7 +40,7 @@ pub struct RolloutSettings {
 
 impl Default for RolloutSettings {
     fn default() -> Self {
-        Self { damping: 1e-3, rest_gain: 0.02, repulsion_gain: 0.05, influence: 0.1, iterations: 2 }
+        Self { damping: 1e-3, rest_gain: 0.02, repulsion_gain: 0.15, influence: 0.15, iterations: 2 }
     }
 }
 
@@ -91,19 +91,7 @@ impl ArmRollout {
                 chain.dof()
             )));
         }
-        let mut capsules = Vec::with_capacity(spec.capsules.len());
-        for c in &spec.capsules {
-            let frame = |link: &str| {
-                chain.frame(link).map_err(|e| SimError::Arm(format!("capsule `{}`: {e}", c.name)))
-            };
-            if !(c.radius.is_finite() && c.radius >= 0.0) {
-                return Err(SimError::Arm(format!(
-                    "capsule `{}`: radius {} is not a length ≥ 0",
-                    c.name, c.radius
-                )));
-            }
-            capsules.push((c.name.clone(), frame(&c.from)?, frame(&c.to)?, c.radius));
-        }
+        let capsules = crate::resolve_capsules(&chain, &spec.capsules)?;
         let n = chain.dof();
         Ok(Self {
             ws: Workspace::new(&chain),

@@ -95,7 +95,7 @@ fn null_space_repulsion_keeps_the_arm_clear_where_the_plain_controller_collides(
         let mut c = controller(&s.spec, params, std::slice::from_ref(&obstacle));
         s.sim.run(&mut c, &s.trajectory, 3, std::slice::from_ref(&obstacle), 0.0, |_| {}).unwrap()
     };
-    let plain = run(&mut s, "repulsion_gain = 0.0");
+    let plain = run(&mut s, "repulsion_gain = 0.0\nlink_repulsion_gain = 0.0");
     let (_, link, _) =
         plain.first_collision.clone().expect("without repulsion the upper arm hits the sphere");
     assert_eq!(link, "upper_arm");

@@ -99,8 +99,10 @@ pub struct ArmGate<'a> {
     step: f64,
     /// Rollouts per leg.
     candidates: usize,
-    /// Rollouts still allowed in the current leg.
+    /// Rollouts still allowed in the current search stage.
     budget: usize,
+    /// Rollouts of the current leg's earlier stages.
+    leg_rollouts: usize,
     /// The candidate of the current leg that came closest to being accepted: its report.
     best_rejected: Option<RolloutReport>,
 }
@@ -110,7 +112,7 @@ pub struct ArmGate<'a> {
 pub struct ArmSettings {
     /// Poses per second of the rollout.
     pub rate_hz: f64,
-    /// Rollouts per leg before the search gives up.
+    /// Rollouts per leg and search stage before the search gives up.
     pub candidates: usize,
 }
 
@@ -158,14 +160,22 @@ impl<'a> ArmGate<'a> {
             step: 1.0 / settings.rate_hz,
             candidates: settings.candidates,
             budget: settings.candidates,
+            leg_rollouts: 0,
             best_rejected: None,
         }))
     }
 
-    /// Starts a leg: its own rollout budget.
+    /// Starts a leg: no rejection seen yet, a fresh rollout budget.
     pub fn begin_leg(&mut self) {
         self.budget = self.candidates;
+        self.leg_rollouts = 0;
         self.best_rejected = None;
+    }
+
+    /// Starts a search stage (one or two via points): a fresh rollout budget.
+    pub fn begin_stage(&mut self) {
+        self.leg_rollouts += self.candidates - self.budget;
+        self.budget = self.candidates;
     }
 
     /// Whether the leg's rollout budget is spent.
@@ -175,7 +185,7 @@ impl<'a> ArmGate<'a> {
 
     /// Rollouts run in the current leg.
     pub fn leg_rollouts(&self) -> usize {
-        self.candidates - self.budget
+        self.leg_rollouts + self.candidates - self.budget
     }
 
     /// Whether the arm rejected any candidate in this plan.
@@ -243,10 +253,14 @@ impl<'a> ArmGate<'a> {
                 report.max_hand_error, report.max_hand_error_time
             ),
             Some(report) => match report.closest {
-                Some((capsule, obstacle, time)) => format!(
-                    "the arm's link `{}` comes within {:.4} m of obstacles[{obstacle}] (at t ≈ {time:.2} s) on the best of them, where {} m is kept",
+                Some((capsule, _, _)) if report.min_clearance >= self.arm.link_clearance => format!(
+                    "the arm's link `{}` keeps its clearance on the best of them but the hand ends up {:.4} m from the path",
                     self.rollout.capsule_name(capsule),
-                    report.min_clearance,
+                    report.max_hand_error
+                ),
+                Some((capsule, obstacle, time)) => format!(
+                    "on every one the arm's link `{}` comes closer than the {} m kept to an obstacle (on the best, obstacles[{obstacle}] at t ≈ {time:.2} s)",
+                    self.rollout.capsule_name(capsule),
                     self.arm.link_clearance
                 ),
                 None => "the arm could not follow them".into(),

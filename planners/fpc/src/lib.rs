@@ -80,7 +80,8 @@ pub struct FpcParams {
     /// Poses per second of the arm rollout that checks candidates when the request describes
     /// the arm (`arm`); the rollout's clearance is continuous between poses.
     pub arm_check_rate_hz: f64,
-    /// Hand-clear candidates per leg the arm is rolled out on before the search gives up.
+    /// Hand-clear candidates per leg and search stage the arm is rolled out on before the
+    /// search gives up.
     pub arm_candidates: usize,
 }
 
@@ -94,7 +95,7 @@ impl Default for FpcParams {
             workspace: None,
             second_stage: true,
             arm_check_rate_hz: 50.0,
-            arm_candidates: 200,
+            arm_candidates: 500,
         }
     }
 }

@@ -373,6 +373,9 @@ fn plan_legs(
         let mut stage = PlanStage::OneViaPoint;
         for &(via_count, this_stage) in stages {
             stage = this_stage;
+            if let Some(gate) = arm.as_mut() {
+                gate.begin_stage();
+            }
             found = search(
                 &checker,
                 (&a, &b),
@@ -391,7 +394,7 @@ fn plan_legs(
         let Some((vias, via_count)) = found else {
             if let Some(gate) = arm.as_ref().filter(|g| g.rejected_any()) {
                 return Err(PlanError::NoSolution(format!(
-                    "no trajectory for leg {} ({:.3} s to {:.3} s) that both the hand and the arm clear: of the {} hand-clear candidates the arm was rolled out on, {} ({} candidate trajectories checked)",
+                    "no trajectory for leg {} ({:.3} s to {:.3} s) that both the hand and the arm clear: the arm was rolled out on {} hand-clear candidates and {} ({} candidate trajectories checked)",
                     leg + 1,
                     a.time,
                     b.time,

@@ -37,7 +37,7 @@ pub struct ArmConfig {
 
 /// Default `[arm] link_clearance` (m): covers the difference between the planner's
 /// kinematic rollout of the arm and the controlled arm's own redundancy resolution.
-pub const DEFAULT_LINK_CLEARANCE: f64 = 0.0;
+pub const DEFAULT_LINK_CLEARANCE: f64 = 0.005;
 
 /// A simulation file: a planner and task (for `humotion sim FILE --out DIR`), the scene,
 /// the controller and the arm. `[planner]` and `[task]` may be left out by a file that is
