@@ -1,8 +1,8 @@
 //! A kinematic rollout of the arm along a hand trajectory: where the links go when the hand
 //! follows a candidate path, fast enough for a planner to check hundreds of candidates.
 //!
-//! At every pose of the path the posture takes damped-least-squares steps on the 6-D pose
-//! error; the redundancy (the null space of the hand's Jacobian) is moved towards the rest
+//! At every pose of the path the posture takes damped-least-squares steps on the pose error,
+//! the hand position before its orientation (as the controller orders them); the redundancy (the null space of the hand's Jacobian) is moved towards the rest
 //! posture and away from obstacles: every capsule's closest point to every obstacle within
 //! the influence distance ρ is pushed along the obstacle's outward direction with a gain
 //! `(1 − d/ρ)²` that vanishes smoothly at ρ (Khatib 1986's control points, with Flacco et
@@ -17,7 +17,7 @@
 //! the clearance is at least (d₀ + d₁ − Δ) / 2.
 
 use humotion_geometry::ObstacleSet;
-use humotion_model::nalgebra::{Isometry3, Matrix6, Matrix6xX, Vector3, Vector6};
+use humotion_model::nalgebra::{Isometry3, Matrix3, Matrix6xX, Vector3, Vector6};
 use humotion_model::{Chain, Frame, Workspace, pose_error};
 
 use crate::{ArmSpec, SimError};
@@ -34,13 +34,22 @@ pub struct RolloutSettings {
     pub repulsion_gain: f64,
     /// Influence distance ρ (m): obstacles farther from a link surface do not push it.
     pub influence: f64,
-    /// Least-squares steps per pose.
+    /// Least-squares steps per pose, at least.
     pub iterations: usize,
+    /// Least-squares steps per pose, at most.
+    pub max_iterations: usize,
 }
 
 impl Default for RolloutSettings {
     fn default() -> Self {
-        Self { damping: 1e-3, rest_gain: 0.02, repulsion_gain: 0.15, influence: 0.15, iterations: 2 }
+        Self {
+            damping: 1e-3,
+            rest_gain: 0.02,
+            repulsion_gain: 0.15,
+            influence: 0.15,
+            iterations: 2,
+            max_iterations: 10,
+        }
     }
 }
 
@@ -71,6 +80,8 @@ pub struct ArmRollout {
     null: Vec<f64>,
     dq: Vec<f64>,
     locked: Vec<bool>,
+    free: Matrix6xX<f64>,
+    projected: Matrix6xX<f64>,
     ends: Vec<[[f64; 3]; 2]>,
     clearances: Vec<f64>,
     jacobian: Matrix6xX<f64>,
@@ -101,6 +112,8 @@ impl ArmRollout {
             null: vec![0.0; n],
             dq: vec![0.0; n],
             locked: vec![false; n],
+            free: Matrix6xX::zeros(n),
+            projected: Matrix6xX::zeros(n),
             ends: vec![[[0.0; 3]; 2]; capsules.len()],
             clearances: Vec::new(),
             jacobian: Matrix6xX::zeros(n),
@@ -168,8 +181,13 @@ impl ArmRollout {
         };
         let mut first = true;
         for (time, target) in poses {
-            for _ in 0..self.settings.iterations {
-                self.step(obstacles, &target);
+            // At least `iterations` steps; more, up to `max_iterations`, while the hand is
+            // off the pose by more than 0.1 mm (where limits bind, one step closes little).
+            for i in 0..self.settings.max_iterations.max(self.settings.iterations) {
+                let off = self.step(obstacles, &target);
+                if i + 1 >= self.settings.iterations && off < 1e-4 {
+                    break;
+                }
             }
             self.chain.update_at_rest_unchecked(&mut self.ws, &self.q);
             let pose = self.chain.frame_pose(&self.ws, &self.tip);
@@ -191,12 +209,14 @@ impl ArmRollout {
     /// at a limit that the step would push further is taken out of the step (its column of
     /// the Jacobian and its null-space motion zeroed) and the step is solved again, so the
     /// other joints take over the hand's task, as the controller's limit handling does.
-    fn step(&mut self, obstacles: &ObstacleSet, target: &Isometry3<f64>) {
+    /// Returns the hand's position error before the step (m).
+    fn step(&mut self, obstacles: &ObstacleSet, target: &Isometry3<f64>) -> f64 {
         let n = self.chain.dof();
         let s = self.settings;
         self.chain.update_at_rest_unchecked(&mut self.ws, &self.q);
         let pose = self.chain.frame_pose(&self.ws, &self.tip);
         let error = pose_error(&pose, target);
+        let off = error.fixed_rows::<3>(0).norm();
         self.chain.frame_jacobian(&self.ws, &self.tip, &mut self.jacobian);
         for j in 0..n {
             self.null[j] = s.rest_gain * (self.rest[j] - self.q[j]);
@@ -207,7 +227,7 @@ impl ArmRollout {
         self.locked.fill(false);
         for _ in 0..3 {
             if !self.solve_step(&error) {
-                return;
+                return off;
             }
             let mut changed = false;
             for k in 0..n {
@@ -226,31 +246,63 @@ impl ArmRollout {
             self.q[k] += self.dq[k];
         }
         self.chain.clamp_to_limits(&mut self.q);
+        off
     }
 
-    /// dq = J⁺ e + (I − J⁺ J) z with J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹ over the joints not locked.
+    /// The step by priority over the joints not locked, as the controller orders its tasks:
+    /// from the null-space motion z, the hand position first (x += J_P⁺ (e_P − J_P x)), then
+    /// the orientation in the position's null space (Ĵ_O = J_O N_P, damped more as it loses
+    /// rank: Chiaverini's variable damping), then the position once more for what rounding
+    /// took. When too few joints remain free for the whole pose, the orientation gives
+    /// before the position does.
     fn solve_step(&mut self, error: &Vector6<f64>) -> bool {
         let n = self.chain.dof();
         let damping = self.settings.damping;
-        let (j, locked) = (&self.jacobian, &self.locked);
-        let column = |r: usize, k: usize| if locked[k] { 0.0 } else { j[(r, k)] };
-        let null = |k: usize| if locked[k] { 0.0 } else { self.null[k] };
-        let mut jjt = Matrix6::identity() * (damping * damping);
-        for r in 0..6 {
-            for c in r..6 {
-                let v: f64 = (0..n).map(|k| column(r, k) * column(c, k)).sum();
-                jjt[(r, c)] += v;
-                if c != r {
-                    jjt[(c, r)] += v;
-                }
+        for k in 0..n {
+            self.dq[k] = if self.locked[k] { 0.0 } else { self.null[k] };
+            for r in 0..6 {
+                self.free[(r, k)] = if self.locked[k] { 0.0 } else { self.jacobian[(r, k)] };
             }
         }
-        let Some(factor) = jjt.cholesky() else { return false };
-        let jz = Vector6::from_fn(|r, _| (0..n).map(|k| column(r, k) * null(k)).sum());
-        let w = factor.solve(&(error - jz));
+        let j = &self.free;
+        let gram = |a: usize, b: usize, m: &Matrix6xX<f64>, w: &Matrix6xX<f64>| -> Matrix3<f64> {
+            Matrix3::from_fn(|p, q| (0..n).map(|k| m[(a + p, k)] * w[(b + q, k)]).sum())
+        };
+        let residual = |x: &[f64], rows: usize| -> Vector3<f64> {
+            Vector3::from_fn(|p, _| error[rows + p] - (0..n).map(|k| j[(rows + p, k)] * x[k]).sum::<f64>())
+        };
+        let Some(position_inverse) =
+            (gram(0, 0, j, j) + Matrix3::identity() * damping * damping).try_inverse()
+        else {
+            return false;
+        };
+        let weights = position_inverse * residual(&self.dq, 0);
         for k in 0..n {
-            let task: f64 = (0..6).map(|r| column(r, k) * w[r]).sum();
-            self.dq[k] = task + null(k);
+            self.dq[k] += (0..3).map(|p| j[(p, k)] * weights[p]).sum::<f64>();
+        }
+        // Ĵ_O = J_O − (J_O J_Pᵀ) A⁻¹ J_P, in rows 3..6 of `projected`.
+        let mix = gram(3, 0, j, j) * position_inverse;
+        for k in 0..n {
+            for p in 0..3 {
+                self.projected[(3 + p, k)] =
+                    j[(3 + p, k)] - (0..3).map(|l| mix[(p, l)] * j[(l, k)]).sum::<f64>();
+            }
+        }
+        let orientation = gram(3, 3, &self.projected, &self.projected);
+        let eigenvalues = orientation.symmetric_eigenvalues();
+        let (smallest, largest) = (eigenvalues.min(), eigenvalues.max().max(0.0));
+        let threshold = 1e-3 * largest;
+        let variable =
+            if smallest < threshold { 1e-2 * largest * (1.0 - smallest.max(0.0) / threshold) } else { 0.0 };
+        let regularised = orientation + Matrix3::identity() * (damping * damping).max(variable);
+        let Some(orientation_inverse) = regularised.try_inverse() else { return false };
+        let weights = orientation_inverse * residual(&self.dq, 3);
+        for k in 0..n {
+            self.dq[k] += (0..3).map(|p| self.projected[(3 + p, k)] * weights[p]).sum::<f64>();
+        }
+        let correction = position_inverse * residual(&self.dq, 0);
+        for k in 0..n {
+            self.dq[k] += (0..3).map(|p| j[(p, k)] * correction[p]).sum::<f64>();
         }
         true
     }

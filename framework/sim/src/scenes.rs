@@ -7,7 +7,11 @@
 //! random instant in the middle of the motion a sphere is put against a random point of the
 //! upper arm or forearm, overlapping the link's capsule by 0.5–2 cm (so the arm collides
 //! unless it moves differently), and kept only if it is at least `hand_clearance` from the
-//! whole hand path and clear of the arm at the start and at the goal by 1 cm.
+//! whole hand path and clear of the arm at the start and at the goal by 1 cm. A reach is
+//! used only if, without obstacles, the arm ends in the posture it was drawn from (within
+//! 0.25 rad per joint): a hand pose is reachable on several inverse-kinematics branches,
+//! and a reach that swings from one to another on the way is not the one drawn; and only if
+//! the arm follows it without obstacles with the hand within 5 mm of the path.
 
 use humotion_model::nalgebra::Vector3;
 use humotion_model::{Workspace, rpy_of};
@@ -114,7 +118,20 @@ pub fn elbow_side_scene(
         Err(SimError::Trajectory(_)) => return Ok(None),
         Err(e) => return Err(e),
     };
-    if summary.final_position_error > 1e-3 || summary.max_limit_excursion > 0.0 || posture.is_empty() {
+    // The reach must be the one drawn: without obstacles the arm arrives at the goal in the
+    // goal posture (within 0.25 rad per joint), not on another inverse-kinematics branch
+    // after swinging through it (a 7-DoF arm can reach most hand poses in several ways,
+    // and a reach that flips between them is not a human one).
+    let arrived_as_drawn = last.iter().zip(&goal_posture).all(|(q, g)| (q - g).abs() < 0.25);
+    // And the arm must follow it: without obstacles its hand stays within 5 mm of the path
+    // (a reach it can only follow by swinging through distant postures, the hand centimetres
+    // off the path, tests its joint limits, not its avoidance).
+    if summary.final_position_error > 1e-3
+        || summary.max_position_error > 5e-3
+        || summary.max_limit_excursion > 0.0
+        || posture.is_empty()
+        || !arrived_as_drawn
+    {
         return Ok(None);
     }
     let [shoulder, elbow, forearm_origin, wrist] = points(&posture)?;
