@@ -172,7 +172,7 @@ impl Default for Params {
             ],
             influence_distance: 0.15,
             link_repulsion_gain: 20.0,
-            link_repulsion_damping: 10.0,
+            link_repulsion_damping: 30.0,
             null_space: NullSpace::DynamicallyConsistent,
             singularity_damping: 1e-8,
             joint_limits: true,

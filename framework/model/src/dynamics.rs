@@ -7,7 +7,8 @@
 //! microsecond.
 
 use nalgebra::{
-    DMatrix, Isometry3, Matrix3, Matrix6xX, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6,
+    DMatrix, Isometry3, Matrix3, Matrix6xX, Rotation3, Translation3, UnitQuaternion, Vector3, Vector4,
+    Vector6,
 };
 
 use crate::ModelError;
@@ -98,6 +99,31 @@ fn rotation_about(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     )
 }
 
+/// `r · R(axis, angle)` for a revolute joint. About a coordinate axis (the common case,
+/// and every joint of the human arm) only two columns of `r` mix, a quarter of the
+/// multiplications of the general product (Pinocchio specialises such joints likewise).
+#[inline(always)]
+fn rotate_about(r: &Matrix3<f64>, axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
+    let coordinate = |k: usize| {
+        let others = [(k + 1) % 3, (k + 2) % 3];
+        (axis[k].abs() == 1.0 && axis[others[0]] == 0.0 && axis[others[1]] == 0.0).then_some((k, axis[k]))
+    };
+    let Some((k, sign)) = coordinate(0).or_else(|| coordinate(1)).or_else(|| coordinate(2)) else {
+        return r * rotation_about(axis, angle);
+    };
+    let (s, c) = (sign * angle).sin_cos();
+    // R_k(θ) turns axis k+1 towards k+2: columns (a, b) = (k+1, k+2) of r become
+    // (c·a + s·b, −s·a + c·b).
+    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+    let mut out = *r;
+    for row in 0..3 {
+        let (ra, rb) = (r[(row, a)], r[(row, b)]);
+        out[(row, a)] = c * ra + s * rb;
+        out[(row, b)] = c * rb - s * ra;
+    }
+    out
+}
+
 impl Chain {
     fn check(&self, ws: &Workspace, values: &[f64], what: &str) -> Result<(), ModelError> {
         if ws.n != self.dof() {
@@ -154,11 +180,16 @@ impl Chain {
         let mut dw_prev = Vector3::zeros();
         let mut a_prev = Vector3::zeros();
         for (i, joint) in self.joints.iter().enumerate() {
-            let r_origin = r_prev * joint.origin.rotation.to_rotation_matrix().matrix();
+            // Most URDF joint frames are not rotated against their parent's: skip the product.
+            let r_origin = if joint.origin.rotation.quaternion().coords == Vector4::new(0.0, 0.0, 0.0, 1.0) {
+                r_prev
+            } else {
+                r_prev * joint.origin.rotation.to_rotation_matrix().matrix()
+            };
             let p_origin = p_prev + r_prev * joint.origin.translation.vector;
             let z = r_origin * joint.axis;
             let (rot, pos) = match joint.kind {
-                JointKind::Revolute => (r_origin * rotation_about(&joint.axis, q[i]), p_origin),
+                JointKind::Revolute => (rotate_about(&r_origin, &joint.axis, q[i]), p_origin),
                 JointKind::Prismatic => (r_origin, p_origin + z * q[i]),
             };
             let body = &self.bodies[i];
@@ -567,5 +598,31 @@ pub fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
             s -= l[(k, i)] * b[k];
         }
         b[i] = s / l[(i, i)];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_coordinate_axis_rotation_is_the_general_product() {
+        let r = Rotation3::from_euler_angles(0.3, -1.1, 2.4).into_inner();
+        let axes = [
+            Vector3::x(),
+            Vector3::y(),
+            Vector3::z(),
+            -Vector3::x(),
+            -Vector3::y(),
+            -Vector3::z(),
+            Vector3::new(0.0, 0.6, 0.8),
+        ];
+        for axis in axes {
+            for angle in [-2.7, -0.4, 0.0, 1.3, 3.1] {
+                let fast = rotate_about(&r, &axis, angle);
+                let general = r * rotation_about(&axis, angle);
+                assert!((fast - general).abs().max() < 1e-15, "{axis:?} {angle}: {fast} vs {general}");
+            }
+        }
     }
 }
