@@ -15,11 +15,12 @@ use crate::verify::{self, Safety, Verdict};
 const FIRST: [&str; 2] =
     ["starts with the given parameters and describes itself", "rejects an unknown parameter and names it"];
 /// The rows after the conformance suite's.
-const LAST: [&str; 4] = [
+const LAST: [&str; 5] = [
     "every plan passes the host's output checks (count, times, finite values, start, exact goal, clearance)",
     "fills exactly the buffer it asks for: once, the request's size, every sample, nothing outside, zeros past its DoFs",
     "returns an allocation error when the host has no buffer for it",
     "refuses a request struct smaller than planner ABI v1",
+    "keeps a described arm's links clear (human arm, an obstacle beside the upper arm): the host's own rollout of the arm along the plan keeps the link clearance",
 ];
 
 /// Every planner row's name, in order.
@@ -64,10 +65,75 @@ pub fn run_row(
             1 => fills_its_buffer(&mut planner),
             2 => no_buffer(&mut planner),
             3 => small_request(&mut planner),
+            4 => keeps_the_arm_clear(&mut planner),
             _ => Outcome::Failed(format!("no row {row}")),
         },
     }
     .into()
+}
+
+/// The `arm` claim: a reach of the human arm whose straight path sweeps the upper arm through
+/// a sphere (even with the rollout's null-space push) that the hand passes 0.34 m from; the plan must be one along which the host's rollout
+/// of the arm (the same kinematic rollout, at the request's 50 Hz) keeps every link the
+/// request's `link_clearance` from it.
+fn keeps_the_arm_clear(planner: &mut PluginPlanner) -> Outcome {
+    use humotion_sim::rollout::{ArmRollout, RolloutSettings};
+    if !planner.describe().capabilities.arm {
+        return Outcome::Skipped("the planner does not claim to keep an arm's links clear (arm = false)");
+    }
+    let spec = humotion_sim::ArmSpec::human();
+    let mut request = PlanRequest::point_to_point([0.4054, -0.1624, -0.1735], [0.55, -0.1, 0.05], 3.0, 50.0);
+    request.obstacles = vec![Obstacle::Sphere { center: [0.1556, -0.1831, -0.0630], radius: 0.03 }];
+    let link_clearance = 0.005;
+    let start = Sample { position: request.start.position, ..Sample::default() };
+    let result = (|| -> Result<Outcome, String> {
+        let mut sim = humotion_sim::Simulator::new(spec.clone(), humotion_sim::SimSettings::default())
+            .map_err(|e| e.to_string())?;
+        let start_posture = sim.initial_posture(&start, 3).map_err(|e| e.to_string())?;
+        let arm = humotion_sdk::ArmDescription {
+            urdf: spec.urdf.clone(),
+            base_link: spec.base_link.clone(),
+            tip_link: spec.tip_link.clone(),
+            start_posture: start_posture.clone(),
+            rest_posture: spec.rest_posture.clone(),
+            capsules: spec
+                .capsules
+                .iter()
+                .map(|c| humotion_sdk::LinkCapsule {
+                    name: c.name.clone(),
+                    from: c.from.clone(),
+                    to: c.to.clone(),
+                    radius: c.radius,
+                })
+                .collect(),
+            link_clearance,
+        };
+        request.arm = Some(std::sync::Arc::new(arm));
+        let samples = plan(planner, &request).map_err(|e| format!("plan failed: {e}"))?;
+        let mut rollout = ArmRollout::new(&spec, RolloutSettings::default()).map_err(|e| e.to_string())?;
+        let held = rollout.hand_rotation(&start_posture).map_err(|e| e.to_string())?;
+        let obstacles = ObstacleSet::new(&request.obstacles)?;
+        let poses = samples.iter().map(|s| {
+            let mut pose =
+                humotion_model::pose_from_rpy([s.position[0], s.position[1], s.position[2]], [0.0; 3]);
+            pose.rotation = held;
+            (s.t, pose)
+        });
+        let report =
+            rollout.run(&start_posture, &obstacles, poses, f64::NEG_INFINITY).map_err(|e| e.to_string())?;
+        // The planner's rollout and this one evaluate the same path at the same instants;
+        // they may differ by rounding only.
+        Ok(if report.min_clearance >= link_clearance - 1e-6 && report.max_hand_error <= 0.005 {
+            Outcome::Passed
+        } else {
+            let link = report.closest.map_or("?", |c| spec.capsules[c.0].name.as_str()).to_owned();
+            Outcome::Failed(format!(
+                "along the plan the arm's `{link}` comes {:.4} m from the sphere (the request keeps {link_clearance} m), the hand {:.4} m off the path",
+                report.min_clearance, report.max_hand_error
+            ))
+        })
+    })();
+    result.unwrap_or_else(Outcome::Failed)
 }
 
 fn reach() -> PlanRequest {

@@ -215,6 +215,7 @@ fn claims(c: Capabilities) -> (Vec<&'static str>, Vec<&'static str>) {
         ("exact_goal", c.exact_goal),
         ("moving_start", c.moving_start),
         ("collision_free", c.collision_free),
+        ("arm", c.arm),
     ];
     let claimed = all.iter().filter(|(_, on)| *on).map(|(n, _)| *n).collect();
     let lacking = all.iter().filter(|(_, on)| !*on).map(|(n, _)| *n).collect();

@@ -1,7 +1,8 @@
 //! A planner plugin that misbehaves on purpose. Parameter `mode`:
 //! `panic_on_create`, `panic_on_plan`, `nan_samples`, `backwards_time`, `short_output`,
 //! `ignore_obstacles` (claims to avoid obstacles and plans straight through them),
-//! `miss_goal` (claims an exact goal and ends 1 mm off), or `linear` (behaves).
+//! `miss_goal` (claims an exact goal and ends 1 mm off), `ignore_arm` (claims to keep a
+//! described arm's links clear and plans straight, whatever the arm), or `linear` (behaves).
 #![allow(clippy::panic)]
 
 use humotion_sdk::{
@@ -20,7 +21,8 @@ impl Planner for Misbehaving {
             name: "misbehaving".into(),
             description: format!("mode {}", self.mode),
             capabilities: Capabilities {
-                obstacles: self.mode == "ignore_obstacles",
+                obstacles: matches!(self.mode.as_str(), "ignore_obstacles" | "ignore_arm"),
+                arm: self.mode == "ignore_arm",
                 collision_free: self.mode == "ignore_obstacles",
                 exact_goal: matches!(self.mode.as_str(), "ignore_obstacles" | "miss_goal"),
                 ..Capabilities::default()
