@@ -433,19 +433,9 @@ impl ComputedTorque {
                     continue;
                 }
                 let x = a + (b - a) * s;
-                let (closest, inside) = match self.obstacles.sphere(o) {
-                    Some((centre, _)) => (Vector3::from(centre), false),
-                    None => {
-                        let (p, inside) = self.obstacles.closest_point(o, x.into());
-                        (Vector3::from(p), inside)
-                    }
-                };
-                let away = x - closest;
-                let norm = away.norm();
-                if norm < 1e-12 {
+                let Some(normal) = self.obstacles.outward_direction(o, x.into()).map(Vector3::from) else {
                     continue;
-                }
-                let normal = if inside { -away / norm } else { away / norm };
+                };
                 if !jacobians {
                     self.chain.point_jacobian(&self.ws, from.body, &a, &mut self.point_jacobian);
                     self.chain.point_jacobian(&self.ws, to.body, &b, &mut self.point_jacobian_b);

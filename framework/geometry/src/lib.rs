@@ -224,6 +224,23 @@ impl ObstacleSet {
         }
     }
 
+    /// The unit direction in which `p` leaves obstacle `index` fastest: away from a
+    /// sphere's centre, else away from the closest surface point (towards it from inside).
+    /// `None` where it is undefined (at a sphere's centre, on another shape's surface).
+    pub fn outward_direction(&self, index: usize, p: Point3) -> Option<Point3> {
+        let (from, inside) = match self.sphere(index) {
+            Some((centre, _)) => (centre, false),
+            None => self.closest_point(index, p),
+        };
+        let away = sub(p, from);
+        let norm = dot(away, away).sqrt();
+        if norm < 1e-12 {
+            return None;
+        }
+        let sign = if inside { -1.0 } else { 1.0 } / norm;
+        Some(away.map(|x| x * sign))
+    }
+
     /// The point of obstacle `index`'s surface closest to `p`, and whether `p` is inside.
     pub fn closest_point(&self, index: usize, p: Point3) -> (Point3, bool) {
         match &self.items[index].0 {

@@ -124,6 +124,51 @@ pub(crate) fn resolve_capsules(
         .collect()
 }
 
+impl ArmSpec {
+    /// The arm as a planner sees it ([`humotion_sdk::PlanRequest::arm`]), starting in
+    /// `start_posture`, its links keeping `link_clearance` from obstacles.
+    pub fn describe(&self, start_posture: Vec<f64>, link_clearance: f64) -> humotion_sdk::ArmDescription {
+        humotion_sdk::ArmDescription {
+            urdf: self.urdf.clone(),
+            base_link: self.base_link.clone(),
+            tip_link: self.tip_link.clone(),
+            start_posture,
+            rest_posture: self.rest_posture.clone(),
+            capsules: self
+                .capsules
+                .iter()
+                .map(|c| humotion_sdk::LinkCapsule {
+                    name: c.name.clone(),
+                    from: c.from.clone(),
+                    to: c.to.clone(),
+                    radius: c.radius,
+                })
+                .collect(),
+            link_clearance,
+        }
+    }
+
+    /// The arm a request describes (its model, rest posture and capsules).
+    pub fn from_description(arm: &humotion_sdk::ArmDescription) -> Self {
+        Self {
+            urdf: arm.urdf.clone(),
+            base_link: arm.base_link.clone(),
+            tip_link: arm.tip_link.clone(),
+            rest_posture: arm.rest_posture.clone(),
+            capsules: arm
+                .capsules
+                .iter()
+                .map(|c| Capsule {
+                    name: c.name.clone(),
+                    from: c.from.clone(),
+                    to: c.to.clone(),
+                    radius: c.radius,
+                })
+                .collect(),
+        }
+    }
+}
+
 /// Fixed-step integrators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Integrator {

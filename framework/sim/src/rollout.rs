@@ -325,7 +325,9 @@ impl ArmRollout {
                     continue;
                 }
                 let x = a + (b - a) * s;
-                let outward = outward_direction(obstacles, o, x);
+                let Some(outward) = obstacles.outward_direction(o, x.into()).map(Vector3::from) else {
+                    continue;
+                };
                 if !jacobians_ready {
                     self.chain.point_jacobian(&self.ws, from.body, &a, &mut self.point_a);
                     self.chain.point_jacobian(&self.ws, to.body, &b, &mut self.point_b);
@@ -368,21 +370,4 @@ impl ArmRollout {
 
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
-/// Unit direction from obstacle `index` towards `x` (out of the obstacle when `x` is inside).
-fn outward_direction(obstacles: &ObstacleSet, index: usize, x: Vector3<f64>) -> Vector3<f64> {
-    let (from, inside) = match obstacles.sphere(index) {
-        Some((centre, _)) => (Vector3::from(centre), false),
-        None => {
-            let (closest, inside) = obstacles.closest_point(index, x.into());
-            (Vector3::from(closest), inside)
-        }
-    };
-    let away = x - from;
-    let norm = away.norm();
-    if norm < 1e-12 {
-        return Vector3::zeros();
-    }
-    if inside { -away / norm } else { away / norm }
 }

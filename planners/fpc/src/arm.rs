@@ -15,10 +15,10 @@ use humotion_geometry::ObstacleSet;
 use humotion_model::nalgebra::UnitQuaternion;
 use humotion_model::pose_from_rpy;
 use humotion_sdk::{ArmDescription, PlanError, PlanRequest};
+use humotion_sim::ArmSpec;
 use humotion_sim::rollout::{ArmRollout, RolloutReport, RolloutSettings};
-use humotion_sim::{ArmSpec, Capsule};
 
-use crate::model::{GroupModel, SegmentBoundary, locate, write_between};
+use crate::model::{GroupModel, locate, write_between};
 use crate::plan::Segment;
 
 /// The rollout of the last arm seen, rebuilt only when a request describes another arm
@@ -45,22 +45,7 @@ fn rollout_for<'c>(
 ) -> Result<&'c mut ArmRollout, PlanError> {
     let reusable = built.as_ref().is_some_and(|(seen, _)| Arc::ptr_eq(seen, arm) || same_arm(seen, arm));
     if !reusable {
-        let spec = ArmSpec {
-            urdf: arm.urdf.clone(),
-            base_link: arm.base_link.clone(),
-            tip_link: arm.tip_link.clone(),
-            rest_posture: arm.rest_posture.clone(),
-            capsules: arm
-                .capsules
-                .iter()
-                .map(|c| Capsule {
-                    name: c.name.clone(),
-                    from: c.from.clone(),
-                    to: c.to.clone(),
-                    radius: c.radius,
-                })
-                .collect(),
-        };
+        let spec = ArmSpec::from_description(arm);
         let rollout = ArmRollout::new(&spec, RolloutSettings::default())
             .map_err(|e| PlanError::InvalidRequest(format!("arm: {e}")))?;
         if rollout.chain().dof() != arm.start_posture.len() {
@@ -132,18 +117,7 @@ impl<'a> ArmGate<'a> {
             .map_err(|e| PlanError::InvalidRequest(format!("arm: {e}")))?;
         let orientation = if request.dof_count == 6 {
             let group = &groups[1];
-            let rhs: [[f64; 6]; 3] = std::array::from_fn(|i| {
-                let d = 3 + i;
-                SegmentBoundary {
-                    start: [
-                        request.start.position[d],
-                        request.start.velocity[d],
-                        request.start.acceleration[d],
-                    ],
-                    end: [request.goal.position[d], request.goal.velocity[d], request.goal.acceleration[d]],
-                }
-                .tau_rhs(request.duration)
-            });
+            let rhs = crate::plan::orientation_rhs(request);
             group.combine_knots(&group.lane_weights(&rhs), orientation_knots);
             Some(orientation_knots.as_slice())
         } else {

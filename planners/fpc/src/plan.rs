@@ -598,7 +598,7 @@ pub struct SamplingScratch {
 }
 
 /// τ-domain right-hand sides of the orientation DoFs: one segment from start to goal.
-fn orientation_rhs(request: &PlanRequest) -> [[f64; 6]; 3] {
+pub(crate) fn orientation_rhs(request: &PlanRequest) -> [[f64; 6]; 3] {
     std::array::from_fn(|i| {
         let d = 3 + i;
         SegmentBoundary {

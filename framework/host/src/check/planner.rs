@@ -90,24 +90,7 @@ fn keeps_the_arm_clear(planner: &mut PluginPlanner) -> Outcome {
         let mut sim = humotion_sim::Simulator::new(spec.clone(), humotion_sim::SimSettings::default())
             .map_err(|e| e.to_string())?;
         let start_posture = sim.initial_posture(&start, 3).map_err(|e| e.to_string())?;
-        let arm = humotion_sdk::ArmDescription {
-            urdf: spec.urdf.clone(),
-            base_link: spec.base_link.clone(),
-            tip_link: spec.tip_link.clone(),
-            start_posture: start_posture.clone(),
-            rest_posture: spec.rest_posture.clone(),
-            capsules: spec
-                .capsules
-                .iter()
-                .map(|c| humotion_sdk::LinkCapsule {
-                    name: c.name.clone(),
-                    from: c.from.clone(),
-                    to: c.to.clone(),
-                    radius: c.radius,
-                })
-                .collect(),
-            link_clearance,
-        };
+        let arm = spec.describe(start_posture.clone(), link_clearance);
         request.arm = Some(std::sync::Arc::new(arm));
         let samples = plan(planner, &request).map_err(|e| format!("plan failed: {e}"))?;
         let mut rollout = ArmRollout::new(&spec, RolloutSettings::default()).map_err(|e| e.to_string())?;

@@ -10,7 +10,7 @@ use humotion_host::output::{ArmCsv, sim_summary_toml};
 use humotion_host::plan_once;
 use humotion_host::plugin::PluginController;
 use humotion_host::verify::Verdict;
-use humotion_sdk::{ArmDescription, ControllerSetup, LinkCapsule, PlanRequest, Planner};
+use humotion_sdk::{ControllerSetup, PlanRequest, Planner};
 use humotion_sim::{SimSummary, Simulator};
 
 use super::{Failure, say};
@@ -214,7 +214,6 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
 /// `request` with the simulated arm attached ([`humotion_sdk::PlanRequest::arm`]): its
 /// model, capsules and the start posture the simulation will begin in.
 fn with_arm(sim: &mut Simulator, config: &SimConfig, request: &PlanRequest) -> Result<PlanRequest, String> {
-    let spec = &config.arm.spec;
     let start = humotion_sdk::Sample {
         position: request.start.position,
         velocity: request.start.velocity,
@@ -222,24 +221,7 @@ fn with_arm(sim: &mut Simulator, config: &SimConfig, request: &PlanRequest) -> R
         t: 0.0,
     };
     let start_posture = sim.initial_posture(&start, request.dof_count).map_err(|e| format!("arm: {e}"))?;
-    let arm = ArmDescription {
-        urdf: spec.urdf.clone(),
-        base_link: spec.base_link.clone(),
-        tip_link: spec.tip_link.clone(),
-        start_posture,
-        rest_posture: spec.rest_posture.clone(),
-        capsules: spec
-            .capsules
-            .iter()
-            .map(|c| LinkCapsule {
-                name: c.name.clone(),
-                from: c.from.clone(),
-                to: c.to.clone(),
-                radius: c.radius,
-            })
-            .collect(),
-        link_clearance: config.arm.link_clearance,
-    };
+    let arm = config.arm.spec.describe(start_posture, config.arm.link_clearance);
     Ok(PlanRequest { arm: Some(std::sync::Arc::new(arm)), ..request.clone() })
 }
 
