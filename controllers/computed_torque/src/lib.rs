@@ -492,6 +492,7 @@ impl ComputedTorque {
         self.solver
             .solve(
                 &self.ws.mass_matrix,
+                self.chain.mass_factor(&self.ws),
                 &self.jacobian,
                 a,
                 &self.scratch,

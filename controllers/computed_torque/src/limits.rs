@@ -12,8 +12,8 @@
 //! take over (at most one joint per pass, at most n passes). When too few joints remain
 //! for everything, the orientation gives before the position does.
 
+use humotion_model::CholeskyFactor;
 use humotion_model::nalgebra::{DMatrix, Matrix3, Matrix6xX, Vector3, Vector6};
-use humotion_model::{cholesky_in_place, cholesky_solve};
 
 /// Bounds on the joint accelerations (rad/s²) that keep joint positions within
 /// `[lower + margin, upper − margin]`: over the horizon `horizon` (s) a joint may not run
@@ -53,17 +53,40 @@ pub(crate) fn acceleration_bounds(
     (lower_bound, upper_bound)
 }
 
+/// The smallest and largest eigenvalue of a symmetric 3 × 3 matrix, in closed form (the
+/// trigonometric solution of the characteristic cubic, Smith 1961): a few dozen operations
+/// where an iterative decomposition takes hundreds of nanoseconds. Where two eigenvalues
+/// nearly coincide the arccosine loses half the digits: the absolute error is then up to
+/// about 1e-8 times the largest eigenvalue (machine epsilon times it otherwise), five orders
+/// below the variable damping's threshold of a thousandth of the largest.
+pub(crate) fn symmetric_eigenvalue_range(a: &Matrix3<f64>) -> (f64, f64) {
+    let off = a[(0, 1)].powi(2) + a[(0, 2)].powi(2) + a[(1, 2)].powi(2);
+    let mean = a.trace() / 3.0;
+    let spread =
+        (a[(0, 0)] - mean).powi(2) + (a[(1, 1)] - mean).powi(2) + (a[(2, 2)] - mean).powi(2) + 2.0 * off;
+    if spread <= f64::MIN_POSITIVE {
+        return (mean, mean);
+    }
+    let p = (spread / 6.0).sqrt();
+    let b = (a - Matrix3::identity() * mean) / p;
+    let phi = (0.5 * b.determinant()).clamp(-1.0, 1.0).acos() / 3.0;
+    let largest = mean + 2.0 * p * phi.cos();
+    let smallest = mean + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    (smallest, largest)
+}
+
 /// The prioritised solution (see the module documentation), with its buffers: nothing is
 /// allocated after [`Prioritized::new`].
 #[derive(Debug, Clone)]
 pub(crate) struct Prioritized {
-    /// M with the rows and columns of held joints replaced by the identity, factored.
+    /// M with the rows and columns of held joints replaced by the identity, and its factor
+    /// (the caller's factor of M serves while no joint is held).
     mass: DMatrix<f64>,
+    held_factor: CholeskyFactor,
     /// The task Jacobian with the columns of held joints zeroed.
     jacobian: Matrix6xX<f64>,
-    /// M⁻¹ Jᵀ of the free joints (n × 6, zero rows for held joints).
-    minv_jt: Matrix6xX<f64>,
-    column: Vec<f64>,
+    /// M⁻¹ Jᵀ of the free joints, row i of it (one per joint; zero for held joints).
+    minv_jt: Vec<[f64; 6]>,
     x: Vec<f64>,
     held: Vec<bool>,
 }
@@ -72,21 +95,24 @@ impl Prioritized {
     pub(crate) fn new(n: usize) -> Self {
         Self {
             mass: DMatrix::zeros(n, n),
+            held_factor: CholeskyFactor::new(n),
             jacobian: Matrix6xX::zeros(n),
-            minv_jt: Matrix6xX::zeros(n),
-            column: vec![0.0; n],
+            minv_jt: vec![[0.0; 6]; n],
             x: vec![0.0; n],
             held: vec![false; n],
         }
     }
 
     /// Joint accelerations for task acceleration `a` (rows 0..3 position, 3..6 orientation)
-    /// with Jacobian `j`, mass matrix `m`, null-space acceleration `qdd0`, within `lo..hi`;
-    /// `damping` regularises each level near singular postures. Returns the number of joints
-    /// held at a bound, or `None` when the mass matrix is not positive definite.
+    /// with Jacobian `j`, mass matrix `m` and its factor `m_factor`, null-space acceleration
+    /// `qdd0`, within `lo..hi`; `damping` regularises each level near singular postures.
+    /// Returns the number of joints held at a bound, or `None` when the mass matrix is not
+    /// positive definite.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
         &mut self,
         m: &DMatrix<f64>,
+        m_factor: &CholeskyFactor,
         j: &Matrix6xX<f64>,
         a: &Vector6<f64>,
         qdd0: &[f64],
@@ -96,7 +122,7 @@ impl Prioritized {
         let n = self.x.len();
         self.held.fill(false);
         for _ in 0..=n {
-            self.solve_with_held(m, j, a, qdd0, damping)?;
+            self.solve_with_held(m, m_factor, j, a, qdd0, damping)?;
             // The free joint furthest outside its bounds is held there next.
             let mut worst: Option<(usize, f64, f64)> = None;
             for i in (0..n).filter(|&i| !self.held[i]) {
@@ -121,19 +147,25 @@ impl Prioritized {
     fn solve_with_held(
         &mut self,
         m: &DMatrix<f64>,
+        m_factor: &CholeskyFactor,
         j: &Matrix6xX<f64>,
         a: &Vector6<f64>,
         qdd0: &[f64],
         damping: f64,
     ) -> Option<()> {
         let n = self.x.len();
-        for r in 0..n {
-            for c in 0..n {
-                self.mass[(r, c)] =
-                    if self.held[r] || self.held[c] { if r == c { 1.0 } else { 0.0 } } else { m[(r, c)] };
+        let factor = if self.held.contains(&true) {
+            for r in 0..n {
+                for c in 0..n {
+                    self.mass[(r, c)] =
+                        if self.held[r] || self.held[c] { if r == c { 1.0 } else { 0.0 } } else { m[(r, c)] };
+                }
             }
-        }
-        cholesky_in_place(&mut self.mass).ok()?;
+            self.held_factor.factor(&self.mass).ok()?;
+            &self.held_factor
+        } else {
+            m_factor
+        };
         // Start from q̈₀ on the free joints; the task residual then accounts for everything.
         for i in 0..n {
             if !self.held[i] {
@@ -144,15 +176,13 @@ impl Prioritized {
         for i in (0..n).filter(|&i| self.held[i]) {
             self.jacobian.column_mut(i).fill(0.0);
         }
-        // M⁻¹ Jᵀ of the free joints, row by row of J.
-        for r in 0..6 {
-            for i in 0..n {
-                self.column[i] = self.jacobian[(r, i)];
-            }
-            cholesky_solve(&self.mass, &mut self.column);
-            for i in 0..n {
-                self.minv_jt[(r, i)] = if self.held[i] { 0.0 } else { self.column[i] };
-            }
+        // M⁻¹ Jᵀ of the free joints, all six columns in one pass.
+        for i in 0..n {
+            self.minv_jt[i] = std::array::from_fn(|r| self.jacobian[(r, i)]);
+        }
+        factor.solve_columns(&mut self.minv_jt);
+        for i in (0..n).filter(|&i| self.held[i]) {
+            self.minv_jt[i] = [0.0; 6];
         }
         // Level 1, position: x += Y A⁻¹ (a_P − J_P x), Y = M⁻¹ J_Pᵀ, A = J_P Y + δ I.
         let residual = |x: &[f64], rows: std::ops::Range<usize>| -> Vector3<f64> {
@@ -161,15 +191,15 @@ impl Prioritized {
                 a[r] - (0..n).map(|i| j[(r, i)] * x[i]).sum::<f64>()
             })
         };
-        let gram = |rows: (usize, usize), minv_jt: &Matrix6xX<f64>, jac: &Matrix6xX<f64>| -> Matrix3<f64> {
-            Matrix3::from_fn(|p, q| (0..n).map(|i| jac[(rows.0 + p, i)] * minv_jt[(rows.1 + q, i)]).sum())
+        let gram = |rows: (usize, usize), minv_jt: &[[f64; 6]], jac: &Matrix6xX<f64>| -> Matrix3<f64> {
+            Matrix3::from_fn(|p, q| (0..n).map(|i| jac[(rows.0 + p, i)] * minv_jt[i][rows.1 + q]).sum())
         };
         let a_p = gram((0, 0), &self.minv_jt, &self.jacobian) + Matrix3::identity() * damping;
         // Its inverse serves this level, the projection of the next and the final correction.
         let a_p_inverse = a_p.try_inverse()?;
         let weights = a_p_inverse * residual(&self.x, 0..3);
         for i in 0..n {
-            self.x[i] += (0..3).map(|k| self.minv_jt[(k, i)] * weights[k]).sum::<f64>();
+            self.x[i] += (0..3).map(|k| self.minv_jt[i][k] * weights[k]).sum::<f64>();
         }
         // Level 2, orientation, in the consistent null space of level 1: Ĵ = J_O N with
         // N = I − Y A⁻¹ J_P, so Ĵ = J_O − (J_O Y) A⁻¹ J_P, and M⁻¹ Ĵᵀ = (N M⁻¹ J_Oᵀ).
@@ -179,31 +209,31 @@ impl Prioritized {
             for i in 0..n {
                 let projected = self.jacobian[(3 + k, i)]
                     - (0..3).map(|l| mix[(k, l)] * self.jacobian[(l, i)]).sum::<f64>();
-                let projected_inverse = self.minv_jt[(3 + k, i)]
-                    - (0..3).map(|l| mix[(k, l)] * self.minv_jt[(l, i)]).sum::<f64>();
+                let projected_inverse =
+                    self.minv_jt[i][3 + k] - (0..3).map(|l| mix[(k, l)] * self.minv_jt[i][l]).sum::<f64>();
                 // Rows 3..6 now hold Ĵ and M⁻¹ Ĵᵀ.
                 self.jacobian[(3 + k, i)] = projected;
-                self.minv_jt[(3 + k, i)] = projected_inverse;
+                self.minv_jt[i][3 + k] = projected_inverse;
             }
         }
         // When the joints left cannot turn the hand every way, Ĵ loses rank: damped least
         // squares there, with a damping that grows as the smallest eigenvalue falls below a
         // thousandth of the largest and is zero above (Chiaverini's variable damping).
         let a_o = gram((3, 3), &self.minv_jt, &self.jacobian);
-        let eigenvalues = a_o.symmetric_eigenvalues();
-        let (smallest, largest) = (eigenvalues.min(), eigenvalues.max().max(0.0));
+        let (smallest, largest) = symmetric_eigenvalue_range(&a_o);
+        let largest = largest.max(0.0);
         let threshold = 1e-3 * largest;
         let variable =
             if smallest < threshold { 1e-2 * largest * (1.0 - smallest.max(0.0) / threshold) } else { 0.0 };
         let a_o = a_o + Matrix3::identity() * damping.max(variable);
         let weights = a_o.cholesky()?.solve(&residual(&self.x, 3..6));
         for i in 0..n {
-            self.x[i] += (0..3).map(|k| self.minv_jt[(3 + k, i)] * weights[k]).sum::<f64>();
+            self.x[i] += (0..3).map(|k| self.minv_jt[i][3 + k] * weights[k]).sum::<f64>();
         }
         // The first level once more, for what rounding in the second took from it.
         let correction = a_p_inverse * residual(&self.x, 0..3);
         for i in 0..n {
-            self.x[i] += (0..3).map(|k| self.minv_jt[(k, i)] * correction[k]).sum::<f64>();
+            self.x[i] += (0..3).map(|k| self.minv_jt[i][k] * correction[k]).sum::<f64>();
         }
         Some(())
     }
@@ -247,6 +277,33 @@ mod tests {
         }
     }
 
+    #[test]
+    fn the_closed_form_eigenvalues_match_the_decomposition() {
+        let cases = [
+            Matrix3::new(2.0, 0.3, -0.1, 0.3, 1.0, 0.2, -0.1, 0.2, 0.5),
+            Matrix3::identity() * 3.0,
+            // Nearly rank 1 and rank 2, as Ĵ M⁻¹ Ĵᵀ is near a singular posture.
+            Matrix3::new(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 + 1e-9),
+            Matrix3::new(4.0, 2.0, 0.0, 2.0, 1.0 + 1e-6, 0.0, 0.0, 0.0, 7.0),
+            Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.5),
+        ];
+        for (k, m) in cases.iter().enumerate() {
+            let reference = m.symmetric_eigenvalues();
+            let (smallest, largest) = symmetric_eigenvalue_range(m);
+            let tolerance = 1e-8 * reference.abs().max();
+            assert!(
+                (smallest - reference.min()).abs() <= tolerance,
+                "case {k}: {smallest} vs {}",
+                reference.min()
+            );
+            assert!(
+                (largest - reference.max()).abs() <= tolerance,
+                "case {k}: {largest} vs {}",
+                reference.max()
+            );
+        }
+    }
+
     /// A 4-joint planar-ish toy: M diagonal, J of full rank.
     fn toy() -> (DMatrix<f64>, Matrix6xX<f64>) {
         let m = DMatrix::from_diagonal(&humotion_model::nalgebra::DVector::from_vec(vec![
@@ -268,7 +325,9 @@ mod tests {
         let qdd0 = [0.3, -0.2, 0.1, 0.5, -0.4, 0.2, 0.6];
         let wide = ([f64::NEG_INFINITY; 7], [f64::INFINITY; 7]);
         let mut solver = Prioritized::new(7);
-        assert_eq!(solver.solve(&m, &j, &a, &qdd0, (&wide.0, &wide.1), 0.0), Some(0));
+        let mut factor = CholeskyFactor::new(7);
+        factor.factor(&m).unwrap();
+        assert_eq!(solver.solve(&m, &factor, &j, &a, &qdd0, (&wide.0, &wide.1), 0.0), Some(0));
         let x = solver.x().to_vec();
         // Meets the whole task...
         for r in 0..6 {
@@ -290,8 +349,10 @@ mod tests {
         let (m, j) = toy();
         let a = Vector6::new(5.0, -4.0, 3.0, 2.0, -2.0, 1.0);
         let qdd0 = [0.0; 7];
+        let mut factor = CholeskyFactor::new(7);
+        factor.factor(&m).unwrap();
         let free = |solver: &mut Prioritized, lo: [f64; 7], hi: [f64; 7]| {
-            solver.solve(&m, &j, &a, &qdd0, (&lo, &hi), 1e-12).unwrap();
+            solver.solve(&m, &factor, &j, &a, &qdd0, (&lo, &hi), 1e-12).unwrap();
             solver.x().to_vec()
         };
         let mut solver = Prioritized::new(7);

@@ -13,6 +13,7 @@ use nalgebra::{
 
 use crate::ModelError;
 use crate::chain::{Chain, Frame, JointKind};
+use crate::cholesky::CholeskyFactor;
 
 /// Buffers for one chain's algorithms; create once with [`Workspace::new`], reuse every step.
 #[derive(Debug, Clone)]
@@ -45,7 +46,7 @@ pub struct Workspace {
     /// The joint-space mass matrix after [`Chain::mass_matrix`] (also after
     /// [`Chain::factor_mass_matrix`], which computes it first).
     pub mass_matrix: DMatrix<f64>,
-    factor: DMatrix<f64>,
+    factor: CholeskyFactor,
     has_state: bool,
 }
 
@@ -72,7 +73,7 @@ impl Workspace {
             motion_angular: v.clone(),
             motion_linear: v,
             mass_matrix: DMatrix::zeros(n, n),
-            factor: DMatrix::zeros(n, n),
+            factor: CholeskyFactor::new(n),
             has_state: false,
         }
     }
@@ -524,21 +525,26 @@ impl Chain {
             qdd[i] = tau[i] - qdd[i] - self.joints[i].damping * ws.qd[i];
         }
         self.factor_mass_matrix(ws)?;
-        cholesky_solve(&ws.factor, qdd);
+        ws.factor.solve(qdd);
         Ok(())
     }
 
     /// Solves M x = b in place with the factor of the last [`Chain::forward_dynamics`] or
     /// [`Chain::factor_mass_matrix`].
     pub fn solve_mass_matrix(&self, ws: &Workspace, b: &mut [f64]) {
-        cholesky_solve(&ws.factor, b);
+        ws.factor.solve(b);
+    }
+
+    /// The factor of M from the last [`Chain::forward_dynamics`] or
+    /// [`Chain::factor_mass_matrix`] (for solves with several right-hand sides).
+    pub fn mass_factor<'w>(&self, ws: &'w Workspace) -> &'w CholeskyFactor {
+        &ws.factor
     }
 
     /// Computes and factors M at the workspace's state (for repeated M⁻¹ solves).
     pub fn factor_mass_matrix(&self, ws: &mut Workspace) -> Result<(), ModelError> {
         self.mass_matrix(ws);
-        ws.factor.copy_from(&ws.mass_matrix);
-        cholesky_in_place(&mut ws.factor).map_err(|i| {
+        ws.factor.factor(&ws.mass_matrix).map_err(|i| {
             ModelError::Singular(format!(
                 "the mass matrix is not positive definite at joint `{}`",
                 self.joints[i].name
@@ -554,50 +560,6 @@ impl Chain {
     /// World position of body `i`'s frame origin (its joint, for a revolute joint).
     pub fn body_origin(&self, ws: &Workspace, i: usize) -> Vector3<f64> {
         ws.pos[i]
-    }
-}
-
-/// Lower Cholesky factor L (M = L Lᵀ) in place; the upper triangle is left as is. Returns the
-/// first pivot index that is not positive.
-pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
-    let n = a.nrows();
-    for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
-        if d <= 0.0 || !d.is_finite() {
-            return Err(j);
-        }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in j + 1..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
-        }
-    }
-    Ok(())
-}
-
-/// Solves L Lᵀ x = b in place, with L from [`cholesky_in_place`].
-pub fn cholesky_solve(l: &DMatrix<f64>, b: &mut [f64]) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
-        }
-        b[i] = s / l[(i, i)];
     }
 }
 

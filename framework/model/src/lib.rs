@@ -32,13 +32,15 @@
 #![deny(missing_docs)]
 
 mod chain;
+mod cholesky;
 mod dynamics;
 mod ik;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 pub use chain::{Body, Chain, Frame, Joint, JointKind};
-pub use dynamics::{Workspace, cholesky_in_place, cholesky_solve};
+pub use cholesky::CholeskyFactor;
+pub use dynamics::Workspace;
 pub use ik::{IkOptions, pose_error};
 pub use nalgebra;
 
