@@ -255,10 +255,8 @@ pub struct ComputedTorque {
     rest: Vec<f64>,
     points: Vec<(Frame, Vector3<f64>)>,
     links: Vec<(Frame, Frame, f64)>,
-    point_jacobian_b: Matrix6xX<f64>,
     obstacles: ObstacleSet,
     jacobian: Matrix6xX<f64>,
-    point_jacobian: Matrix6xX<f64>,
     /// M⁻¹ Jᵀ, column-major n × 6.
     minv_jt: Vec<f64>,
     h: Vec<f64>,
@@ -336,11 +334,9 @@ impl ComputedTorque {
         let obstacles = ObstacleSet::new(obstacles).map_err(ControlError::InvalidConfig)?;
         Ok(Self {
             links,
-            point_jacobian_b: Matrix6xX::zeros(n),
             ws: Workspace::new(&chain),
             tip: chain.tip(),
             jacobian: Matrix6xX::zeros(n),
-            point_jacobian: Matrix6xX::zeros(n),
             minv_jt: vec![0.0; n * 6],
             h: vec![0.0; n],
             null_torque: vec![0.0; n],
@@ -374,11 +370,7 @@ impl ComputedTorque {
 
     /// Adds the torque of force `force` (base frame) applied at `point` on `frame`'s body.
     fn apply_point_force(&mut self, frame: &Frame, point: &Vector3<f64>, force: &Vector3<f64>) {
-        self.chain.point_jacobian(&self.ws, frame.body, point, &mut self.point_jacobian);
-        for j in 0..self.chain.dof() {
-            let column = self.point_jacobian.fixed_view::<3, 1>(0, j);
-            self.null_torque[j] += column.dot(force);
-        }
+        self.chain.add_point_jacobian_transpose(&self.ws, frame.body, point, force, &mut self.null_torque);
     }
 
     /// τ_obs of eqs. 15–16 into `null_torque` (added).
@@ -425,7 +417,6 @@ impl ComputedTorque {
             let (from, to, radius) = self.links[l];
             let a = self.chain.point_position(&self.ws, &from, &zero);
             let b = self.chain.point_position(&self.ws, &to, &zero);
-            let mut jacobians = false;
             for o in 0..self.obstacles.len() {
                 let (centre_distance, s) = self.obstacles.segment_signed_distance_to(o, a.into(), b.into());
                 let d = centre_distance - radius;
@@ -436,19 +427,24 @@ impl ComputedTorque {
                 let Some(normal) = self.obstacles.outward_direction(o, x.into()).map(Vector3::from) else {
                     continue;
                 };
-                if !jacobians {
-                    self.chain.point_jacobian(&self.ws, from.body, &a, &mut self.point_jacobian);
-                    self.chain.point_jacobian(&self.ws, to.body, &b, &mut self.point_jacobian_b);
-                    jacobians = true;
-                }
-                // The closest point's Jacobian along the normal, and its approach speed.
-                let mut approach = 0.0;
-                for j in 0..n {
-                    let column = self.point_jacobian.fixed_view::<3, 1>(0, j) * (1.0 - s)
-                        + self.point_jacobian_b.fixed_view::<3, 1>(0, j) * s;
-                    self.scratch[j] = column.dot(&normal);
-                    approach += self.scratch[j] * qd[j];
-                }
+                // The closest point's Jacobian along the normal (the segment's ends' Jacobians
+                // interpolated), and its approach speed.
+                self.scratch.fill(0.0);
+                self.chain.add_point_jacobian_transpose(
+                    &self.ws,
+                    from.body,
+                    &a,
+                    &(normal * (1.0 - s)),
+                    &mut self.scratch,
+                );
+                self.chain.add_point_jacobian_transpose(
+                    &self.ws,
+                    to.body,
+                    &b,
+                    &(normal * s),
+                    &mut self.scratch,
+                );
+                let approach: f64 = self.scratch.iter().zip(qd).map(|(row, v)| row * v).sum();
                 let force = gain * (1.0 - d.max(0.0) / rho).powi(2) - damping * approach.min(0.0);
                 for j in 0..n {
                     self.null_torque[j] += self.scratch[j] * force;

@@ -12,7 +12,7 @@
 //! take over (at most one joint per pass, at most n passes). When too few joints remain
 //! for everything, the orientation gives before the position does.
 
-use humotion_model::CholeskyFactor;
+use humotion_model::LdltFactor;
 use humotion_model::nalgebra::{DMatrix, Matrix3, Matrix6xX, Vector3, Vector6};
 
 /// Bounds on the joint accelerations (rad/s²) that keep joint positions within
@@ -82,7 +82,7 @@ pub(crate) struct Prioritized {
     /// M with the rows and columns of held joints replaced by the identity, and its factor
     /// (the caller's factor of M serves while no joint is held).
     mass: DMatrix<f64>,
-    held_factor: CholeskyFactor,
+    held_factor: LdltFactor,
     /// The task Jacobian with the columns of held joints zeroed.
     jacobian: Matrix6xX<f64>,
     /// M⁻¹ Jᵀ of the free joints, row i of it (one per joint; zero for held joints).
@@ -95,7 +95,7 @@ impl Prioritized {
     pub(crate) fn new(n: usize) -> Self {
         Self {
             mass: DMatrix::zeros(n, n),
-            held_factor: CholeskyFactor::new(n),
+            held_factor: LdltFactor::new(n),
             jacobian: Matrix6xX::zeros(n),
             minv_jt: vec![[0.0; 6]; n],
             x: vec![0.0; n],
@@ -112,7 +112,7 @@ impl Prioritized {
     pub(crate) fn solve(
         &mut self,
         m: &DMatrix<f64>,
-        m_factor: &CholeskyFactor,
+        m_factor: &LdltFactor,
         j: &Matrix6xX<f64>,
         a: &Vector6<f64>,
         qdd0: &[f64],
@@ -147,7 +147,7 @@ impl Prioritized {
     fn solve_with_held(
         &mut self,
         m: &DMatrix<f64>,
-        m_factor: &CholeskyFactor,
+        m_factor: &LdltFactor,
         j: &Matrix6xX<f64>,
         a: &Vector6<f64>,
         qdd0: &[f64],
@@ -325,7 +325,7 @@ mod tests {
         let qdd0 = [0.3, -0.2, 0.1, 0.5, -0.4, 0.2, 0.6];
         let wide = ([f64::NEG_INFINITY; 7], [f64::INFINITY; 7]);
         let mut solver = Prioritized::new(7);
-        let mut factor = CholeskyFactor::new(7);
+        let mut factor = LdltFactor::new(7);
         factor.factor(&m).unwrap();
         assert_eq!(solver.solve(&m, &factor, &j, &a, &qdd0, (&wide.0, &wide.1), 0.0), Some(0));
         let x = solver.x().to_vec();
@@ -349,7 +349,7 @@ mod tests {
         let (m, j) = toy();
         let a = Vector6::new(5.0, -4.0, 3.0, 2.0, -2.0, 1.0);
         let qdd0 = [0.0; 7];
-        let mut factor = CholeskyFactor::new(7);
+        let mut factor = LdltFactor::new(7);
         factor.factor(&m).unwrap();
         let free = |solver: &mut Prioritized, lo: [f64; 7], hi: [f64; 7]| {
             solver.solve(&m, &factor, &j, &a, &qdd0, (&lo, &hi), 1e-12).unwrap();

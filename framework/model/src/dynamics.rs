@@ -13,7 +13,7 @@ use nalgebra::{
 
 use crate::ModelError;
 use crate::chain::{Chain, Frame, JointKind};
-use crate::cholesky::CholeskyFactor;
+use crate::ldlt::LdltFactor;
 
 /// Buffers for one chain's algorithms; create once with [`Workspace::new`], reuse every step.
 #[derive(Debug, Clone)]
@@ -46,7 +46,7 @@ pub struct Workspace {
     /// The joint-space mass matrix after [`Chain::mass_matrix`] (also after
     /// [`Chain::factor_mass_matrix`], which computes it first).
     pub mass_matrix: DMatrix<f64>,
-    factor: CholeskyFactor,
+    factor: LdltFactor,
     has_state: bool,
 }
 
@@ -73,7 +73,7 @@ impl Workspace {
             motion_angular: v.clone(),
             motion_linear: v,
             mass_matrix: DMatrix::zeros(n, n),
-            factor: CholeskyFactor::new(n),
+            factor: LdltFactor::new(n),
             has_state: false,
         }
     }
@@ -279,6 +279,29 @@ impl Chain {
             };
             out.fixed_view_mut::<3, 1>(0, j).copy_from(&linear);
             out.fixed_view_mut::<3, 1>(3, j).copy_from(&angular);
+        }
+    }
+
+    /// Adds Jᵀ f to `out`, J the linear rows of [`Chain::point_jacobian`] at the world
+    /// `point` moving with `body`: the joint torques of the force `force` there (or, for a
+    /// unit direction, the Jacobian's row along it), without forming J.
+    pub fn add_point_jacobian_transpose(
+        &self,
+        ws: &Workspace,
+        body: Option<usize>,
+        point: &Vector3<f64>,
+        force: &Vector3<f64>,
+        out: &mut [f64],
+    ) {
+        debug_assert_eq!(out.len(), self.dof());
+        let Some(last) = body else { return };
+        for j in 0..=last {
+            let z = ws.axis[j];
+            // (z × r)·f = z·(r × f).
+            out[j] += match self.joints[j].kind {
+                JointKind::Revolute => z.dot(&(point - ws.pos[j]).cross(force)),
+                JointKind::Prismatic => z.dot(force),
+            };
         }
     }
 
@@ -537,7 +560,7 @@ impl Chain {
 
     /// The factor of M from the last [`Chain::forward_dynamics`] or
     /// [`Chain::factor_mass_matrix`] (for solves with several right-hand sides).
-    pub fn mass_factor<'w>(&self, ws: &'w Workspace) -> &'w CholeskyFactor {
+    pub fn mass_factor<'w>(&self, ws: &'w Workspace) -> &'w LdltFactor {
         &ws.factor
     }
 

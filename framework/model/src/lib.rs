@@ -32,16 +32,16 @@
 #![deny(missing_docs)]
 
 mod chain;
-mod cholesky;
 mod dynamics;
 mod ik;
+mod ldlt;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 pub use chain::{Body, Chain, Frame, Joint, JointKind};
-pub use cholesky::CholeskyFactor;
 pub use dynamics::Workspace;
 pub use ik::{IkOptions, pose_error};
+pub use ldlt::LdltFactor;
 pub use nalgebra;
 
 /// URDF text of humotion's default arm (`robots/human_arm.urdf`; sources in its header).

@@ -238,6 +238,31 @@ fn the_jacobian_is_the_derivative_of_forward_kinematics() {
 }
 
 #[test]
+fn the_jacobian_transpose_product_is_that_of_the_jacobian() {
+    for (name, chain) in robots() {
+        let n = chain.dof();
+        let mut ws = Workspace::new(&chain);
+        let mut rng = Lcg(7);
+        let mut jacobian = Matrix6xX::zeros(n);
+        for _ in 0..20 {
+            let q = rng.posture(&chain);
+            chain.update(&mut ws, &q, &vec![0.0; n]).unwrap();
+            let v = rng.vector(6, 1.0);
+            let (point, force) = (Vector3::new(v[0], v[1], v[2]), Vector3::new(v[3], v[4], v[5]));
+            for body in [None, Some(0), Some(n / 2), Some(n - 1)] {
+                chain.point_jacobian(&ws, body, &point, &mut jacobian);
+                let mut product = vec![0.5; n];
+                chain.add_point_jacobian_transpose(&ws, body, &point, &force, &mut product);
+                for j in 0..n {
+                    let expected = 0.5 + jacobian.fixed_view::<3, 1>(0, j).dot(&force);
+                    assert!((product[j] - expected).abs() < 1e-12, "{name}, body {body:?}, joint {j}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn jdot_qdot_is_the_derivative_of_j_along_the_motion() {
     for (name, chain) in robots() {
         let n = chain.dof();

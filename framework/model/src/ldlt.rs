@@ -1,39 +1,39 @@
-//! The Cholesky factor of a small symmetric positive-definite matrix, kept for repeated
-//! solves (the mass matrix: forward dynamics, and M⁻¹ Jᵀ in a controller).
+//! The square-root-free Cholesky factorisation M = L D Lᵀ (L unit lower triangular, D
+//! diagonal) of a small symmetric positive-definite matrix, kept for repeated solves (the
+//! mass matrix: forward dynamics, and M⁻¹ Jᵀ in a controller).
 //!
-//! For a 7 × 7 matrix a solve is a chain of dependent steps, so its time is latency, not
-//! arithmetic: the factor stores L row by row (each row and each column step of the two
-//! substitutions reads contiguous memory) and the reciprocals of its diagonal, so that the
-//! substitutions multiply where they would divide (a division's latency is several
-//! multiplications'). [`CholeskyFactor::solve_columns`] runs several right-hand sides
-//! through one pass, so their chains overlap.
+//! For a 7 × 7 matrix factoring and solving are chains of dependent steps, so their time is
+//! latency, not arithmetic. The factor stores L row by row (each row, and each column step
+//! of the back substitution, reads contiguous memory) and the reciprocals of D: no square
+//! root at all, one division per pivot, and multiplications in the solves where L Lᵀ would
+//! divide (a division's or a square root's latency is several multiplications').
+//! [`LdltFactor::solve_columns`] runs several right-hand sides through one pass, so that
+//! their chains overlap. M is positive definite exactly when every pivot D[i] is positive.
 
 use nalgebra::DMatrix;
 
-/// L with M = L Lᵀ, for solves with M; see the module documentation.
+/// L and D with M = L D Lᵀ, for solves with M; see the module documentation.
 #[derive(Debug, Clone, PartialEq)]
-pub struct CholeskyFactor {
+pub struct LdltFactor {
     n: usize,
-    /// The lower triangle row by row: row i (i + 1 entries, the diagonal last) starts at
-    /// i (i + 1) / 2.
+    /// The strictly lower triangle of L row by row (its unit diagonal is implicit): row i
+    /// (i entries) starts at i (i − 1) / 2.
     lower: Vec<f64>,
-    /// 1 / L[i][i].
+    /// D[i].
+    diagonal: Vec<f64>,
+    /// 1 / D[i].
     inverse_diagonal: Vec<f64>,
 }
 
 #[inline]
 fn row_start(i: usize) -> usize {
-    i * (i + 1) / 2
+    i * i.saturating_sub(1) / 2
 }
 
-impl CholeskyFactor {
-    /// A factor for n × n matrices (of the identity until [`CholeskyFactor::factor`]).
+impl LdltFactor {
+    /// A factor for n × n matrices (of the identity until [`LdltFactor::factor`]).
     pub fn new(n: usize) -> Self {
-        let mut factor = Self { n, lower: vec![0.0; row_start(n)], inverse_diagonal: vec![1.0; n] };
-        for i in 0..n {
-            factor.lower[row_start(i) + i] = 1.0;
-        }
-        factor
+        Self { n, lower: vec![0.0; row_start(n)], diagonal: vec![1.0; n], inverse_diagonal: vec![1.0; n] }
     }
 
     /// The matrix size n.
@@ -41,10 +41,15 @@ impl CholeskyFactor {
         self.n
     }
 
-    /// L[i][j] for j ≤ i.
+    /// L[i][j] for j ≤ i (1 on the diagonal).
     pub fn lower(&self, i: usize, j: usize) -> f64 {
         assert!(j <= i && i < self.n, "({i}, {j}) is not in the lower triangle of {}", self.n);
-        self.lower[row_start(i) + j]
+        if i == j { 1.0 } else { self.lower[row_start(i) + j] }
+    }
+
+    /// D[i].
+    pub fn pivot(&self, i: usize) -> f64 {
+        self.diagonal[i]
     }
 
     /// Factors `a` (n × n; only its lower triangle is read). On a pivot that is not positive
@@ -53,21 +58,30 @@ impl CholeskyFactor {
     pub fn factor(&mut self, a: &DMatrix<f64>) -> Result<(), usize> {
         let n = self.n;
         assert!(a.nrows() == n && a.ncols() == n, "a {}×{} matrix for a factor of {n}", a.nrows(), a.ncols());
+        // Row i of L D (w[j] = L[i][j] D[j]) as it is found.
+        let mut w = [0.0; 16];
+        let mut w_heap = Vec::new();
+        let w: &mut [f64] = if n <= w.len() {
+            &mut w[..n]
+        } else {
+            w_heap.resize(n, 0.0);
+            &mut w_heap
+        };
         for i in 0..n {
             let (done, rest) = self.lower.split_at_mut(row_start(i));
-            let row_i = &mut rest[..=i];
+            let row_i = &mut rest[..i];
             for j in 0..i {
                 let row_j = &done[row_start(j)..row_start(j) + j];
-                let dot: f64 = row_i[..j].iter().zip(row_j).map(|(x, y)| x * y).sum();
-                row_i[j] = (a[(i, j)] - dot) * self.inverse_diagonal[j];
+                let dot: f64 = w[..j].iter().zip(row_j).map(|(x, y)| x * y).sum();
+                w[j] = a[(i, j)] - dot;
+                row_i[j] = w[j] * self.inverse_diagonal[j];
             }
-            let pivot = a[(i, i)] - row_i[..i].iter().map(|x| x * x).sum::<f64>();
+            let pivot = a[(i, i)] - w[..i].iter().zip(row_i.iter()).map(|(x, y)| x * y).sum::<f64>();
             if !(pivot > 0.0 && pivot.is_finite()) {
                 return Err(i);
             }
-            let d = pivot.sqrt();
-            row_i[i] = d;
-            self.inverse_diagonal[i] = 1.0 / d;
+            self.diagonal[i] = pivot;
+            self.inverse_diagonal[i] = 1.0 / pivot;
         }
         Ok(())
     }
@@ -77,16 +91,18 @@ impl CholeskyFactor {
         let n = self.n;
         assert_eq!(b.len(), n, "a right-hand side of {} for a factor of {n}", b.len());
         // L y = b, row by row.
-        for i in 0..n {
+        for i in 1..n {
             let row = &self.lower[row_start(i)..row_start(i) + i];
             let dot: f64 = row.iter().zip(&b[..i]).map(|(l, y)| l * y).sum();
-            b[i] = (b[i] - dot) * self.inverse_diagonal[i];
+            b[i] -= dot;
         }
-        // Lᵀ x = y, column by column of Lᵀ (row i of L): each x[i] found is taken out of the
-        // rows above at once.
-        for i in (0..n).rev() {
-            let x = b[i] * self.inverse_diagonal[i];
-            b[i] = x;
+        // D z = y, then Lᵀ x = z column by column of Lᵀ (row i of L): each x[i] found is
+        // taken out of the rows above at once.
+        for (value, r) in b.iter_mut().zip(&self.inverse_diagonal) {
+            *value *= r;
+        }
+        for i in (1..n).rev() {
+            let x = b[i];
             let row = &self.lower[row_start(i)..row_start(i) + i];
             for (above, l) in b[..i].iter_mut().zip(row) {
                 *above -= l * x;
@@ -99,7 +115,7 @@ impl CholeskyFactor {
     pub fn solve_columns<const K: usize>(&self, b: &mut [[f64; K]]) {
         let n = self.n;
         assert_eq!(b.len(), n, "{} rows of right-hand sides for a factor of {n}", b.len());
-        for i in 0..n {
+        for i in 1..n {
             let row = &self.lower[row_start(i)..row_start(i) + i];
             let (solved, rest) = b.split_at_mut(i);
             let current = &mut rest[0];
@@ -108,18 +124,15 @@ impl CholeskyFactor {
                     current[c] -= l * y[c];
                 }
             }
-            let r = self.inverse_diagonal[i];
-            for value in current.iter_mut() {
+        }
+        for (values, r) in b.iter_mut().zip(&self.inverse_diagonal) {
+            for value in values.iter_mut() {
                 *value *= r;
             }
         }
-        for i in (0..n).rev() {
-            let r = self.inverse_diagonal[i];
+        for i in (1..n).rev() {
             let (above, rest) = b.split_at_mut(i);
-            let current = &mut rest[0];
-            for value in current.iter_mut() {
-                *value *= r;
-            }
+            let current = &rest[0];
             let row = &self.lower[row_start(i)..row_start(i) + i];
             for (target, l) in above.iter_mut().zip(row) {
                 for c in 0..K {
@@ -143,12 +156,13 @@ mod tests {
 
     #[test]
     fn the_factor_reproduces_the_matrix_and_solves_it() {
-        for n in [1, 2, 7, 12] {
+        for n in [1, 2, 7, 12, 20] {
             let a = spd(n);
-            let mut factor = CholeskyFactor::new(n);
+            let mut factor = LdltFactor::new(n);
             factor.factor(&a).unwrap();
             let l = DMatrix::from_fn(n, n, |i, j| if j <= i { factor.lower(i, j) } else { 0.0 });
-            assert!((&l * l.transpose() - &a).abs().max() < 1e-12, "n = {n}");
+            let d = DMatrix::from_fn(n, n, |i, j| if i == j { factor.pivot(i) } else { 0.0 });
+            assert!((&l * d * l.transpose() - &a).abs().max() < 1e-12, "n = {n}");
             let reference = a.clone().cholesky().unwrap();
             let rhs: Vec<f64> = (0..n).map(|i| (i as f64 * 1.3).cos()).collect();
             let expected = reference.solve(&DVector::from_column_slice(&rhs));
@@ -176,12 +190,12 @@ mod tests {
     fn a_matrix_that_is_not_positive_definite_names_its_pivot() {
         let mut a = spd(5);
         a[(3, 3)] = -1.0;
-        assert_eq!(CholeskyFactor::new(5).factor(&a), Err(3));
+        assert_eq!(LdltFactor::new(5).factor(&a), Err(3));
         a[(3, 3)] = f64::NAN;
-        assert_eq!(CholeskyFactor::new(5).factor(&a), Err(3));
+        assert_eq!(LdltFactor::new(5).factor(&a), Err(3));
         // A semidefinite matrix (rank 1) fails at its second pivot.
         let v = DVector::from_vec(vec![1.0, 2.0, 3.0]);
         let rank_one = &v * v.transpose();
-        assert!(CholeskyFactor::new(3).factor(&rank_one).is_err());
+        assert_eq!(LdltFactor::new(3).factor(&rank_one), Err(1));
     }
 }
