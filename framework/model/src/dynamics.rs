@@ -37,6 +37,8 @@ pub struct Workspace {
     bias_domega: Vec<Vector3<f64>>,
     bias_acc: Vec<Vector3<f64>>,
     qd: Vec<f64>,
+    /// (sin, cos) of each revolute joint's angle.
+    sin_cos: Vec<(f64, f64)>,
     // RNEA scratch.
     force: Vec<Vector3<f64>>,
     moment: Vec<Vector3<f64>>,
@@ -48,6 +50,8 @@ pub struct Workspace {
     pub mass_matrix: DMatrix<f64>,
     factor: LdltFactor,
     has_state: bool,
+    /// False after [`Chain::update_for_dynamics_unchecked`], which skips `vel` and the bias terms.
+    has_linear_velocities: bool,
 }
 
 impl Workspace {
@@ -68,6 +72,7 @@ impl Workspace {
             bias_domega: v.clone(),
             bias_acc: v.clone(),
             qd: vec![0.0; n],
+            sin_cos: vec![(0.0, 1.0); n],
             force: v.clone(),
             moment: v.clone(),
             motion_angular: v.clone(),
@@ -75,15 +80,15 @@ impl Workspace {
             mass_matrix: DMatrix::zeros(n, n),
             factor: LdltFactor::new(n),
             has_state: false,
+            has_linear_velocities: false,
         }
     }
 }
 
 #[inline]
-fn rotation_about(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
+fn rotation_about(axis: &Vector3<f64>, (s, c): (f64, f64)) -> Matrix3<f64> {
     // Rodrigues, R = c I + s [a]× + (1 − c) a aᵀ for the unit vector a, entry by entry
     // (no matrix products).
-    let (s, c) = angle.sin_cos();
     let t = 1.0 - c;
     let (x, y, z) = (axis.x, axis.y, axis.z);
     let (txy, txz, tyz) = (t * x * y, t * x * z, t * y * z);
@@ -100,30 +105,77 @@ fn rotation_about(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     )
 }
 
-/// `r · R(axis, angle)` for a revolute joint. About a coordinate axis (the common case,
-/// and every joint of the human arm) only two columns of `r` mix, a quarter of the
-/// multiplications of the general product (Pinocchio specialises such joints likewise).
+/// `Some((k, ±1))` when `axis` is ±eₖ.
 #[inline(always)]
-fn rotate_about(r: &Matrix3<f64>, axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
+fn coordinate_axis(axis: &Vector3<f64>) -> Option<(usize, f64)> {
     let coordinate = |k: usize| {
         let others = [(k + 1) % 3, (k + 2) % 3];
         (axis[k].abs() == 1.0 && axis[others[0]] == 0.0 && axis[others[1]] == 0.0).then_some((k, axis[k]))
     };
-    let Some((k, sign)) = coordinate(0).or_else(|| coordinate(1)).or_else(|| coordinate(2)) else {
-        return r * rotation_about(axis, angle);
-    };
-    let (s, c) = (sign * angle).sin_cos();
-    // R_k(θ) turns axis k+1 towards k+2: columns (a, b) = (k+1, k+2) of r become
-    // (c·a + s·b, −s·a + c·b).
-    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
-    let mut out = *r;
-    for row in 0..3 {
-        let (ra, rb) = (r[(row, a)], r[(row, b)]);
-        out[(row, a)] = c * ra + s * rb;
-        out[(row, b)] = c * rb - s * ra;
-    }
-    out
+    coordinate(0).or_else(|| coordinate(1)).or_else(|| coordinate(2))
 }
+
+/// `r · R(axis, angle)` for a revolute joint. About a coordinate axis (the common case,
+/// and every joint of the human arm) only two columns of `r` mix, a quarter of the
+/// multiplications of the general product (Pinocchio specialises such joints likewise).
+#[inline(always)]
+fn rotate_about(r: &Matrix3<f64>, axis: &Vector3<f64>, (sin, cos): (f64, f64)) -> Matrix3<f64> {
+    let Some((k, sign)) = coordinate_axis(axis) else {
+        return r * rotation_about(axis, (sin, cos));
+    };
+    let (s, c) = (sign * sin, cos);
+    // R_k(θ) turns axis k+1 towards k+2: columns (a, b) = (k+1, k+2) of r become
+    // (c·a + s·b, −s·a + c·b). Whole columns with constant indices: element stores at a
+    // computed index followed by vector loads of the same matrix stall store forwarding.
+    let (x, y, z) = (r.column(0).into_owned(), r.column(1).into_owned(), r.column(2).into_owned());
+    let turn = |a: Vector3<f64>, b: Vector3<f64>| (a * c + b * s, b * c - a * s);
+    match k {
+        0 => {
+            let (y, z) = turn(y, z);
+            Matrix3::from_columns(&[x, y, z])
+        }
+        1 => {
+            let (z, x) = turn(z, x);
+            Matrix3::from_columns(&[x, y, z])
+        }
+        _ => {
+            let (x, y) = turn(x, y);
+            Matrix3::from_columns(&[x, y, z])
+        }
+    }
+}
+
+/// R I Rᵀ for a body inertia I in body axes. URDF inertias are mostly diagonal in the link
+/// frame (Σ λₖ rₖ rₖᵀ over R's columns: half the products) and often isotropic (massless
+/// intermediate links given a small λ 1 to keep M regular: R λ 1 Rᵀ = λ 1, no products).
+#[inline(always)]
+fn world_inertia(r: &Matrix3<f64>, inertia: &Matrix3<f64>) -> Matrix3<f64> {
+    let i = inertia;
+    let diagonal = i[(0, 1)] == 0.0
+        && i[(0, 2)] == 0.0
+        && i[(1, 2)] == 0.0
+        && i[(1, 0)] == 0.0
+        && i[(2, 0)] == 0.0
+        && i[(2, 1)] == 0.0;
+    if !diagonal {
+        return r * inertia * r.transpose();
+    }
+    let (l0, l1, l2) = (i[(0, 0)], i[(1, 1)], i[(2, 2)]);
+    if l0 == l1 && l1 == l2 {
+        return Matrix3::from_diagonal_element(l0);
+    }
+    let entry = |a: usize, b: usize| {
+        l0 * r[(a, 0)] * r[(b, 0)] + l1 * r[(a, 1)] * r[(b, 1)] + l2 * r[(a, 2)] * r[(b, 2)]
+    };
+    let (xy, xz, yz) = (entry(0, 1), entry(0, 2), entry(1, 2));
+    Matrix3::new(entry(0, 0), xy, xz, xy, entry(1, 1), yz, xz, yz, entry(2, 2))
+}
+
+/// Modes of the kinematic pass: at rest (no velocity terms, zeroed), for dynamics (angular
+/// velocities only), full.
+const AT_REST: u8 = 0;
+const DYNAMICS: u8 = 1;
+const FULL: u8 = 2;
 
 impl Chain {
     fn check(&self, ws: &Workspace, values: &[f64], what: &str) -> Result<(), ModelError> {
@@ -162,7 +214,17 @@ impl Chain {
     /// [`Chain::update`] without the size and finiteness checks (hot loops that checked once).
     pub fn update_unchecked(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) {
         debug_assert!(q.len() == self.dof() && qd.len() == self.dof() && ws.n == self.dof());
-        self.update_pass::<true>(ws, q, qd);
+        self.update_pass::<FULL>(ws, q, qd);
+    }
+
+    /// What forward and inverse dynamics and the mass matrix need at (q, q̇), and no more:
+    /// poses, axes, inertias and angular velocities, without the linear velocities and
+    /// velocity-product accelerations (an integrator's intermediate stages). Point and frame
+    /// velocity queries panic until the next [`Chain::update`]. Unchecked like
+    /// [`Chain::update_unchecked`].
+    pub fn update_for_dynamics_unchecked(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) {
+        debug_assert!(q.len() == self.dof() && qd.len() == self.dof() && ws.n == self.dof());
+        self.update_pass::<DYNAMICS>(ws, q, qd);
     }
 
     /// [`Chain::update`] at rest (q̇ = 0): poses, axes and inertias only, the velocity terms
@@ -170,10 +232,17 @@ impl Chain {
     /// torques need; q must be finite and of the chain's size (unchecked).
     pub fn update_at_rest_unchecked(&self, ws: &mut Workspace, q: &[f64]) {
         debug_assert!(q.len() == self.dof() && ws.n == self.dof());
-        self.update_pass::<false>(ws, q, &[]);
+        self.update_pass::<AT_REST>(ws, q, &[]);
     }
 
-    fn update_pass<const VELOCITIES: bool>(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) {
+    fn update_pass<const MODE: u8>(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) {
+        // The joints' sines and cosines first: independent of each other, they overlap here,
+        // where inside the loop each would wait on the frame before it.
+        for (i, joint) in self.joints.iter().enumerate() {
+            if joint.kind == JointKind::Revolute {
+                ws.sin_cos[i] = q[i].sin_cos();
+            }
+        }
         let mut r_prev = Matrix3::identity();
         let mut p_prev = Vector3::zeros();
         let mut w_prev = Vector3::zeros();
@@ -190,7 +259,7 @@ impl Chain {
             let p_origin = p_prev + r_prev * joint.origin.translation.vector;
             let z = r_origin * joint.axis;
             let (rot, pos) = match joint.kind {
-                JointKind::Revolute => (rotate_about(&r_origin, &joint.axis, q[i]), p_origin),
+                JointKind::Revolute => (rotate_about(&r_origin, &joint.axis, ws.sin_cos[i]), p_origin),
                 JointKind::Prismatic => (r_origin, p_origin + z * q[i]),
             };
             let body = &self.bodies[i];
@@ -198,8 +267,14 @@ impl Chain {
             ws.pos[i] = pos;
             ws.axis[i] = z;
             ws.com[i] = pos + rot * body.com;
-            ws.inertia[i] = rot * body.inertia * rot.transpose();
-            if VELOCITIES {
+            ws.inertia[i] = world_inertia(&rot, &body.inertia);
+            if MODE == DYNAMICS {
+                if joint.kind == JointKind::Revolute {
+                    w_prev += z * qd[i];
+                }
+                ws.omega[i] = w_prev;
+                ws.qd[i] = qd[i];
+            } else if MODE == FULL {
                 let (omega, dw) = match joint.kind {
                     JointKind::Revolute => (w_prev + z * qd[i], dw_prev + w_prev.cross(&z) * qd[i]),
                     JointKind::Prismatic => (w_prev, dw_prev),
@@ -227,6 +302,7 @@ impl Chain {
             (r_prev, p_prev) = (rot, pos);
         }
         ws.has_state = true;
+        ws.has_linear_velocities = MODE != DYNAMICS;
     }
 
     fn body_pose(&self, ws: &Workspace, body: Option<usize>) -> (Matrix3<f64>, Vector3<f64>) {
@@ -313,6 +389,7 @@ impl Chain {
 
     /// Twist (linear velocity of the point, angular velocity) of a world point moving with `body`.
     pub fn point_velocity(&self, ws: &Workspace, body: Option<usize>, point: &Vector3<f64>) -> Vector6<f64> {
+        assert!(ws.has_linear_velocities, "point velocity after update_for_dynamics_unchecked");
         let Some(b) = body else { return Vector6::zeros() };
         let v = ws.vel[b] + ws.omega[b].cross(&(point - ws.pos[b]));
         Vector6::new(v.x, v.y, v.z, ws.omega[b].x, ws.omega[b].y, ws.omega[b].z)
@@ -325,6 +402,7 @@ impl Chain {
         body: Option<usize>,
         point: &Vector3<f64>,
     ) -> Vector6<f64> {
+        assert!(ws.has_linear_velocities, "bias acceleration after update_for_dynamics_unchecked");
         let Some(b) = body else { return Vector6::zeros() };
         let d = point - ws.pos[b];
         let w = ws.omega[b];
@@ -481,6 +559,7 @@ impl Chain {
     /// skew-symmetric), into `out` (after [`Chain::update`]). O(n³); for analysis and
     /// tests — controllers use [`Chain::nonlinear_effects`].
     pub fn coriolis_matrix(&self, ws: &Workspace, out: &mut DMatrix<f64>) {
+        assert!(ws.has_linear_velocities, "Coriolis matrix after update_for_dynamics_unchecked");
         let n = self.dof();
         out.fill(0.0);
         let mut jv = Matrix6xX::<f64>::zeros(n);
@@ -518,6 +597,7 @@ impl Chain {
 
     /// Kinetic energy at the workspace's state (J).
     pub fn kinetic_energy(&self, ws: &Workspace) -> f64 {
+        assert!(ws.has_linear_velocities, "kinetic energy after update_for_dynamics_unchecked");
         (0..self.dof())
             .map(|k| {
                 let w = ws.omega[k];
@@ -591,6 +671,20 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_world_inertia_is_the_general_product() {
+        let r = Rotation3::from_euler_angles(0.3, -1.1, 2.4).into_inner();
+        let general = Matrix3::new(0.3, 0.01, -0.02, 0.01, 0.2, 0.03, -0.02, 0.03, 0.1);
+        for inertia in [
+            Matrix3::from_diagonal(&Vector3::new(0.3, 0.2, 0.1)),
+            Matrix3::from_diagonal_element(1e-4),
+            general,
+        ] {
+            let expected = r * inertia * r.transpose();
+            assert!((world_inertia(&r, &inertia) - expected).abs().max() < 1e-15, "{inertia}");
+        }
+    }
+
+    #[test]
     fn the_coordinate_axis_rotation_is_the_general_product() {
         let r = Rotation3::from_euler_angles(0.3, -1.1, 2.4).into_inner();
         let axes = [
@@ -603,9 +697,9 @@ mod tests {
             Vector3::new(0.0, 0.6, 0.8),
         ];
         for axis in axes {
-            for angle in [-2.7, -0.4, 0.0, 1.3, 3.1] {
-                let fast = rotate_about(&r, &axis, angle);
-                let general = r * rotation_about(&axis, angle);
+            for angle in [-2.7f64, -0.4, 0.0, 1.3, 3.1] {
+                let fast = rotate_about(&r, &axis, angle.sin_cos());
+                let general = r * rotation_about(&axis, angle.sin_cos());
                 assert!((fast - general).abs().max() < 1e-15, "{axis:?} {angle}: {fast} vs {general}");
             }
         }

@@ -263,6 +263,32 @@ fn the_jacobian_transpose_product_is_that_of_the_jacobian() {
 }
 
 #[test]
+fn the_pass_for_dynamics_gives_the_same_dynamics_as_the_full_one() {
+    for (name, chain) in robots() {
+        let n = chain.dof();
+        let (mut full, mut lean) = (Workspace::new(&chain), Workspace::new(&chain));
+        let mut rng = Lcg(8);
+        for _ in 0..10 {
+            let (q, qd, tau) = (rng.posture(&chain), rng.vector(n, 2.0), rng.vector(n, 5.0));
+            chain.update(&mut full, &q, &qd).unwrap();
+            chain.update_for_dynamics_unchecked(&mut lean, &q, &qd);
+            let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+            chain.forward_dynamics(&mut full, &tau, &mut a).unwrap();
+            chain.forward_dynamics(&mut lean, &tau, &mut b).unwrap();
+            assert_eq!(a, b, "{name}: forward dynamics");
+            chain.inverse_dynamics(&mut full, &tau, &mut a);
+            chain.inverse_dynamics(&mut lean, &tau, &mut b);
+            assert_eq!(a, b, "{name}: inverse dynamics");
+        }
+        // What the lean pass leaves out is not handed out stale.
+        let tip = chain.tip();
+        let stale =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| chain.frame_velocity(&lean, &tip)));
+        assert!(stale.is_err(), "{name}: a velocity query after the pass for dynamics must panic");
+    }
+}
+
+#[test]
 fn jdot_qdot_is_the_derivative_of_j_along_the_motion() {
     for (name, chain) in robots() {
         let n = chain.dof();

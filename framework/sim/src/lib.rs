@@ -40,7 +40,7 @@ pub mod rollout;
 pub mod scenes;
 
 use humotion_geometry::ObstacleSet;
-use humotion_model::nalgebra::{Isometry3, Vector3};
+use humotion_model::nalgebra::{Isometry3, Translation3, Vector3};
 use humotion_model::{Chain, Frame, IkOptions, Workspace, pose_error, pose_from_rpy, rpy_of};
 use humotion_sdk::{ControlInput, Controller, JointState, Obstacle, Sample};
 
@@ -486,6 +486,7 @@ impl Simulator {
             let pose = self.hand_pose(&q)?;
             rpy_of(&pose.rotation)
         };
+        let hold_rotation = pose_from_rpy([0.0; 3], hold_rpy).rotation;
         controller
             .activate(&JointState { position: &q, velocity: &qd })
             .map_err(|e| SimError::Controller { time: 0.0, message: e.to_string() })?;
@@ -538,10 +539,13 @@ impl Simulator {
             } else {
                 hold_rpy
             };
-            let target = pose_from_rpy(
-                [reference.position[0], reference.position[1], reference.position[2]],
-                reference_rpy,
-            );
+            let reference_point = [reference.position[0], reference.position[1], reference.position[2]];
+            // A 3-DoF reference holds the start orientation: one rotation for the whole run.
+            let target = if dofs == 6 {
+                pose_from_rpy(reference_point, reference_rpy)
+            } else {
+                Isometry3::from_parts(Translation3::from(reference_point), hold_rotation)
+            };
             let error = pose_error(&pose, &target);
             let (ep, eo) = (error.fixed_rows::<3>(0).norm(), error.fixed_rows::<3>(3).norm());
             if k < track_steps {
@@ -725,7 +729,7 @@ impl RkScratch {
             }
             // Stage 0 is the state the caller's `ws` already holds.
             if stage > 0 {
-                chain.update_unchecked(ws, &self.q, &self.qd);
+                chain.update_for_dynamics_unchecked(ws, &self.q, &self.qd);
             }
             chain.forward_dynamics(ws, tau, &mut self.k[stage])?;
             self.kq[stage].copy_from_slice(&self.qd);
