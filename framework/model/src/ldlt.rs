@@ -58,6 +58,46 @@ impl LdltFactor {
     pub fn factor(&mut self, a: &DMatrix<f64>) -> Result<(), usize> {
         let n = self.n;
         assert!(a.nrows() == n && a.ncols() == n, "a {}×{} matrix for a factor of {n}", a.nrows(), a.ncols());
+        // The arms' sizes with every loop bound a constant (unrolled, in registers).
+        match n {
+            6 => self.factor_fixed::<6>(a),
+            7 => self.factor_fixed::<7>(a),
+            _ => self.factor_any(a),
+        }
+    }
+
+    fn factor_fixed<const N: usize>(&mut self, a: &DMatrix<f64>) -> Result<(), usize> {
+        let mut l = [[0.0; N]; N];
+        let mut inverse = [0.0; N];
+        for i in 0..N {
+            let mut w = [0.0; N];
+            for j in 0..i {
+                let mut v = a[(i, j)];
+                for k in 0..j {
+                    v -= w[k] * l[j][k];
+                }
+                w[j] = v;
+                l[i][j] = v * inverse[j];
+            }
+            let mut pivot = a[(i, i)];
+            for k in 0..i {
+                pivot -= w[k] * l[i][k];
+            }
+            if !(pivot > 0.0 && pivot.is_finite()) {
+                return Err(i);
+            }
+            self.diagonal[i] = pivot;
+            inverse[i] = 1.0 / pivot;
+        }
+        self.inverse_diagonal.copy_from_slice(&inverse);
+        for (i, row) in l.iter().enumerate().skip(1) {
+            self.lower[row_start(i)..row_start(i) + i].copy_from_slice(&row[..i]);
+        }
+        Ok(())
+    }
+
+    fn factor_any(&mut self, a: &DMatrix<f64>) -> Result<(), usize> {
+        let n = self.n;
         // Row i of L D (w[j] = L[i][j] D[j]) as it is found.
         let mut w = [0.0; 16];
         let mut w_heap = Vec::new();
@@ -156,7 +196,7 @@ mod tests {
 
     #[test]
     fn the_factor_reproduces_the_matrix_and_solves_it() {
-        for n in [1, 2, 7, 12, 20] {
+        for n in [1, 2, 6, 7, 12, 20] {
             let a = spd(n);
             let mut factor = LdltFactor::new(n);
             factor.factor(&a).unwrap();
