@@ -82,6 +82,7 @@ fn a_controller_update_allocates_nothing() {
                 state,
                 reference: &reference,
                 reference_dofs: 3,
+                posture_reference: None,
             };
             controller.update(&input, &mut torques).unwrap();
         }

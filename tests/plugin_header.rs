@@ -159,7 +159,7 @@ fn every_struct_has_the_rust_layout() {
         c,
         HmControlInput,
         "HmControlInput",
-        [struct_size, time, period, state, reference, reference_dofs]
+        [struct_size, time, period, state, reference, reference_dofs, posture_reference]
     );
     same_layout!(c, HmControllerInfo, "HmControllerInfo", [struct_size, description]);
     same_layout!(
@@ -205,6 +205,7 @@ fn constants_and_symbols_are_the_rust_ones() {
         ("HUMOTION_STAGE_TWO_VIA_POINTS", PlanStage::TwoViaPoints as i64),
         ("HUMOTION_STAGE_NOT_APPLICABLE", PlanStage::NotApplicable as i64),
         ("HUMOTION_PLAN_REQUEST_V1_SIZE", PLAN_REQUEST_V1_SIZE as i64),
+        ("HUMOTION_CONTROL_INPUT_V1_SIZE", CONTROL_INPUT_V1_SIZE as i64),
     ];
     for (name, value) in expected {
         assert_eq!(constant(name), *value, "{name}");

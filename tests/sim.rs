@@ -247,7 +247,14 @@ fn the_controller_plugin_through_the_c_abi_gives_the_in_process_torques_bit_for_
     let mut reference = Sample { t: 0.2, ..Sample::default() };
     reference.position[..6].copy_from_slice(&[0.4, -0.15, -0.1, 1.5, 0.1, 1.5]);
     reference.velocity[..3].copy_from_slice(&[0.1, 0.0, 0.05]);
-    let input = ControlInput { time: 0.2, period: 1e-3, state, reference: &reference, reference_dofs: 6 };
+    let input = ControlInput {
+        time: 0.2,
+        period: 1e-3,
+        state,
+        reference: &reference,
+        reference_dofs: 6,
+        posture_reference: None,
+    };
     let mut torques = [[0.0; 7]; 2];
     assert!(plugin.update(&input, &mut torques[0]).is_err());
     plugin.activate(&state).unwrap();
@@ -256,6 +263,21 @@ fn the_controller_plugin_through_the_c_abi_gives_the_in_process_torques_bit_for_
     local.update(&input, &mut torques[1]).unwrap();
     assert_eq!(torques[0], torques[1]);
     assert!(torques[0].iter().any(|t| t.abs() > 0.1));
+    // A posture reference crosses too: the same torques on both sides, not those without it.
+    let posture = [0.25, 0.1, 0.3, 1.3, 0.1, 0.0, 0.0];
+    let guided = ControlInput { posture_reference: Some(&posture), ..input };
+    let mut guided_torques = [[0.0; 7]; 2];
+    plugin.update(&guided, &mut guided_torques[0]).unwrap();
+    local.update(&guided, &mut guided_torques[1]).unwrap();
+    assert_eq!(guided_torques[0], guided_torques[1]);
+    assert_ne!(guided_torques[0], torques[0]);
+    let mut broken = posture;
+    broken[2] = f64::INFINITY;
+    let error = plugin
+        .update(&ControlInput { posture_reference: Some(&broken), ..input }, &mut guided_torques[0])
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("posture reference of joint `shoulder_rotation`"), "{error}");
     // Bad input crosses the boundary as a typed error naming the problem.
     let nan = [f64::NAN; 7];
     let bad = ControlInput { state: JointState { position: &nan, velocity: &qd }, ..input };

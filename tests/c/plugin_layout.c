@@ -50,6 +50,7 @@ int main(void) {
     SIZE(HmControlInput); FIELD(HmControlInput, struct_size); FIELD(HmControlInput, time);
     FIELD(HmControlInput, period); FIELD(HmControlInput, state); FIELD(HmControlInput, reference);
     FIELD(HmControlInput, reference_dofs);
+    FIELD(HmControlInput, posture_reference);
     SIZE(HmControllerInfo); FIELD(HmControllerInfo, struct_size); FIELD(HmControllerInfo, description);
     SIZE(HmControllerVTable); FIELD(HmControllerVTable, struct_size); FIELD(HmControllerVTable, abi_version);
     FIELD(HmControllerVTable, name); FIELD(HmControllerVTable, version); FIELD(HmControllerVTable, configure);
@@ -63,6 +64,7 @@ int main(void) {
     CONSTANT(HUMOTION_CAP_ORIENTATION); CONSTANT(HUMOTION_CAP_OBSTACLES); CONSTANT(HUMOTION_CAP_VIA_POINTS);
     CONSTANT(HUMOTION_CAP_EXACT_GOAL); CONSTANT(HUMOTION_CAP_MOVING_START); CONSTANT(HUMOTION_CAP_COLLISION_FREE);
     CONSTANT(HUMOTION_CAP_ARM); CONSTANT(HUMOTION_PLAN_REQUEST_V1_SIZE);
+    CONSTANT(HUMOTION_CONTROL_INPUT_V1_SIZE);
     CONSTANT(HUMOTION_OBSTACLE_SPHERE); CONSTANT(HUMOTION_OBSTACLE_BOX); CONSTANT(HUMOTION_OBSTACLE_CAPSULE);
     CONSTANT(HUMOTION_OBSTACLE_CONVEX_HULL);
     CONSTANT(HUMOTION_STAGE_DIRECT); CONSTANT(HUMOTION_STAGE_ONE_VIA_POINT); CONSTANT(HUMOTION_STAGE_TWO_VIA_POINTS);

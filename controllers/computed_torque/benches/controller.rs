@@ -38,6 +38,7 @@ fn update(c: &mut Criterion) {
                     state: JointState { position: black_box(&q), velocity: black_box(&qd) },
                     reference: &reference,
                     reference_dofs: 6,
+                    posture_reference: None,
                 };
                 controller.update(&input, &mut torques).unwrap();
                 black_box(torques[0])

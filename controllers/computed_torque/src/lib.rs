@@ -44,7 +44,7 @@
 //! // Hold the hand where it is: the torques are the gravity torques.
 //! let mut reference = Sample::default();
 //! reference.position[..3].copy_from_slice(&controller.hand_pose(&rest).0);
-//! let input = ControlInput { time: 0.0, period: 1e-3, state, reference: &reference, reference_dofs: 3 };
+//! let input = ControlInput { time: 0.0, period: 1e-3, state, reference: &reference, reference_dofs: 3, posture_reference: None };
 //! let mut torques = [0.0; 7];
 //! controller.update(&input, &mut torques).unwrap();
 //! assert!(torques[3] > 0.5, "the elbow holds the forearm up: {torques:?}");
@@ -113,6 +113,12 @@ pub struct Params {
     pub posture_stiffness: f64,
     /// Joint damping of eq. 17 (N·m·s/rad).
     pub posture_damping: f64,
+    /// When the input carries a posture reference ([`ControlInput::posture_reference`]), it
+    /// replaces eq. 17: a null-space acceleration K (q_ref − q) + D (q̇_ref − q̇), q̇_ref the
+    /// reference's change over the last period. K here (1/s²).
+    pub posture_reference_stiffness: f64,
+    /// D of the posture reference (1/s; 2√K is critical damping).
+    pub posture_reference_damping: f64,
     /// Gain k of the repulsive force F = k (x − x_obs)/‖x − x_obs‖ · 1/d, eq. 16 (N·m);
     /// the paper's force is k = 1. Zero switches repulsion off.
     pub repulsion_gain: f64,
@@ -160,6 +166,10 @@ impl Default for Params {
             orientation_damping: 40.0,
             posture_stiffness: 2.0,
             posture_damping: 0.5,
+            // ω_n = 20 rad/s, critically damped, as the hand: the elbow keeps to the planned
+            // posture to a few millimetres (at 10 rad/s it lagged by 1–2 cm).
+            posture_reference_stiffness: 400.0,
+            posture_reference_damping: 40.0,
             repulsion_gain: 1.0,
             repulsion_points: vec![
                 RepulsionPoint { link: "upper_arm".into(), offset: [0.0, 0.0, -0.14] },
@@ -196,6 +206,8 @@ impl Params {
             ("orientation_damping", self.orientation_damping),
             ("posture_stiffness", self.posture_stiffness),
             ("posture_damping", self.posture_damping),
+            ("posture_reference_stiffness", self.posture_reference_stiffness),
+            ("posture_reference_damping", self.posture_reference_damping),
             ("repulsion_gain", self.repulsion_gain),
             ("link_repulsion_gain", self.link_repulsion_gain),
             ("link_repulsion_damping", self.link_repulsion_damping),
@@ -264,6 +276,8 @@ pub struct ComputedTorque {
     scratch: Vec<f64>,
     /// The hand orientation latched at activation; `None` while inactive.
     held_orientation: Option<UnitQuaternion<f64>>,
+    /// The posture reference of the last update, for its rate (None: none yet).
+    previous_posture: Option<Vec<f64>>,
     /// The prioritised solution within the joints' acceleration bounds.
     solver: limits::Prioritized,
     lower: Vec<f64>,
@@ -350,6 +364,7 @@ impl ComputedTorque {
             params,
             chain,
             held_orientation: None,
+            previous_posture: None,
         })
     }
 
@@ -462,13 +477,27 @@ impl ComputedTorque {
         a: &Vector6<f64>,
         q: &[f64],
         qd: &[f64],
+        posture: Option<&[f64]>,
+        period: f64,
         torques: &mut [f64],
     ) -> Result<(), ControlError> {
         let n = self.chain.dof();
         let p = &self.params;
-        // q̈₀ = M⁻¹ τ₀.
+        // q̈₀ = M⁻¹ τ₀, plus the posture reference's tracking acceleration.
         self.scratch.copy_from_slice(&self.null_torque);
         self.chain.solve_mass_matrix(&self.ws, &mut self.scratch);
+        match posture {
+            Some(target) => {
+                let previous = self.previous_posture.get_or_insert_with(|| target.to_vec());
+                for j in 0..n {
+                    let rate = if period > 0.0 { (target[j] - previous[j]) / period } else { 0.0 };
+                    self.scratch[j] += p.posture_reference_stiffness * (target[j] - q[j])
+                        + p.posture_reference_damping * (rate - qd[j]);
+                }
+                previous.copy_from_slice(target);
+            }
+            None => self.previous_posture = None,
+        }
         for j in 0..n {
             let joint = &self.chain.joints()[j];
             (self.lower[j], self.upper[j]) =
@@ -568,6 +597,7 @@ impl Controller for ComputedTorque {
             .update(&mut self.ws, state.position, state.velocity)
             .map_err(|e| ControlError::InvalidInput(e.to_string()))?;
         self.held_orientation = Some(self.chain.frame_pose(&self.ws, &self.tip).rotation);
+        self.previous_posture = None;
         Ok(())
     }
 
@@ -593,6 +623,22 @@ impl Controller for ComputedTorque {
                 "reference at t = {} s is not finite",
                 reference.t
             )));
+        }
+        if let Some(posture) = input.posture_reference {
+            if posture.len() != n {
+                return Err(ControlError::InvalidInput(format!(
+                    "posture reference of {} joints for an arm of {n}",
+                    posture.len()
+                )));
+            }
+            if let Some(j) = posture.iter().position(|v| !v.is_finite()) {
+                return Err(ControlError::InvalidInput(format!(
+                    "posture reference of joint `{}` at t = {} s is {}",
+                    self.chain.joints()[j].name,
+                    input.time,
+                    posture[j]
+                )));
+            }
         }
         self.chain
             .update(&mut self.ws, input.state.position, input.state.velocity)
@@ -635,9 +681,18 @@ impl Controller for ComputedTorque {
 
         self.chain.factor_mass_matrix(&mut self.ws).map_err(|e| ControlError::Failed(e.to_string()))?;
         // Null space: repulsion (eqs. 15–16) and posture (eq. 17).
+        // Eq. 17 towards the rest posture, unless a posture reference takes its place (as an
+        // acceleration, below, in the consistent null space; the paper's projector takes it
+        // as eq. 17 towards the reference).
+        let posture_acceleration =
+            input.posture_reference.is_some() && self.params.null_space == NullSpace::DynamicallyConsistent;
         for j in 0..n {
-            self.null_torque[j] =
-                -self.params.posture_damping * qd[j] + self.params.posture_stiffness * (self.rest[j] - q[j]);
+            let target = input.posture_reference.map_or(self.rest[j], |p| p[j]);
+            self.null_torque[j] = if posture_acceleration {
+                0.0
+            } else {
+                -self.params.posture_damping * qd[j] + self.params.posture_stiffness * (target - q[j])
+            };
         }
         if self.params.repulsion_gain > 0.0 && !self.obstacles.is_empty() {
             self.add_repulsion();
@@ -646,7 +701,14 @@ impl Controller for ComputedTorque {
             self.add_link_repulsion(qd);
         }
         match self.params.null_space {
-            NullSpace::DynamicallyConsistent => self.bounded_torques(&task_acceleration, q, qd, torques)?,
+            NullSpace::DynamicallyConsistent => self.bounded_torques(
+                &task_acceleration,
+                q,
+                qd,
+                input.posture_reference,
+                input.period,
+                torques,
+            )?,
             NullSpace::Paper => self.paper_torques(&task_acceleration, qd, input.time, torques)?,
         }
         Ok(())

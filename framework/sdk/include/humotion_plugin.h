@@ -248,7 +248,13 @@ typedef struct HmControlInput {
     HmJointState state;
     HmSample reference; /* the reference hand state at `time` */
     uint32_t reference_dofs; /* 3: hold the orientation from activation; 6: track it */
+    /* Appended: `state.dof_count` joint positions for the redundancy to follow, or NULL.
+       Hosts that send HUMOTION_CONTROL_INPUT_V1_SIZE bytes do not have it. */
+    const double *posture_reference;
 } HmControlInput;
+
+/* Bytes of HmControlInput before `posture_reference` was appended. */
+#define HUMOTION_CONTROL_INPUT_V1_SIZE offsetof(HmControlInput, posture_reference)
 
 /* A controller's self-description. */
 typedef struct HmControllerInfo {

@@ -632,7 +632,13 @@ pub struct HmControlInput {
     pub reference: Sample,
     /// Meaningful DoFs of `reference` (3 or 6).
     pub reference_dofs: u32,
+    /// `state.dof_count` joint positions for the redundancy to follow, or null (appended;
+    /// absent, as null, from hosts that send [`CONTROL_INPUT_V1_SIZE`] bytes).
+    pub posture_reference: *const f64,
 }
+
+/// Bytes of [`HmControlInput`] before `posture_reference` was appended: what older hosts send.
+pub const CONTROL_INPUT_V1_SIZE: usize = std::mem::offset_of!(HmControlInput, posture_reference);
 
 /// A controller's self-description as plain data.
 #[repr(C)]

@@ -50,6 +50,11 @@ pub struct ControlInput<'a> {
     /// How many DoFs of `reference` are meaningful: 3 (position only; the controller holds
     /// the orientation it was activated with) or 6.
     pub reference_dofs: usize,
+    /// A joint posture at `time` for the arm's redundancy to follow (rad, one per joint), or
+    /// `None`: the controller's own rest posture. `humotion sim` passes the posture of its
+    /// kinematic rollout along a plan made for the arm, the motion whose link clearance the
+    /// planner verified; the hand's task keeps priority over it.
+    pub posture_reference: Option<&'a [f64]>,
 }
 
 /// A controller's self-description.

@@ -372,6 +372,8 @@ pub struct Simulator {
     ws: Workspace,
     settings: SimSettings,
     capsules: Vec<(String, Frame, Frame, f64)>,
+    /// Postures for the controller's redundancy to follow, by trajectory time.
+    postures: Option<rollout::PostureTrack>,
 }
 
 impl Simulator {
@@ -396,12 +398,30 @@ impl Simulator {
             )));
         }
         let capsules = resolve_capsules(&chain, &spec.capsules)?;
-        Ok(Self { ws: Workspace::new(&chain), chain, spec, settings, capsules })
+        Ok(Self { ws: Workspace::new(&chain), chain, spec, settings, capsules, postures: None })
     }
 
     /// The arm model.
     pub fn chain(&self) -> &Chain {
         &self.chain
+    }
+
+    /// Hands the controller `track`'s posture at each step's trajectory time as
+    /// [`ControlInput::posture_reference`] in the runs that follow (None: no reference,
+    /// the controller's own rest posture).
+    pub fn follow_postures(&mut self, track: Option<rollout::PostureTrack>) -> Result<(), SimError> {
+        if let Some(track) = &track
+            && (track.dof() != self.chain.dof() || track.is_empty())
+        {
+            return Err(SimError::Arm(format!(
+                "a posture track of {} postures of {} joints for an arm of {}",
+                track.len(),
+                track.dof(),
+                self.chain.dof()
+            )));
+        }
+        self.postures = track;
+        Ok(())
     }
 
     /// The arm specification.
@@ -505,6 +525,7 @@ impl Simulator {
         let mut reference_velocity: Vec<[f64; 6]> = Vec::with_capacity(track_steps);
         let mut previous_target: Option<humotion_model::nalgebra::UnitQuaternion<f64>> = None;
         let mut rk = RkScratch::new(n);
+        let mut posture = vec![0.0; n];
         let mut summary = SimSummary {
             steps,
             final_position_error: f64::NAN,
@@ -587,12 +608,20 @@ impl Simulator {
                     summary.worst_limit = Some((joint.name.clone(), t));
                 }
             }
+            let posture_reference = match &self.postures {
+                Some(track) => {
+                    track.at(t0 + t, &mut posture);
+                    Some(posture.as_slice())
+                }
+                None => None,
+            };
             let input = ControlInput {
                 time: t,
                 period: dt,
                 state: JointState { position: &q, velocity: &qd },
                 reference: &reference,
                 reference_dofs: dofs,
+                posture_reference,
             };
             controller
                 .update(&input, &mut tau)

@@ -68,6 +68,76 @@ pub struct RolloutReport {
     pub max_hand_error_time: f64,
 }
 
+/// The rate (poses per second) at which planners and the host roll an arm out along a hand
+/// path by default (the fPC planner's `arm_check_rate_hz`).
+pub const ROLLOUT_RATE_HZ: f64 = 50.0;
+
+/// Joint postures over time (a rollout's, for a controller to follow), linearly
+/// interpolated between their instants.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PostureTrack {
+    dof: usize,
+    times: Vec<f64>,
+    postures: Vec<f64>,
+}
+
+impl PostureTrack {
+    /// An empty track of postures of `dof` joints.
+    pub fn new(dof: usize) -> Self {
+        Self { dof, times: Vec::new(), postures: Vec::new() }
+    }
+
+    /// Joints per posture.
+    pub fn dof(&self) -> usize {
+        self.dof
+    }
+
+    /// Postures held.
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Whether it holds no posture.
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
+    /// Appends `posture` at `time` (s; after the last one).
+    pub fn push(&mut self, time: f64, posture: &[f64]) {
+        assert_eq!(
+            posture.len(),
+            self.dof,
+            "a posture of {} joints on a track of {}",
+            posture.len(),
+            self.dof
+        );
+        debug_assert!(self.times.last().is_none_or(|&last| time >= last));
+        self.times.push(time);
+        self.postures.extend_from_slice(posture);
+    }
+
+    /// The posture at `time` into `out`: interpolated, held before the first and after the
+    /// last instant. Returns false (and leaves `out`) when the track is empty.
+    pub fn at(&self, time: f64, out: &mut [f64]) -> bool {
+        let n = self.dof;
+        let Some(&last) = self.times.last() else { return false };
+        let posture = |k: usize| &self.postures[k * n..(k + 1) * n];
+        if time <= self.times[0] {
+            out.copy_from_slice(posture(0));
+        } else if time >= last {
+            out.copy_from_slice(posture(self.times.len() - 1));
+        } else {
+            let k = self.times.partition_point(|&t| t <= time) - 1;
+            let (t0, t1) = (self.times[k], self.times[k + 1]);
+            let u = if t1 > t0 { (time - t0) / (t1 - t0) } else { 1.0 };
+            for ((o, a), b) in out.iter_mut().zip(posture(k)).zip(posture(k + 1)) {
+                *o = a + (b - a) * u;
+            }
+        }
+        true
+    }
+}
+
 /// A reusable kinematic rollout of one arm (allocates nothing per run once built).
 #[derive(Debug)]
 pub struct ArmRollout {
@@ -166,7 +236,28 @@ impl ArmRollout {
         poses: impl IntoIterator<Item = (f64, Isometry3<f64>)>,
         stop_below: f64,
     ) -> Result<RolloutReport, SimError> {
+        self.run_recording(start, obstacles, poses, stop_below, None)
+    }
+
+    /// [`ArmRollout::run`], appending the posture at every pose to `track` (a reference
+    /// for the controller: [`crate::Simulator::follow_postures`]).
+    pub fn run_recording(
+        &mut self,
+        start: &[f64],
+        obstacles: &ObstacleSet,
+        poses: impl IntoIterator<Item = (f64, Isometry3<f64>)>,
+        stop_below: f64,
+        mut track: Option<&mut PostureTrack>,
+    ) -> Result<RolloutReport, SimError> {
         let n = self.chain.dof();
+        if let Some(track) = &track
+            && track.dof() != n
+        {
+            return Err(SimError::Arm(format!(
+                "a posture track of {} joints for an arm of {n}",
+                track.dof()
+            )));
+        }
         if start.len() != n || start.iter().any(|v| !v.is_finite()) {
             return Err(SimError::Arm(format!("start posture: expected {n} finite joint positions")));
         }
@@ -197,6 +288,9 @@ impl ArmRollout {
                 report.max_hand_error_time = time;
             }
             self.measure(obstacles, first, time, &mut report);
+            if let Some(track) = track.as_deref_mut() {
+                track.push(time, &self.q);
+            }
             first = false;
             if report.min_clearance < stop_below {
                 break;
@@ -370,4 +464,33 @@ impl ArmRollout {
 
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_posture_track_interpolates_between_its_instants_and_holds_its_ends() {
+        let mut track = PostureTrack::new(2);
+        let mut out = [9.0, 9.0];
+        assert!(track.is_empty() && !track.at(0.0, &mut out) && out == [9.0, 9.0]);
+        track.push(0.0, &[0.0, 1.0]);
+        track.push(0.02, &[0.2, 1.0]);
+        track.push(0.04, &[0.2, 0.0]);
+        assert_eq!(track.len(), 3);
+        for (t, expected) in [
+            (-1.0, [0.0, 1.0]),
+            (0.01, [0.1, 1.0]),
+            (0.03, [0.2, 0.5]),
+            (0.04, [0.2, 0.0]),
+            (5.0, [0.2, 0.0]),
+        ] {
+            assert!(track.at(t, &mut out));
+            assert!(
+                (out[0] - expected[0]).abs() < 1e-12 && (out[1] - expected[1]).abs() < 1e-12,
+                "t = {t}: {out:?}"
+            );
+        }
+    }
 }

@@ -109,6 +109,94 @@ fn null_space_repulsion_keeps_the_arm_clear_where_the_plain_controller_collides(
 }
 
 #[test]
+fn the_redundancy_follows_a_rollouts_postures_and_keeps_their_clearance() {
+    use humotion_geometry::ObstacleSet;
+    use humotion_sim::rollout::{ArmRollout, PostureTrack, ROLLOUT_RATE_HZ, RolloutSettings};
+    let mut s = setup();
+    let obstacle = elbow_obstacle(&mut s);
+    let obstacles = std::slice::from_ref(&obstacle);
+    // The rollout along the reach, with its null-space push away from the sphere.
+    let mut rollout = ArmRollout::new(&s.spec, RolloutSettings::default()).unwrap();
+    let held = rollout.hand_rotation(&s.spec.rest_posture).unwrap();
+    let step = 1.0 / ROLLOUT_RATE_HZ;
+    let poses = (0..=(5.0 * ROLLOUT_RATE_HZ) as usize).map(|i| {
+        let t = i as f64 * step;
+        let r = reference_at(&s.trajectory, 3, t);
+        let mut pose = humotion_model::pose_from_rpy([r.position[0], r.position[1], r.position[2]], [0.0; 3]);
+        pose.rotation = held;
+        (t, pose)
+    });
+    let mut track = PostureTrack::new(7);
+    let set = ObstacleSet::new(obstacles).unwrap();
+    let planned = rollout
+        .run_recording(&s.spec.rest_posture, &set, poses, f64::NEG_INFINITY, Some(&mut track))
+        .unwrap();
+    assert_eq!(track.len(), 251);
+    assert!(planned.min_clearance > 0.005, "the rollout clears the sphere: {planned:?}");
+    // Executed without any repulsion in the controller: only the postures steer the elbow.
+    s.sim.follow_postures(Some(track.clone())).unwrap();
+    let mut c = controller(&s.spec, "repulsion_gain = 0.0\nlink_repulsion_gain = 0.0", obstacles);
+    let mut worst: f64 = 0.0;
+    let mut expected = vec![0.0; 7];
+    let summary = s
+        .sim
+        .run(&mut c, &s.trajectory, 3, obstacles, 0.0, |row| {
+            track.at(row.t, &mut expected);
+            worst = row.q.iter().zip(&expected).fold(worst, |w, (q, e)| w.max((q - e).abs()));
+        })
+        .unwrap();
+    s.sim.follow_postures(None).unwrap();
+    // Measured: within 0.032 rad of the rollout, 7.7 mm clear where it planned 9.6 mm; the
+    // hand to micrometres.
+    assert!(worst < 0.05, "the joints stay within {worst} rad of the rollout");
+    assert!(summary.first_collision.is_none(), "{summary:?}");
+    assert!(
+        summary.min_clearance > planned.min_clearance - 0.005,
+        "{} vs planned {}",
+        summary.min_clearance,
+        planned.min_clearance
+    );
+    assert!(summary.tracking_rms_position < 2e-5 && summary.final_position_error < 1e-5, "{summary:?}");
+    // The same controller without the postures hits the sphere (the test above).
+    let mut plain = controller(&s.spec, "repulsion_gain = 0.0\nlink_repulsion_gain = 0.0", obstacles);
+    let unguided = s.sim.run(&mut plain, &s.trajectory, 3, obstacles, 0.0, |_| {}).unwrap();
+    assert!(unguided.first_collision.is_some(), "{unguided:?}");
+    // A track for another arm is refused.
+    assert!(s.sim.follow_postures(Some(PostureTrack::new(6))).is_err());
+}
+
+#[test]
+fn a_posture_reference_that_is_not_finite_or_of_another_size_is_refused() {
+    let s = setup();
+    let mut c = controller(&s.spec, "", &[]);
+    let q = s.spec.rest_posture.clone();
+    let qd = vec![0.0; 7];
+    c.activate(&JointState { position: &q, velocity: &qd }).unwrap();
+    let reference = Sample::default();
+    let mut torques = vec![0.0; 7];
+    let mut posture = q.clone();
+    posture[3] = f64::NAN;
+    let mut update = |posture: &[f64]| -> Result<(), ControlError> {
+        let input = ControlInput {
+            time: 0.0,
+            period: 1e-3,
+            state: JointState { position: &q, velocity: &qd },
+            reference: &reference,
+            reference_dofs: 3,
+            posture_reference: Some(posture),
+        };
+        c.update(&input, &mut torques)
+    };
+    let error = update(&posture).unwrap_err().to_string();
+    assert!(
+        error.contains("posture reference") && error.contains("`elbow_flexion`") && error.contains("NaN"),
+        "{error}"
+    );
+    let error = update(&q[..6]).unwrap_err().to_string();
+    assert!(error.contains("6 joints"), "{error}");
+}
+
+#[test]
 fn null_space_torques_do_not_accelerate_the_hand_with_the_consistent_projector_only() {
     let spec = ArmSpec::human();
     let q = [0.4, 0.3, 0.1, 1.1, 0.2, 0.1, -0.1];
@@ -138,8 +226,14 @@ fn null_space_torques_do_not_accelerate_the_hand_with_the_consistent_projector_o
             );
             let state = JointState { position: &q, velocity: &qd };
             c.activate(&state).unwrap();
-            let input =
-                ControlInput { time: 0.0, period: 1e-3, state, reference: &reference, reference_dofs: 6 };
+            let input = ControlInput {
+                time: 0.0,
+                period: 1e-3,
+                state,
+                reference: &reference,
+                reference_dofs: 6,
+                posture_reference: None,
+            };
             c.update(&input, &mut torques[k]).unwrap();
         }
         let mut difference: Vec<f64> = (0..7).map(|i| torques[1][i] - torques[0][i]).collect();

@@ -86,6 +86,7 @@ fn at_rest<'a>(spec: &'a ArmSpec, velocity: &'a [f64], reference: &'a Sample) ->
         state: JointState { position: &spec.rest_posture, velocity },
         reference,
         reference_dofs: 3,
+        posture_reference: None,
     }
 }
 

@@ -131,9 +131,11 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
         && planner.capabilities().arm
         && !config.obstacles.is_empty()
         && !config.arm.spec.capsules.is_empty();
+    let arm_request;
     let request = if plans_for_arm {
-        &with_arm(&mut sim, &config, request)
-            .map_err(|e| Failure::input(format!("{}: {e}", path.display())))?
+        arm_request = with_arm(&mut sim, &config, request)
+            .map_err(|e| Failure::input(format!("{}: {e}", path.display())))?;
+        &arm_request
     } else {
         if config.arm.plan_for_arm && !config.obstacles.is_empty() {
             eprintln!(
@@ -145,6 +147,20 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     };
     let outcome = plan_once(&mut planner, request, safety)
         .map_err(|(e, _)| Failure::from_plan(&e, &config.source, "task"))?;
+    // The arm along the plan as the planner checked it, for the controller to follow.
+    let rollout_clearance = match &request.arm {
+        Some(arm) if config.arm.follow_planned_postures => {
+            let (track, clearance) = planned_postures(&config, arm, &outcome.samples, request.dof_count)
+                .map_err(|e| {
+                    Failure::input(format!("{}: arm rollout along the plan: {e}", path.display()))
+                })?;
+            sim.follow_postures(Some(track)).map_err(|e| {
+                Failure::input(format!("{}: arm rollout along the plan: {e}", path.display()))
+            })?;
+            Some(clearance)
+        }
+        _ => None,
+    };
     let mut arm_csv = ArmCsv::new(Vec::with_capacity(1 << 20), &arm_columns(&sim, config.obstacles.len()))
         .map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
     let mut written = Ok(());
@@ -170,13 +186,14 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     if let Verdict::Unsafe(violation) = outcome.verdict {
         problems.insert(0, format!("the planned reference is unsafe: {violation}"));
     }
-    let extra = [
+    let mut extra = vec![
         ("status", toml::Value::String(if problems.is_empty() { "ok" } else { "failed" }.into())),
         ("problems", toml::Value::Array(problems.iter().cloned().map(toml::Value::String).collect())),
         ("planner", toml::Value::String(planner.describe().name)),
         ("controller", toml::Value::String(config.controller.plugin.clone())),
         ("planning_time_us", toml::Value::Float(outcome.planning_time.as_secs_f64() * 1e6)),
         ("planned_for_arm", toml::Value::Boolean(plans_for_arm)),
+        ("followed_planned_postures", toml::Value::Boolean(rollout_clearance.is_some())),
         // The plan's own distance from the goal at the final time (the paper's planner
         // error); `final_position_error_m` is the arm's distance from the plan.
         ("plan_final_error_m", toml::Value::Float(outcome.metrics.final_error_m)),
@@ -184,6 +201,10 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
         ("simulation_time_ms", toml::Value::Float(elapsed.as_secs_f64() * 1e3)),
         ("rate_hz", toml::Value::Float(config.arm.settings.rate_hz)),
     ];
+    if let Some(clearance) = rollout_clearance {
+        // The smallest link clearance of the rollout the controller followed (m).
+        extra.push(("planned_link_clearance_m", toml::Value::Float(clearance)));
+    }
     if let Some(dir) = out {
         write_outputs(dir, &arm_csv, &sim_summary_toml(&summary, &extra))?;
         eprintln!(
@@ -223,6 +244,42 @@ fn with_arm(sim: &mut Simulator, config: &SimConfig, request: &PlanRequest) -> R
     let start_posture = sim.initial_posture(&start, request.dof_count).map_err(|e| format!("arm: {e}"))?;
     let arm = config.arm.spec.describe(start_posture, config.arm.link_clearance);
     Ok(PlanRequest { arm: Some(std::sync::Arc::new(arm)), ..request.clone() })
+}
+
+/// The host's own kinematic rollout of `arm` along `samples` at the planners' rollout rate
+/// ([`humotion_sim::rollout::ROLLOUT_RATE_HZ`], the fPC planner's default
+/// `arm_check_rate_hz`): the postures, and the smallest link clearance along them (m).
+fn planned_postures(
+    config: &SimConfig,
+    arm: &humotion_sdk::ArmDescription,
+    samples: &[humotion_sdk::Sample],
+    dofs: usize,
+) -> Result<(humotion_sim::rollout::PostureTrack, f64), String> {
+    use humotion_sim::rollout::{ArmRollout, PostureTrack, ROLLOUT_RATE_HZ, RolloutSettings};
+    let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
+        return Err("the plan has no samples".into());
+    };
+    let mut rollout =
+        ArmRollout::new(&config.arm.spec, RolloutSettings::default()).map_err(|e| e.to_string())?;
+    let held = rollout.hand_rotation(&arm.start_posture).map_err(|e| e.to_string())?;
+    let obstacles = humotion_geometry::ObstacleSet::new(&config.obstacles)?;
+    let step = 1.0 / ROLLOUT_RATE_HZ;
+    let count = ((last.t - first.t) / step).ceil() as usize + 1;
+    let poses = (0..count).map(|i| {
+        let t = (first.t + i as f64 * step).min(last.t);
+        let s = humotion_sim::reference_at(samples, dofs, t);
+        let p = [s.position[0], s.position[1], s.position[2]];
+        let mut pose = humotion_model::pose_from_rpy(p, [s.position[3], s.position[4], s.position[5]]);
+        if dofs == 3 {
+            pose.rotation = held;
+        }
+        (t, pose)
+    });
+    let mut track = PostureTrack::new(arm.start_posture.len());
+    let report = rollout
+        .run_recording(&arm.start_posture, &obstacles, poses, f64::NEG_INFINITY, Some(&mut track))
+        .map_err(|e| e.to_string())?;
+    Ok((track, report.min_clearance))
 }
 
 /// `status: ok`, or `status: FAILED` and one line per problem.

@@ -33,6 +33,10 @@ pub struct ArmConfig {
     /// The margin such a planner keeps between every link capsule and every obstacle
     /// (`link_clearance`, m, default [`DEFAULT_LINK_CLEARANCE`]).
     pub link_clearance: f64,
+    /// With a plan made for the arm, have the controller's redundancy follow the postures of
+    /// the host's rollout of the arm along the plan (`follow_planned_postures`, default
+    /// true): the motion whose link clearance the planner verified.
+    pub follow_planned_postures: bool,
 }
 
 /// Default `[arm] link_clearance` (m): covers the difference between the planner's
@@ -78,6 +82,7 @@ struct ArmSection {
     max_saturated_fraction: Option<f64>,
     plan_for_arm: Option<bool>,
     link_clearance: Option<f64>,
+    follow_planned_postures: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -97,6 +102,7 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
         checks: crate::verify::ArmChecks::default(),
         plan_for_arm: true,
         link_clearance: DEFAULT_LINK_CLEARANCE,
+        follow_planned_postures: true,
     };
     let Some(section) = table.remove("arm") else { return Ok(config) };
     let spec: ArmSection = typed(source, "arm", section)?;
@@ -172,6 +178,9 @@ fn arm(source: &Source, table: &mut toml::Table) -> Result<ArmConfig, ConfigErro
     }
     if let Some(plan_for_arm) = spec.plan_for_arm {
         config.plan_for_arm = plan_for_arm;
+    }
+    if let Some(follow) = spec.follow_planned_postures {
+        config.follow_planned_postures = follow;
     }
     if let Some(clearance) = spec.link_clearance {
         if !(clearance.is_finite() && (0.0..=1.0).contains(&clearance)) {

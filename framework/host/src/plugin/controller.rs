@@ -144,6 +144,13 @@ impl Controller for PluginController {
         if state.position.len() != state.velocity.len() {
             return Err(ControlError::InvalidInput("position and velocity of different lengths".into()));
         }
+        if input.posture_reference.is_some_and(|p| p.len() != state.position.len()) {
+            return Err(ControlError::InvalidInput(format!(
+                "posture reference of {} joints for a state of {}",
+                input.posture_reference.map_or(0, <[f64]>::len),
+                state.position.len()
+            )));
+        }
         let raw = HmControlInput {
             struct_size: size_of::<HmControlInput>(),
             time: input.time,
@@ -155,6 +162,7 @@ impl Controller for PluginController {
             },
             reference: *input.reference,
             reference_dofs: input.reference_dofs as u32,
+            posture_reference: input.posture_reference.map_or(std::ptr::null(), <[f64]>::as_ptr),
         };
         // SAFETY: a live instance; arrays valid for the call; `torques` exclusively borrowed.
         let status = unsafe {

@@ -212,10 +212,17 @@ unsafe extern "C" fn controller_update<C: ControllerPlugin>(
         }
         // SAFETY: valid for the call.
         let raw = unsafe { &*input };
-        if raw.struct_size < size_of::<HmControlInput>() {
+        if raw.struct_size < CONTROL_INPUT_V1_SIZE {
             write_message(error, "control input is smaller than this ABI version requires");
             return STATUS_ABI;
         }
+        let posture_reference =
+            if raw.struct_size >= size_of::<HmControlInput>() && !raw.posture_reference.is_null() {
+                // SAFETY: the host passes `dof_count` positions for the call.
+                Some(unsafe { std::slice::from_raw_parts(raw.posture_reference, raw.state.dof_count) })
+            } else {
+                None
+            };
         // SAFETY: valid for the call.
         let Some(state) = (unsafe { joint_state(&raw.state) }) else {
             write_message(error, "null joint state arrays");
@@ -233,6 +240,7 @@ unsafe extern "C" fn controller_update<C: ControllerPlugin>(
             state,
             reference: &raw.reference,
             reference_dofs: raw.reference_dofs as usize,
+            posture_reference,
         };
         // SAFETY: a live, exclusively borrowed instance of `C`.
         let controller = unsafe { &mut *instance.cast::<C>() };
