@@ -8,7 +8,7 @@
 //! root at all, one division per pivot, and multiplications in the solves where L Lᵀ would
 //! divide (a division's or a square root's latency is several multiplications').
 //! [`LdltFactor::solve_columns`] runs several right-hand sides through one pass, so that
-//! their chains overlap. M is positive definite exactly when every pivot D[i] is positive.
+//! their chains overlap. M is positive definite exactly when every pivot D(i) is positive.
 
 use nalgebra::DMatrix;
 
@@ -19,9 +19,9 @@ pub struct LdltFactor {
     /// The strictly lower triangle of L row by row (its unit diagonal is implicit): row i
     /// (i entries) starts at i (i − 1) / 2.
     lower: Vec<f64>,
-    /// D[i].
+    /// D(i).
     diagonal: Vec<f64>,
-    /// 1 / D[i].
+    /// 1 / D(i).
     inverse_diagonal: Vec<f64>,
 }
 
@@ -41,13 +41,13 @@ impl LdltFactor {
         self.n
     }
 
-    /// L[i][j] for j ≤ i (1 on the diagonal).
+    /// L(i, j) for j ≤ i (1 on the diagonal).
     pub fn lower(&self, i: usize, j: usize) -> f64 {
         assert!(j <= i && i < self.n, "({i}, {j}) is not in the lower triangle of {}", self.n);
         if i == j { 1.0 } else { self.lower[row_start(i) + j] }
     }
 
-    /// D[i].
+    /// D(i).
     pub fn pivot(&self, i: usize) -> f64 {
         self.diagonal[i]
     }
@@ -98,7 +98,7 @@ impl LdltFactor {
 
     fn factor_any(&mut self, a: &DMatrix<f64>) -> Result<(), usize> {
         let n = self.n;
-        // Row i of L D (w[j] = L[i][j] D[j]) as it is found.
+        // Row i of L D (w(j) = L(i, j) D(j)) as it is found.
         let mut w = [0.0; 16];
         let mut w_heap = Vec::new();
         let w: &mut [f64] = if n <= w.len() {
