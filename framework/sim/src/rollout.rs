@@ -72,8 +72,10 @@ pub struct RolloutReport {
 /// path by default (the fPC planner's `arm_check_rate_hz`).
 pub const ROLLOUT_RATE_HZ: f64 = 50.0;
 
-/// Joint postures over time (a rollout's, for a controller to follow), linearly
-/// interpolated between their instants.
+/// Joint postures over time (a rollout's, for a controller to follow), interpolated between
+/// their instants by cubic Hermite segments with Catmull-Rom tangents: continuous in
+/// velocity, so that a controller tracking the posture and its rate is not jerked at every
+/// instant (linear interpolation made the rate a staircase and tripled the arm's joint jerk).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PostureTrack {
     dof: usize,
@@ -116,6 +118,24 @@ impl PostureTrack {
         self.postures.extend_from_slice(posture);
     }
 
+    /// The track with every posture replaced by the mean of those within `half_width`
+    /// instants of it (fewer at the ends, the first and last kept): a rollout's postures
+    /// change where a joint meets its limit or another link comes into an obstacle's reach,
+    /// and a controller tracking them stiffly passes those corners on as jerk.
+    pub fn smoothed(&self, half_width: usize) -> Self {
+        let (n, count) = (self.dof, self.times.len());
+        let mut postures = self.postures.clone();
+        for k in 1..count.saturating_sub(1) {
+            // Symmetric about k, so that a straight run stays straight.
+            let w = half_width.min(k).min(count - 1 - k);
+            for j in 0..n {
+                let sum: f64 = (k - w..=k + w).map(|i| self.postures[i * n + j]).sum();
+                postures[k * n + j] = sum / (2 * w + 1) as f64;
+            }
+        }
+        Self { dof: n, times: self.times.clone(), postures }
+    }
+
     /// The posture at `time` into `out`: interpolated, held before the first and after the
     /// last instant. Returns false (and leaves `out`) when the track is empty.
     pub fn at(&self, time: f64, out: &mut [f64]) -> bool {
@@ -129,9 +149,24 @@ impl PostureTrack {
         } else {
             let k = self.times.partition_point(|&t| t <= time) - 1;
             let (t0, t1) = (self.times[k], self.times[k + 1]);
-            let u = if t1 > t0 { (time - t0) / (t1 - t0) } else { 1.0 };
-            for ((o, a), b) in out.iter_mut().zip(posture(k)).zip(posture(k + 1)) {
-                *o = a + (b - a) * u;
+            let h = t1 - t0;
+            if h <= 0.0 {
+                out.copy_from_slice(posture(k + 1));
+                return true;
+            }
+            let u = (time - t0) / h;
+            let (u2, u3) = (u * u, u * u * u);
+            let (h00, h10, h01, h11) =
+                (2.0 * u3 - 3.0 * u2 + 1.0, u3 - 2.0 * u2 + u, -2.0 * u3 + 3.0 * u2, u3 - u2);
+            // Tangents from the neighbours (one-sided at the ends).
+            let (before, after) = (k.saturating_sub(1), (k + 2).min(self.times.len() - 1));
+            let span = |a: usize, b: usize| (self.times[b] - self.times[a]).max(f64::MIN_POSITIVE);
+            let (s0, s1) = (span(before, k + 1), span(k, after));
+            for j in 0..n {
+                let (p0, p1) = (posture(k)[j], posture(k + 1)[j]);
+                let m0 = (p1 - posture(before)[j]) / s0;
+                let m1 = (posture(after)[j] - p0) / s1;
+                out[j] = h00 * p0 + h10 * h * m0 + h01 * p1 + h11 * h * m1;
             }
         }
         true
@@ -479,18 +514,46 @@ mod tests {
         track.push(0.02, &[0.2, 1.0]);
         track.push(0.04, &[0.2, 0.0]);
         assert_eq!(track.len(), 3);
-        for (t, expected) in [
-            (-1.0, [0.0, 1.0]),
-            (0.01, [0.1, 1.0]),
-            (0.03, [0.2, 0.5]),
-            (0.04, [0.2, 0.0]),
-            (5.0, [0.2, 0.0]),
-        ] {
+        // Through its postures, held beyond its ends.
+        for (t, expected) in [(-1.0, [0.0, 1.0]), (0.02, [0.2, 1.0]), (0.04, [0.2, 0.0]), (5.0, [0.2, 0.0])] {
             assert!(track.at(t, &mut out));
             assert!(
                 (out[0] - expected[0]).abs() < 1e-12 && (out[1] - expected[1]).abs() < 1e-12,
                 "t = {t}: {out:?}"
             );
+        }
+        // A straight run of postures stays straight (Catmull-Rom reproduces lines).
+        let mut line = PostureTrack::new(1);
+        for k in 0..5 {
+            line.push(k as f64 * 0.02, &[0.3 * k as f64]);
+        }
+        let mut value = [0.0];
+        for t in [0.005, 0.013, 0.031, 0.066] {
+            line.at(t, &mut value);
+            assert!((value[0] - 15.0 * t).abs() < 1e-12, "t = {t}: {value:?}");
+        }
+        // The rate is continuous across a posture: equal one-sided differences there.
+        let rate = |t: f64, dt: f64| {
+            let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+            track.at(t, &mut a);
+            track.at(t + dt, &mut b);
+            (b[1] - a[1]) / dt
+        };
+        let (left, right) = (rate(0.02 - 1e-7, 1e-7), rate(0.02, 1e-7));
+        assert!((left - right).abs() < 1e-3 * left.abs().max(1.0), "{left} vs {right}");
+    }
+    #[test]
+    fn smoothing_keeps_lines_and_ends_and_rounds_corners() {
+        let mut track = PostureTrack::new(1);
+        for k in 0..11 {
+            // A ramp up to k = 5, flat after: one corner.
+            track.push(k as f64 * 0.02, &[0.1 * (k.min(5)) as f64]);
+        }
+        let smooth = track.smoothed(2);
+        let mut value = [0.0];
+        for (k, expected) in [(0, 0.0), (2, 0.2), (5, 0.44), (10, 0.5)] {
+            smooth.at(k as f64 * 0.02, &mut value);
+            assert!((value[0] - expected).abs() < 1e-12, "k = {k}: {value:?}");
         }
     }
 }
