@@ -554,6 +554,8 @@ fn random_elbow_side_obstacles_are_cleared_by_the_whole_arm() {
             assert_eq!(s["collided"].as_bool(), Some(false), "seed {seed}: {s:?}");
             assert!(number(&s, "final_position_error_m") < 0.005, "seed {seed}: {s:?}");
             assert_eq!(s["planned_for_arm"].as_bool(), Some(true));
+            assert_eq!(s["followed_planned_postures"].as_bool(), Some(true), "seed {seed}: {s:?}");
+            assert!(number(&s, "planned_link_clearance_m") >= 0.005 - 1e-6, "seed {seed}: {s:?}");
             ok += 1;
         } else {
             // Only a refused plan may fail, never a run that touches the obstacle.
