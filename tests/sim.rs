@@ -582,3 +582,68 @@ fn random_elbow_side_obstacles_are_cleared_by_the_whole_arm() {
         "the scenes must need whole-arm avoidance: {hand_only_collisions} of {scenes}"
     );
 }
+
+/// The control input's appended `posture_reference` through the raw C ABI of the real
+/// cdylib: read when the host's struct covers it, ignored (not read, even when the bytes
+/// after the v1 struct hold a pointer) when an older host sends the v1 size.
+#[test]
+fn an_older_hosts_control_input_reads_as_no_posture_reference() {
+    use humotion_sdk::abi::*;
+    let path = artifacts().plugin("computed_torque");
+    // SAFETY: our own plugin, built for this ABI.
+    let library = unsafe { libloading::Library::new(&path) }.unwrap();
+    // SAFETY: the entry symbol's type is fixed by the controller ABI.
+    let entry = unsafe {
+        library.get::<unsafe extern "C" fn() -> *const HmControllerVTable>(CONTROLLER_ENTRY_SYMBOL)
+    }
+    .unwrap();
+    // SAFETY: the plugin returns a static table.
+    let table = unsafe { &*entry() };
+    let rest = humotion_sim::ArmSpec::human().rest_posture;
+    let mut message = HmMessage::default();
+    let setup = HmControllerSetup {
+        struct_size: size_of::<HmControllerSetup>(),
+        params_toml: HmStr::new(""),
+        base_dir: HmStr::new("."),
+        urdf: HmStr::new(humotion_model::HUMAN_ARM_URDF),
+        base_link: HmStr::new("chest"),
+        tip_link: HmStr::new("hand"),
+        rest_posture: rest.as_ptr(),
+        rest_posture_count: rest.len(),
+        obstacles: std::ptr::null(),
+        obstacle_count: 0,
+        error_key: std::ptr::null_mut(),
+    };
+    let mut instance: *mut std::ffi::c_void = std::ptr::null_mut();
+    // SAFETY: valid arguments for the call.
+    assert_eq!(unsafe { (table.configure)(&setup, &mut instance, &mut message) }, 0, "{}", message.text());
+    let velocity = [0.0; 7];
+    let state = HmJointState { dof_count: 7, position: rest.as_ptr(), velocity: velocity.as_ptr() };
+    // SAFETY: a live instance and valid arrays.
+    assert_eq!(unsafe { (table.activate)(instance, &state, &mut message) }, 0, "{}", message.text());
+    let broken = [f64::NAN; 7];
+    let input = |struct_size: usize| HmControlInput {
+        struct_size,
+        time: 0.0,
+        period: 1e-3,
+        state,
+        reference: humotion_sdk::Sample::default(),
+        reference_dofs: 3,
+        posture_reference: broken.as_ptr(),
+    };
+    let mut torques = [0.0; 7];
+    let update = |raw: &HmControlInput, torques: &mut [f64; 7], message: &mut HmMessage| {
+        // SAFETY: a live instance, valid arrays, 7 writable torques.
+        unsafe { (table.update)(instance, raw, torques.as_mut_ptr(), 7, message) }
+    };
+    // A current host's NaN posture is read and refused...
+    assert_ne!(update(&input(size_of::<HmControlInput>()), &mut torques, &mut message), 0);
+    assert!(message.text().contains("posture reference"), "{}", message.text());
+    // ...an older host's struct ends before it: no reference, finite torques.
+    assert_eq!(update(&input(CONTROL_INPUT_V1_SIZE), &mut torques, &mut message), 0, "{}", message.text());
+    assert!(torques.iter().all(|t| t.is_finite()), "{torques:?}");
+    // ...and smaller than v1 is an ABI error.
+    assert_ne!(update(&input(CONTROL_INPUT_V1_SIZE - 1), &mut torques, &mut message), 0);
+    // SAFETY: the instance is not used again.
+    unsafe { (table.destroy)(instance) };
+}
