@@ -274,6 +274,37 @@ impl ArmRollout {
         self.run_recording(start, obstacles, poses, stop_below, None)
     }
 
+    /// The links' clearance along the postures of `track` at its instants (continuous between
+    /// them, as in [`ArmRollout::run`]): what a controller following the track would keep.
+    /// The hand error fields are zero (there is no hand path here).
+    pub fn track_clearance(
+        &mut self,
+        track: &PostureTrack,
+        obstacles: &ObstacleSet,
+    ) -> Result<RolloutReport, SimError> {
+        let n = self.chain.dof();
+        if track.dof() != n {
+            return Err(SimError::Arm(format!(
+                "a posture track of {} joints for an arm of {n}",
+                track.dof()
+            )));
+        }
+        self.clearances.clear();
+        self.clearances.resize(self.capsules.len() * obstacles.len(), f64::INFINITY);
+        let mut report = RolloutReport {
+            min_clearance: f64::INFINITY,
+            closest: None,
+            max_hand_error: 0.0,
+            max_hand_error_time: 0.0,
+        };
+        for (k, &time) in track.times.iter().enumerate() {
+            self.q.copy_from_slice(&track.postures[k * n..(k + 1) * n]);
+            self.chain.update_at_rest_unchecked(&mut self.ws, &self.q);
+            self.measure(obstacles, k == 0, time, &mut report);
+        }
+        Ok(report)
+    }
+
     /// [`ArmRollout::run`], appending the posture at every pose to `track` (a reference
     /// for the controller: [`crate::Simulator::follow_postures`]).
     pub fn run_recording(

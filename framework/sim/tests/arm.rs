@@ -132,6 +132,10 @@ fn the_redundancy_follows_a_rollouts_postures_and_keeps_their_clearance() {
         .run_recording(&s.spec.rest_posture, &set, poses, f64::NEG_INFINITY, Some(&mut track))
         .unwrap();
     assert_eq!(track.len(), 251);
+    // The clearance along the recorded postures alone is the rollout's own.
+    let set_again = ObstacleSet::new(obstacles).unwrap();
+    let along = rollout.track_clearance(&track, &set_again).unwrap();
+    assert!((along.min_clearance - planned.min_clearance).abs() < 1e-12, "{along:?} vs {planned:?}");
     assert!(planned.min_clearance > 0.005, "the rollout clears the sphere: {planned:?}");
     // Executed without any repulsion in the controller: only the postures steer the elbow.
     s.sim.follow_postures(Some(track.clone())).unwrap();

@@ -150,14 +150,14 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     // The arm along the plan as the planner checked it, for the controller to follow.
     let rollout_clearance = match &request.arm {
         Some(arm) if config.arm.follow_planned_postures => {
-            let (track, clearance) = planned_postures(&config, arm, &outcome.samples, request.dof_count)
-                .map_err(|e| {
+            let planned =
+                planned_postures(&config, arm, &outcome.samples, request.dof_count).map_err(|e| {
                     Failure::input(format!("{}: arm rollout along the plan: {e}", path.display()))
                 })?;
-            sim.follow_postures(Some(track)).map_err(|e| {
+            sim.follow_postures(Some(planned.track)).map_err(|e| {
                 Failure::input(format!("{}: arm rollout along the plan: {e}", path.display()))
             })?;
-            Some(clearance)
+            Some((planned.clearance, planned.smoothed))
         }
         _ => None,
     };
@@ -201,9 +201,11 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
         ("simulation_time_ms", toml::Value::Float(elapsed.as_secs_f64() * 1e3)),
         ("rate_hz", toml::Value::Float(config.arm.settings.rate_hz)),
     ];
-    if let Some(clearance) = rollout_clearance {
-        // The smallest link clearance of the rollout the controller followed (m).
+    if let Some((clearance, smoothed)) = rollout_clearance {
+        // The smallest link clearance along the postures the controller followed (m), and
+        // whether they were smoothed.
         extra.push(("planned_link_clearance_m", toml::Value::Float(clearance)));
+        extra.push(("planned_postures_smoothed", toml::Value::Boolean(smoothed)));
     }
     if let Some(dir) = out {
         write_outputs(dir, &arm_csv, &sim_summary_toml(&summary, &extra))?;
@@ -251,13 +253,13 @@ const POSTURE_SMOOTHING: usize = 5;
 
 /// The host's own kinematic rollout of `arm` along `samples` at the planners' rollout rate
 /// ([`humotion_sim::rollout::ROLLOUT_RATE_HZ`], the fPC planner's default
-/// `arm_check_rate_hz`): the postures, and the smallest link clearance along them (m).
+/// `arm_check_rate_hz`): its postures, smoothed where that keeps the link clearance.
 fn planned_postures(
     config: &SimConfig,
     arm: &humotion_sdk::ArmDescription,
     samples: &[humotion_sdk::Sample],
     dofs: usize,
-) -> Result<(humotion_sim::rollout::PostureTrack, f64), String> {
+) -> Result<PlannedPostures, String> {
     use humotion_sim::rollout::{ArmRollout, PostureTrack, ROLLOUT_RATE_HZ, RolloutSettings};
     let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
         return Err("the plan has no samples".into());
@@ -279,15 +281,32 @@ fn planned_postures(
         (t, pose)
     });
     let mut track = PostureTrack::new(arm.start_posture.len());
-    let report = rollout
+    let raw = rollout
         .run_recording(&arm.start_posture, &obstacles, poses, f64::NEG_INFINITY, Some(&mut track))
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| e.to_string())?
+        .min_clearance;
     // Averaged over ±0.1 s: the corners of the rollout (a joint meeting its limit, a link
     // entering an obstacle's reach) otherwise reach the arm as jerk. On the daily-living
     // scenes this takes the median joint jerk from 30.0 to 25.0 rad/s³ and the hand's
-    // angular jerk back to what it was without posture references; no elbow-side scene
-    // changed outcome. The smoothed motion is what the simulator then checks.
-    Ok((track.smoothed(POSTURE_SMOOTHING), report.min_clearance))
+    // angular jerk back to what it was without posture references. Averaging can cut a
+    // corner towards an obstacle (3 of 200 elbow-side scenes came within 3–5 mm): the
+    // smoothed postures are kept only where they keep the clearance the plan was made for
+    // (or, when the rollout itself kept less, as much as it did).
+    let smoothed = track.smoothed(POSTURE_SMOOTHING);
+    let clearance = rollout.track_clearance(&smoothed, &obstacles).map_err(|e| e.to_string())?.min_clearance;
+    Ok(if clearance >= raw.min(arm.link_clearance) {
+        PlannedPostures { track: smoothed, clearance, smoothed: true }
+    } else {
+        PlannedPostures { track, clearance: raw, smoothed: false }
+    })
+}
+
+/// The postures the controller follows, with the smallest link clearance along them (m)
+/// and whether they are the smoothed ones.
+struct PlannedPostures {
+    track: humotion_sim::rollout::PostureTrack,
+    clearance: f64,
+    smoothed: bool,
 }
 
 /// `status: ok`, or `status: FAILED` and one line per problem.
