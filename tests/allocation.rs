@@ -73,6 +73,8 @@ fn a_controller_update_allocates_nothing() {
     let mut reference = Sample::default();
     reference.position[..3].copy_from_slice(&controller.hand_pose(&q).0);
     let mut torques = vec![0.0; q.len()];
+    // The second half follows a posture reference (its first update stores it).
+    let posture: Vec<f64> = q.iter().map(|v| v + 0.01).collect();
     let count = allocations(|| {
         for step in 0..1000 {
             reference.position[0] += 1e-5;
@@ -82,7 +84,7 @@ fn a_controller_update_allocates_nothing() {
                 state,
                 reference: &reference,
                 reference_dofs: 3,
-                posture_reference: None,
+                posture_reference: (step >= 500).then_some(posture.as_slice()),
             };
             controller.update(&input, &mut torques).unwrap();
         }

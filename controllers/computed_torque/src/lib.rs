@@ -276,8 +276,10 @@ pub struct ComputedTorque {
     scratch: Vec<f64>,
     /// The hand orientation latched at activation; `None` while inactive.
     held_orientation: Option<UnitQuaternion<f64>>,
-    /// The posture reference of the last update, for its rate (None: none yet).
-    previous_posture: Option<Vec<f64>>,
+    /// The posture reference of the last update, for its rate (valid while
+    /// `has_previous_posture`; allocated once, as `update` must not allocate).
+    previous_posture: Vec<f64>,
+    has_previous_posture: bool,
     /// The prioritised solution within the joints' acceleration bounds.
     solver: limits::Prioritized,
     lower: Vec<f64>,
@@ -364,7 +366,8 @@ impl ComputedTorque {
             params,
             chain,
             held_orientation: None,
-            previous_posture: None,
+            previous_posture: vec![0.0; n],
+            has_previous_posture: false,
         })
     }
 
@@ -488,7 +491,11 @@ impl ComputedTorque {
         self.chain.solve_mass_matrix(&self.ws, &mut self.scratch);
         match posture {
             Some(target) => {
-                let previous = self.previous_posture.get_or_insert_with(|| target.to_vec());
+                if !self.has_previous_posture {
+                    self.previous_posture.copy_from_slice(target);
+                    self.has_previous_posture = true;
+                }
+                let previous = &mut self.previous_posture;
                 for j in 0..n {
                     let rate = if period > 0.0 { (target[j] - previous[j]) / period } else { 0.0 };
                     self.scratch[j] += p.posture_reference_stiffness * (target[j] - q[j])
@@ -496,7 +503,7 @@ impl ComputedTorque {
                 }
                 previous.copy_from_slice(target);
             }
-            None => self.previous_posture = None,
+            None => self.has_previous_posture = false,
         }
         for j in 0..n {
             let joint = &self.chain.joints()[j];
@@ -597,7 +604,7 @@ impl Controller for ComputedTorque {
             .update(&mut self.ws, state.position, state.velocity)
             .map_err(|e| ControlError::InvalidInput(e.to_string()))?;
         self.held_orientation = Some(self.chain.frame_pose(&self.ws, &self.tip).rotation);
-        self.previous_posture = None;
+        self.has_previous_posture = false;
         Ok(())
     }
 
