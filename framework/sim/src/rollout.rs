@@ -283,20 +283,8 @@ impl ArmRollout {
         obstacles: &ObstacleSet,
     ) -> Result<RolloutReport, SimError> {
         let n = self.chain.dof();
-        if track.dof() != n {
-            return Err(SimError::Arm(format!(
-                "a posture track of {} joints for an arm of {n}",
-                track.dof()
-            )));
-        }
-        self.clearances.clear();
-        self.clearances.resize(self.capsules.len() * obstacles.len(), f64::INFINITY);
-        let mut report = RolloutReport {
-            min_clearance: f64::INFINITY,
-            closest: None,
-            max_hand_error: 0.0,
-            max_hand_error_time: 0.0,
-        };
+        self.check_track(track)?;
+        let mut report = self.begin_measurement(obstacles);
         for (k, &time) in track.times.iter().enumerate() {
             self.q.copy_from_slice(&track.postures[k * n..(k + 1) * n]);
             self.chain.update_at_rest_unchecked(&mut self.ws, &self.q);
@@ -316,26 +304,14 @@ impl ArmRollout {
         mut track: Option<&mut PostureTrack>,
     ) -> Result<RolloutReport, SimError> {
         let n = self.chain.dof();
-        if let Some(track) = &track
-            && track.dof() != n
-        {
-            return Err(SimError::Arm(format!(
-                "a posture track of {} joints for an arm of {n}",
-                track.dof()
-            )));
+        if let Some(track) = &track {
+            self.check_track(track)?;
         }
         if start.len() != n || start.iter().any(|v| !v.is_finite()) {
             return Err(SimError::Arm(format!("start posture: expected {n} finite joint positions")));
         }
         self.q.copy_from_slice(start);
-        self.clearances.clear();
-        self.clearances.resize(self.capsules.len() * obstacles.len(), f64::INFINITY);
-        let mut report = RolloutReport {
-            min_clearance: f64::INFINITY,
-            closest: None,
-            max_hand_error: 0.0,
-            max_hand_error_time: 0.0,
-        };
+        let mut report = self.begin_measurement(obstacles);
         let mut first = true;
         for (time, target) in poses {
             // At least `iterations` steps; more, up to `max_iterations`, while the hand is
@@ -500,6 +476,29 @@ impl ArmRollout {
                     self.null[k] += weight * column.dot(&outward);
                 }
             }
+        }
+    }
+
+    fn check_track(&self, track: &PostureTrack) -> Result<(), SimError> {
+        let n = self.chain.dof();
+        if track.dof() != n {
+            return Err(SimError::Arm(format!(
+                "a posture track of {} joints for an arm of {n}",
+                track.dof()
+            )));
+        }
+        Ok(())
+    }
+
+    /// Clears the clearances kept between poses; an empty report.
+    fn begin_measurement(&mut self, obstacles: &ObstacleSet) -> RolloutReport {
+        self.clearances.clear();
+        self.clearances.resize(self.capsules.len() * obstacles.len(), f64::INFINITY);
+        RolloutReport {
+            min_clearance: f64::INFINITY,
+            closest: None,
+            max_hand_error: 0.0,
+            max_hand_error_time: 0.0,
         }
     }
 
