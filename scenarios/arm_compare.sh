@@ -40,16 +40,17 @@ for file in scenarios/daily_living/*.toml; do
       "$(value reference_jerk_translation_m_s3 "$s")" "$(value reference_jerk_orientation_rad_s3 "$s")" \
       "$(value mean_jerk_translation_m_s3 "$s")" "$(value mean_jerk_orientation_rad_s3 "$s")" \
       "$(value mean_jerk_joints_rad_s3 "$s")" "$(value min_clearance_m "$s")" "$(value collided "$s")"
-    echo "$planner $(value plan_final_error_m "$s") $(value reference_jerk_translation_m_s3 "$s") $(value reference_jerk_orientation_rad_s3 "$s") $(value mean_jerk_translation_m_s3 "$s") $(value mean_jerk_orientation_rad_s3 "$s") $(value mean_jerk_joints_rad_s3 "$s") $(value collided "$s") $(value status "$s" | tr -d '"')" >> "$work/all"
+    echo "$planner $(value plan_final_error_m "$s") $(value reference_jerk_translation_m_s3 "$s") $(value reference_jerk_orientation_rad_s3 "$s") $(value mean_jerk_translation_m_s3 "$s") $(value mean_jerk_orientation_rad_s3 "$s") $(value mean_jerk_joints_rad_s3 "$s") $(value collided "$s") $(value status "$s" | tr -d '"') $(value max_limit_excursion_rad "$s")" >> "$work/all"
   done
 done
 echo
-echo "| planner | runs | runs ok | median plan goal error (m) | median ref jerk (m/s³, rad/s³) | median arm jerk (m/s³, rad/s³) | median joint jerk (rad/s³) | runs with a link collision |"
-echo "|---|---|---|---|---|---|---|---|"
+echo "| planner | runs | runs ok | median plan goal error (m) | median ref jerk (m/s³, rad/s³) | median arm jerk (m/s³, rad/s³) | median joint jerk (rad/s³) | runs with a link collision | largest joint-limit excursion (rad) |"
+echo "|---|---|---|---|---|---|---|---|---|"
 for planner in fpc dmp; do
   col() { awk -v p="$planner" -v c="$1" '$1 == p { print $c }' "$work/all" | median; }
   runs=$(awk -v p="$planner" '$1 == p' "$work/all" | wc -l)
   collided=$(awk -v p="$planner" '$1 == p && $8 == "true"' "$work/all" | wc -l)
   ok=$(awk -v p="$planner" '$1 == p && $9 == "ok"' "$work/all" | wc -l)
-  printf "| %s | %d | %d | %.2e | %.3f, %.3f | %.3f, %.3f | %.3f | %d |\n" "$planner" "$runs" "$ok" "$(col 2)" "$(col 3)" "$(col 4)" "$(col 5)" "$(col 6)" "$(col 7)" "$collided"
+  excursion=$(awk -v p="$planner" '$1 == p { print $10 }' "$work/all" | sort -g | tail -1)
+  printf "| %s | %d | %d | %.2e | %.3f, %.3f | %.3f, %.3f | %.3f | %d | %.4f |\n" "$planner" "$runs" "$ok" "$(col 2)" "$(col 3)" "$(col 4)" "$(col 5)" "$(col 6)" "$(col 7)" "$collided" "$excursion"
 done

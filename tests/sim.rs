@@ -583,6 +583,58 @@ fn random_elbow_side_obstacles_are_cleared_by_the_whole_arm() {
     );
 }
 
+/// Random elbow-side scene 1350 (`scenarios/elbow_side.sh`): the planned postures pass the
+/// shoulder's coordinate singularity (abduction 90°, flexion and rotation axes aligned),
+/// where the mass matrix has an eigenvalue of only the intermediate links' 1e-4 kg·m².
+/// There, without `limit_feedback`, `shoulder_rotation` crept 0.018 rad past its limit
+/// although every commanded acceleration was within its bounds: the torque held over the
+/// 1 ms period gave a different acceleration. With the defaults the joint stays inside.
+#[test]
+fn following_postures_through_the_shoulders_singularity_keeps_the_joint_limits() {
+    let dir = scratch_dir("sim-gimbal");
+    let scene = r#"
+[planner]
+plugin = "fpc"
+[planner.params]
+clearance = 0.1
+[planner.fpc]
+samples = 1000
+seed = 1
+[task]
+start = [0.405378, -0.162376, -0.173519]
+start_orientation = [1.572328, 0.184047, 1.740061]
+goal = [0.237320, -0.629763, 0.038766]
+goal_orientation = [4.270853, 0.044940, 3.353631]
+duration = 3
+rate_hz = 100
+[[obstacles]]
+shape = "sphere"
+center = [-0.045016, -0.322209, 0.010183]
+radius = 0.035588
+[controller]
+plugin = "computed_torque"
+"#;
+    let run_with = |name: &str, params: &str| {
+        let config = write(&dir, &format!("{name}.toml"), &format!("{scene}{params}"));
+        let out = dir.join(name);
+        let (output, stdout, stderr) =
+            run(artifacts().command().arg("sim").arg(&config).arg("--out").arg(&out));
+        (output.status.code(), summary(&out), format!("{stdout}{stderr}"))
+    };
+    let (code, s, log) = run_with("default", "");
+    assert_eq!(code, Some(0), "{log}");
+    assert_eq!(s["followed_planned_postures"].as_bool(), Some(true), "{s:?}");
+    assert_eq!(s["collided"].as_bool(), Some(false), "{s:?}");
+    // Measured: 0 (held at its margin of 0.005 rad).
+    assert!(number(&s, "max_limit_excursion_rad") < 1e-3, "{s:?}");
+    assert!(number(&s, "final_position_error_m") < 1e-4, "{s:?}");
+    // Without the correction the limit is passed, and the run says which joint and when.
+    let (code, s, log) = run_with("no_feedback", "[controller.params]\nlimit_feedback = false\n");
+    assert_eq!(code, Some(1), "{log}");
+    assert!(log.contains("joint `shoulder_rotation` went"), "{log}");
+    assert!(number(&s, "max_limit_excursion_rad") > 0.01, "{s:?}");
+}
+
 /// The control input's appended `posture_reference` through the raw C ABI of the real
 /// cdylib: read when the host's struct covers it, ignored (not read, even when the bytes
 /// after the v1 struct hold a pointer) when an older host sends the v1 size.

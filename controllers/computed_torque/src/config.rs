@@ -95,6 +95,15 @@ pub struct Params {
     pub limit_horizon: f64,
     /// Deceleration a joint is assumed to manage when it brakes for a limit (rad/s²).
     pub limit_deceleration: f64,
+    /// Shift each joint's acceleration bounds by the difference between the acceleration
+    /// commanded at the last update and the one the arm took since (from the two
+    /// velocities), limited to ±`limit_deceleration`. A torque held over a period, or a
+    /// model that is not the arm's, does not give the commanded acceleration exactly; near
+    /// the shoulder's coordinate singularity (abduction 90°, where the mass matrix has an
+    /// eigenvalue of only the intermediate links' 1e-4 kg·m²) the difference reached
+    /// 3 rad/s² for a held joint, which then crept 0.018 rad past its limit under
+    /// bounds it never left. With the shift the held joint stops at its margin.
+    pub limit_feedback: bool,
 }
 
 impl Default for Params {
@@ -131,6 +140,7 @@ impl Default for Params {
             limit_margin: 0.005,
             limit_horizon: 0.1,
             limit_deceleration: 200.0,
+            limit_feedback: true,
         }
     }
 }

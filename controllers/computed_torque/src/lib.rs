@@ -98,6 +98,11 @@ pub struct ComputedTorque {
     /// `has_previous_posture`; allocated once, as `update` must not allocate).
     previous_posture: Vec<f64>,
     has_previous_posture: bool,
+    /// The joint accelerations commanded and the joint velocities of the last update, for
+    /// the accelerations the arm actually took since (valid while `has_previous_command`).
+    previous_command: Vec<f64>,
+    previous_velocity: Vec<f64>,
+    has_previous_command: bool,
     /// The prioritised solution within the joints' acceleration bounds.
     solver: limits::Prioritized,
     lower: Vec<f64>,
@@ -186,6 +191,9 @@ impl ComputedTorque {
             held_orientation: None,
             previous_posture: vec![0.0; n],
             has_previous_posture: false,
+            previous_command: vec![0.0; n],
+            previous_velocity: vec![0.0; n],
+            has_previous_command: false,
         })
     }
 
@@ -338,6 +346,15 @@ impl ComputedTorque {
                 } else {
                     (f64::NEG_INFINITY, f64::INFINITY)
                 };
+            // What the arm did differently from the last command, it is taken to do again:
+            // the bounds hold for the acceleration it will take, not the one commanded.
+            if p.limit_feedback && self.has_previous_command && period > 0.0 {
+                let taken = (qd[j] - self.previous_velocity[j]) / period;
+                let deviation =
+                    (taken - self.previous_command[j]).clamp(-p.limit_deceleration, p.limit_deceleration);
+                self.lower[j] -= deviation;
+                self.upper[j] -= deviation;
+            }
         }
         self.solver
             .solve(
@@ -350,6 +367,9 @@ impl ComputedTorque {
                 p.singularity_damping,
             )
             .ok_or_else(|| ControlError::Failed("the mass matrix is not positive definite".into()))?;
+        self.previous_command.copy_from_slice(self.solver.x());
+        self.previous_velocity.copy_from_slice(qd);
+        self.has_previous_command = true;
         // τ = M q̈ + h(q, q̇) at the state of this update, plus the model's viscous damping.
         self.chain.inverse_dynamics(&mut self.ws, self.solver.x(), torques);
         for j in 0..n {
@@ -423,6 +443,7 @@ impl Controller for ComputedTorque {
             .map_err(|e| ControlError::InvalidInput(e.to_string()))?;
         self.held_orientation = Some(self.chain.frame_pose(&self.ws, &self.tip).rotation);
         self.has_previous_posture = false;
+        self.has_previous_command = false;
         Ok(())
     }
 

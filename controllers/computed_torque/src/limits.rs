@@ -10,7 +10,9 @@
 //! M q̈ + h is the paper's eq. 14 with the consistent projector. A joint whose acceleration
 //! would leave its bounds is held at the bound and removed from the problem, and the others
 //! take over (at most one joint per pass, at most n passes). When too few joints remain
-//! for everything, the orientation gives before the position does.
+//! for everything, the orientation gives before the position does. The controller shifts
+//! the bounds by the difference between the last period's commanded acceleration and the
+//! one the arm took (`limit_feedback`), so that they bound what the arm will do.
 
 use humotion_model::LdltFactor;
 use humotion_model::nalgebra::{DMatrix, Matrix3, Matrix6xX, Vector3, Vector6};
