@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use humotion_host::config::PlanConfig;
-use humotion_host::verify::Verdict;
+use humotion_host::verify::{Safety, Verdict};
 use humotion_host::{PlanResult, plan_into};
 use humotion_sdk::Sample;
 use humotion_sdk::{PlanStage, Planner};
@@ -30,6 +30,11 @@ pub struct Args {
     /// join late still get the trajectory (it lives in this process's shared memory).
     #[arg(long, value_name = "SECONDS")]
     serve: Option<f64>,
+    /// Draw the plan to this SVG file: the path from above, the side and the front with the
+    /// obstacles and the clearance, speed, acceleration and clearance against time, the via
+    /// points marked (and the orientation for 6 DoFs).
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
     /// Write (or publish) the trajectory even when the host's check finds that it enters an
     /// obstacle or its clearance. The command still exits 1: an unsafe plan is never ok.
     #[arg(long)]
@@ -38,6 +43,9 @@ pub struct Args {
 
 /// Runs `humotion plan`.
 pub fn run(args: &Args) -> Result<(), Failure> {
+    if let Some(path) = &args.plot {
+        humotion_plot::require_svg(path).map_err(Failure::input)?;
+    }
     let config = PlanConfig::load(&args.config)?;
     super::budget().check_plan(&config.request)?;
     let (mut publisher, serve) =
@@ -51,6 +59,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         let mut samples = Vec::new();
         let result = plan_into(&mut planner, request, safety, &mut samples).map_err(|(e, _)| failed(&e))?;
         let unsafe_plan = judge(&result, &config, args.write_unsafe)?;
+        if let Some(path) = &args.plot {
+            plotted(path, &samples, &result, &config, &name, safety)?;
+        }
         match &args.out {
             Some(path) => written(path, &samples, &result, request.dof_count)?,
             None => print_summary(&planner, &config, &result, samples.len())?,
@@ -67,6 +78,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let unsafe_plan = judge(&result, &config, args.write_unsafe)?;
     if let Some(path) = &args.out {
         written(path, loan.samples(), &result, request.dof_count)?;
+    }
+    if let Some(path) = &args.plot {
+        plotted(path, loan.samples(), &result, &config, &name, safety)?;
     }
     let count = loan.samples().len();
     let info = TrajectoryInfo {
@@ -110,6 +124,37 @@ fn written(path: &Path, samples: &[Sample], result: &PlanResult, dof_count: usiz
         result.report.stage.name(),
         result.planning_time.as_secs_f64() * 1e6
     );
+    Ok(())
+}
+
+/// Draws the plan to `path` (SVG) and says so.
+fn plotted(
+    path: &Path,
+    samples: &[Sample],
+    result: &PlanResult,
+    config: &PlanConfig,
+    planner: &str,
+    safety: Safety,
+) -> Result<(), Failure> {
+    let request = &config.request;
+    let title = format!(
+        "{planner}: {} ({}, {})",
+        config.source.file.display(),
+        result.report.stage.name(),
+        result.verdict.status()
+    );
+    let figure = humotion_plot::PlanFigure {
+        title: &title,
+        samples,
+        dof_count: request.dof_count,
+        obstacles: &request.obstacles,
+        clearance: safety.clearance_m,
+        via_points: &result.report.via_points,
+    };
+    let svg =
+        humotion_plot::plan_svg(&figure).map_err(|e| Failure::input(format!("{}: {e}", path.display())))?;
+    super::write_file(path, svg.as_bytes())?;
+    eprintln!("humotion: drew the plan to {}", path.display());
     Ok(())
 }
 

@@ -1,0 +1,123 @@
+//! `humotion plan --plot`: the figure is well-formed SVG (read back by roxmltree, an XML
+//! parser we did not write) and its lines are the plan's data, compared point by point with
+//! the CSV the same run writes.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::Path;
+
+use humotion_tests::{artifacts, run, scratch_dir};
+
+/// A 5 s reach around a sphere: the fPC planner needs a via point.
+const AROUND: &str = r#"[planner]
+plugin = "fpc"
+[planner.params]
+samples = 300
+clearance = 0.1
+seed = 7
+[task]
+start = [-0.30, 0.50, 0.30]
+goal = [0.30, -0.50, -0.30]
+duration = 5.0
+rate_hz = 100
+[[obstacles]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 0.15
+[[obstacles]]
+shape = "box"
+center = [0.4, 0.3, 0.0]
+half_extents = [0.05, 0.1, 0.2]
+rotation = [0.0, 0.0, 0.5]
+"#;
+
+/// The points of every `<polyline>` in document order.
+fn polylines(svg: &str) -> Vec<Vec<(f64, f64)>> {
+    let document = roxmltree::Document::parse(svg).expect("the figure is well-formed XML");
+    assert_eq!(document.root_element().tag_name().name(), "svg");
+    document
+        .descendants()
+        .filter(|n| n.has_tag_name("polyline"))
+        .map(|n| {
+            n.attribute("points")
+                .unwrap()
+                .split_whitespace()
+                .map(|pair| {
+                    let (x, y) = pair.split_once(',').unwrap();
+                    (x.parse().unwrap(), y.parse().unwrap())
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Rows of the trajectory CSV, header skipped.
+fn rows(path: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect()
+}
+
+/// The affine map from `data` to `pixels` fitted on the extreme data values, and the largest
+/// distance (px) of any drawn point from it; the map's scale (px per unit).
+fn affine_fit(data: &[f64], pixels: &[f64]) -> (f64, f64) {
+    let (lo, hi) = (0..data.len()).fold((0, 0), |(lo, hi), i| {
+        (if data[i] < data[lo] { i } else { lo }, if data[i] > data[hi] { i } else { hi })
+    });
+    let scale = (pixels[hi] - pixels[lo]) / (data[hi] - data[lo]);
+    let worst = data
+        .iter()
+        .zip(pixels)
+        .map(|(d, p)| (pixels[lo] + scale * (d - data[lo]) - p).abs())
+        .fold(0.0, f64::max);
+    (scale, worst)
+}
+
+#[test]
+fn a_plans_figure_draws_its_path_profiles_and_clearance_from_the_data() {
+    let dir = scratch_dir("plot-plan");
+    let config = dir.join("around.toml");
+    std::fs::write(&config, AROUND).unwrap();
+    let (svg, csv) = (dir.join("plan.svg"), dir.join("plan.csv"));
+    let (output, _, stderr) =
+        run(artifacts().command().arg("plan").arg(&config).arg("--out").arg(&csv).arg("--plot").arg(&svg));
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains(&format!("drew the plan to {}", svg.display())), "{stderr}");
+    let data = rows(&csv);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for caption in ["path from above (x–y)", "speed", "clearance from the nearest obstacle", "via point"] {
+        assert!(text.contains(caption), "{caption}");
+    }
+    // The lines of one point per sample: three projections, speed, acceleration, clearance.
+    let lines: Vec<Vec<(f64, f64)>> = polylines(&text).into_iter().filter(|l| l.len() == data.len()).collect();
+    assert_eq!(lines.len(), 6, "{} samples", data.len());
+    let column = |c: usize| data.iter().map(|r| r[c]).collect::<Vec<f64>>();
+    let (t, x, y, z) = (column(0), column(1), column(2), column(3));
+    for (line, (a, b)) in lines[..3].iter().zip([(&x, &y), (&x, &z), (&y, &z)]) {
+        let (px, py): (Vec<f64>, Vec<f64>) = line.iter().copied().unzip();
+        let (scale_x, off_x) = affine_fit(a, &px);
+        let (scale_y, off_y) = affine_fit(b, &py);
+        // Pixels are whole numbers: every point within a pixel of the data's place.
+        assert!(off_x <= 1.0 && off_y <= 1.0, "{off_x} {off_y} px");
+        // One scale on both axes (y grows downwards in SVG), so that a sphere looks round.
+        assert!((scale_x + scale_y).abs() / scale_x.abs() < 0.02, "{scale_x} vs {scale_y} px/m");
+    }
+    let speed: Vec<f64> = data.iter().map(|r| (r[4] * r[4] + r[5] * r[5] + r[6] * r[6]).sqrt()).collect();
+    let (pt, pv): (Vec<f64>, Vec<f64>) = lines[3].iter().copied().unzip();
+    assert!(affine_fit(&t, &pt).1 <= 1.0 && affine_fit(&speed, &pv).1 <= 1.0);
+}
+
+#[test]
+fn a_figure_that_is_not_svg_is_refused_before_planning() {
+    let dir = scratch_dir("plot-refused");
+    let config = dir.join("around.toml");
+    std::fs::write(&config, AROUND).unwrap();
+    let png = dir.join("plan.png");
+    let (output, stdout, stderr) = run(artifacts().command().arg("plan").arg(&config).arg("--plot").arg(&png));
+    assert_eq!(output.status.code(), Some(2), "{stdout}{stderr}");
+    assert!(stderr.contains(&format!("{}: figures are written as SVG", png.display())), "{stderr}");
+    assert!(stdout.is_empty() && !png.exists(), "nothing planned, nothing written: {stdout}");
+}
