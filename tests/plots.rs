@@ -92,7 +92,8 @@ fn a_plans_figure_draws_its_path_profiles_and_clearance_from_the_data() {
         assert!(text.contains(caption), "{caption}");
     }
     // The lines of one point per sample: three projections, speed, acceleration, clearance.
-    let lines: Vec<Vec<(f64, f64)>> = polylines(&text).into_iter().filter(|l| l.len() == data.len()).collect();
+    let lines: Vec<Vec<(f64, f64)>> =
+        polylines(&text).into_iter().filter(|l| l.len() == data.len()).collect();
     assert_eq!(lines.len(), 6, "{} samples", data.len());
     let column = |c: usize| data.iter().map(|r| r[c]).collect::<Vec<f64>>();
     let (t, x, y, z) = (column(0), column(1), column(2), column(3));
@@ -116,8 +117,89 @@ fn a_figure_that_is_not_svg_is_refused_before_planning() {
     let config = dir.join("around.toml");
     std::fs::write(&config, AROUND).unwrap();
     let png = dir.join("plan.png");
-    let (output, stdout, stderr) = run(artifacts().command().arg("plan").arg(&config).arg("--plot").arg(&png));
+    let (output, stdout, stderr) =
+        run(artifacts().command().arg("plan").arg(&config).arg("--plot").arg(&png));
     assert_eq!(output.status.code(), Some(2), "{stdout}{stderr}");
     assert!(stderr.contains(&format!("{}: figures are written as SVG", png.display())), "{stderr}");
     assert!(stdout.is_empty() && !png.exists(), "nothing planned, nothing written: {stdout}");
+}
+
+/// A 3 s reach with a sphere where the upper arm passes (as in tests/sim.rs).
+const ARM_RUN: &str = r#"[planner]
+plugin = "fpc"
+[planner.params]
+samples = 200
+clearance = 0.1
+seed = 3
+[task]
+start = [0.4054, -0.1624, -0.1735]
+goal = [0.55, -0.1, 0.05]
+duration = 3.0
+rate_hz = 100
+[controller]
+plugin = "computed_torque"
+[[obstacles]]
+shape = "sphere"
+center = [0.12, -0.27, -0.10]
+radius = 0.03
+"#;
+
+#[test]
+fn a_runs_figure_draws_the_hand_the_joints_and_the_links_from_the_run() {
+    let dir = scratch_dir("plot-sim");
+    let config = dir.join("arm.toml");
+    std::fs::write(&config, ARM_RUN).unwrap();
+    let (svg, out) = (dir.join("run.svg"), dir.join("out"));
+    let (output, stdout, stderr) =
+        run(artifacts().command().arg("sim").arg(&config).arg("--out").arg(&out).arg("--plot").arg(&svg));
+    assert!(output.status.success(), "{stdout}{stderr}");
+    assert!(stderr.contains(&format!("drew the run to {}", svg.display())), "{stderr}");
+    let csv = std::fs::read_to_string(out.join("arm.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let all = rows(&out.join("arm.csv"));
+    // 3501 steps, every second one drawn.
+    let drawn: Vec<&Vec<f64>> = all.iter().step_by(2).collect();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for caption in
+        ["hand from above (x–y)", "joints within their limits", "link clearance", "shoulder_rotation"]
+    {
+        assert!(text.contains(caption), "{caption}");
+    }
+    let lines: Vec<Vec<(f64, f64)>> =
+        polylines(&text).into_iter().filter(|l| l.len() == drawn.len()).collect();
+    // Hand and reference in three projections, 7 joints, 3 links, the tracking error.
+    assert_eq!(lines.len(), 6 + 7 + 3 + 1, "{} drawn steps of {}", drawn.len(), all.len());
+    let column = |name: &str| {
+        let c = header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("{name}"));
+        drawn.iter().map(|r| r[c]).collect::<Vec<f64>>()
+    };
+    let (px, py): (Vec<f64>, Vec<f64>) = lines[0].iter().copied().unzip();
+    assert!(affine_fit(&column("hand_x"), &px).1 <= 1.0 && affine_fit(&column("hand_y"), &py).1 <= 1.0);
+    // The joints' lines are their positions (rescaled to their ranges): affine in q.
+    for (j, name) in ["shoulder_flexion", "shoulder_abduction", "shoulder_rotation"].iter().enumerate() {
+        let (pt, pq): (Vec<f64>, Vec<f64>) = lines[6 + j].iter().copied().unzip();
+        assert!(affine_fit(&column("t"), &pt).1 <= 1.0);
+        assert!(affine_fit(&column(&format!("q_{name}")), &pq).1 <= 1.0, "{name}");
+    }
+    let (_, pd): (Vec<f64>, Vec<f64>) = lines[13].iter().copied().unzip();
+    assert!(affine_fit(&column("d_upper_arm_0"), &pd).1 <= 1.0);
+}
+
+#[test]
+fn sim_refuses_a_figure_that_is_not_svg_and_one_with_subscribe() {
+    let dir = scratch_dir("plot-sim-refused");
+    let config = dir.join("arm.toml");
+    std::fs::write(&config, ARM_RUN).unwrap();
+    let (output, _, stderr) =
+        run(artifacts().command().arg("sim").arg(&config).arg("--plot").arg(dir.join("run.pdf")));
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("figures are written as SVG"), "{stderr}");
+    let (output, _, stderr) = run(artifacts()
+        .command()
+        .arg("sim")
+        .arg(&config)
+        .args(["--subscribe", "humotion/tests/plot", "--plot"])
+        .arg(dir.join("run.svg")));
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--plot") && stderr.contains("--subscribe"), "{stderr}");
 }

@@ -3,19 +3,22 @@
 //! [`plan_svg`] draws a planned hand trajectory: its path seen from above, the side and the
 //! front with the obstacles and the clearance kept from them, the speed and acceleration
 //! profiles with the via points' times, the hand's clearance over time and, for a 6-DoF
-//! plan, its orientation. The figures are SVG: text is `<text>` laid out by the viewer, so
-//! no font is needed to draw them. Units on the axes are SI, as everywhere in humotion.
+//! plan, its orientation. [`sim_svg`] draws a simulated arm run: the hand against its
+//! reference, the joints within their limits, the links' clearance and the tracking error.
+//! The figures are SVG: text is `<text>` laid out by the viewer, so no font is needed to
+//! draw them. Units on the axes are SI, as everywhere in humotion (the tracking error in mm).
 
 pub mod outline;
 mod panel;
+mod plan;
+mod sim;
 
 use std::path::{Path, PathBuf};
 
-use humotion_geometry::ObstacleSet;
-use humotion_sdk::{Obstacle, Sample, ViaPoint};
-use plotters::prelude::*;
+use plotters::prelude::RGBColor;
 
-pub use panel::{Marker, Series};
+pub use plan::{PlanFigure, plan_svg};
+pub use sim::{JointTrace, LinkTrace, SimFigure, sim_svg};
 
 /// Why a figure was not drawn.
 #[derive(Debug, thiserror::Error)]
@@ -42,170 +45,21 @@ pub fn require_svg(path: &Path) -> Result<(), PlotError> {
     }
 }
 
-/// A planned trajectory and what it was planned around.
-#[derive(Debug, Clone, Copy)]
-pub struct PlanFigure<'a> {
-    /// The figure's title (the planner and the configuration, say).
-    pub title: &'a str,
-    /// The trajectory's samples.
-    pub samples: &'a [Sample],
-    /// 3 (hand position) or 6 (position and roll, pitch, yaw).
-    pub dof_count: usize,
-    /// The obstacles of the request.
-    pub obstacles: &'a [Obstacle],
-    /// Clearance the plan keeps from obstacle surfaces (m); drawn around each obstacle.
-    pub clearance: f64,
-    /// Via points of the plan (sampled by the planner or forced by the request).
-    pub via_points: &'a [ViaPoint],
-}
-
-/// Plot colours: the path, then further series, in an order readable in grey scale.
-pub(crate) const COLOURS: [RGBColor; 6] = [
+/// Plot colours (matplotlib's "tab10"): the first series, then further ones.
+pub(crate) const COLOURS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(255, 127, 14),
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
 ];
 
 /// Width of one panel (px); figures are three panels wide.
-const PANEL_WIDTH: u32 = 520;
+pub(crate) const PANEL_WIDTH: u32 = 520;
 /// Height of one panel (px).
-const PANEL_HEIGHT: u32 = 440;
-
-/// Draws `figure` as an SVG document: a row of path projections (x–y from above,
-/// x–z from the side, y–z from the front), a row of profiles (speed, acceleration and
-/// clearance against time) and, for 6 DoFs, a row of orientation, angular rate and angular
-/// acceleration.
-pub fn plan_svg(figure: &PlanFigure<'_>) -> Result<String, PlotError> {
-    let data_error = PlotError::Data;
-    let samples = figure.samples;
-    if samples.len() < 2 {
-        return Err(data_error(format!("{} samples; a trajectory needs 2 or more", samples.len())));
-    }
-    if figure.dof_count != 3 && figure.dof_count != 6 {
-        return Err(data_error(format!("{} DoFs; expected 3 or 6", figure.dof_count)));
-    }
-    let dofs = figure.dof_count;
-    if let Some(s) = samples.iter().find(|s| {
-        !s.t.is_finite()
-            || s.position[..dofs]
-                .iter()
-                .chain(&s.velocity[..dofs])
-                .chain(&s.acceleration[..dofs])
-                .any(|v| !v.is_finite())
-    }) {
-        return Err(data_error(format!("the sample at t = {} s is not finite", s.t)));
-    }
-    let obstacles = ObstacleSet::new(figure.obstacles).map_err(data_error)?;
-    let rows = if dofs == 6 { 3 } else { 2 };
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (3 * PANEL_WIDTH, rows * PANEL_HEIGHT + 40))
-            .into_drawing_area();
-        let draw = |e: &dyn std::fmt::Display| PlotError::Draw(e.to_string());
-        root.fill(&WHITE).map_err(|e| draw(&e))?;
-        let root = root.titled(figure.title, ("sans-serif", 22)).map_err(|e| draw(&e))?;
-        let panels = root.split_evenly((rows as usize, 3));
-
-        let hand: Vec<[f64; 3]> =
-            samples.iter().map(|s| [s.position[0], s.position[1], s.position[2]]).collect();
-        let (start, goal) = (hand[0], hand[hand.len() - 1]);
-        for (area, (axes, caption)) in panels.iter().zip([
-            ((0, 1), "path from above (x–y)"),
-            ((0, 2), "path from the side (x–z)"),
-            ((1, 2), "path from the front (y–z)"),
-        ]) {
-            let project = |p: &[f64; 3]| (p[axes.0], p[axes.1]);
-            let mut markers = vec![Marker::start(project(&start)), Marker::goal(project(&goal))];
-            markers.extend(
-                figure.via_points.iter().enumerate().map(|(i, v)| Marker::via(project(&v.position), i + 1)),
-            );
-            panel::projection(
-                area,
-                caption,
-                axes,
-                &[Series::new("hand", hand.iter().map(project).collect())],
-                figure.obstacles,
-                figure.clearance,
-                &markers,
-            )
-            .map_err(|e| draw(&e))?;
-        }
-
-        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let over_time = |f: &dyn Fn(&Sample) -> f64| samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>();
-        let via_times: Vec<f64> = figure.via_points.iter().map(|v| v.time).collect();
-        panel::over_time(
-            &panels[3],
-            "speed",
-            "speed (m/s)",
-            &[Series::new("|v|", over_time(&|s| norm(&s.velocity[..3])))],
-            &via_times,
-            &[],
-        )
-        .map_err(|e| draw(&e))?;
-        panel::over_time(
-            &panels[4],
-            "acceleration",
-            "acceleration (m/s²)",
-            &[Series::new("|a|", over_time(&|s| norm(&s.acceleration[..3])))],
-            &via_times,
-            &[],
-        )
-        .map_err(|e| draw(&e))?;
-        if obstacles.is_empty() {
-            panel::note(&panels[5], "clearance", "no obstacles").map_err(|e| draw(&e))?;
-        } else {
-            let clearance =
-                over_time(&|s| obstacles.signed_distance([s.position[0], s.position[1], s.position[2]]).0);
-            let levels = [("required", figure.clearance), ("surface", 0.0)];
-            panel::over_time(
-                &panels[5],
-                "clearance from the nearest obstacle",
-                "clearance (m)",
-                &[Series::new("hand", clearance)],
-                &via_times,
-                if figure.clearance > 0.0 { &levels } else { &levels[1..] },
-            )
-            .map_err(|e| draw(&e))?;
-        }
-        if dofs == 6 {
-            let angle = |i: usize| over_time(&|s| s.position[i]);
-            panel::over_time(
-                &panels[6],
-                "orientation",
-                "angle (rad)",
-                &[
-                    Series::new("roll", angle(3)),
-                    Series::new("pitch", angle(4)),
-                    Series::new("yaw", angle(5)),
-                ],
-                &via_times,
-                &[],
-            )
-            .map_err(|e| draw(&e))?;
-            panel::over_time(
-                &panels[7],
-                "angular rate",
-                "rate of roll, pitch, yaw (rad/s)",
-                &[Series::new("|ṙpy|", over_time(&|s| norm(&s.velocity[3..6])))],
-                &via_times,
-                &[],
-            )
-            .map_err(|e| draw(&e))?;
-            panel::over_time(
-                &panels[8],
-                "angular acceleration",
-                "(rad/s²)",
-                &[Series::new("|r̈py|", over_time(&|s| norm(&s.acceleration[3..6])))],
-                &via_times,
-                &[],
-            )
-            .map_err(|e| draw(&e))?;
-        }
-        root.present().map_err(|e| draw(&e))?;
-    }
-    Ok(svg)
-}
+pub(crate) const PANEL_HEIGHT: u32 = 440;

@@ -229,7 +229,7 @@ fn legend<'a, DB: DrawingBackend + 'a>(
 }
 
 /// `series` against time, with vertical lines at `marks` (the via points' times) and
-/// labelled horizontal lines at `levels`.
+/// horizontal lines at `levels` (label, value; the first red, the others grey).
 pub(crate) fn over_time<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     caption: &str,
@@ -264,7 +264,7 @@ pub(crate) fn over_time<DB: DrawingBackend>(
                 vec![(t0, *level), (t1, *level)],
                 colour.mix(0.8),
             )))?
-            .label(format!("{label} ({level} m)"))
+            .label(*label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour));
     }
     for (i, s) in series.iter().enumerate() {

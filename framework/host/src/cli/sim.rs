@@ -43,13 +43,23 @@ pub struct Args {
     /// With --subscribe: give up when nothing arrives for this long (s); exit status 4.
     #[arg(long, value_name = "SECONDS", requires = "subscribe")]
     pub(super) timeout: Option<f64>,
+    /// Draw the run to this SVG file: the hand against its reference from above, the side
+    /// and the front, the joints within their limits, each link's clearance and the hand's
+    /// tracking error.
+    #[arg(long, value_name = "FILE.svg", conflicts_with = "subscribe")]
+    pub(super) plot: Option<PathBuf>,
 }
 
 /// Runs `humotion sim`.
 pub fn run(args: &Args) -> Result<(), Failure> {
     match &args.subscribe {
         Some(service) => super::sim_serve::run(args, service),
-        None => simulate(&args.config, args.out.as_deref()),
+        None => {
+            if let Some(path) = &args.plot {
+                humotion_plot::require_svg(path).map_err(Failure::input)?;
+            }
+            simulate(&args.config, args.out.as_deref(), args.plot.as_deref())
+        }
     }
 }
 
@@ -109,8 +119,8 @@ pub(super) fn summary_line(summary: &SimSummary) -> String {
     )
 }
 
-/// `humotion sim CONFIG [--out DIR]`.
-fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
+/// `humotion sim CONFIG [--out DIR] [--plot FILE.svg]`.
+fn simulate(path: &Path, out: Option<&Path>, plot: Option<&Path>) -> Result<(), Failure> {
     let config = SimConfig::load(path)?;
     let (Some(planner_section), Some(request)) = (&config.planner, &config.request) else {
         return Err(Failure::input(format!(
@@ -164,6 +174,7 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
     let mut arm_csv = ArmCsv::new(Vec::with_capacity(1 << 20), &arm_columns(&sim, config.obstacles.len()))
         .map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
     let mut written = Ok(());
+    let mut trace = plot.map(|_| RunTrace::new(&sim, config.obstacles.len(), steps));
     let started = Instant::now();
     let summary = sim
         .run(
@@ -175,6 +186,9 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
             |row| {
                 if written.is_ok() {
                     written = arm_csv.row(row);
+                }
+                if let Some(trace) = trace.as_mut() {
+                    trace.record(row);
                 }
             },
         )
@@ -216,6 +230,21 @@ fn simulate(path: &Path, out: Option<&Path>) -> Result<(), Failure> {
             dir.join("arm.csv").display(),
             dir.join("summary.toml").display()
         );
+    }
+    if let (Some(file), Some(trace)) = (plot, &trace) {
+        let title = format!(
+            "{} with {}: {} ({})",
+            planner.describe().name,
+            config.controller.plugin,
+            path.display(),
+            if problems.is_empty() { "ok" } else { "failed" }
+        );
+        let link_clearance = if plans_for_arm { config.arm.link_clearance } else { 0.0 };
+        let svg = trace
+            .figure(&sim, &config.obstacles, &title, safety.clearance_m, link_clearance)
+            .map_err(|e| Failure::input(format!("{}: {e}", file.display())))?;
+        super::write_file(file, svg.as_bytes())?;
+        eprintln!("humotion: drew the run to {}", file.display());
     }
     say!("{}", summary_line(&summary))?;
     status_line(&problems)?;
@@ -319,4 +348,89 @@ pub(super) fn status_line(problems: &[String]) -> Result<(), Failure> {
         say!("  - {problem}")?;
     }
     Ok(())
+}
+
+/// What `--plot` draws of a run, recorded at every `stride`-th step (at most about 2000
+/// points a line, so that the figure stays a few hundred kilobytes).
+struct RunTrace {
+    stride: usize,
+    step: usize,
+    obstacles: usize,
+    times: Vec<f64>,
+    hand: Vec<[f64; 3]>,
+    reference: Vec<[f64; 3]>,
+    /// Joint-major: joint j's positions.
+    joints: Vec<Vec<f64>>,
+    /// Capsule-major: each capsule's clearance from the nearest obstacle.
+    links: Vec<Vec<f64>>,
+}
+
+impl RunTrace {
+    fn new(sim: &Simulator, obstacles: usize, steps: f64) -> Self {
+        let capsules = if obstacles == 0 { 0 } else { sim.capsule_names().count() };
+        Self {
+            stride: (steps / 2000.0).ceil().max(1.0) as usize,
+            step: 0,
+            obstacles,
+            times: Vec::new(),
+            hand: Vec::new(),
+            reference: Vec::new(),
+            joints: vec![Vec::new(); sim.chain().dof()],
+            links: vec![Vec::new(); capsules],
+        }
+    }
+
+    fn record(&mut self, row: &humotion_sim::ArmRow<'_>) {
+        self.step += 1;
+        if !(self.step - 1).is_multiple_of(self.stride) {
+            return;
+        }
+        self.times.push(row.t);
+        self.hand.push([row.hand[0], row.hand[1], row.hand[2]]);
+        self.reference.push([row.reference[0], row.reference[1], row.reference[2]]);
+        for (trace, q) in self.joints.iter_mut().zip(row.q) {
+            trace.push(*q);
+        }
+        for (c, trace) in self.links.iter_mut().enumerate() {
+            let distances = &row.distances[c * self.obstacles..(c + 1) * self.obstacles];
+            trace.push(distances.iter().copied().fold(f64::INFINITY, f64::min));
+        }
+    }
+
+    fn figure(
+        &self,
+        sim: &Simulator,
+        obstacles: &[humotion_sdk::Obstacle],
+        title: &str,
+        hand_clearance: f64,
+        link_clearance: f64,
+    ) -> Result<String, humotion_plot::PlotError> {
+        let joints: Vec<humotion_plot::JointTrace<'_>> = sim
+            .chain()
+            .joints()
+            .iter()
+            .zip(&self.joints)
+            .map(|(joint, positions)| humotion_plot::JointTrace {
+                name: &joint.name,
+                limits: (joint.lower, joint.upper),
+                positions,
+            })
+            .collect();
+        let links: Vec<humotion_plot::LinkTrace<'_>> = sim
+            .capsule_names()
+            .zip(&self.links)
+            .map(|(name, clearance)| humotion_plot::LinkTrace { name, clearance })
+            .collect();
+        humotion_plot::sim_svg(&humotion_plot::SimFigure {
+            title,
+            times: &self.times,
+            hand: &self.hand,
+            reference: &self.reference,
+            joints: &joints,
+            links: &links,
+            obstacles,
+            hand_clearance,
+            link_clearance,
+        })
+    }
 }
