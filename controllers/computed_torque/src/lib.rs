@@ -55,7 +55,7 @@ mod config;
 mod limits;
 
 use humotion_geometry::ObstacleSet;
-use humotion_model::nalgebra::{Cholesky, Matrix3, Matrix6, Matrix6xX, UnitQuaternion, Vector3, Vector6};
+use humotion_model::nalgebra::{Cholesky, Matrix6, Matrix6xX, UnitQuaternion, Vector3, Vector6};
 use humotion_model::{Chain, Frame, Workspace};
 use humotion_sdk::{
     ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
@@ -63,17 +63,6 @@ use humotion_sdk::{
 };
 
 pub use config::{MAX_GAIN, NullSpace, Params, RepulsionLink, RepulsionPoint};
-
-/// ω = E(φ) φ̇ for φ = (roll, pitch, yaw) about fixed axes, and Ė φ̇.
-fn euler_rate_maps(rpy: [f64; 3], rate: [f64; 3]) -> (Matrix3<f64>, Vector3<f64>) {
-    let (sp, cp) = rpy[1].sin_cos();
-    let (sy, cy) = rpy[2].sin_cos();
-    let e = Matrix3::new(cy * cp, -sy, 0.0, sy * cp, cy, 0.0, -sp, 0.0, 1.0);
-    let (dr, dp, dy) = (rate[0], rate[1], rate[2]);
-    let column_roll_dot = Vector3::new(-sy * dy * cp - cy * sp * dp, cy * dy * cp - sy * sp * dp, -cp * dp);
-    let column_pitch_dot = Vector3::new(-cy * dy, -sy * dy, 0.0);
-    (e, column_roll_dot * dr + column_pitch_dot * dp)
-}
 
 /// The controller. All buffers are allocated at configure time.
 #[derive(Debug)]
@@ -504,7 +493,7 @@ impl Controller for ComputedTorque {
         let a = &reference.acceleration;
         let (desired_rotation, omega_d, alpha_d) = if dofs == 6 {
             let rpy = [p[3], p[4], p[5]];
-            let (e, e_dot_rate) = euler_rate_maps(rpy, [v[3], v[4], v[5]]);
+            let (e, e_dot_rate) = humotion_model::rpy_rate_maps(rpy, [v[3], v[4], v[5]]);
             let rate = Vector3::new(v[3], v[4], v[5]);
             let rate_dot = Vector3::new(a[3], a[4], a[5]);
             (UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]), e * rate, e * rate_dot + e_dot_rate)

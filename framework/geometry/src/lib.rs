@@ -190,6 +190,15 @@ impl ObstacleSet {
         }
     }
 
+    /// The surface of obstacle `index` as triangles (outward by the right-hand rule) when it
+    /// is a convex hull; empty for the other shapes, which have closed forms.
+    pub fn hull_triangles(&self, index: usize) -> Vec<[Point3; 3]> {
+        let Geometry::Shape { shape, .. } = &self.items[index].0 else { return Vec::new() };
+        let Some(hull) = shape.as_convex_polyhedron() else { return Vec::new() };
+        let (points, triangles) = hull.to_trimesh();
+        triangles.iter().map(|t| t.map(|i| points[i as usize].to_array())).collect()
+    }
+
     /// Axis-aligned bounds of obstacle `index` grown by `margin`: `(min, max)`.
     pub fn bounds(&self, index: usize, margin: f64) -> (Point3, Point3) {
         let aabb = self.items[index].1.loosened(margin);
@@ -493,6 +502,30 @@ mod tests {
         assert_eq!(c.segment, 1);
         let (d, s) = b.segment_signed_distance_to(0, [-1.0, 0.5, 0.0], [1.0, 0.5, 0.0]);
         assert!((d - 0.3).abs() < 1e-9 && (0.25 - 1e-6..=0.75 + 1e-6).contains(&s), "{d} {s}");
+    }
+
+    #[test]
+    fn a_hulls_triangles_close_its_surface_and_face_outwards() {
+        let points =
+            vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.1, 0.1, 0.1]];
+        let set = ObstacleSet::new(&[
+            Obstacle::ConvexHull { points },
+            Obstacle::Sphere { center: [0.0; 3], radius: 1.0 },
+        ])
+        .unwrap();
+        let triangles = set.hull_triangles(0);
+        assert_eq!(triangles.len(), 4, "a tetrahedron; the inner point is no vertex");
+        // Outward: each face's normal points away from the centroid; the normals' area-weighted
+        // sum vanishes for a closed surface.
+        let centroid = [0.25; 3];
+        let mut total = [0.0; 3];
+        for [a, b, c] in &triangles {
+            let n = cross(sub(*b, *a), sub(*c, *a));
+            assert!(dot(n, sub(*a, centroid)) > 0.0, "{a:?} {b:?} {c:?}");
+            total = [total[0] + n[0], total[1] + n[1], total[2] + n[2]];
+        }
+        assert!(dot(total, total) < 1e-24, "{total:?}");
+        assert!(set.hull_triangles(1).is_empty());
     }
 
     #[test]

@@ -36,7 +36,7 @@ mod dynamics;
 mod ik;
 mod ldlt;
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 pub use chain::{Body, Chain, Frame, Joint, JointKind};
 pub use dynamics::Workspace;
@@ -115,6 +115,19 @@ pub fn human_arm() -> Chain {
 pub fn rpy_of(rotation: &UnitQuaternion<f64>) -> [f64; 3] {
     let (r, p, y) = rotation.euler_angles();
     [r, p, y]
+}
+
+/// The maps from roll, pitch, yaw rates to angular velocity, for the convention of
+/// [`rpy_of`]: ω = E(rpy) ṙpy (world frame), and Ė ṙpy, so that the angular acceleration
+/// is α = E r̈py + Ė ṙpy. Returns (E, Ė ṙpy) at `rpy` with rates `rate`.
+pub fn rpy_rate_maps(rpy: [f64; 3], rate: [f64; 3]) -> (Matrix3<f64>, Vector3<f64>) {
+    let (sp, cp) = rpy[1].sin_cos();
+    let (sy, cy) = rpy[2].sin_cos();
+    let e = Matrix3::new(cy * cp, -sy, 0.0, sy * cp, cy, 0.0, -sp, 0.0, 1.0);
+    let (dr, dp, dy) = (rate[0], rate[1], rate[2]);
+    let column_roll_dot = Vector3::new(-sy * dy * cp - cy * sp * dp, cy * dy * cp - sy * sp * dp, -cp * dp);
+    let column_pitch_dot = Vector3::new(-cy * dy, -sy * dy, 0.0);
+    (e, column_roll_dot * dr + column_pitch_dot * dp)
 }
 
 /// A pose from a position and roll, pitch, yaw.

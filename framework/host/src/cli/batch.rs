@@ -32,6 +32,10 @@ pub struct Args {
     /// With --publish: keep serving the last trajectory for this long (s, default 1).
     #[arg(long, value_name = "SECONDS")]
     serve: Option<f64>,
+    /// Record every acceptable plan as ROS 2 messages in this MCAP file, each scenario under
+    /// `/humotion/<id>` (the trajectory, its path, the reference poses, the obstacles).
+    #[arg(long, value_name = "FILE.mcap")]
+    mcap: Option<PathBuf>,
 }
 
 /// Counts and distributions over a batch, for the closing line.
@@ -78,6 +82,18 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    let mut recorder = match &args.mcap {
+        Some(path) => Some(
+            humotion_host::output::mcap::McapRecorder::new(
+                create(path)?,
+                humotion_host::output::mcap::PLAN_FRAME,
+            )
+            .map_err(io(path))?,
+        ),
+        None => None,
+    };
+    // Topic prefixes taken, so that two ids that read the same as ROS names stay apart.
+    let mut prefixes = std::collections::BTreeSet::new();
     let mut tally = Tally::default();
     let mut buffer: Vec<humotion_sdk::Sample> = Vec::new();
     for scenario in &config.scenarios {
@@ -117,6 +133,19 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 trajectories
                     .trajectory(&scenario.id, output.samples(), request.dof_count)
                     .map_err(io(&trajectories_path))?;
+                if let (Some(recorder), Some(path)) = (recorder.as_mut(), &args.mcap) {
+                    let base = humotion_host::output::mcap::scenario_prefix(&scenario.id);
+                    let mut prefix = base.clone();
+                    for n in 2.. {
+                        if prefixes.insert(prefix.clone()) {
+                            break;
+                        }
+                        prefix = format!("{base}_{n}");
+                    }
+                    recorder
+                        .trajectory(&prefix, output.samples(), request.dof_count, &request.obstacles, 0)
+                        .map_err(io(path))?;
+                }
                 if let Some(loan) = loan {
                     let info = TrajectoryInfo {
                         planner: &planner_name,
@@ -147,6 +176,10 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     progress.finish_and_clear();
     summary.finish().and_then(OutputFile::commit).map_err(io(&summary_path))?;
     trajectories.finish().and_then(OutputFile::commit).map_err(io(&trajectories_path))?;
+    if let (Some(recorder), Some(path)) = (recorder, &args.mcap) {
+        recorder.finish().and_then(OutputFile::commit).map_err(io(path))?;
+        eprintln!("humotion: recorded {} plans in {}", prefixes.len(), path.display());
+    }
     if let Some(publisher) = publisher.as_mut() {
         eprintln!(
             "humotion: published {} trajectories on `{}`; serving for {} s",

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use humotion_host::output::mcap::{ArmStep, McapRecorder, Nanoseconds, PLAN_FRAME, nanoseconds};
 use humotion_transport::TrajectorySubscriber;
 use humotion_transport::arm_state::{ArmState, ArmStateSubscriber};
 
@@ -23,6 +24,10 @@ pub struct Args {
     /// Write each trajectory to this CSV file (the last one received stays).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Record every trajectory (or arm state) received as ROS 2 messages in this MCAP file,
+    /// each at the time it arrived; the file is rewritten whole after each one.
+    #[arg(long, value_name = "FILE.mcap")]
+    mcap: Option<PathBuf>,
     /// Stop after this many trajectories (default: run until interrupted).
     #[arg(long)]
     count: Option<u64>,
@@ -49,6 +54,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     eprintln!("humotion: listening on `{service}`");
     let mut received = 0;
     let mut seen_publishers = 1;
+    // What --mcap records: each trajectory with its arrival time (s since the epoch).
+    let mut recorded: Vec<(Nanoseconds, Vec<humotion_sdk::Sample>, usize)> = Vec::new();
     while args.count.is_none_or(|count| received < count) {
         let Some(trajectory) = subscriber.next(timeout).map_err(Failure::transport)? else {
             return Err(Failure::timeout(format!(
@@ -71,6 +78,18 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             humotion_host::output::write_trajectory(&mut file, trajectory.samples(), dofs)
                 .and_then(|()| file.commit())
                 .map_err(|e| Failure::io(path, e))?;
+        }
+        if let Some(path) = &args.mcap {
+            recorded.push((now(), trajectory.samples().to_vec(), dofs));
+            let bytes = McapRecorder::in_memory(PLAN_FRAME)
+                .and_then(|mut recorder| {
+                    for (arrived, samples, dofs) in &recorded {
+                        recorder.trajectory("/humotion", samples, *dofs, &[], *arrived)?;
+                    }
+                    recorder.into_bytes()
+                })
+                .map_err(|e| Failure::io(path, e))?;
+            super::write_file(path, &bytes)?;
         }
         say!(
             "sequence {}: {} samples of {} DoFs from {}{}",
@@ -101,6 +120,8 @@ fn listen_arm_state(args: &Args, timeout: Option<std::time::Duration>) -> Result
     let mut subscriber = ArmStateSubscriber::open(service).map_err(Failure::transport)?;
     eprintln!("humotion: listening on `{service}` (arm states)");
     let mut received = 0;
+    // What --mcap records: each arm state's rows and joint names with its arrival time.
+    let mut recorded: Vec<(Nanoseconds, Vec<String>, Vec<ArmStep>)> = Vec::new();
     while args.count.is_none_or(|count| received < count) {
         // Without --timeout, wait as long as it takes (a day at a time).
         let wait = timeout.unwrap_or(std::time::Duration::from_secs(86_400));
@@ -122,6 +143,41 @@ fn listen_arm_state(args: &Args, timeout: Option<std::time::Duration>) -> Result
                 .and_then(|()| file.commit())
                 .map_err(|e| Failure::io(path, e))?;
         }
+        if let Some(path) = &args.mcap {
+            let names = header.joint_names().map(str::to_owned).collect();
+            let steps = state
+                .rows()
+                .map(|row| ArmStep {
+                    t: row.t,
+                    position: row.position.to_vec(),
+                    velocity: row.velocity.to_vec(),
+                    torque: row.torque.to_vec(),
+                    hand: row.hand,
+                })
+                .collect();
+            recorded.push((now(), names, steps));
+            let bytes = McapRecorder::in_memory(PLAN_FRAME)
+                .and_then(|mut recorder| {
+                    for (arrived, names, steps) in &recorded {
+                        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+                        for step in steps {
+                            let hand = step.hand_pose();
+                            recorder.arm_state(
+                                arrived + nanoseconds(step.t),
+                                &names,
+                                &step.position,
+                                &step.velocity,
+                                &step.torque,
+                                &[],
+                                &hand,
+                            )?;
+                        }
+                    }
+                    recorder.into_bytes()
+                })
+                .map_err(|e| Failure::io(path, e))?;
+            super::write_file(path, &bytes)?;
+        }
         let status = header.outcome().map_or("unknown status", |s| s.as_str());
         say!(
             "arm state {}: {} steps of {joints} joints for trajectory {}, {status}; final hand error {:.3e} m, tracking RMS {:.3e} m{}",
@@ -134,6 +190,13 @@ fn listen_arm_state(args: &Args, timeout: Option<std::time::Duration>) -> Result
         )?;
     }
     Ok(())
+}
+
+/// Now, in nanoseconds since the Unix epoch.
+fn now() -> Nanoseconds {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
 }
 
 fn write_arm_state(out: &mut impl std::io::Write, state: &ArmState) -> std::io::Result<()> {

@@ -35,6 +35,10 @@ pub struct Args {
     /// points marked (and the orientation for 6 DoFs).
     #[arg(long, value_name = "FILE.svg")]
     plot: Option<PathBuf>,
+    /// Record the plan as ROS 2 messages in this MCAP file (Foxglove, ros2 bag): the
+    /// trajectory, its path, the reference pose at every sample, the obstacles.
+    #[arg(long, value_name = "FILE.mcap")]
+    mcap: Option<PathBuf>,
     /// Write (or publish) the trajectory even when the host's check finds that it enters an
     /// obstacle or its clearance. The command still exits 1: an unsafe plan is never ok.
     #[arg(long)]
@@ -62,6 +66,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         if let Some(path) = &args.plot {
             plotted(path, &samples, &result, &config, &name, safety)?;
         }
+        if let Some(path) = &args.mcap {
+            recorded(path, &samples, request)?;
+        }
         match &args.out {
             Some(path) => written(path, &samples, &result, request.dof_count)?,
             None => print_summary(&planner, &config, &result, samples.len())?,
@@ -81,6 +88,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     if let Some(path) = &args.plot {
         plotted(path, loan.samples(), &result, &config, &name, safety)?;
+    }
+    if let Some(path) = &args.mcap {
+        recorded(path, loan.samples(), request)?;
     }
     let count = loan.samples().len();
     let info = TrajectoryInfo {
@@ -124,6 +134,20 @@ fn written(path: &Path, samples: &[Sample], result: &PlanResult, dof_count: usiz
         result.report.stage.name(),
         result.planning_time.as_secs_f64() * 1e6
     );
+    Ok(())
+}
+
+/// Records the plan in the MCAP file `path` and says so.
+fn recorded(path: &Path, samples: &[Sample], request: &humotion_sdk::PlanRequest) -> Result<(), Failure> {
+    use humotion_host::output::mcap::{McapRecorder, PLAN_FRAME};
+    let bytes = McapRecorder::in_memory(PLAN_FRAME)
+        .and_then(|mut recorder| {
+            recorder.trajectory("/humotion", samples, request.dof_count, &request.obstacles, 0)?;
+            recorder.into_bytes()
+        })
+        .map_err(|e| Failure::io(path, e))?;
+    super::write_file(path, &bytes)?;
+    eprintln!("humotion: recorded the plan in {}", path.display());
     Ok(())
 }
 

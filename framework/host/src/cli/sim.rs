@@ -43,6 +43,11 @@ pub struct Args {
     /// With --subscribe: give up when nothing arrives for this long (s); exit status 4.
     #[arg(long, value_name = "SECONDS", requires = "subscribe")]
     pub(super) timeout: Option<f64>,
+    /// Record the run as ROS 2 messages in this MCAP file (Foxglove, ros2 bag): the planned
+    /// trajectory and obstacles, and at every step the joint states, every link's pose (tf)
+    /// and the hand's pose.
+    #[arg(long, value_name = "FILE.mcap", conflicts_with = "subscribe")]
+    pub(super) mcap: Option<PathBuf>,
     /// Draw the run to this SVG file: the hand against its reference from above, the side
     /// and the front, the joints within their limits, each link's clearance and the hand's
     /// tracking error.
@@ -58,7 +63,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             if let Some(path) = &args.plot {
                 humotion_plot::require_svg(path).map_err(Failure::input)?;
             }
-            simulate(&args.config, args.out.as_deref(), args.plot.as_deref())
+            simulate(&args.config, args.out.as_deref(), args.plot.as_deref(), args.mcap.as_deref())
         }
     }
 }
@@ -119,8 +124,13 @@ pub(super) fn summary_line(summary: &SimSummary) -> String {
     )
 }
 
-/// `humotion sim CONFIG [--out DIR] [--plot FILE.svg]`.
-fn simulate(path: &Path, out: Option<&Path>, plot: Option<&Path>) -> Result<(), Failure> {
+/// `humotion sim CONFIG [--out DIR] [--plot FILE.svg] [--mcap FILE.mcap]`.
+fn simulate(
+    path: &Path,
+    out: Option<&Path>,
+    plot: Option<&Path>,
+    mcap: Option<&Path>,
+) -> Result<(), Failure> {
     let config = SimConfig::load(path)?;
     let (Some(planner_section), Some(request)) = (&config.planner, &config.request) else {
         return Err(Failure::input(format!(
@@ -175,6 +185,8 @@ fn simulate(path: &Path, out: Option<&Path>, plot: Option<&Path>) -> Result<(), 
         .map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
     let mut written = Ok(());
     let mut trace = plot.map(|_| RunTrace::new(&sim, config.obstacles.len(), steps));
+    // The steps for --mcap: time, q, q̇, τ and the hand's pose, recorded after the run.
+    let mut recorded_steps: Vec<humotion_host::output::mcap::ArmStep> = Vec::new();
     let started = Instant::now();
     let summary = sim
         .run(
@@ -189,6 +201,9 @@ fn simulate(path: &Path, out: Option<&Path>, plot: Option<&Path>) -> Result<(), 
                 }
                 if let Some(trace) = trace.as_mut() {
                     trace.record(row);
+                }
+                if mcap.is_some() {
+                    recorded_steps.push(humotion_host::output::mcap::ArmStep::of(row));
                 }
             },
         )
@@ -245,6 +260,9 @@ fn simulate(path: &Path, out: Option<&Path>, plot: Option<&Path>) -> Result<(), 
             .map_err(|e| Failure::input(format!("{}: {e}", file.display())))?;
         super::write_file(file, svg.as_bytes())?;
         eprintln!("humotion: drew the run to {}", file.display());
+    }
+    if let Some(file) = mcap {
+        record_run(file, &sim, &config, &outcome.samples, request.dof_count, &recorded_steps)?;
     }
     say!("{}", summary_line(&summary))?;
     status_line(&problems)?;
@@ -347,6 +365,43 @@ pub(super) fn status_line(problems: &[String]) -> Result<(), Failure> {
     for problem in problems {
         say!("  - {problem}")?;
     }
+    Ok(())
+}
+
+/// Writes the run to the MCAP file `file`: the plan, then every step.
+fn record_run(
+    file: &Path,
+    sim: &Simulator,
+    config: &SimConfig,
+    plan: &[humotion_sdk::Sample],
+    dof_count: usize,
+    steps: &[humotion_host::output::mcap::ArmStep],
+) -> Result<(), Failure> {
+    use humotion_host::output::mcap::{McapRecorder, link_poses, nanoseconds};
+    let chain = sim.chain();
+    let mut ws = humotion_model::Workspace::new(chain);
+    let joints: Vec<&str> = chain.joints().iter().map(|j| j.name.as_str()).collect();
+    let bytes = McapRecorder::in_memory(chain.base_link())
+        .and_then(|mut recorder| {
+            recorder.trajectory("/humotion", plan, dof_count, &config.obstacles, 0)?;
+            for step in steps {
+                let links = link_poses(chain, &mut ws, &step.position);
+                let hand = step.hand_pose();
+                recorder.arm_state(
+                    nanoseconds(step.t),
+                    &joints,
+                    &step.position,
+                    &step.velocity,
+                    &step.torque,
+                    &links,
+                    &hand,
+                )?;
+            }
+            recorder.into_bytes()
+        })
+        .map_err(|e| Failure::io(file, e))?;
+    super::write_file(file, &bytes)?;
+    eprintln!("humotion: recorded the run in {}", file.display());
     Ok(())
 }
 

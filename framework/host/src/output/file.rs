@@ -128,6 +128,16 @@ impl Write for OutputFile {
     }
 }
 
+/// Seekable for writers that go back to fill in what they learn later (MCAP's summary).
+impl io::Seek for OutputFile {
+    fn seek(&mut self, position: io::SeekFrom) -> io::Result<u64> {
+        match self.writer.as_mut() {
+            Some(w) => w.seek(position),
+            None => Err(io::Error::other("the file was committed")),
+        }
+    }
+}
+
 impl Drop for OutputFile {
     fn drop(&mut self) {
         // Not committed: nothing is left behind.

@@ -14,6 +14,7 @@
 mod arm;
 mod batch;
 mod file;
+pub mod mcap;
 
 use std::fmt::Write as _;
 use std::io::{self, Write};
