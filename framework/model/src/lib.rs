@@ -137,3 +137,28 @@ pub fn pose_from_rpy(position: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
         UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rpy_rates_map_to_the_angular_velocity_and_acceleration_of_the_rotation() {
+        // φ(t) = φ0 + φ1 t + φ2 t²/2: ω from the rotation's change, α from ω's.
+        let (phi0, phi1, phi2) = ([0.3, -0.7, 1.9], [0.8, -1.3, 0.4], [-2.0, 0.5, 1.5]);
+        let at = |t: f64| std::array::from_fn::<f64, 3, _>(|i| phi0[i] + phi1[i] * t + phi2[i] * t * t / 2.0);
+        let rate = |t: f64| std::array::from_fn::<f64, 3, _>(|i| phi1[i] + phi2[i] * t);
+        let omega = |t: f64| {
+            let (e, _) = rpy_rate_maps(at(t), rate(t));
+            e * Vector3::from(rate(t))
+        };
+        let h = 1e-6;
+        let rotation = |t: f64| UnitQuaternion::from_euler_angles(at(t)[0], at(t)[1], at(t)[2]);
+        let numeric = (rotation(h) * rotation(-h).inverse()).scaled_axis() / (2.0 * h);
+        assert!((numeric - omega(0.0)).norm() < 1e-8, "{numeric} vs {}", omega(0.0));
+        let (e, e_dot_rate) = rpy_rate_maps(at(0.0), rate(0.0));
+        let alpha = e * Vector3::from(phi2) + e_dot_rate;
+        let numeric = (omega(h) - omega(-h)) / (2.0 * h);
+        assert!((numeric - alpha).norm() < 1e-7, "{numeric} vs {alpha}");
+    }
+}
