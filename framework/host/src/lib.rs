@@ -23,6 +23,7 @@
 pub mod budget;
 pub mod check;
 pub mod config;
+pub mod eval;
 pub mod metrics;
 pub mod output;
 pub mod plugin;
