@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use humotion_tests::{artifacts, run, scratch_dir};
+use humotion_tests::{artifacts, run, scratch_dir, svg_polylines};
 
 /// A 5 s reach around a sphere: the fPC planner needs a via point.
 const AROUND: &str = r#"[planner]
@@ -30,26 +30,6 @@ center = [0.4, 0.3, 0.0]
 half_extents = [0.05, 0.1, 0.2]
 rotation = [0.0, 0.0, 0.5]
 "#;
-
-/// The points of every `<polyline>` in document order.
-fn polylines(svg: &str) -> Vec<Vec<(f64, f64)>> {
-    let document = roxmltree::Document::parse(svg).expect("the figure is well-formed XML");
-    assert_eq!(document.root_element().tag_name().name(), "svg");
-    document
-        .descendants()
-        .filter(|n| n.has_tag_name("polyline"))
-        .map(|n| {
-            n.attribute("points")
-                .unwrap()
-                .split_whitespace()
-                .map(|pair| {
-                    let (x, y) = pair.split_once(',').unwrap();
-                    (x.parse().unwrap(), y.parse().unwrap())
-                })
-                .collect()
-        })
-        .collect()
-}
 
 /// Rows of the trajectory CSV, header skipped.
 fn rows(path: &Path) -> Vec<Vec<f64>> {
@@ -93,7 +73,7 @@ fn a_plans_figure_draws_its_path_profiles_and_clearance_from_the_data() {
     }
     // The lines of one point per sample: three projections, speed, acceleration, clearance.
     let lines: Vec<Vec<(f64, f64)>> =
-        polylines(&text).into_iter().filter(|l| l.len() == data.len()).collect();
+        svg_polylines(&text).into_iter().filter(|l| l.len() == data.len()).collect();
     assert_eq!(lines.len(), 6, "{} samples", data.len());
     let column = |c: usize| data.iter().map(|r| r[c]).collect::<Vec<f64>>();
     let (t, x, y, z) = (column(0), column(1), column(2), column(3));
@@ -166,7 +146,7 @@ fn a_runs_figure_draws_the_hand_the_joints_and_the_links_from_the_run() {
         assert!(text.contains(caption), "{caption}");
     }
     let lines: Vec<Vec<(f64, f64)>> =
-        polylines(&text).into_iter().filter(|l| l.len() == drawn.len()).collect();
+        svg_polylines(&text).into_iter().filter(|l| l.len() == drawn.len()).collect();
     // Hand and reference in three projections, 7 joints, 3 links, the tracking error.
     assert_eq!(lines.len(), 6 + 7 + 3 + 1, "{} drawn steps of {}", drawn.len(), all.len());
     let column = |name: &str| {

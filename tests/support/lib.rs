@@ -299,3 +299,25 @@ pub fn broken_c_plugin(dir: &Path, define: &str) -> PathBuf {
     assert!(status.success(), "cc failed for {define}");
     library
 }
+
+/// The points of every `<polyline>` of an SVG document, in document order, read with
+/// roxmltree (an XML parser we did not write: the document must be well formed and an
+/// `svg`).
+pub fn svg_polylines(svg: &str) -> Vec<Vec<(f64, f64)>> {
+    let document = roxmltree::Document::parse(svg).expect("the figure is well-formed XML");
+    assert_eq!(document.root_element().tag_name().name(), "svg");
+    document
+        .descendants()
+        .filter(|n| n.has_tag_name("polyline"))
+        .map(|n| {
+            n.attribute("points")
+                .expect("a polyline has points")
+                .split_whitespace()
+                .map(|pair| {
+                    let (x, y) = pair.split_once(',').expect("x,y");
+                    (x.parse().expect("a number"), y.parse().expect("a number"))
+                })
+                .collect()
+        })
+        .collect()
+}

@@ -36,6 +36,7 @@ enum Command {
     Scenes(cli::scenes::Args),
     SynthReaches(cli::basis::SynthReachesArgs),
     CheckPlugin(cli::check_plugin::Args),
+    Eval(cli::eval::Args),
 }
 
 fn main() -> ExitCode {
@@ -50,6 +51,7 @@ fn main() -> ExitCode {
         Command::Scenes(args) => cli::scenes::run(&args),
         Command::SynthReaches(args) => cli::basis::synth_reaches(&args),
         Command::CheckPlugin(args) => cli::check_plugin::run(&args),
+        Command::Eval(args) => cli::eval::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

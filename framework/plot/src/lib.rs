@@ -8,9 +8,11 @@
 //! The figures are SVG: text is `<text>` laid out by the viewer, so no font is needed to
 //! draw them. Units on the axes are SI, as everywhere in humotion (the tracking error in mm).
 
+pub mod eval;
 pub mod outline;
-mod panel;
+pub mod panel;
 mod plan;
+pub mod render;
 mod sim;
 
 use std::path::{Path, PathBuf};
@@ -18,6 +20,7 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::RGBColor;
 
 pub use plan::{PlanFigure, plan_svg};
+pub use render::{Figure, to_png, to_svg};
 pub use sim::{JointTrace, LinkTrace, SimFigure, sim_svg};
 
 /// Why a figure was not drawn.

@@ -2,8 +2,8 @@
 //! time, and a note where there is nothing to draw. Generic over the plotters backend.
 
 use humotion_sdk::Obstacle;
-use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
+use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -84,7 +84,7 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// The plane of coordinates `axes` with `paths`, the obstacles' outlines (filled) and those
 /// outlines grown by `clearance` (a line), and `markers`; both axes on one scale.
-pub(crate) fn projection<DB: DrawingBackend>(
+pub fn projection<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     caption: &str,
     axes: (usize, usize),
@@ -199,7 +199,7 @@ pub(crate) fn projection<DB: DrawingBackend>(
 }
 
 /// The legend, in the corner of the plot where fewest of `points` lie (the corner's third
-/// of the range each way), see-through enough to show what it covers.
+/// of the range each way).
 fn legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     points: &[(f64, f64)],
@@ -219,6 +219,14 @@ fn legend<'a, DB: DrawingBackend + 'a>(
         .iter()
         .min_by_key(|c| crowd(c.1, c.2))
         .map_or(SeriesLabelPosition::UpperRight, |c| c.0.clone());
+    legend_at(chart, position)
+}
+
+/// The legend at `position`, see-through enough to show what it covers.
+pub(crate) fn legend_at<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> Result<DB> {
     chart
         .configure_series_labels()
         .position(position)
@@ -230,9 +238,22 @@ fn legend<'a, DB: DrawingBackend + 'a>(
 
 /// `series` against time, with vertical lines at `marks` (the via points' times) and
 /// horizontal lines at `levels` (label, value; the first red, the others grey).
-pub(crate) fn over_time<DB: DrawingBackend>(
+pub fn over_time<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     caption: &str,
+    y_label: &str,
+    series: &[Series],
+    marks: &[f64],
+    levels: &[(&str, f64)],
+) -> Result<DB> {
+    against(area, caption, "t (s)", y_label, series, marks, levels)
+}
+
+/// [`over_time`] with another quantity, named `x_label`, along the horizontal axis.
+pub fn against<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    caption: &str,
+    x_label: &str,
     y_label: &str,
     series: &[Series],
     marks: &[f64],
@@ -247,7 +268,7 @@ pub(crate) fn over_time<DB: DrawingBackend>(
         .x_label_area_size(X_LABELS)
         .y_label_area_size(Y_LABELS + 8)
         .build_cartesian_2d(t0..t1, y0..y1)?;
-    chart.configure_mesh().x_desc("t (s)").y_desc(y_label).light_line_style(WHITE).draw()?;
+    chart.configure_mesh().x_desc(x_label).y_desc(y_label).light_line_style(WHITE).draw()?;
     for (i, &t) in marks.iter().enumerate() {
         let drawn = chart
             .draw_series(std::iter::once(PathElement::new(vec![(t, y0), (t, y1)], COLOURS[3].mix(0.6))))?;
@@ -283,11 +304,7 @@ pub(crate) fn over_time<DB: DrawingBackend>(
 }
 
 /// A panel with a caption and one line of text, where there is nothing to draw.
-pub(crate) fn note<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    caption: &str,
-    text: &str,
-) -> Result<DB> {
+pub fn note<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, caption: &str, text: &str) -> Result<DB> {
     let area = area.titled(caption, ("sans-serif", 16))?;
     let (w, h) = area.dim_in_pixel();
     area.draw(&Text::new(

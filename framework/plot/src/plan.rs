@@ -50,6 +50,7 @@ pub fn plan_svg(figure: &PlanFigure<'_>) -> Result<String, PlotError> {
     }
     let obstacles = ObstacleSet::new(figure.obstacles).map_err(data_error)?;
     let rows = if dofs == 6 { 3 } else { 2 };
+    crate::render::ensure_font()?;
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (3 * PANEL_WIDTH, rows * PANEL_HEIGHT + 40))

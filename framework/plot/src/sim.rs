@@ -72,6 +72,7 @@ pub fn sim_svg(figure: &SimFigure<'_>) -> Result<String, PlotError> {
     {
         return Err(PlotError::Data("a time, hand position or joint position is not finite".into()));
     }
+    crate::render::ensure_font()?;
     let mut svg = String::new();
     {
         let root =

@@ -5,6 +5,7 @@
 pub mod basis;
 pub mod batch;
 pub mod check_plugin;
+pub mod eval;
 pub mod listen;
 pub mod plan;
 pub mod scenes;

@@ -109,7 +109,9 @@ pub fn signed_rank(x: &[f64], y: &[f64]) -> Option<SignedRank> {
     }
     let magnitudes: Vec<f64> = differences.iter().map(|d| d.abs()).collect();
     let (r, ties) = ranks(&magnitudes);
-    let w_plus: f64 = r.iter().zip(&differences).filter(|(_, d)| **d > 0.0).map(|(r, _)| r).sum();
+    // + 0.0: the empty sum is -0.0.
+    let w_plus: f64 =
+        r.iter().zip(&differences).filter(|(_, d)| **d > 0.0).map(|(r, _)| r).sum::<f64>() + 0.0;
     let nf = n as f64;
     let total = nf * (nf + 1.0) / 2.0;
     let rank_biserial = (2.0 * w_plus - total) / total;
