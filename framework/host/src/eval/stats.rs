@@ -73,7 +73,7 @@ pub fn kruskal_wallis(groups: &[Vec<f64>]) -> Option<KruskalWallis> {
     }
     let h = (12.0 / (nf * (nf + 1.0)) * sum - 3.0 * (nf + 1.0)) / correction;
     let df = groups.len() - 1;
-    let p = ChiSquared::new(df as f64).ok().map_or(f64::NAN, |d| 1.0 - d.cdf(h.max(0.0)));
+    let p = ChiSquared::new(df as f64).ok().map_or(f64::NAN, |d| d.sf(h.max(0.0)));
     Some(KruskalWallis { h, df, p, epsilon_squared: h / (nf - 1.0), n })
 }
 
@@ -138,7 +138,7 @@ pub fn signed_rank(x: &[f64], y: &[f64]) -> Option<SignedRank> {
     let variance = nf * (nf + 1.0) * (2.0 * nf + 1.0) / 24.0 - ties / 48.0;
     let z = (w_plus - mean).abs() - 0.5;
     let z = z.max(0.0) / variance.sqrt();
-    let p = (2.0 * (1.0 - Normal::standard().cdf(z))).min(1.0);
+    let p = (2.0 * Normal::standard().sf(z)).min(1.0);
     Some(SignedRank { n, w_plus, p, exact: false, rank_biserial })
 }
 

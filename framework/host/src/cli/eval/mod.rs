@@ -279,37 +279,37 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .collect::<Result<_, _>>()
         .map_err(Failure::input)?;
 
-    // Calibration: two scenes of the hardest class per setting, and one arm run, timed.
+    // Calibration: each setting on one and on six scenes of the hardest class (a child
+    // process's start and a plan's cost apart), and one arm run, timed.
     let started = Instant::now();
-    let calibration_scenes = 2.min(design.scenes);
     let mut settings: Vec<(&'static str, usize)> = design.samples.iter().map(|n| ("fpc", *n)).collect();
     settings.push(("dmp", design.compare_samples));
-    let mut per_scene = Vec::new();
+    let timed = |unit: &Unit| -> Result<f64, Failure> {
+        let t = Instant::now();
+        let dir = run_unit(unit, &scenes, basis.as_deref(), &work)?;
+        let seconds = t.elapsed().as_secs_f64();
+        let _ = std::fs::remove_dir_all(dir);
+        Ok(seconds)
+    };
+    let mut calibrated = Vec::new();
     for (planner, samples) in &settings {
-        let unit = Unit::Batch {
+        let batch = |count: usize| Unit::Batch {
             class: SceneClass::ThreeLarge,
             planner,
             samples: *samples,
             first: 0,
-            count: calibration_scenes,
+            count,
         };
-        let t = Instant::now();
-        let mut unit_dir = run_unit(&unit, &scenes, basis.as_deref(), &work)?;
-        per_scene.push(((*planner, *samples), t.elapsed().as_secs_f64() / calibration_scenes as f64));
-        let _ = std::fs::remove_dir_all(&mut unit_dir);
+        let (one, six) = (timed(&batch(1))?, timed(&batch(6.min(design.scenes)))?);
+        let per_scene = ((six - one) / (6.min(design.scenes) - 1).max(1) as f64).max(0.0);
+        calibrated.push(((*planner, *samples), (one - per_scene).max(0.0), per_scene));
     }
-    let t = Instant::now();
-    let calibration = Unit::Sim { task: design.tasks[0].clone(), planner: "fpc" };
-    let _ = std::fs::remove_dir_all(run_unit(&calibration, &scenes, basis.as_deref(), &work)?);
-    let per_sim = t.elapsed().as_secs_f64();
+    let per_sim = timed(&Unit::Sim { task: design.tasks[0].clone(), planner: "fpc" })?;
     let cost = |unit: &Unit| match unit {
-        Unit::Batch { planner, samples, count, .. } => {
-            let each = per_scene
-                .iter()
-                .find(|(k, _)| k.0 == *planner && (k.0 == "dmp" || k.1 == *samples))
-                .map_or(0.01, |(_, s)| *s);
-            each * *count as f64
-        }
+        Unit::Batch { planner, samples, count, .. } => calibrated
+            .iter()
+            .find(|(k, _, _)| k.0 == *planner && (k.0 == "dmp" || k.1 == *samples))
+            .map_or(0.01, |(_, start, each)| start + each * *count as f64),
         Unit::Sim { .. } => per_sim,
     };
 
@@ -344,8 +344,12 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         started.elapsed().as_secs_f64()
     );
     let done = run_all(units, &cost, &scenes, basis.as_deref(), &work, jobs)?;
-    let elapsed = started.elapsed().as_secs_f64();
-    let written = report::write(out, &design, &scenes, &done, basis.as_deref(), jobs, elapsed)?;
+    let planned = started.elapsed().as_secs_f64();
+    let written = report::write(out, &design, &scenes, &done, basis.as_deref(), jobs, planned)?;
     let _ = std::fs::remove_dir_all(&work);
-    super::say!("evaluated in {}; wrote {written}", report::duration(elapsed))
+    super::say!(
+        "evaluated in {} (the report in {}); wrote {written}",
+        report::duration(started.elapsed().as_secs_f64()),
+        report::duration(started.elapsed().as_secs_f64() - planned)
+    )
 }

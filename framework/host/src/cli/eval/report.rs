@@ -98,16 +98,12 @@ fn quartiles(values: &[f64]) -> (f64, f64) {
     (humotion_plot::eval::quantile(&v, 0.25), humotion_plot::eval::quantile(&v, 0.75))
 }
 
-/// A trajectory's speed over its peak at 101 points of normalised time.
-fn speed_profile(rows: &[&BTreeMap<String, String>]) -> Option<Vec<f64>> {
-    let t: Vec<f64> = rows.iter().map(|r| float(r, "t")).collect();
-    let speed: Vec<f64> = rows
-        .iter()
-        .map(|r| (float(r, "vx").powi(2) + float(r, "vy").powi(2) + float(r, "vz").powi(2)).sqrt())
-        .collect();
+/// A trajectory's speed over its peak at 101 points of normalised time, from its times and
+/// speeds.
+fn speed_profile(t: &[f64], speed: &[f64]) -> Option<Vec<f64>> {
     let peak = speed.iter().copied().fold(0.0, f64::max);
     let (t0, t1) = (*t.first()?, *t.last()?);
-    if !(peak > 0.0 && t1 > t0) {
+    if !(peak > 0.0 && t1 > t0 && t.len() >= 2) {
         return None;
     }
     let mut k = 0;
@@ -123,6 +119,52 @@ fn speed_profile(rows: &[&BTreeMap<String, String>]) -> Option<Vec<f64>> {
             })
             .collect(),
     )
+}
+
+/// One trajectory of a batch's trajectories.csv: times, speeds and the x–y path.
+#[derive(Debug, Default)]
+struct Track {
+    t: Vec<f64>,
+    speed: Vec<f64>,
+    path: Vec<(f64, f64)>,
+}
+
+/// The trajectories of a batch's trajectories.csv by id, read by column position (a
+/// million rows in the full evaluation).
+fn read_tracks(path: &Path) -> Result<Vec<(String, Track)>, Failure> {
+    let failed = |e: csv::Error| Failure::input(format!("{}: {e}", path.display()));
+    let mut reader = csv::Reader::from_path(path).map_err(failed)?;
+    let headers = reader.headers().map_err(failed)?.clone();
+    let column = |name: &str| {
+        headers
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| Failure::input(format!("{}: no column `{name}`", path.display())))
+    };
+    let [id, t, x, y, vx, vy, vz] = [
+        column("id")?,
+        column("t")?,
+        column("x")?,
+        column("y")?,
+        column("vx")?,
+        column("vy")?,
+        column("vz")?,
+    ];
+    let mut tracks: Vec<(String, Track)> = Vec::new();
+    let mut record = csv::StringRecord::new();
+    while reader.read_record(&mut record).map_err(failed)? {
+        let value = |c: usize| record.get(c).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+        let name = record.get(id).unwrap_or("");
+        if tracks.last().is_none_or(|(last, _)| last != name) {
+            tracks.push((name.to_owned(), Track::default()));
+        }
+        if let Some((_, track)) = tracks.last_mut() {
+            track.t.push(value(t));
+            track.speed.push((value(vx).powi(2) + value(vy).powi(2) + value(vz).powi(2)).sqrt());
+            track.path.push((value(x), value(y)));
+        }
+    }
+    Ok(tracks)
 }
 
 /// The pointwise median of `profiles`.
@@ -170,7 +212,13 @@ fn kw_text(test: Option<KruskalWallis>) -> String {
 }
 
 fn p_text(p: f64) -> String {
-    if p < 1e-4 { format!("{p:.1e}") } else { format!("{p:.4}") }
+    if p == 0.0 {
+        "< 1e-300".into()
+    } else if p < 1e-4 {
+        format!("{p:.1e}")
+    } else {
+        format!("{p:.4}")
+    }
 }
 
 fn signed_rank_cells(test: Option<SignedRank>) -> String {
@@ -225,20 +273,12 @@ pub(super) fn write(
                     });
                 }
                 if *samples == design.compare_samples {
-                    let rows = read_csv(&d.dir.join("trajectories.csv"))?;
-                    let mut by_id: BTreeMap<&str, Vec<&BTreeMap<String, String>>> = BTreeMap::new();
-                    for r in &rows {
-                        by_id.entry(r.get("id").map_or("", String::as_str)).or_default().push(r);
-                    }
-                    for (id, trajectory) in &by_id {
-                        if let Some(p) = speed_profile(trajectory) {
+                    for (id, track) in read_tracks(&d.dir.join("trajectories.csv"))? {
+                        if let Some(p) = speed_profile(&track.t, &track.speed) {
                             profiles.entry(planner).or_default().push(p);
                         }
-                        if *first == 0 && *id == format!("c{}-0000", *class as u32) {
-                            example_paths.insert(
-                                (*class as u32, planner),
-                                trajectory.iter().map(|r| (float(r, "x"), float(r, "y"))).collect(),
-                            );
+                        if *first == 0 && id == format!("c{}-0000", *class as u32) {
+                            example_paths.insert((*class as u32, planner), track.path);
                         }
                     }
                 }
