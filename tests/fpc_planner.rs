@@ -349,3 +349,75 @@ fn plans_are_deterministic_for_a_seed_and_depend_on_it() {
     assert_eq!(run(1), run(1));
     assert_ne!(run(1), run(2), "different seeds draw different candidates");
 }
+
+/// The compact form (`FpcPlanner::plan_compact`: the plan's cubic pieces) and the dense
+/// samples of the same plan agree to rounding at every sample time, for a direct plan, a
+/// plan with via points (several legs) and a 6-DoF plan with via points (merged breaks).
+#[test]
+fn the_compact_form_is_the_dense_plan() {
+    use humotion_sdk::{PiecewiseCubic, PlannerPlugin};
+    let mut bases = vec![String::new()];
+    if let Some(path) = published_basis() {
+        bases.push(format!("basis = {:?}", path.display().to_string()));
+    }
+    let around = {
+        let mut r = PlanRequest::point_to_point([-0.3, 0.5, 0.3], [0.3, -0.5, -0.3], 5.0, 1000.0);
+        r.obstacles = vec![Obstacle::Sphere { center: [0.0, 0.0, 0.0], radius: 0.2 }];
+        r
+    };
+    let six_around = {
+        let mut r = moving_six_dof_request();
+        r.obstacles = vec![Obstacle::Sphere { center: [0.03, 0.07, -0.05], radius: 0.1 }];
+        r
+    };
+    for params in bases {
+        let mut planner = humotion_fpc::FpcPlanner::from_config(
+            &format!("samples = 500\nclearance = 0.05\n{params}"),
+            ".".as_ref(),
+        )
+        .unwrap();
+        let mut compact = PiecewiseCubic::default();
+        let mut legs = Vec::new();
+        for request in [moving_six_dof_request(), around.clone(), six_around.clone()] {
+            let mut dense = Vec::new();
+            let report = planner.plan(&request, &mut dense).unwrap();
+            let compact_report = planner.plan_compact(&request, &mut compact).unwrap();
+            assert_eq!(report, compact_report);
+            legs.push(report.via_points.len());
+            assert_eq!(compact.dof_count(), request.dof_count);
+            assert_eq!(compact.span(), Some((0.0, request.duration)));
+            let mut at = Sample::default();
+            let (mut position, mut velocity, mut acceleration) = (0.0_f64, 0.0_f64, 0.0_f64);
+            for s in &dense {
+                compact.at(s.t, &mut at);
+                for d in 0..request.dof_count {
+                    position = position.max((at.position[d] - s.position[d]).abs());
+                    velocity = velocity.max((at.velocity[d] - s.velocity[d]).abs());
+                    acceleration = acceleration.max((at.acceleration[d] - s.acceleration[d]).abs());
+                }
+            }
+            // Rounding: at a knot time one side may take the piece to the left at its end and
+            // the other the piece to the right at its start, and the basis' splines join
+            // there to its rounding (measured: 2e-16 m, 5e-12 m/s, 6e-16 m/s²).
+            assert!(
+                position < 1e-12 && velocity < 1e-10 && acceleration < 1e-8,
+                "{:?}: {position:e} {velocity:e} {acceleration:e} ({} via points)",
+                request.dof_count,
+                report.via_points.len()
+            );
+            // And the host-side dense writer gives the same samples as `at`.
+            let mut resampled = vec![Sample::default(); dense.len()];
+            compact.sample_into(request.rate_hz, &mut resampled);
+            for (r, s) in resampled.iter().zip(&dense) {
+                assert!((r.t - s.t).abs() < 1e-12);
+                compact.at(r.t, &mut at);
+                assert_eq!(
+                    (r.position, r.velocity, r.acceleration),
+                    (at.position, at.velocity, at.acceleration)
+                );
+            }
+        }
+        // The cases meant: a direct plan, then via points (several legs) in 3 and 6 DoFs.
+        assert!(legs[0] == 0 && legs[1] >= 1 && legs[2] >= 1, "via points per case: {legs:?}");
+    }
+}

@@ -59,6 +59,7 @@ pub mod files;
 pub mod naming;
 pub mod panics;
 pub mod params;
+mod piecewise;
 mod planner;
 mod types;
 
@@ -67,6 +68,7 @@ pub use controller::{
     ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
 };
 pub use params::ParamError;
+pub use piecewise::{PiecewiseCubic, PiecewiseError};
 pub use planner::{Capabilities, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
 pub use types::{
     BoundaryState, MAX_DOFS, Obstacle, PlanReport, PlanRequest, PlanStage, RequestError, Sample, Trajectory,

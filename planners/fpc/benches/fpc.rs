@@ -1,5 +1,6 @@
 //! Planning speed of the fPC planner, in-process (no plugin boundary):
 //! - a direct 6-DoF plan (5 s at 100 Hz, with velocities and accelerations);
+//! - the same plan as cubic pieces, one evaluation of them, and their dense samples;
 //! - obstacle plans on random scenes of the paper's four classes at 10 to 10⁴ samples.
 //!
 //! Each obstacle benchmark cycles through 200 fixed random scenes of its class, so the
@@ -12,7 +13,7 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use humotion_fpc::FpcPlanner;
 use humotion_scenes::{SceneClass, generate};
-use humotion_sdk::{PlanRequest, Planner, PlannerPlugin};
+use humotion_sdk::{PiecewiseCubic, PlanRequest, Planner, PlannerPlugin, Sample};
 
 fn planner(samples: usize) -> FpcPlanner {
     FpcPlanner::from_config(&format!("samples = {samples}\nclearance = 0.2\nseed = 1"), ".".as_ref())
@@ -28,6 +29,34 @@ fn direct(c: &mut Criterion) {
     let mut samples = Vec::new();
     c.bench_function("direct 6-DoF plan, 5 s at 100 Hz", |b| {
         b.iter(|| planner.plan(std::hint::black_box(&request), &mut samples).expect("plans"))
+    });
+}
+
+/// The compact form (issue 16): the direct 6-DoF plan as cubic pieces, one `at(t)` of it,
+/// and its dense samples at 1 kHz written from the pieces.
+fn compact(c: &mut Criterion) {
+    let mut planner = planner(1000);
+    let mut request = PlanRequest::point_to_point([-0.3, 0.5, 0.3], [0.3, -0.5, -0.3], 5.0, 100.0);
+    request.dof_count = 6;
+    request.start.position[3..].copy_from_slice(&[0.1, -0.2, 0.3]);
+    request.goal.position[3..].copy_from_slice(&[-0.4, 0.5, 0.9]);
+    let mut pieces = PiecewiseCubic::default();
+    c.bench_function("direct 6-DoF plan as cubic pieces", |b| {
+        b.iter(|| planner.plan_compact(std::hint::black_box(&request), &mut pieces).expect("plans"))
+    });
+    let mut sample = Sample::default();
+    let mut t = 0.0;
+    c.bench_function("at(t), 6 DoFs", |b| {
+        b.iter(|| {
+            // Times spread over the trajectory, so that the piece search is not always the same.
+            t = if t > 4.99 { 0.0 } else { t + 0.0137 };
+            pieces.at(std::hint::black_box(t), &mut sample);
+            std::hint::black_box(&sample);
+        })
+    });
+    let mut dense = vec![Sample::default(); 5001];
+    c.bench_function("dense samples from the pieces, 5 s at 1 kHz, 6 DoFs", |b| {
+        b.iter(|| pieces.sample_into(1000.0, std::hint::black_box(&mut dense)))
     });
 }
 
@@ -59,6 +88,6 @@ fn obstacles(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(3));
-    targets = direct, obstacles
+    targets = direct, compact, obstacles
 }
 criterion_main!(benches);

@@ -157,6 +157,7 @@ pub struct FpcPlanner {
     basis_source: String,
     scratch: Scratch,
     sampling: SamplingScratch,
+    compact: plan::CompactScratch,
     /// The request's obstacles, rebuilt in place for every plan.
     obstacles: ObstacleSet,
     arm_settings: ArmSettings,
@@ -209,6 +210,7 @@ impl FpcPlanner {
             basis_source: basis.source().to_owned(),
             scratch: Scratch::default(),
             sampling: SamplingScratch::default(),
+            compact: plan::CompactScratch::default(),
             obstacles: ObstacleSet::default(),
             arm_settings: ArmSettings {
                 rate_hz: params.arm_check_rate_hz,
@@ -281,21 +283,37 @@ impl Planner for FpcPlanner {
         request: &PlanRequest,
         output: &mut dyn SampleBuffer,
     ) -> Result<PlanReport, PlanError> {
+        let path = self.search(request)?;
+        let samples = output.allocate(request.sample_count())?;
+        plan::sample(&self.groups, self.fused.as_ref(), request, &path, samples, &mut self.sampling);
+        let (stage, via_points, candidates_evaluated) = self.scratch.recycle(path);
+        Ok(PlanReport { stage, via_points, candidates_evaluated })
+    }
+}
+
+impl FpcPlanner {
+    /// The via-point search of [`Planner::plan`]: the path, before it is sampled.
+    fn search(&mut self, request: &PlanRequest) -> Result<plan::PlannedPath, PlanError> {
         self.can_service(request)?;
         self.obstacles.rebuild(&request.obstacles).map_err(PlanError::InvalidRequest)?;
         let obstacles = &self.obstacles;
         self.check_waypoints(request, obstacles)?;
         let mut arm = ArmGate::new(&mut self.arm, &self.groups, request, self.arm_settings)?;
-        let path = plan::plan_path(
-            &self.groups[0],
-            request,
-            obstacles,
-            &self.settings,
-            &mut self.scratch,
-            &mut arm,
-        )?;
-        let samples = output.allocate(request.sample_count())?;
-        plan::sample(&self.groups, self.fused.as_ref(), request, &path, samples, &mut self.sampling);
+        plan::plan_path(&self.groups[0], request, obstacles, &self.settings, &mut self.scratch, &mut arm)
+    }
+
+    /// Plans `request` as [`Planner::plan`] does, but writes the trajectory as its exact
+    /// cubic pieces ([`humotion_sdk::PiecewiseCubic`]) instead of samples: a consumer samples
+    /// it at any rate with [`humotion_sdk::PiecewiseCubic::at`]. `request.rate_hz` is not
+    /// used. `out` keeps its memory across plans.
+    pub fn plan_compact(
+        &mut self,
+        request: &PlanRequest,
+        out: &mut humotion_sdk::PiecewiseCubic,
+    ) -> Result<PlanReport, PlanError> {
+        let path = self.search(request)?;
+        plan::compact(&self.groups, request, &path, out, &mut self.compact)
+            .map_err(|e| PlanError::Internal(e.to_string()))?;
         let (stage, via_points, candidates_evaluated) = self.scratch.recycle(path);
         Ok(PlanReport { stage, via_points, candidates_evaluated })
     }
