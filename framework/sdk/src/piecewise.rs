@@ -13,8 +13,9 @@ use crate::types::{MAX_DOFS, Sample};
 pub struct PiecewiseCubic {
     dof_count: usize,
     breaks: Vec<f64>,
-    /// Piece-major: piece `k`'s DoFs at `k * MAX_DOFS ..`, unused DoFs zero.
-    coefficients: Vec<[f64; 4]>,
+    /// Per piece, coefficient-major (`[c0 of every DoF, c1 …, c2 …, c3 …]`, unused DoFs
+    /// zero), so that evaluating all DoFs at once is one vector operation per coefficient.
+    coefficients: Vec<[[f64; MAX_DOFS]; 4]>,
 }
 
 /// Why pieces were refused.
@@ -68,9 +69,13 @@ impl PiecewiseCubic {
             None => self.breaks.push(start),
         }
         self.breaks.push(end);
-        let mut piece = [[0.0; 4]; MAX_DOFS];
-        piece[..self.dof_count].copy_from_slice(coefficients);
-        self.coefficients.extend_from_slice(&piece);
+        let mut piece = [[0.0; MAX_DOFS]; 4];
+        for (d, c) in coefficients.iter().enumerate() {
+            for j in 0..4 {
+                piece[j][d] = c[j];
+            }
+        }
+        self.coefficients.push(piece);
         Ok(())
     }
 
@@ -89,9 +94,10 @@ impl PiecewiseCubic {
         &self.breaks
     }
 
-    /// Piece `k`'s coefficients, one `[c0, c1, c2, c3]` per DoF.
-    pub fn piece(&self, k: usize) -> &[[f64; 4]] {
-        &self.coefficients[k * MAX_DOFS..k * MAX_DOFS + self.dof_count]
+    /// Piece `k`'s coefficients of DoF `d`: `[c0, c1, c2, c3]`.
+    pub fn coefficients(&self, k: usize, d: usize) -> [f64; 4] {
+        let piece = &self.coefficients[k];
+        [piece[0][d], piece[1][d], piece[2][d], piece[3][d]]
     }
 
     /// Start and end time (s); `None` without pieces.
@@ -99,11 +105,25 @@ impl PiecewiseCubic {
         Some((*self.breaks.first()?, *self.breaks.last()?))
     }
 
-    /// The piece holding `t` (the first for earlier times, the last for later ones).
+    /// The piece holding `t` (the first for earlier times, the last for later ones). Breaks
+    /// are usually evenly spaced (one basis grid per leg): the piece is guessed from the
+    /// span and corrected by a step or two, with a binary search when the guess is far off.
+    #[inline]
     pub fn piece_at(&self, t: f64) -> usize {
+        let pieces = self.pieces();
+        if pieces <= 1 {
+            return 0;
+        }
+        let (t0, t1) = (self.breaks[0], self.breaks[pieces]);
+        let guess = ((t - t0) / (t1 - t0) * pieces as f64).clamp(0.0, (pieces - 1) as f64) as usize;
+        let fits = |k: usize| (k == 0 || self.breaks[k] <= t) && (k + 1 == pieces || t < self.breaks[k + 1]);
+        for k in [guess, guess.saturating_sub(1), (guess + 1).min(pieces - 1)] {
+            if fits(k) {
+                return k;
+            }
+        }
         // The last break that is ≤ t, among the pieces' starts.
-        let starts = &self.breaks[..self.breaks.len().saturating_sub(1)];
-        starts.partition_point(|b| *b <= t).saturating_sub(1)
+        self.breaks[..pieces].partition_point(|b| *b <= t).saturating_sub(1)
     }
 
     /// Position, velocity and acceleration at `t` into `out` (its time set to `t`; DoFs past
@@ -115,14 +135,8 @@ impl PiecewiseCubic {
             return;
         }
         let k = self.piece_at(t);
-        let s = t - self.breaks[k];
         out.t = t;
-        let piece = &self.coefficients[k * MAX_DOFS..(k + 1) * MAX_DOFS];
-        for (d, c) in piece.iter().enumerate() {
-            out.position[d] = c[0] + s * (c[1] + s * (c[2] + s * c[3]));
-            out.velocity[d] = c[1] + s * (2.0 * c[2] + s * 3.0 * c[3]);
-            out.acceleration[d] = 2.0 * c[2] + s * 6.0 * c[3];
-        }
+        evaluate(&self.coefficients[k], t - self.breaks[k], out);
     }
 
     /// Dense samples at the times of a request of `rate_hz` over the span (`i / rate_hz`
@@ -139,15 +153,21 @@ impl PiecewiseCubic {
             while k < last_piece && self.breaks[k + 1] <= t {
                 k += 1;
             }
-            let s = t - self.breaks[k];
             sample.t = t;
-            let piece = &self.coefficients[k * MAX_DOFS..(k + 1) * MAX_DOFS];
-            for (d, c) in piece.iter().enumerate() {
-                sample.position[d] = c[0] + s * (c[1] + s * (c[2] + s * c[3]));
-                sample.velocity[d] = c[1] + s * (2.0 * c[2] + s * 3.0 * c[3]);
-                sample.acceleration[d] = 2.0 * c[2] + s * 6.0 * c[3];
-            }
+            evaluate(&self.coefficients[k], t - self.breaks[k], sample);
         }
+    }
+}
+
+/// Position, velocity and acceleration of every DoF of `piece` at `s` into `out`, lane by
+/// lane (the loops over the DoFs vectorise).
+#[inline(always)]
+fn evaluate(piece: &[[f64; MAX_DOFS]; 4], s: f64, out: &mut Sample) {
+    let [c0, c1, c2, c3] = piece;
+    for d in 0..MAX_DOFS {
+        out.position[d] = c0[d] + s * (c1[d] + s * (c2[d] + s * c3[d]));
+        out.velocity[d] = c1[d] + s * (2.0 * c2[d] + s * 3.0 * c3[d]);
+        out.acceleration[d] = 2.0 * c2[d] + s * 6.0 * c3[d];
     }
 }
 
@@ -193,6 +213,23 @@ mod tests {
                 (d.t, d.position, d.velocity, d.acceleration),
                 (t, s.position, s.velocity, s.acceleration)
             );
+        }
+    }
+
+    #[test]
+    fn the_piece_is_found_for_even_and_uneven_breaks() {
+        // Breaks 0, 0.1, …, 1 then 1.5, 4, 4.01, 4.02: the guess from the span is far off
+        // in the uneven part.
+        let mut breaks: Vec<f64> = (0..=10).map(|i| i as f64 / 10.0).collect();
+        breaks.extend([1.5, 4.0, 4.01, 4.02]);
+        let mut p = PiecewiseCubic::new(1).unwrap();
+        for w in breaks.windows(2) {
+            p.push(w[0], w[1], &[[w[0], 0.0, 0.0, 0.0]]).unwrap();
+        }
+        for i in 0..=4100 {
+            let t = i as f64 / 1000.0 - 0.05;
+            let expected = breaks[..breaks.len() - 1].iter().rposition(|b| *b <= t).unwrap_or(0);
+            assert_eq!(p.piece_at(t), expected, "t = {t}");
         }
     }
 

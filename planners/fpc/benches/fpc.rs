@@ -41,15 +41,20 @@ fn compact(c: &mut Criterion) {
     request.start.position[3..].copy_from_slice(&[0.1, -0.2, 0.3]);
     request.goal.position[3..].copy_from_slice(&[-0.4, 0.5, 0.9]);
     let mut pieces = PiecewiseCubic::default();
+    // Planned once here too, so that the benches after this one have pieces when it is
+    // filtered out.
+    planner.plan_compact(&request, &mut pieces).expect("plans");
     c.bench_function("direct 6-DoF plan as cubic pieces", |b| {
         b.iter(|| planner.plan_compact(std::hint::black_box(&request), &mut pieces).expect("plans"))
     });
     let mut sample = Sample::default();
-    let mut t = 0.0;
+    let mut state = 1_u64;
     c.bench_function("at(t), 6 DoFs", |b| {
         b.iter(|| {
-            // Times spread over the trajectory, so that the piece search is not always the same.
-            t = if t > 4.99 { 0.0 } else { t + 0.0137 };
+            // Times drawn at random over the trajectory (a linear congruential generator),
+            // so that neither the piece nor the branch history repeats.
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let t = (state >> 11) as f64 / (1u64 << 53) as f64 * 5.0;
             pieces.at(std::hint::black_box(t), &mut sample);
             std::hint::black_box(&sample);
         })

@@ -464,14 +464,22 @@ pub(crate) mod kernels {
             let scale = _mm256_set1_pd(inv_t);
             let velocity = _mm256_mul_pd(d1, scale);
             let acceleration = _mm256_mul_pd(_mm256_mul_pd(d2, scale), scale);
-            let mask = _mm256_set_epi64x(0, -1, -1, -1);
             let offset = offset.min(3);
-            // SAFETY: lanes 0..3 go to indices offset..offset + 3 ≤ 6 of each array; lane 3
-            // is masked off and not written.
+            // Lanes 0..3 as a two-lane and a one-lane store: masked stores (vmaskmovpd) are
+            // microcoded on AMD Zen and made the direct plan 40 % slower there.
+            let store3 = |to: *mut f64, v: __m256d| {
+                // SAFETY: the caller passes a pointer with three writable f64s after it.
+                unsafe {
+                    _mm_storeu_pd(to, _mm256_castpd256_pd128(v));
+                    _mm_store_sd(to.add(2), _mm256_extractf128_pd::<1>(v));
+                }
+            };
+            // SAFETY: `offset` ≤ 3, so each pointer has three writable elements of its
+            // 6-element array after it.
             unsafe {
-                _mm256_maskstore_pd(sample.position.as_mut_ptr().add(offset), mask, value);
-                _mm256_maskstore_pd(sample.velocity.as_mut_ptr().add(offset), mask, velocity);
-                _mm256_maskstore_pd(sample.acceleration.as_mut_ptr().add(offset), mask, acceleration);
+                store3(sample.position.as_mut_ptr().add(offset), value);
+                store3(sample.velocity.as_mut_ptr().add(offset), velocity);
+                store3(sample.acceleration.as_mut_ptr().add(offset), acceleration);
             }
         }
 
