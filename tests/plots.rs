@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use humotion_tests::{artifacts, run, scratch_dir, svg_polylines};
+use humotion_tests::{ARM_REACH, artifacts, run, scratch_dir, svg_polylines};
 
 /// A 5 s reach around a sphere: the fPC planner needs a via point.
 const AROUND: &str = r#"[planner]
@@ -104,31 +104,16 @@ fn a_figure_that_is_not_svg_is_refused_before_planning() {
     assert!(stdout.is_empty() && !png.exists(), "nothing planned, nothing written: {stdout}");
 }
 
-/// A 3 s reach with a sphere where the upper arm passes (as in tests/sim.rs).
-const ARM_RUN: &str = r#"[planner]
-plugin = "fpc"
-[planner.params]
-samples = 200
-clearance = 0.1
-seed = 3
-[task]
-start = [0.4054, -0.1624, -0.1735]
-goal = [0.55, -0.1, 0.05]
-duration = 3.0
-rate_hz = 100
-[controller]
-plugin = "computed_torque"
-[[obstacles]]
-shape = "sphere"
-center = [0.12, -0.27, -0.10]
-radius = 0.03
-"#;
+/// The sim tests' reach with a sphere where the upper arm passes (as in tests/sim.rs).
+fn arm_run() -> String {
+    format!("{ARM_REACH}[[obstacles]]\nshape = \"sphere\"\ncenter = [0.12, -0.27, -0.10]\nradius = 0.03\n")
+}
 
 #[test]
 fn a_runs_figure_draws_the_hand_the_joints_and_the_links_from_the_run() {
     let dir = scratch_dir("plot-sim");
     let config = dir.join("arm.toml");
-    std::fs::write(&config, ARM_RUN).unwrap();
+    std::fs::write(&config, arm_run()).unwrap();
     let (svg, out) = (dir.join("run.svg"), dir.join("out"));
     let (output, stdout, stderr) =
         run(artifacts().command().arg("sim").arg(&config).arg("--out").arg(&out).arg("--plot").arg(&svg));
@@ -169,7 +154,7 @@ fn a_runs_figure_draws_the_hand_the_joints_and_the_links_from_the_run() {
 fn sim_refuses_a_figure_that_is_not_svg_and_one_with_subscribe() {
     let dir = scratch_dir("plot-sim-refused");
     let config = dir.join("arm.toml");
-    std::fs::write(&config, ARM_RUN).unwrap();
+    std::fs::write(&config, arm_run()).unwrap();
     let (output, _, stderr) =
         run(artifacts().command().arg("sim").arg(&config).arg("--plot").arg(dir.join("run.pdf")));
     assert_eq!(output.status.code(), Some(2), "{stderr}");

@@ -11,22 +11,7 @@ use std::time::Duration;
 use humotion_tests::{Watched, artifacts, run, scratch_dir};
 use humotion_transport::arm_state::ArmStateSubscriber;
 
-/// A 3 s reach from the rest hand position (the arm's IK start) forward and up.
-const REACH: &str = r#"
-[planner]
-plugin = "fpc"
-[planner.params]
-samples = 200
-clearance = 0.1
-seed = 3
-[task]
-start = [0.4054, -0.1624, -0.1735]
-goal = [0.55, -0.1, 0.05]
-duration = 3.0
-rate_hz = 100
-[controller]
-plugin = "computed_torque"
-"#;
+use humotion_tests::ARM_REACH as REACH;
 
 fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
     let path = dir.join(name);

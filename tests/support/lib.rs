@@ -321,3 +321,20 @@ pub fn svg_polylines(svg: &str) -> Vec<Vec<(f64, f64)>> {
         })
         .collect()
 }
+
+/// `humotion sim`'s test reach: 3 s from the rest hand position (the arm's IK start) forward and up.
+pub const ARM_REACH: &str = r#"
+[planner]
+plugin = "fpc"
+[planner.params]
+samples = 200
+clearance = 0.1
+seed = 3
+[task]
+start = [0.4054, -0.1624, -0.1735]
+goal = [0.55, -0.1, 0.05]
+duration = 3.0
+rate_hz = 100
+[controller]
+plugin = "computed_torque"
+"#;

@@ -2,9 +2,11 @@
 
 use humotion_geometry::ObstacleSet;
 use humotion_sdk::{Obstacle, Sample, ViaPoint};
+use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::panel::{self, Marker, Series};
+use crate::render::Figure;
 use crate::{PANEL_HEIGHT, PANEL_WIDTH, PlotError};
 
 /// A planned trajectory and what it was planned around.
@@ -50,14 +52,28 @@ pub fn plan_svg(figure: &PlanFigure<'_>) -> Result<String, PlotError> {
     }
     let obstacles = ObstacleSet::new(figure.obstacles).map_err(data_error)?;
     let rows = if dofs == 6 { 3 } else { 2 };
-    crate::render::ensure_font()?;
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (3 * PANEL_WIDTH, rows * PANEL_HEIGHT + 40))
-            .into_drawing_area();
-        let draw = |e: &dyn std::fmt::Display| PlotError::Draw(e.to_string());
-        root.fill(&WHITE).map_err(|e| draw(&e))?;
-        let root = root.titled(figure.title, ("sans-serif", 22)).map_err(|e| draw(&e))?;
+    crate::to_svg(&PlanDrawing { figure, obstacles, rows })
+}
+
+/// `figure` (checked) as something to draw.
+struct PlanDrawing<'f, 'a> {
+    figure: &'f PlanFigure<'a>,
+    obstacles: ObstacleSet,
+    rows: u32,
+}
+
+impl Figure for PlanDrawing<'_, '_> {
+    fn size(&self) -> (u32, u32) {
+        (3 * PANEL_WIDTH, self.rows * PANEL_HEIGHT + 40)
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        let figure = self.figure;
+        let (samples, dofs, obstacles, rows) = (figure.samples, figure.dof_count, &self.obstacles, self.rows);
+        let root = root.titled(figure.title, ("sans-serif", 22))?;
         let panels = root.split_evenly((rows as usize, 3));
 
         let hand: Vec<[f64; 3]> =
@@ -81,8 +97,7 @@ pub fn plan_svg(figure: &PlanFigure<'_>) -> Result<String, PlotError> {
                 figure.obstacles,
                 figure.clearance,
                 &markers,
-            )
-            .map_err(|e| draw(&e))?;
+            )?;
         }
 
         let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -95,8 +110,7 @@ pub fn plan_svg(figure: &PlanFigure<'_>) -> Result<String, PlotError> {
             &[Series::new("|v|", over_time(&|s| norm(&s.velocity[..3])))],
             &via_times,
             &[],
-        )
-        .map_err(|e| draw(&e))?;
+        )?;
         panel::over_time(
             &panels[4],
             "acceleration",
@@ -104,10 +118,9 @@ pub fn plan_svg(figure: &PlanFigure<'_>) -> Result<String, PlotError> {
             &[Series::new("|a|", over_time(&|s| norm(&s.acceleration[..3])))],
             &via_times,
             &[],
-        )
-        .map_err(|e| draw(&e))?;
+        )?;
         if obstacles.is_empty() {
-            panel::note(&panels[5], "clearance", "no obstacles").map_err(|e| draw(&e))?;
+            panel::note(&panels[5], "clearance", "no obstacles")?;
         } else {
             let clearance =
                 over_time(&|s| obstacles.signed_distance([s.position[0], s.position[1], s.position[2]]).0);
@@ -120,8 +133,7 @@ pub fn plan_svg(figure: &PlanFigure<'_>) -> Result<String, PlotError> {
                 &[Series::new("hand", clearance)],
                 &via_times,
                 if figure.clearance > 0.0 { &levels } else { &levels[1..] },
-            )
-            .map_err(|e| draw(&e))?;
+            )?;
         }
         if dofs == 6 {
             let angle = |i: usize| over_time(&|s| s.position[i]);
@@ -136,8 +148,7 @@ pub fn plan_svg(figure: &PlanFigure<'_>) -> Result<String, PlotError> {
                 ],
                 &via_times,
                 &[],
-            )
-            .map_err(|e| draw(&e))?;
+            )?;
             panel::over_time(
                 &panels[7],
                 "angular rate",
@@ -145,8 +156,7 @@ pub fn plan_svg(figure: &PlanFigure<'_>) -> Result<String, PlotError> {
                 &[Series::new("|ṙpy|", over_time(&|s| norm(&s.velocity[3..6])))],
                 &via_times,
                 &[],
-            )
-            .map_err(|e| draw(&e))?;
+            )?;
             panel::over_time(
                 &panels[8],
                 "angular acceleration",
@@ -154,10 +164,8 @@ pub fn plan_svg(figure: &PlanFigure<'_>) -> Result<String, PlotError> {
                 &[Series::new("|r̈py|", over_time(&|s| norm(&s.acceleration[3..6])))],
                 &via_times,
                 &[],
-            )
-            .map_err(|e| draw(&e))?;
+            )?;
         }
-        root.present().map_err(|e| draw(&e))?;
+        Ok(())
     }
-    Ok(svg)
 }

@@ -2,9 +2,11 @@
 //! against their limits, the links' clearance and the hand's tracking error.
 
 use humotion_sdk::Obstacle;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::panel::{self, Marker, Series};
+use crate::render::Figure;
 use crate::{PANEL_HEIGHT, PANEL_WIDTH, PlotError};
 
 /// One joint's positions over a run, with its limits.
@@ -72,14 +74,26 @@ pub fn sim_svg(figure: &SimFigure<'_>) -> Result<String, PlotError> {
     {
         return Err(PlotError::Data("a time, hand position or joint position is not finite".into()));
     }
-    crate::render::ensure_font()?;
-    let mut svg = String::new();
-    {
-        let root =
-            SVGBackend::with_string(&mut svg, (3 * PANEL_WIDTH, 2 * PANEL_HEIGHT + 40)).into_drawing_area();
-        let draw = |e: &dyn std::fmt::Display| PlotError::Draw(e.to_string());
-        root.fill(&WHITE).map_err(|e| draw(&e))?;
-        let root = root.titled(figure.title, ("sans-serif", 22)).map_err(|e| draw(&e))?;
+    crate::to_svg(&SimDrawing { figure })
+}
+
+/// `figure` (checked) as something to draw.
+struct SimDrawing<'f, 'a> {
+    figure: &'f SimFigure<'a>,
+}
+
+impl Figure for SimDrawing<'_, '_> {
+    fn size(&self) -> (u32, u32) {
+        (3 * PANEL_WIDTH, 2 * PANEL_HEIGHT + 40)
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        let figure = self.figure;
+        let n = figure.times.len();
+        let root = root.titled(figure.title, ("sans-serif", 22))?;
         let panels = root.split_evenly((2, 3));
         let (start, goal) = (figure.reference[0], figure.reference[n - 1]);
         for (area, (axes, caption)) in panels.iter().zip([
@@ -99,8 +113,7 @@ pub fn sim_svg(figure: &SimFigure<'_>) -> Result<String, PlotError> {
                 figure.obstacles,
                 figure.hand_clearance,
                 &[Marker::start(project(&start)), Marker::goal(project(&goal))],
-            )
-            .map_err(|e| draw(&e))?;
+            )?;
         }
         let over_time =
             |values: &mut dyn Iterator<Item = f64>| figure.times.iter().copied().zip(values).collect();
@@ -124,10 +137,9 @@ pub fn sim_svg(figure: &SimFigure<'_>) -> Result<String, PlotError> {
                 &[],
                 &[("limit", 0.0), ("limit", 1.0)],
             )
-        }
-        .map_err(|e| draw(&e))?;
+        }?;
         if figure.links.is_empty() {
-            panel::note(&panels[4], "link clearance", "no obstacles").map_err(|e| draw(&e))?;
+            panel::note(&panels[4], "link clearance", "no obstacles")?;
         } else {
             let links: Vec<Series> = figure
                 .links
@@ -143,8 +155,7 @@ pub fn sim_svg(figure: &SimFigure<'_>) -> Result<String, PlotError> {
                 &links,
                 &[],
                 if figure.link_clearance > 0.0 { &levels } else { &levels[1..] },
-            )
-            .map_err(|e| draw(&e))?;
+            )?;
         }
         let error = figure.hand.iter().zip(figure.reference).map(|(h, r)| {
             1e3 * ((h[0] - r[0]).powi(2) + (h[1] - r[1]).powi(2) + (h[2] - r[2]).powi(2)).sqrt()
@@ -156,9 +167,7 @@ pub fn sim_svg(figure: &SimFigure<'_>) -> Result<String, PlotError> {
             &[Series::new("|hand − reference|", over_time(&mut error.into_iter()))],
             &[],
             &[],
-        )
-        .map_err(|e| draw(&e))?;
-        root.present().map_err(|e| draw(&e))?;
+        )?;
+        Ok(())
     }
-    Ok(svg)
 }

@@ -32,6 +32,7 @@
 #![deny(missing_docs)]
 
 pub mod arm;
+pub mod compact;
 pub mod fused;
 pub mod model;
 pub mod plan;
@@ -157,7 +158,7 @@ pub struct FpcPlanner {
     basis_source: String,
     scratch: Scratch,
     sampling: SamplingScratch,
-    compact: plan::CompactScratch,
+    compact: compact::CompactScratch,
     /// The request's obstacles, rebuilt in place for every plan.
     obstacles: ObstacleSet,
     arm_settings: ArmSettings,
@@ -210,7 +211,7 @@ impl FpcPlanner {
             basis_source: basis.source().to_owned(),
             scratch: Scratch::default(),
             sampling: SamplingScratch::default(),
-            compact: plan::CompactScratch::default(),
+            compact: compact::CompactScratch::default(),
             obstacles: ObstacleSet::default(),
             arm_settings: ArmSettings {
                 rate_hz: params.arm_check_rate_hz,
@@ -312,7 +313,7 @@ impl FpcPlanner {
         out: &mut humotion_sdk::PiecewiseCubic,
     ) -> Result<PlanReport, PlanError> {
         let path = self.search(request)?;
-        plan::compact(&self.groups, request, &path, out, &mut self.compact)
+        compact::compact(&self.groups, request, &path, out, &mut self.compact)
             .map_err(|e| PlanError::Internal(e.to_string()))?;
         let (stage, via_points, candidates_evaluated) = self.scratch.recycle(path);
         Ok(PlanReport { stage, via_points, candidates_evaluated })

@@ -125,9 +125,10 @@ fn task_text(task: &Path, planner: &str, basis: Option<&Path>) -> Result<String,
     section.insert("plugin".into(), toml::Value::String(planner.into()));
     if let Some(basis) = basis {
         let fpc = section.entry("fpc").or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        if let toml::Value::Table(fpc) = fpc {
-            fpc.insert("basis".into(), toml::Value::String(basis.display().to_string()));
-        }
+        let toml::Value::Table(fpc) = fpc else {
+            return Err(Failure::input(format!("{}: planner.fpc: expected a table", task.display())));
+        };
+        fpc.insert("basis".into(), toml::Value::String(basis.display().to_string()));
     }
     toml::to_string(&table).map_err(|e| Failure::input(format!("{}: {e}", task.display())))
 }
