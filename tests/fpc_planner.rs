@@ -350,12 +350,13 @@ fn plans_are_deterministic_for_a_seed_and_depend_on_it() {
     assert_ne!(run(1), run(2), "different seeds draw different candidates");
 }
 
-/// The compact form (`FpcPlanner::plan_compact`: the plan's cubic pieces) and the dense
-/// samples of the same plan agree to rounding at every sample time, for a direct plan, a
-/// plan with via points (several legs) and a 6-DoF plan with via points (merged breaks).
+/// The compact form (`plan_pieces` through the plugin's C ABI: the plan's cubic pieces) and
+/// the dense samples of the same plan agree to rounding at every sample time, for a direct
+/// plan, a plan with via points (several legs) and a 6-DoF plan with via points (merged
+/// breaks); the pieces join with continuous position, velocity and acceleration.
 #[test]
 fn the_compact_form_is_the_dense_plan() {
-    use humotion_sdk::{PiecewiseCubic, PlannerPlugin};
+    use humotion_sdk::{Piece, Pieces};
     let mut bases = vec![String::new()];
     if let Some(path) = published_basis() {
         bases.push(format!("basis = {:?}", path.display().to_string()));
@@ -371,21 +372,20 @@ fn the_compact_form_is_the_dense_plan() {
         r
     };
     for params in bases {
-        let mut planner = humotion_fpc::FpcPlanner::from_config(
-            &format!("samples = 500\nclearance = 0.05\n{params}"),
-            ".".as_ref(),
-        )
-        .unwrap();
-        let mut compact = PiecewiseCubic::default();
+        let mut planner = fpc(&format!("samples = 500\nclearance = 0.05\n{params}"));
+        assert!(planner.offers_pieces());
+        let mut pieces: Vec<Piece> = Vec::new();
         let mut legs = Vec::new();
         for request in [moving_six_dof_request(), around.clone(), six_around.clone()] {
             let mut dense = Vec::new();
             let report = planner.plan(&request, &mut dense).unwrap();
-            let compact_report = planner.plan_compact(&request, &mut compact).unwrap();
+            let compact_report = planner.plan_pieces(&request, &mut pieces).unwrap();
             assert_eq!(report, compact_report);
             legs.push(report.via_points.len());
-            assert_eq!(compact.dof_count(), request.dof_count);
-            assert_eq!(compact.span(), Some((0.0, request.duration)));
+            let compact = Pieces::new(request.dof_count, &pieces, request.duration).unwrap();
+            assert_eq!(compact.span(), (0.0, request.duration));
+            let jumps = compact.largest_jumps();
+            assert!(jumps[0] < 1e-12 && jumps[1] < 1e-9 && jumps[2] < 1e-6, "jumps at the breaks: {jumps:?}");
             let mut at = Sample::default();
             let (mut position, mut velocity, mut acceleration) = (0.0_f64, 0.0_f64, 0.0_f64);
             for s in &dense {

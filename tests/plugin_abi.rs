@@ -188,3 +188,115 @@ fn a_request_crosses_the_boundary_intact() {
     assert_eq!(report_a, report_b);
     assert_eq!(report_b.via_points, request.via_points);
 }
+
+/// The compact form crosses the boundary intact: the plugin's pieces are bit-identical to
+/// the in-process planner's, and `describe` says it offers them.
+#[test]
+fn pieces_cross_the_boundary_bit_identical_to_the_in_process_plan() {
+    use humotion_sdk::{Obstacle, Piece, PlannerPlugin};
+    let mut request = request();
+    request.dof_count = 6;
+    request.goal.position[3..].copy_from_slice(&[0.3, -0.2, 0.1]);
+    request.obstacles = vec![Obstacle::Sphere { center: [0.15, 0.05, 0.05], radius: 0.05 }];
+    let mut in_process = humotion_fpc::FpcPlanner::from_config("clearance = 0.02", ".".as_ref()).unwrap();
+    let mut plugin =
+        load_planner(&artifacts().plugin("fpc").display().to_string(), "clearance = 0.02", ".".as_ref())
+            .unwrap();
+    assert!(plugin.offers_pieces());
+    let (mut a, mut b): (Vec<Piece>, Vec<Piece>) = (Vec::new(), Vec::new());
+    let report_a = in_process.plan_pieces(&request, &mut a).unwrap();
+    let report_b = plugin.plan_pieces(&request, &mut b).unwrap();
+    assert!(!report_b.via_points.is_empty(), "the sphere is in the way");
+    assert_eq!(report_a, report_b);
+    assert!(a.len() > 255 && a == b, "{} pieces in process, {} through the ABI", a.len(), b.len());
+}
+
+/// Planners that return samples only: the DMP (built with this SDK: its `plan_pieces` is the
+/// default refusal) and a plugin whose table has the first release's layout (no
+/// `plan_pieces` entry at all). Both still plan samples.
+#[test]
+fn planners_without_pieces_say_so_and_still_plan_samples() {
+    use humotion_sdk::Piece;
+    for (plugin, expected) in [("dmp", "samples only"), ("old_style", "no plan_pieces entry")] {
+        let mut planner =
+            load_planner(&artifacts().plugin(plugin).display().to_string(), "", ".".as_ref()).unwrap();
+        assert!(!planner.offers_pieces(), "{plugin}");
+        let error = planner.plan_pieces(&request(), &mut Vec::<Piece>::new()).unwrap_err();
+        assert!(matches!(&error, PlanError::InvalidRequest(m) if m.contains(expected)), "{plugin}: {error}");
+        let outcome = plan_once(&mut planner, &request(), Safety::default()).unwrap();
+        assert!(outcome.verdict.is_ok() && outcome.samples.len() == 51, "{plugin}: {:?}", outcome.verdict);
+    }
+}
+
+/// `plan_pieces` and an older host: the raw table of the real cdylib has the entry, and
+/// refuses with the ABI status an output struct that ends before `allocate_pieces`, while
+/// `plan` accepts that size (what hosts built before the field send).
+#[test]
+fn an_older_hosts_output_struct_still_plans_samples_and_cannot_ask_for_pieces() {
+    use humotion_sdk::abi::*;
+    use humotion_sdk::{Sample, ViaPoint};
+    let path = artifacts().plugin("fpc");
+    // SAFETY: our own plugin, built for this ABI.
+    let library = unsafe { libloading::Library::new(&path) }.unwrap();
+    // SAFETY: the entry symbol's type is fixed by the planner ABI.
+    let entry = unsafe { library.get::<HmPlannerEntry>(PLANNER_ENTRY_SYMBOL) }.unwrap();
+    // SAFETY: the plugin returns a static table of this build's layout.
+    let table = unsafe { &*entry() };
+    assert_eq!(table.struct_size, size_of::<HmPlannerVTable>());
+    let plan_pieces = table.plan_pieces.expect("the SDK's shim fills plan_pieces");
+    let mut message = HmMessage::default();
+    let args = HmCreateArgs {
+        struct_size: size_of::<HmCreateArgs>(),
+        params_toml: HmStr::new(""),
+        base_dir: HmStr::new("."),
+        error_key: std::ptr::null_mut(),
+    };
+    let mut instance: *mut std::ffi::c_void = std::ptr::null_mut();
+    // SAFETY: valid arguments for the call.
+    assert_eq!(
+        unsafe { (table.create)(&args, &mut instance, &mut message) },
+        STATUS_OK,
+        "{}",
+        message.text()
+    );
+    struct Buffers {
+        samples: Vec<Sample>,
+        via: Vec<ViaPoint>,
+    }
+    unsafe extern "C" fn samples(ctx: *mut std::ffi::c_void, count: usize) -> *mut Sample {
+        // SAFETY: `ctx` is the test's `Buffers`.
+        let buffers = unsafe { &mut *ctx.cast::<Buffers>() };
+        buffers.samples.resize(count, Sample::default());
+        buffers.samples.as_mut_ptr()
+    }
+    unsafe extern "C" fn via(ctx: *mut std::ffi::c_void, count: usize) -> *mut ViaPoint {
+        // SAFETY: `ctx` is the test's `Buffers`.
+        let buffers = unsafe { &mut *ctx.cast::<Buffers>() };
+        buffers.via.resize(count, ViaPoint { position: [0.0; 3], time: 0.0 });
+        buffers.via.as_mut_ptr()
+    }
+    let mut buffers = Buffers { samples: Vec::new(), via: Vec::new() };
+    let mut output = Box::new(HmPlanOutput {
+        struct_size: PLAN_OUTPUT_V1_SIZE,
+        ctx: (&raw mut buffers).cast(),
+        allocate_samples: samples,
+        allocate_via_points: via,
+        dof_count: 0,
+        stage: 0,
+        candidates_evaluated: 0,
+        message: HmMessage::default(),
+        // Bytes an older host's struct does not have: they must not be read.
+        allocate_pieces: None,
+    });
+    let request = request();
+    let encoded = EncodedRequest::new(&request);
+    let raw = encoded.raw();
+    // SAFETY: a live instance, a valid request and output.
+    let status = unsafe { (table.plan)(instance, &raw, &mut *output) };
+    assert_eq!(status, STATUS_OK, "{}", output.message.text());
+    assert_eq!(buffers.samples.len(), 51);
+    // SAFETY: as above; the struct is too short for `plan_pieces`.
+    assert_eq!(unsafe { plan_pieces(instance, &raw, &mut *output) }, STATUS_ABI);
+    // SAFETY: the instance is not used again.
+    unsafe { (table.destroy)(instance) };
+}

@@ -70,6 +70,7 @@ fn every_struct_has_the_rust_layout() {
     same_layout!(c, HmMessage, "HmMessage", [len, bytes]);
     same_layout!(c, BoundaryState, "HmBoundaryState", [position, velocity, acceleration]);
     same_layout!(c, Sample, "HmSample", [t, position, velocity, acceleration]);
+    same_layout!(c, humotion_sdk::Piece, "HmPiece", [start, coefficients]);
     same_layout!(c, ViaPoint, "HmViaPoint", [position, time]);
     same_layout!(
         c,
@@ -125,7 +126,8 @@ fn every_struct_has_the_rust_layout() {
             dof_count,
             stage,
             candidates_evaluated,
-            message
+            message,
+            allocate_pieces
         ]
     );
     same_layout!(c, HmPlannerInfo, "HmPlannerInfo", [struct_size, capabilities, description]);
@@ -134,7 +136,7 @@ fn every_struct_has_the_rust_layout() {
         c,
         HmPlannerVTable,
         "HmPlannerVTable",
-        [struct_size, abi_version, name, version, create, destroy, describe, can_service, plan]
+        [struct_size, abi_version, name, version, create, destroy, describe, can_service, plan, plan_pieces]
     );
     same_layout!(
         c,
@@ -206,6 +208,9 @@ fn constants_and_symbols_are_the_rust_ones() {
         ("HUMOTION_STAGE_NOT_APPLICABLE", PlanStage::NotApplicable as i64),
         ("HUMOTION_PLAN_REQUEST_V1_SIZE", PLAN_REQUEST_V1_SIZE as i64),
         ("HUMOTION_CONTROL_INPUT_V1_SIZE", CONTROL_INPUT_V1_SIZE as i64),
+        ("HUMOTION_PLAN_OUTPUT_V1_SIZE", PLAN_OUTPUT_V1_SIZE as i64),
+        ("HUMOTION_PLANNER_VTABLE_V1_SIZE", PLANNER_VTABLE_V1_SIZE as i64),
+        ("HUMOTION_CAPABILITY_PIECES", CAPABILITY_PIECES as i64),
     ];
     for (name, value) in expected {
         assert_eq!(constant(name), *value, "{name}");

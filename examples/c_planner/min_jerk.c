@@ -321,6 +321,8 @@ static const HmPlannerVTable TABLE = {
     describe,
     can_service,
     plan,
+    /* A minimum-jerk motion is a quintic, not a cubic: no exact pieces to offer. */
+    NULL,
 };
 
 const HmPlannerVTable *humotion_planner_v1(void) { return &TABLE; }

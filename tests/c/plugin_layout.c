@@ -15,6 +15,7 @@ int main(void) {
     FIELD(HmBoundaryState, acceleration);
     SIZE(HmSample); FIELD(HmSample, t); FIELD(HmSample, position); FIELD(HmSample, velocity);
     FIELD(HmSample, acceleration);
+    SIZE(HmPiece); FIELD(HmPiece, start); FIELD(HmPiece, coefficients);
     SIZE(HmViaPoint); FIELD(HmViaPoint, position); FIELD(HmViaPoint, time);
     SIZE(HmObstacle); FIELD(HmObstacle, kind); FIELD(HmObstacle, center); FIELD(HmObstacle, half_extents);
     FIELD(HmObstacle, rotation_rpy); FIELD(HmObstacle, a); FIELD(HmObstacle, b); FIELD(HmObstacle, radius);
@@ -31,7 +32,7 @@ int main(void) {
     SIZE(HmPlanOutput); FIELD(HmPlanOutput, struct_size); FIELD(HmPlanOutput, ctx);
     FIELD(HmPlanOutput, allocate_samples); FIELD(HmPlanOutput, allocate_via_points);
     FIELD(HmPlanOutput, dof_count); FIELD(HmPlanOutput, stage); FIELD(HmPlanOutput, candidates_evaluated);
-    FIELD(HmPlanOutput, message);
+    FIELD(HmPlanOutput, message); FIELD(HmPlanOutput, allocate_pieces);
     SIZE(HmPlannerInfo); FIELD(HmPlannerInfo, struct_size); FIELD(HmPlannerInfo, capabilities);
     FIELD(HmPlannerInfo, description);
     SIZE(HmCreateArgs); FIELD(HmCreateArgs, struct_size); FIELD(HmCreateArgs, params_toml);
@@ -39,7 +40,7 @@ int main(void) {
     SIZE(HmPlannerVTable); FIELD(HmPlannerVTable, struct_size); FIELD(HmPlannerVTable, abi_version);
     FIELD(HmPlannerVTable, name); FIELD(HmPlannerVTable, version); FIELD(HmPlannerVTable, create);
     FIELD(HmPlannerVTable, destroy); FIELD(HmPlannerVTable, describe); FIELD(HmPlannerVTable, can_service);
-    FIELD(HmPlannerVTable, plan);
+    FIELD(HmPlannerVTable, plan); FIELD(HmPlannerVTable, plan_pieces);
     SIZE(HmControllerSetup); FIELD(HmControllerSetup, struct_size); FIELD(HmControllerSetup, params_toml);
     FIELD(HmControllerSetup, base_dir); FIELD(HmControllerSetup, urdf); FIELD(HmControllerSetup, base_link);
     FIELD(HmControllerSetup, tip_link); FIELD(HmControllerSetup, rest_posture);
@@ -64,7 +65,8 @@ int main(void) {
     CONSTANT(HUMOTION_CAP_ORIENTATION); CONSTANT(HUMOTION_CAP_OBSTACLES); CONSTANT(HUMOTION_CAP_VIA_POINTS);
     CONSTANT(HUMOTION_CAP_EXACT_GOAL); CONSTANT(HUMOTION_CAP_MOVING_START); CONSTANT(HUMOTION_CAP_COLLISION_FREE);
     CONSTANT(HUMOTION_CAP_ARM); CONSTANT(HUMOTION_PLAN_REQUEST_V1_SIZE);
-    CONSTANT(HUMOTION_CONTROL_INPUT_V1_SIZE);
+    CONSTANT(HUMOTION_CONTROL_INPUT_V1_SIZE); CONSTANT(HUMOTION_PLAN_OUTPUT_V1_SIZE);
+    CONSTANT(HUMOTION_PLANNER_VTABLE_V1_SIZE); CONSTANT(HUMOTION_CAPABILITY_PIECES);
     CONSTANT(HUMOTION_OBSTACLE_SPHERE); CONSTANT(HUMOTION_OBSTACLE_BOX); CONSTANT(HUMOTION_OBSTACLE_CAPSULE);
     CONSTANT(HUMOTION_OBSTACLE_CONVEX_HULL);
     CONSTANT(HUMOTION_STAGE_DIRECT); CONSTANT(HUMOTION_STAGE_ONE_VIA_POINT); CONSTANT(HUMOTION_STAGE_TWO_VIA_POINTS);

@@ -32,7 +32,9 @@ pub mod verify;
 use std::time::{Duration, Instant};
 
 use humotion_geometry::ObstacleSet;
-use humotion_sdk::{PlanError, PlanReport, PlanRequest, Planner, Sample, SampleBuffer};
+use humotion_sdk::{
+    Piece, PieceBuffer, Pieces, PlanError, PlanReport, PlanRequest, Planner, Sample, SampleBuffer,
+};
 
 use crate::metrics::Metrics;
 use crate::verify::{Safety, Verdict};
@@ -72,6 +74,60 @@ impl OutputBuffer for humotion_transport::TrajectoryLoan<'_> {
     }
 }
 
+/// Where a plan's cubic pieces go ([`Planner::plan_pieces`]): a `Vec`, or a loan of shared
+/// memory for publishing them.
+pub trait PieceOutput: PieceBuffer {
+    /// The pieces the planner wrote.
+    fn pieces(&self) -> &[Piece];
+}
+
+impl PieceOutput for Vec<Piece> {
+    fn pieces(&self) -> &[Piece] {
+        self
+    }
+}
+
+impl PieceOutput for humotion_transport::PiecesLoan<'_> {
+    fn pieces(&self) -> &[Piece] {
+        humotion_transport::PiecesLoan::pieces(self)
+    }
+}
+
+/// How the host asks a planner for its trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OutputForm {
+    /// As cubic pieces when the planner offers them ([`Planner::offers_pieces`]), else samples.
+    #[default]
+    Auto,
+    /// As cubic pieces; a planner that does not offer them is an error.
+    Pieces,
+    /// As samples, written by the planner.
+    Samples,
+}
+
+impl OutputForm {
+    /// The form `planner` is asked for: `true` for pieces. [`OutputForm::Pieces`] with a
+    /// planner that does not offer them is an invalid request naming the planner.
+    pub fn pieces_for(self, planner: &dyn Planner) -> Result<bool, PlanError> {
+        match self {
+            Self::Samples => Ok(false),
+            Self::Auto => Ok(planner.offers_pieces()),
+            Self::Pieces if planner.offers_pieces() => Ok(true),
+            Self::Pieces => Err(PlanError::InvalidRequest(format!(
+                "the planner `{}` returns samples only, not cubic pieces",
+                planner.describe().name
+            ))),
+        }
+    }
+}
+
+/// Largest jump of position (m or rad) between consecutive pieces the host accepts: the
+/// pieces must join, to rounding, into one continuous trajectory.
+pub const PIECE_POSITION_JUMP: f64 = 1e-9;
+/// Largest jump of velocity (m/s or rad/s) between consecutive pieces the host accepts.
+/// Accelerations may jump (a trapezoidal velocity profile's do).
+pub const PIECE_VELOCITY_JUMP: f64 = 1e-6;
+
 /// A plan written into an [`OutputBuffer`], with the host's check and measurements.
 #[derive(Debug, Clone)]
 pub struct PlanResult {
@@ -79,6 +135,11 @@ pub struct PlanResult {
     pub report: PlanReport,
     /// Wall-clock time of the planner call.
     pub planning_time: Duration,
+    /// Pieces the planner returned (0 when it wrote samples).
+    pub pieces: usize,
+    /// Wall-clock time the host took to write the samples from the pieces (zero when the
+    /// planner wrote samples).
+    pub sampling_time: Duration,
     /// Measures computed by the host from the samples.
     pub metrics: Metrics,
     /// The host's safety check: only [`Verdict::Ok`] may be used as a plan.
@@ -98,7 +159,7 @@ pub fn plan_once(
 ) -> Result<PlanOutcome, (PlanError, Duration)> {
     let mut samples = Vec::new();
     let result = plan_into(planner, request, safety, &mut samples)?;
-    let PlanResult { report, planning_time, metrics, verdict } = result;
+    let PlanResult { report, planning_time, metrics, verdict, .. } = result;
     Ok(PlanOutcome { samples, report, planning_time, metrics, verdict })
 }
 
@@ -118,10 +179,93 @@ pub fn plan_into(
     let result = planner.plan(request, output);
     let planning_time = started.elapsed();
     let report = result.map_err(|e| (e, planning_time))?;
-    let samples = output.samples();
-    let closest = verify::path_clearance(samples, &obstacles);
+    checked(request, &info, &obstacles, safety, report, planning_time, 0, Duration::ZERO, output.samples())
+}
+
+/// [`plan_into`] through the planner's cubic pieces ([`Planner::plan_pieces`]): the planner
+/// writes its pieces into `pieces` (timed: the planning time), the host checks that they
+/// form one continuous trajectory over the request's span ([`PIECE_POSITION_JUMP`],
+/// [`PIECE_VELOCITY_JUMP`]), writes the samples at `request.rate_hz` from them into
+/// `samples` (timed apart: [`PlanResult::sampling_time`]), and checks and measures those as
+/// [`plan_into`] does. Malformed pieces are a plugin error.
+pub fn plan_pieces_into(
+    planner: &mut dyn Planner,
+    request: &PlanRequest,
+    safety: Safety,
+    pieces: &mut dyn PieceOutput,
+    samples: &mut dyn OutputBuffer,
+) -> Result<PlanResult, (PlanError, Duration)> {
+    let info = planner.describe();
+    verify::admit(request, &info.name, info.capabilities).map_err(|e| (e, Duration::ZERO))?;
+    let obstacles =
+        ObstacleSet::new(&request.obstacles).map_err(|e| (PlanError::InvalidRequest(e), Duration::ZERO))?;
+    let started = Instant::now();
+    let result = planner.plan_pieces(request, pieces);
+    let planning_time = started.elapsed();
+    let report = result.map_err(|e| (e, planning_time))?;
+    let malformed = |m: String| (PlanError::Internal(format!("the planner's pieces: {m}")), planning_time);
+    let view =
+        Pieces::new(request.dof_count, pieces.pieces(), request.duration).map_err(|e| malformed(e.0))?;
+    if view.span().0 != 0.0 {
+        return Err(malformed(format!("the first piece starts at {} s, not at 0", view.span().0)));
+    }
+    let [position, velocity, _] = view.largest_jumps();
+    if position > PIECE_POSITION_JUMP || velocity > PIECE_VELOCITY_JUMP {
+        return Err(malformed(format!(
+            "they do not join: position jumps by up to {position:e} and velocity by up to {velocity:e} at a break (at most {PIECE_POSITION_JUMP:e} and {PIECE_VELOCITY_JUMP:e})"
+        )));
+    }
+    let started = Instant::now();
+    let dense = samples.allocate(request.sample_count()).map_err(|e| (e, planning_time))?;
+    view.sample_into(request.rate_hz, dense);
+    let sampling_time = started.elapsed();
+    let count = view.pieces().len();
+    checked(
+        request,
+        &info,
+        &obstacles,
+        safety,
+        report,
+        planning_time,
+        count,
+        sampling_time,
+        samples.samples(),
+    )
+}
+
+/// Plans `request` in the form `form` picks for `planner`: [`plan_pieces_into`] (pieces in
+/// `pieces`) or [`plan_into`].
+pub fn plan_as(
+    planner: &mut dyn Planner,
+    request: &PlanRequest,
+    safety: Safety,
+    form: OutputForm,
+    pieces: &mut dyn PieceOutput,
+    samples: &mut dyn OutputBuffer,
+) -> Result<PlanResult, (PlanError, Duration)> {
+    if form.pieces_for(planner).map_err(|e| (e, Duration::ZERO))? {
+        plan_pieces_into(planner, request, safety, pieces, samples)
+    } else {
+        plan_into(planner, request, safety, samples)
+    }
+}
+
+/// The host's check and measurements of the samples of a plan.
+#[allow(clippy::too_many_arguments)]
+fn checked(
+    request: &PlanRequest,
+    info: &humotion_sdk::PlannerInfo,
+    obstacles: &ObstacleSet,
+    safety: Safety,
+    report: PlanReport,
+    planning_time: Duration,
+    pieces: usize,
+    sampling_time: Duration,
+    samples: &[Sample],
+) -> Result<PlanResult, (PlanError, Duration)> {
+    let closest = verify::path_clearance(samples, obstacles);
     let verdict = verify::verify(request, samples, &info.name, info.capabilities, closest, safety)
         .map_err(|e| (e, planning_time))?;
     let metrics = Metrics::measure(request, samples, closest);
-    Ok(PlanResult { report, planning_time, metrics, verdict })
+    Ok(PlanResult { report, planning_time, pieces, sampling_time, metrics, verdict })
 }

@@ -60,6 +60,9 @@ extern "C" {
 #define HUMOTION_CAP_MOVING_START (1ull << 4)   /* honours start velocity and acceleration */
 #define HUMOTION_CAP_COLLISION_FREE (1ull << 5) /* guarantees the configured clearance */
 #define HUMOTION_CAP_ARM (1ull << 6)            /* keeps the request's arm's links clear too */
+/* Not a promise about the motion but an output form: plan_pieces returns the trajectory as
+ * exact cubic pieces (set only with a plan_pieces entry). */
+#define HUMOTION_CAPABILITY_PIECES (1ull << 7)
 
 /* Obstacle shapes of HmObstacle.kind. */
 #define HUMOTION_OBSTACLE_SPHERE 1u      /* center, radius */
@@ -99,6 +102,14 @@ typedef struct HmSample {
     double velocity[HUMOTION_MAX_DOFS];
     double acceleration[HUMOTION_MAX_DOFS];
 } HmSample;
+
+/* One cubic piece of a trajectory: from `start` to the next piece's start (the last piece to
+ * the request's duration), DoF d is c[0][d] + c[1][d] s + c[2][d] s^2 + c[3][d] s^3 with
+ * s = t - start (s) and c = coefficients; DoFs past dof_count are 0. SI units. */
+typedef struct HmPiece {
+    double start;
+    double coefficients[4][HUMOTION_MAX_DOFS];
+} HmPiece;
 
 /* A point the hand passes through at `time` (strictly inside (0, duration)). */
 typedef struct HmViaPoint {
@@ -169,6 +180,7 @@ typedef struct HmPlanRequest {
  * callback is called again; call each at most once per plan. */
 typedef HmSample *(*HmAllocateSamples)(void *ctx, size_t count);
 typedef HmViaPoint *(*HmAllocateViaPoints)(void *ctx, size_t count);
+typedef HmPiece *(*HmAllocatePieces)(void *ctx, size_t count);
 
 /* What a plan call writes besides the samples. */
 typedef struct HmPlanOutput {
@@ -180,7 +192,13 @@ typedef struct HmPlanOutput {
     uint32_t stage;     /* out: HUMOTION_STAGE_* */
     uint64_t candidates_evaluated;
     HmMessage message; /* out: why, when the status is not OK */
+    /* Appended (read only when struct_size covers it): the pieces buffer of plan_pieces;
+     * NULL in a plan call. */
+    HmAllocatePieces allocate_pieces;
 } HmPlanOutput;
+
+/* Bytes of HmPlanOutput before `allocate_pieces` was appended: what older hosts send. */
+#define HUMOTION_PLAN_OUTPUT_V1_SIZE offsetof(HmPlanOutput, allocate_pieces)
 
 /* A planner's self-description. */
 typedef struct HmPlannerInfo {
@@ -214,7 +232,16 @@ typedef struct HmPlannerVTable {
     int32_t (*can_service)(void *instance, const HmPlanRequest *request, HmMessage *error);
     /* Plans `request`: allocate_samples once, fill every sample, set dof_count and stage. */
     int32_t (*plan)(void *instance, const HmPlanRequest *request, HmPlanOutput *output);
+    /* Appended (may be NULL; a host reads it only when struct_size covers it and calls it
+     * only when describe sets HUMOTION_CAPABILITY_PIECES): plans `request` as cubic pieces
+     * through output->allocate_pieces instead of samples: the first piece starts at 0, starts
+     * increase, the last ends at request->duration. Return HUMOTION_STATUS_ABI when
+     * output->struct_size does not cover allocate_pieces. */
+    int32_t (*plan_pieces)(void *instance, const HmPlanRequest *request, HmPlanOutput *output);
 } HmPlannerVTable;
+
+/* Bytes of HmPlannerVTable before `plan_pieces` was appended: what older plugins export. */
+#define HUMOTION_PLANNER_VTABLE_V1_SIZE offsetof(HmPlannerVTable, plan_pieces)
 
 /* ---- Controllers ---------------------------------------------------------------------- */
 
@@ -292,7 +319,8 @@ typedef uint32_t (*HmAbiVersionFn)(void);
 HUMOTION_PLUGIN_ASSERT(sizeof(HmMessage) == 2056, "HmMessage is 2056 bytes");
 HUMOTION_PLUGIN_ASSERT(sizeof(HmSample) == 152, "HmSample is 152 bytes");
 HUMOTION_PLUGIN_ASSERT(sizeof(HmObstacle) == 152, "HmObstacle is 152 bytes");
-HUMOTION_PLUGIN_ASSERT(sizeof(HmPlannerVTable) == 88, "HmPlannerVTable is 88 bytes");
+HUMOTION_PLUGIN_ASSERT(sizeof(HmPiece) == 200, "HmPiece is 200 bytes");
+HUMOTION_PLUGIN_ASSERT(sizeof(HmPlannerVTable) == 96, "HmPlannerVTable is 96 bytes");
 
 /* Copies `text` (NUL-terminated) into `message`, truncated to its capacity. */
 static inline void hm_message_set(HmMessage *message, const char *text) {

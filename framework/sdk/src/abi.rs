@@ -17,6 +17,7 @@
 
 use std::ffi::c_void;
 
+use crate::piecewise::Piece;
 use crate::types::{BoundaryState, Obstacle, PlanRequest, Sample, ViaPoint};
 
 /// Version of this ABI. Bumped on any incompatible change; appending fields does not bump it.
@@ -228,6 +229,19 @@ pub struct HmArm {
 pub type HmAllocateSamples = unsafe extern "C" fn(ctx: *mut c_void, count: usize) -> *mut Sample;
 /// Host callback returning a buffer of `count` via points, or null on failure.
 pub type HmAllocateViaPoints = unsafe extern "C" fn(ctx: *mut c_void, count: usize) -> *mut ViaPoint;
+/// Host callback returning a buffer of `count` cubic pieces ([`Piece`], 200 bytes each), or
+/// null on failure; valid like [`HmAllocateSamples`]'s.
+pub type HmAllocatePieces = unsafe extern "C" fn(ctx: *mut c_void, count: usize) -> *mut Piece;
+/// [`HmPlannerVTable::plan_pieces`]: plans a request into the pieces buffer of `output`.
+pub type HmPlanPieces = unsafe extern "C" fn(
+    instance: *mut c_void,
+    request: *const HmPlanRequest,
+    output: *mut HmPlanOutput,
+) -> i32;
+
+/// Bit of [`HmPlannerInfo::capabilities`] (past [`crate::Capabilities`]' bits) set by a
+/// plugin whose `plan_pieces` returns its trajectory ([`crate::Planner::offers_pieces`]).
+pub const CAPABILITY_PIECES: u64 = 1 << 7;
 
 /// Output of a plan call: host-owned buffers (through callbacks) and result fields.
 #[repr(C)]
@@ -249,7 +263,13 @@ pub struct HmPlanOutput {
     pub candidates_evaluated: u64,
     /// Out: error text when the status is not [`STATUS_OK`].
     pub message: HmMessage,
+    /// Appended in 0.2 (read only when `struct_size` covers it): the pieces buffer callback
+    /// of [`HmPlannerVTable::plan_pieces`]; null when the host asks for samples.
+    pub allocate_pieces: Option<HmAllocatePieces>,
 }
+
+/// Bytes of [`HmPlanOutput`] before `allocate_pieces` was appended: what older hosts send.
+pub const PLAN_OUTPUT_V1_SIZE: usize = std::mem::offset_of!(HmPlanOutput, allocate_pieces);
 
 /// A planner's self-description as plain data.
 #[repr(C)]
@@ -316,7 +336,15 @@ pub struct HmPlannerVTable {
         request: *const HmPlanRequest,
         output: *mut HmPlanOutput,
     ) -> i32,
+    /// Appended in 0.2 (read only when `struct_size` covers it; may be null): plans a
+    /// request as cubic pieces, asked for through `output.allocate_pieces` instead of
+    /// samples ([`crate::Planner::plan_pieces`]). A host calls it only for a plugin whose
+    /// `describe` sets [`CAPABILITY_PIECES`].
+    pub plan_pieces: Option<HmPlanPieces>,
 }
+
+/// Bytes of [`HmPlannerVTable`] before `plan_pieces` was appended: what older plugins export.
+pub const PLANNER_VTABLE_V1_SIZE: usize = std::mem::offset_of!(HmPlannerVTable, plan_pieces);
 
 // SAFETY: the table only holds pointers to static strings and functions.
 unsafe impl Sync for HmPlannerVTable {}

@@ -68,8 +68,8 @@ pub use controller::{
     ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
 };
 pub use params::ParamError;
-pub use piecewise::{PiecewiseCubic, PiecewiseError};
-pub use planner::{Capabilities, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
+pub use piecewise::{Piece, Pieces, PiecewiseCubic, PiecewiseError};
+pub use planner::{Capabilities, PieceBuffer, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};
 pub use types::{
     BoundaryState, MAX_DOFS, Obstacle, PlanReport, PlanRequest, PlanStage, RequestError, Sample, Trajectory,
     ViaPoint, limits,

@@ -3,43 +3,203 @@
 //!
 //! The fPC planner's plan is exactly of this form (a combination of cubic basis splines
 //! per leg), so its compact form is exact; a dense rollout (the DMP's) is not.
+//!
+//! [`Piece`] is `#[repr(C)]`: it is also the layout of pieces across the plugin ABI
+//! ([`crate::abi::HmAllocatePieces`]) and on the wire. [`Pieces`] is a checked view of any
+//! slice of them (a plugin's output, a shared-memory message); [`PiecewiseCubic`] owns them.
 
 use crate::types::{MAX_DOFS, Sample};
 
-/// Cubic pieces between `breaks`: on `[breaks[k], breaks[k + 1]]` DoF `d` is
-/// `c[0] + c[1] s + c[2] s² + c[3] s³` with `s = t − breaks[k]` (seconds), `c` the
-/// coefficients of piece `k`, DoF `d` (SI units: metres or radians, per second powers).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct PiecewiseCubic {
-    dof_count: usize,
-    breaks: Vec<f64>,
-    /// Per piece, coefficient-major (`[c0 of every DoF, c1 …, c2 …, c3 …]`, unused DoFs
-    /// zero), so that evaluating all DoFs at once is one vector operation per coefficient.
-    coefficients: Vec<[[f64; MAX_DOFS]; 4]>,
+/// One cubic piece: from `start` to the next piece's start (the last piece to the
+/// trajectory's end), DoF `d` is `c[0][d] + c[1][d] s + c[2][d] s² + c[3][d] s³` with
+/// `s = t − start` (seconds) and `c` = `coefficients`: coefficient-major, so that
+/// evaluating every DoF at once is one vector operation per coefficient. SI units (metres
+/// or radians, per second powers); DoFs past the trajectory's count are zero. 200 bytes.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Piece {
+    /// Start time (s).
+    pub start: f64,
+    /// `coefficients[j][d]`: the coefficient of `s^j` of DoF `d`.
+    pub coefficients: [[f64; MAX_DOFS]; 4],
 }
+
+const _: () = assert!(size_of::<Piece>() == 200 && align_of::<Piece>() == 8);
 
 /// Why pieces were refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("piecewise trajectory: {0}")]
 pub struct PiecewiseError(pub String);
 
+fn check_dof_count(dof_count: usize) -> Result<(), PiecewiseError> {
+    if !(1..=MAX_DOFS).contains(&dof_count) {
+        return Err(PiecewiseError(format!("{dof_count} DoFs; expected 1 to {MAX_DOFS}")));
+    }
+    Ok(())
+}
+
+/// A checked, borrowed piecewise-cubic trajectory: at least one piece, finite
+/// coefficients, start times increasing, the end after the last start, DoFs past
+/// `dof_count` zero. Evaluation never fails and never allocates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pieces<'a> {
+    dof_count: usize,
+    end: f64,
+    pieces: &'a [Piece],
+}
+
+impl<'a> Pieces<'a> {
+    /// Checks `pieces` of a `dof_count`-DoF trajectory ending at `end`; the error names the
+    /// first piece that breaks a rule.
+    pub fn new(dof_count: usize, pieces: &'a [Piece], end: f64) -> Result<Self, PiecewiseError> {
+        check_dof_count(dof_count)?;
+        if pieces.is_empty() {
+            return Err(PiecewiseError("no pieces".into()));
+        }
+        for (k, piece) in pieces.iter().enumerate() {
+            let next = pieces.get(k + 1).map_or(end, |p| p.start);
+            if !(piece.start.is_finite() && next.is_finite() && next > piece.start) {
+                let what = if k + 1 == pieces.len() { "the end" } else { "the next piece's start" };
+                return Err(PiecewiseError(format!(
+                    "piece {k} starts at {} s and {what} is {next} s: start times must increase",
+                    piece.start
+                )));
+            }
+            for (j, c) in piece.coefficients.iter().enumerate() {
+                if let Some(d) = c[..dof_count].iter().position(|v| !v.is_finite()) {
+                    return Err(PiecewiseError(format!(
+                        "piece {k}: coefficient {j} of DoF {d} is not finite"
+                    )));
+                }
+                if let Some(d) = c[dof_count..].iter().position(|v| *v != 0.0) {
+                    return Err(PiecewiseError(format!(
+                        "piece {k}: coefficient {j} of DoF {} is not zero in a {dof_count}-DoF trajectory",
+                        dof_count + d
+                    )));
+                }
+            }
+        }
+        Ok(Self { dof_count, end, pieces })
+    }
+
+    /// A view of pieces that were checked before (by [`Pieces::new`] on the same data, as a
+    /// subscriber that verified the message did), without reading them again. Evaluating
+    /// pieces that break the rules gives meaningless values, never undefined behaviour;
+    /// `None` when `pieces` is empty or `dof_count` is out of range.
+    pub fn trusted(dof_count: usize, pieces: &'a [Piece], end: f64) -> Option<Self> {
+        (!pieces.is_empty() && (1..=MAX_DOFS).contains(&dof_count)).then_some(Self { dof_count, end, pieces })
+    }
+
+    /// DoFs.
+    pub fn dof_count(&self) -> usize {
+        self.dof_count
+    }
+
+    /// The pieces.
+    pub fn pieces(&self) -> &'a [Piece] {
+        self.pieces
+    }
+
+    /// Start and end time (s).
+    pub fn span(&self) -> (f64, f64) {
+        (self.pieces[0].start, self.end)
+    }
+
+    /// The piece holding `t` (the first for earlier times, the last for later ones). Breaks
+    /// are usually evenly spaced (one basis grid per leg): the piece is guessed from the
+    /// span and corrected by a step, with a binary search when the guess is far off.
+    #[inline]
+    pub fn piece_at(&self, t: f64) -> usize {
+        let pieces = self.pieces;
+        let n = pieces.len();
+        if n <= 1 {
+            return 0;
+        }
+        let t0 = pieces[0].start;
+        let guess = ((t - t0) / (self.end - t0) * n as f64).clamp(0.0, (n - 1) as f64) as usize;
+        let fits = |k: usize| (k == 0 || pieces[k].start <= t) && (k + 1 == n || t < pieces[k + 1].start);
+        for k in [guess, guess.saturating_sub(1), (guess + 1).min(n - 1)] {
+            if fits(k) {
+                return k;
+            }
+        }
+        // The last piece starting at or before t.
+        pieces.partition_point(|p| p.start <= t).saturating_sub(1)
+    }
+
+    /// Position, velocity and acceleration at `t` into `out` (its time set to `t`; DoFs past
+    /// `dof_count` zero). Times outside the span are evaluated on the first or last piece
+    /// (the polynomial continued).
+    #[inline]
+    pub fn at(&self, t: f64, out: &mut Sample) {
+        let piece = &self.pieces[self.piece_at(t)];
+        out.t = t;
+        evaluate(&piece.coefficients, t - piece.start, out);
+    }
+
+    /// Dense samples at the times of a request of `rate_hz` over the span (`i / rate_hz`
+    /// from the start, the last exactly at the end; see
+    /// [`crate::PlanRequest::sample_time`]) into `out`, whose length is the sample count.
+    /// Walks the pieces forward instead of searching for each sample.
+    pub fn sample_into(&self, rate_hz: f64, out: &mut [Sample]) {
+        let (start, end) = self.span();
+        let count = out.len();
+        let pieces = self.pieces;
+        let last = pieces.len() - 1;
+        let mut k = 0;
+        let mut next_start = pieces.get(1).map_or(f64::INFINITY, |p| p.start);
+        for (i, sample) in out.iter_mut().enumerate() {
+            let t = if i + 1 >= count { end } else { start + i as f64 / rate_hz };
+            while k < last && next_start <= t {
+                k += 1;
+                next_start = pieces.get(k + 1).map_or(f64::INFINITY, |p| p.start);
+            }
+            sample.t = t;
+            evaluate(&pieces[k].coefficients, t - pieces[k].start, sample);
+        }
+    }
+
+    /// The largest jumps of position, velocity and acceleration over every DoF at the
+    /// breaks between pieces (each piece's end value against the next one's start): zero,
+    /// up to rounding, for a C² trajectory.
+    pub fn largest_jumps(&self) -> [f64; 3] {
+        let mut jumps = [0.0_f64; 3];
+        let (mut end_of, mut start_of) = (Sample::default(), Sample::default());
+        for w in self.pieces.windows(2) {
+            evaluate(&w[0].coefficients, w[1].start - w[0].start, &mut end_of);
+            evaluate(&w[1].coefficients, 0.0, &mut start_of);
+            for d in 0..self.dof_count {
+                jumps[0] = jumps[0].max((end_of.position[d] - start_of.position[d]).abs());
+                jumps[1] = jumps[1].max((end_of.velocity[d] - start_of.velocity[d]).abs());
+                jumps[2] = jumps[2].max((end_of.acceleration[d] - start_of.acceleration[d]).abs());
+            }
+        }
+        jumps
+    }
+}
+
+/// An owned piecewise-cubic trajectory, built piece by piece with [`Self::push`] (checked
+/// as it grows) and evaluated through [`Self::view`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PiecewiseCubic {
+    dof_count: usize,
+    end: f64,
+    pieces: Vec<Piece>,
+}
+
 impl PiecewiseCubic {
     /// An empty trajectory (no pieces) of `dof_count` DoFs, to fill with [`Self::push`].
     pub fn new(dof_count: usize) -> Result<Self, PiecewiseError> {
-        if !(1..=MAX_DOFS).contains(&dof_count) {
-            return Err(PiecewiseError(format!("{dof_count} DoFs; expected 1 to {MAX_DOFS}")));
-        }
-        Ok(Self { dof_count, breaks: Vec::new(), coefficients: Vec::new() })
+        check_dof_count(dof_count)?;
+        Ok(Self { dof_count, end: 0.0, pieces: Vec::new() })
     }
 
     /// Empties the trajectory, keeping its memory, for `dof_count` DoFs.
     pub fn reset(&mut self, dof_count: usize) -> Result<(), PiecewiseError> {
-        if !(1..=MAX_DOFS).contains(&dof_count) {
-            return Err(PiecewiseError(format!("{dof_count} DoFs; expected 1 to {MAX_DOFS}")));
-        }
+        check_dof_count(dof_count)?;
         self.dof_count = dof_count;
-        self.breaks.clear();
-        self.coefficients.clear();
+        self.end = 0.0;
+        self.pieces.clear();
         Ok(())
     }
 
@@ -59,23 +219,20 @@ impl PiecewiseCubic {
         if coefficients.iter().flatten().any(|c| !c.is_finite()) {
             return Err(PiecewiseError(format!("a coefficient of the piece at {start} s is not finite")));
         }
-        match self.breaks.last() {
-            Some(last) if *last != start => {
-                return Err(PiecewiseError(format!(
-                    "a piece starting at {start} s after one ending at {last} s"
-                )));
-            }
-            Some(_) => {}
-            None => self.breaks.push(start),
+        if !self.pieces.is_empty() && self.end != start {
+            return Err(PiecewiseError(format!(
+                "a piece starting at {start} s after one ending at {} s",
+                self.end
+            )));
         }
-        self.breaks.push(end);
-        let mut piece = [[0.0; MAX_DOFS]; 4];
+        let mut piece = Piece { start, ..Piece::default() };
         for (d, c) in coefficients.iter().enumerate() {
             for j in 0..4 {
-                piece[j][d] = c[j];
+                piece.coefficients[j][d] = c[j];
             }
         }
-        self.coefficients.push(piece);
+        self.pieces.push(piece);
+        self.end = end;
         Ok(())
     }
 
@@ -84,82 +241,23 @@ impl PiecewiseCubic {
         self.dof_count
     }
 
-    /// Pieces.
-    pub fn pieces(&self) -> usize {
-        self.breaks.len().saturating_sub(1)
+    /// The pieces.
+    pub fn pieces(&self) -> &[Piece] {
+        &self.pieces
     }
 
-    /// The break times: `pieces() + 1` of them, increasing (empty without pieces).
-    pub fn breaks(&self) -> &[f64] {
-        &self.breaks
-    }
-
-    /// Piece `k`'s coefficients of DoF `d`: `[c0, c1, c2, c3]`.
-    pub fn coefficients(&self, k: usize, d: usize) -> [f64; 4] {
-        let piece = &self.coefficients[k];
-        [piece[0][d], piece[1][d], piece[2][d], piece[3][d]]
-    }
-
-    /// Start and end time (s); `None` without pieces.
-    pub fn span(&self) -> Option<(f64, f64)> {
-        Some((*self.breaks.first()?, *self.breaks.last()?))
-    }
-
-    /// The piece holding `t` (the first for earlier times, the last for later ones). Breaks
-    /// are usually evenly spaced (one basis grid per leg): the piece is guessed from the
-    /// span and corrected by a step or two, with a binary search when the guess is far off.
-    #[inline]
-    pub fn piece_at(&self, t: f64) -> usize {
-        let pieces = self.pieces();
-        if pieces <= 1 {
-            return 0;
-        }
-        let (t0, t1) = (self.breaks[0], self.breaks[pieces]);
-        let guess = ((t - t0) / (t1 - t0) * pieces as f64).clamp(0.0, (pieces - 1) as f64) as usize;
-        let fits = |k: usize| (k == 0 || self.breaks[k] <= t) && (k + 1 == pieces || t < self.breaks[k + 1]);
-        for k in [guess, guess.saturating_sub(1), (guess + 1).min(pieces - 1)] {
-            if fits(k) {
-                return k;
-            }
-        }
-        // The last break that is ≤ t, among the pieces' starts.
-        self.breaks[..pieces].partition_point(|b| *b <= t).saturating_sub(1)
-    }
-
-    /// Position, velocity and acceleration at `t` into `out` (its time set to `t`; DoFs past
-    /// `dof_count` zero). Times outside the span are evaluated on the first or last piece
-    /// (the polynomial continued). Does nothing without pieces.
-    #[inline]
-    pub fn at(&self, t: f64, out: &mut Sample) {
-        if self.breaks.len() < 2 {
-            return;
-        }
-        let k = self.piece_at(t);
-        out.t = t;
-        evaluate(&self.coefficients[k], t - self.breaks[k], out);
-    }
-
-    /// Dense samples at the times of a request of `rate_hz` over the span (`i / rate_hz`
-    /// from the start, the last exactly at the end; see
-    /// [`crate::PlanRequest::sample_time`]) into `out`, whose length is the sample count.
-    /// Walks the pieces forward instead of searching for each sample.
-    pub fn sample_into(&self, rate_hz: f64, out: &mut [Sample]) {
-        let Some((start, end)) = self.span() else { return };
-        let count = out.len();
-        let mut k = 0;
-        let last_piece = self.pieces() - 1;
-        for (i, sample) in out.iter_mut().enumerate() {
-            let t = if i + 1 >= count { end } else { start + i as f64 / rate_hz };
-            while k < last_piece && self.breaks[k + 1] <= t {
-                k += 1;
-            }
-            sample.t = t;
-            evaluate(&self.coefficients[k], t - self.breaks[k], sample);
-        }
+    /// The checked view that evaluates the trajectory; `None` without pieces.
+    pub fn view(&self) -> Option<Pieces<'_>> {
+        // Every piece was checked by `push`.
+        (!self.pieces.is_empty()).then_some(Pieces {
+            dof_count: self.dof_count,
+            end: self.end,
+            pieces: &self.pieces,
+        })
     }
 }
 
-/// Position, velocity and acceleration of every DoF of `piece` at `s` into `out`, lane by
+/// Position, velocity and acceleration of every DoF of a piece at `s` into `out`, lane by
 /// lane (the loops over the DoFs vectorise).
 #[inline(always)]
 fn evaluate(piece: &[[f64; MAX_DOFS]; 4], s: f64, out: &mut Sample) {
@@ -186,7 +284,8 @@ mod tests {
 
     #[test]
     fn evaluates_position_velocity_and_acceleration_on_the_right_piece() {
-        let p = cubic();
+        let owned = cubic();
+        let p = owned.view().unwrap();
         let mut s = Sample::default();
         for t in [0.0, 0.3, 0.999, 1.0, 1.7, 3.0] {
             p.at(t, &mut s);
@@ -198,11 +297,15 @@ mod tests {
         p.at(2.0, &mut s);
         assert_eq!((s.position[1], s.velocity[1]), (1.5, 0.5));
         assert_eq!((p.piece_at(-1.0), p.piece_at(0.5), p.piece_at(1.0), p.piece_at(9.0)), (0, 0, 1, 1));
+        assert_eq!(p.span(), (0.0, 3.0));
+        // DoF 0 is C² at t = 1; DoF 1 jumps in velocity by 0.5.
+        assert_eq!(p.largest_jumps(), [0.0, 0.5, 0.0]);
     }
 
     #[test]
     fn dense_samples_are_the_function_at_the_request_times() {
-        let p = cubic();
+        let owned = cubic();
+        let p = owned.view().unwrap();
         let mut dense = vec![Sample::default(); 32];
         p.sample_into(10.0, &mut dense);
         let mut s = Sample::default();
@@ -222,10 +325,11 @@ mod tests {
         // in the uneven part.
         let mut breaks: Vec<f64> = (0..=10).map(|i| i as f64 / 10.0).collect();
         breaks.extend([1.5, 4.0, 4.01, 4.02]);
-        let mut p = PiecewiseCubic::new(1).unwrap();
+        let mut owned = PiecewiseCubic::new(1).unwrap();
         for w in breaks.windows(2) {
-            p.push(w[0], w[1], &[[w[0], 0.0, 0.0, 0.0]]).unwrap();
+            owned.push(w[0], w[1], &[[w[0], 0.0, 0.0, 0.0]]).unwrap();
         }
+        let p = owned.view().unwrap();
         for i in 0..=4100 {
             let t = i as f64 / 1000.0 - 0.05;
             let expected = breaks[..breaks.len() - 1].iter().rposition(|b| *b <= t).unwrap_or(0);
@@ -236,11 +340,36 @@ mod tests {
     #[test]
     fn malformed_pieces_are_refused() {
         let mut p = PiecewiseCubic::new(1).unwrap();
+        assert!(p.view().is_none());
         assert!(p.push(0.0, 0.0, &[[0.0; 4]]).is_err(), "empty piece");
         assert!(p.push(0.0, 1.0, &[[f64::NAN, 0.0, 0.0, 0.0]]).is_err());
         assert!(p.push(0.0, 1.0, &[[0.0; 4], [0.0; 4]]).is_err(), "two DoFs");
         p.push(0.0, 1.0, &[[0.0; 4]]).unwrap();
         assert!(p.push(1.5, 2.0, &[[0.0; 4]]).is_err(), "a gap");
         assert!(PiecewiseCubic::new(7).is_err());
+    }
+
+    #[test]
+    fn a_view_of_foreign_pieces_is_checked_and_names_the_piece() {
+        let good = cubic();
+        let pieces = good.pieces();
+        assert!(Pieces::new(2, pieces, 3.0).is_ok());
+        let error = |pieces: &[Piece], end: f64| Pieces::new(2, pieces, end).unwrap_err().0;
+        assert!(error(&[], 1.0).contains("no pieces"));
+        assert!(
+            error(pieces, 1.0).contains("piece 1 starts at 1 s and the end is 1 s"),
+            "{}",
+            error(pieces, 1.0)
+        );
+        let mut bad = pieces.to_vec();
+        bad[1].start = 0.0;
+        assert!(error(&bad, 3.0).contains("piece 0"), "{}", error(&bad, 3.0));
+        let mut bad = pieces.to_vec();
+        bad[1].coefficients[2][1] = f64::INFINITY;
+        assert!(error(&bad, 3.0).contains("piece 1: coefficient 2 of DoF 1 is not finite"));
+        let mut bad = pieces.to_vec();
+        bad[0].coefficients[0][4] = 1.0;
+        assert!(error(&bad, 3.0).contains("DoF 4 is not zero in a 2-DoF trajectory"));
+        assert!(Pieces::new(0, pieces, 3.0).is_err());
     }
 }

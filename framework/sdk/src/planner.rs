@@ -1,6 +1,7 @@
 //! The safe planner trait, implemented by plugin authors and by the host's plugin proxy.
 
 use crate::params::ParamError;
+use crate::piecewise::Piece;
 use crate::types::{PlanReport, PlanRequest, RequestError, Sample};
 
 /// What a planner promises. The conformance suite checks each promised property.
@@ -114,6 +115,24 @@ impl SampleBuffer for Vec<Sample> {
     }
 }
 
+/// Where a planner writes its trajectory as cubic pieces ([`Planner::plan_pieces`]). The
+/// host owns the memory, as for [`SampleBuffer`].
+pub trait PieceBuffer {
+    /// Returns a buffer of exactly `count` pieces (contents unspecified).
+    fn allocate(&mut self, count: usize) -> Result<&mut [Piece], PlanError>;
+}
+
+impl PieceBuffer for Vec<Piece> {
+    fn allocate(&mut self, count: usize) -> Result<&mut [Piece], PlanError> {
+        if self.len() != count {
+            self.clear();
+            self.try_reserve_exact(count).map_err(|_| PlanError::OutputAllocation { requested: count })?;
+            self.resize(count, Piece::default());
+        }
+        Ok(self.as_mut_slice())
+    }
+}
+
 /// A motion planner: turns a [`PlanRequest`] into samples.
 ///
 /// The shape follows established planner interfaces (MoveIt's `PlanningContext`):
@@ -150,6 +169,30 @@ pub trait Planner {
     /// Plans `request`, writing the samples into `output`.
     fn plan(&mut self, request: &PlanRequest, output: &mut dyn SampleBuffer)
     -> Result<PlanReport, PlanError>;
+
+    /// Whether [`Planner::plan_pieces`] is implemented: the planner can return its
+    /// trajectory as exact cubic pieces. The default is `false`.
+    fn offers_pieces(&self) -> bool {
+        false
+    }
+
+    /// Plans `request` as [`Planner::plan`] does, but writes the trajectory as its cubic
+    /// pieces ([`crate::Piece`]) into `output` instead of samples, so that a consumer samples
+    /// it at its own rate ([`crate::Pieces::at`], [`crate::Pieces::sample_into`]).
+    ///
+    /// The pieces cover the motion exactly: the first starts at 0, start times increase,
+    /// and the last piece ends at `request.duration`; they must be the same trajectory that
+    /// [`Planner::plan`] samples (the host samples them at `request.rate_hz` when it needs
+    /// samples, and `rate_hz` is otherwise unused). A planner that offers them returns
+    /// `true` from [`Planner::offers_pieces`]; the default refuses the request.
+    fn plan_pieces(
+        &mut self,
+        request: &PlanRequest,
+        output: &mut dyn PieceBuffer,
+    ) -> Result<PlanReport, PlanError> {
+        let _ = (request, output);
+        Err(PlanError::InvalidRequest("this planner returns samples only, not cubic pieces".into()))
+    }
 }
 
 /// A planner that can be built from its `[planner.params]` TOML text: what a plugin exports.

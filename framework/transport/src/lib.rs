@@ -51,14 +51,19 @@
 
 pub mod arm_state;
 mod endpoint;
+mod pieces;
 mod wire;
 
 pub(crate) use endpoint::Endpoint;
 pub use endpoint::{SHARED_MEMORY_DIR, service_types, shared_memory_free};
 
+pub use pieces::{
+    PIECES_FORMAT_VERSION, PIECES_MAGIC, PiecesHeader, PiecesLoan, PiecesPublisher, PiecesSubscriber,
+    PreparedPieces, ReceivedPieces, WirePiece, decode_pieces, encode_pieces, pieces_checksum,
+};
 pub use wire::{
-    FORMAT_VERSION, MAGIC, TrajectoryHeader, TrajectoryStatus, WireSample, checksum, decode, encode, now_ns,
-    planner_name,
+    FORMAT_VERSION, MAGIC, Problem, TrajectoryHeader, TrajectoryStatus, WireHeader, WireSample, checksum,
+    decode, encode, now_ns, planner_name,
 };
 
 use std::time::Duration;
@@ -108,8 +113,8 @@ pub enum TransportError {
         /// What iceoryx2 reported.
         message: String,
     },
-    /// A trajectory of another format version arrived.
-    #[error("service `{service}`: trajectory format version {found}, this build reads version {expected}")]
+    /// A message of another format version arrived.
+    #[error("service `{service}`: message format version {found}, this build reads version {expected}")]
     Version {
         /// The service.
         service: String,
@@ -123,7 +128,7 @@ pub enum TransportError {
     Corrupt {
         /// The service.
         service: String,
-        /// `trajectory` or `arm state`.
+        /// `trajectory`, `pieces` or `arm state`.
         kind: &'static str,
         /// What is wrong.
         message: String,
@@ -138,29 +143,38 @@ pub enum TransportError {
     },
 }
 
-type Payload = [WireSample];
-
-/// The trajectory service's ports.
-type TrajectoryEndpoint = Endpoint<WireSample, TrajectoryHeader>;
-
-/// What the host publishes with each trajectory besides its samples.
+/// What the host publishes with each trajectory besides its samples (or pieces).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrajectoryInfo<'a> {
     /// The planner's name (truncated to 31 bytes on the wire).
     pub planner: &'a str,
     /// 3 or 6.
     pub dof_count: usize,
-    /// Time between samples (s).
+    /// Time between samples (s); for pieces, the period the request asked for.
     pub sample_period: f64,
     /// Outcome.
     pub status: TrajectoryStatus,
 }
 
-/// Publishes trajectories on one service.
+impl TrajectoryInfo<'_> {
+    fn check(&self, service: &str) -> Result<(), TransportError> {
+        let invalid = |message: String| TransportError::Invalid { service: service.to_owned(), message };
+        if self.dof_count != 3 && self.dof_count != 6 {
+            return Err(invalid(format!("dof_count must be 3 or 6, got {}", self.dof_count)));
+        }
+        if !(self.sample_period.is_finite() && self.sample_period > 0.0) {
+            return Err(invalid(format!("sample period must be > 0 s, got {}", self.sample_period)));
+        }
+        Ok(())
+    }
+}
+
+/// Publishes messages of one kind on one service: [`TrajectoryPublisher`] (dense samples)
+/// or [`PiecesPublisher`] (cubic pieces).
 #[derive(Debug)]
-pub struct TrajectoryPublisher {
-    endpoint: TrajectoryEndpoint,
-    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, Payload, TrajectoryHeader>,
+pub struct Publisher<H: WireHeader> {
+    endpoint: Endpoint<H::Item, H>,
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, [H::Item], H>,
     notifier: iceoryx2::port::notifier::Notifier<ipc::Service>,
     /// Woken by joining subscribers.
     listener: iceoryx2::port::listener::Listener<ipc::Service>,
@@ -168,10 +182,13 @@ pub struct TrajectoryPublisher {
     sequence: u64,
 }
 
-impl TrajectoryPublisher {
+/// Publishes trajectories as dense samples.
+pub type TrajectoryPublisher = Publisher<TrajectoryHeader>;
+
+impl<H: WireHeader> Publisher<H> {
     /// Creates or opens `service` and a publisher on it.
     pub fn open(service: &str) -> Result<Self, TransportError> {
-        let endpoint = TrajectoryEndpoint::open(service, "trajectory")?;
+        let endpoint = Endpoint::<H::Item, H>::open(service, H::KIND)?;
         let publisher = endpoint
             .pubsub
             .publisher_builder()
@@ -238,56 +255,25 @@ impl TrajectoryPublisher {
         self.sequence
     }
 
-    /// Publishes one trajectory: the samples are written once, straight into shared memory,
-    /// and every subscriber is woken. Returns its sequence number.
-    pub fn publish(&mut self, info: &TrajectoryInfo<'_>, samples: &[Sample]) -> Result<u64, TransportError> {
-        self.prepare(info, samples)?.send()
+    /// A loan for a planner to write its output into, in place in shared memory: hand it
+    /// to `Planner::plan` (a [`TrajectoryLoan`] is a `SampleBuffer`) or `Planner::plan_pieces`
+    /// (a [`PiecesLoan`] is a `PieceBuffer`), then seal and send it, or drop it to discard
+    /// it. No copy is made.
+    pub fn loan(&mut self) -> Loan<'_, H> {
+        Loan { publisher: self, sample: None, error: None }
     }
 
-    /// Writes a trajectory into shared memory and seals it (header, checksum) without sending
-    /// it yet: [`PreparedTrajectory::send`] then only hands it over. Latency-critical callers
-    /// prepare ahead; [`Self::publish`] does both.
-    pub fn prepare(
-        &mut self,
-        info: &TrajectoryInfo<'_>,
-        samples: &[Sample],
-    ) -> Result<PreparedTrajectory<'_>, TransportError> {
-        let invalid =
-            |message: String| TransportError::Invalid { service: self.endpoint.name.clone(), message };
-        if info.dof_count != 3 && info.dof_count != 6 {
-            return Err(invalid(format!("dof_count must be 3 or 6, got {}", info.dof_count)));
-        }
-        if !(info.sample_period.is_finite() && info.sample_period > 0.0) {
-            return Err(invalid(format!("sample period must be > 0 s, got {}", info.sample_period)));
-        }
-        self.check_room(samples.len())?;
-        let sequence = self.sequence + 1;
-        let loan = self
-            .publisher
-            .loan_slice_uninit(samples.len())
-            .map_err(|e| self.endpoint.port_error("loan", &e))?;
-        let mut sample = loan.write_from_fn(|i| WireSample::from(&samples[i]));
-        self.seal(&mut sample, info, sequence);
-        Ok(PreparedTrajectory { publisher: self, sample, sequence })
-    }
-
-    /// A loan for a planner to write its samples into, in place in shared memory: hand it
-    /// to `Planner::plan` as the output buffer (it is a `SampleBuffer`), then
-    /// [`TrajectoryLoan::seal`] and send it, or drop it to discard it. No copy is made.
-    pub fn loan(&mut self) -> TrajectoryLoan<'_> {
-        TrajectoryLoan { publisher: self, sample: None, error: None }
-    }
-
-    /// Refuses `count` samples that /dev/shm has no room for: a segment on a full tmpfs
+    /// Refuses `count` items that /dev/shm has no room for: a segment on a full tmpfs
     /// maps fine and faults (SIGBUS) when written. Growing the segment briefly holds the old
     /// and the new one.
     fn check_room(&self, count: usize) -> Result<(), TransportError> {
-        let needed = 2 * (count * size_of::<WireSample>()) as u64;
+        let needed = 2 * (count * size_of::<H::Item>()) as u64;
         match shared_memory_free() {
             Some(free) if needed > free => Err(TransportError::Invalid {
                 service: self.endpoint.name.clone(),
                 message: format!(
-                    "{count} samples need {} MiB of shared memory and {SHARED_MEMORY_DIR} has {} MiB free",
+                    "{count} {} need {} MiB of shared memory and {SHARED_MEMORY_DIR} has {} MiB free",
+                    H::ITEMS,
                     needed >> 20,
                     free >> 20
                 ),
@@ -295,55 +281,59 @@ impl TrajectoryPublisher {
             _ => Ok(()),
         }
     }
+}
 
-    /// Writes the header, with its checksum over the samples now in `sample`.
-    fn seal(
-        &self,
-        sample: &mut iceoryx2::sample_mut::SampleMut<ipc::Service, Payload, TrajectoryHeader>,
+impl TrajectoryPublisher {
+    /// Publishes one trajectory: the samples are written once, straight into shared memory,
+    /// and every subscriber is woken. Returns its sequence number.
+    pub fn publish(&mut self, info: &TrajectoryInfo<'_>, samples: &[Sample]) -> Result<u64, TransportError> {
+        self.prepare(info, samples)?.send()
+    }
+
+    /// Writes a trajectory into shared memory and seals it (header, checksum) without sending
+    /// it yet: [`Prepared::send`] then only hands it over. Latency-critical callers
+    /// prepare ahead; [`Self::publish`] does both.
+    pub fn prepare(
+        &mut self,
         info: &TrajectoryInfo<'_>,
-        sequence: u64,
-    ) {
-        let payload = sample.payload();
-        let mut header = TrajectoryHeader {
-            magic: MAGIC,
-            format_version: FORMAT_VERSION,
-            publisher_id: self.publisher_id,
-            sequence,
-            planner: planner_name(info.planner),
-            dof_count: info.dof_count as u32,
-            dof_mask: (1u32 << info.dof_count) - 1,
-            sample_count: payload.len() as u64,
-            sample_period_s: info.sample_period,
-            start_time_s: payload.first().map_or(0.0, |s| s.t),
-            status: info.status as u32,
-            reserved: 0,
-            checksum: 0,
-            send_time_ns: 0,
-        };
-        header.checksum = checksum(&header, payload);
+        samples: &[Sample],
+    ) -> Result<PreparedTrajectory<'_>, TransportError> {
+        info.check(&self.endpoint.name)?;
+        self.check_room(samples.len())?;
+        let sequence = self.sequence + 1;
+        let loan = self
+            .publisher
+            .loan_slice_uninit(samples.len())
+            .map_err(|e| self.endpoint.port_error("loan", &e))?;
+        let mut sample = loan.write_from_fn(|i| WireSample::from(&samples[i]));
+        let header = wire::trajectory_header(self.publisher_id, sequence, info, sample.payload());
         *sample.user_header_mut() = header;
+        Ok(Prepared { publisher: self, sample, sequence })
     }
 }
 
-/// Shared memory loaned for one trajectory, written in place by a planner (see
-/// [`TrajectoryPublisher::loan`]).
-pub struct TrajectoryLoan<'a> {
-    publisher: &'a mut TrajectoryPublisher,
-    sample: Option<iceoryx2::sample_mut::SampleMut<ipc::Service, Payload, TrajectoryHeader>>,
+/// Shared memory loaned for one message, written in place by a planner (see
+/// [`Publisher::loan`]).
+pub struct Loan<'a, H: WireHeader> {
+    publisher: &'a mut Publisher<H>,
+    sample: Option<iceoryx2::sample_mut::SampleMut<ipc::Service, [H::Item], H>>,
     /// Why the last allocation failed, for the caller (the planner only sees a PlanError).
     error: Option<TransportError>,
 }
 
-impl std::fmt::Debug for TrajectoryLoan<'_> {
+/// A loan of shared memory for a trajectory's samples.
+pub type TrajectoryLoan<'a> = Loan<'a, TrajectoryHeader>;
+
+impl<H: WireHeader> std::fmt::Debug for Loan<'_, H> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("TrajectoryLoan").field("samples", &self.samples().len()).finish_non_exhaustive()
+        f.debug_struct("Loan").field(H::ITEMS, &self.items().len()).finish_non_exhaustive()
     }
 }
 
-impl<'a> TrajectoryLoan<'a> {
-    /// The samples written so far (empty before the planner allocated).
-    pub fn samples(&self) -> &[Sample] {
-        self.sample.as_ref().map_or(&[], |s| wire::as_sdk_samples(s.payload()))
+impl<'a, H: WireHeader> Loan<'a, H> {
+    /// The items written so far (empty before the planner allocated).
+    fn items(&self) -> &[H::Item] {
+        self.sample.as_ref().map_or(&[], |s| s.payload())
     }
 
     /// Why the shared memory could not be loaned, when that is why planning failed.
@@ -351,29 +341,9 @@ impl<'a> TrajectoryLoan<'a> {
         self.error.take()
     }
 
-    /// Seals the written samples (header, checksum) for sending.
-    pub fn seal(self, info: &TrajectoryInfo<'_>) -> Result<PreparedTrajectory<'a>, TransportError> {
-        let invalid = |message: String| TransportError::Invalid {
-            service: self.publisher.endpoint.name.clone(),
-            message,
-        };
-        if info.dof_count != 3 && info.dof_count != 6 {
-            return Err(invalid(format!("dof_count must be 3 or 6, got {}", info.dof_count)));
-        }
-        if !(info.sample_period.is_finite() && info.sample_period > 0.0) {
-            return Err(invalid(format!("sample period must be > 0 s, got {}", info.sample_period)));
-        }
-        let Some(mut sample) = self.sample else {
-            return Err(invalid("no samples were written into the loan".into()));
-        };
-        let sequence = self.publisher.sequence + 1;
-        self.publisher.seal(&mut sample, info, sequence);
-        Ok(PreparedTrajectory { publisher: self.publisher, sample, sequence })
-    }
-}
-
-impl humotion_sdk::SampleBuffer for TrajectoryLoan<'_> {
-    fn allocate(&mut self, count: usize) -> Result<&mut [Sample], humotion_sdk::PlanError> {
+    /// A loaned slice of exactly `count` items (the previous loan is returned first when
+    /// its length differs).
+    fn allocate_items(&mut self, count: usize) -> Result<&mut [H::Item], humotion_sdk::PlanError> {
         if self.sample.as_ref().is_none_or(|s| s.payload().len() != count) {
             // A previous loan of another length goes back first.
             self.sample = None;
@@ -394,29 +364,69 @@ impl humotion_sdk::SampleBuffer for TrajectoryLoan<'_> {
         let Some(sample) = self.sample.as_mut() else {
             return Err(humotion_sdk::PlanError::OutputAllocation { requested: count });
         };
-        Ok(wire::as_sdk_samples_mut(sample.payload_mut()))
+        Ok(sample.payload_mut())
+    }
+
+    /// Seals what the planner wrote with `header` (from the publisher's id, the next
+    /// sequence number and the items), for sending.
+    fn seal_with(
+        self,
+        info: &TrajectoryInfo<'_>,
+        header: impl FnOnce(u64, u64, &[H::Item]) -> Result<H, String>,
+    ) -> Result<Prepared<'a, H>, TransportError> {
+        let service = &self.publisher.endpoint.name;
+        info.check(service)?;
+        let invalid = |message: String| TransportError::Invalid { service: service.clone(), message };
+        let Some(mut sample) = self.sample else {
+            return Err(invalid(format!("no {} were written into the loan", H::ITEMS)));
+        };
+        let sequence = self.publisher.sequence + 1;
+        let sealed = header(self.publisher.publisher_id, sequence, sample.payload()).map_err(invalid)?;
+        *sample.user_header_mut() = sealed;
+        Ok(Prepared { publisher: self.publisher, sample, sequence })
     }
 }
 
-/// A trajectory written and sealed in shared memory, not yet sent (see
-/// [`TrajectoryPublisher::prepare`]). Dropping it discards it.
-pub struct PreparedTrajectory<'a> {
-    publisher: &'a mut TrajectoryPublisher,
-    sample: iceoryx2::sample_mut::SampleMut<ipc::Service, Payload, TrajectoryHeader>,
+impl<'a> TrajectoryLoan<'a> {
+    /// The samples written so far (empty before the planner allocated).
+    pub fn samples(&self) -> &[Sample] {
+        wire::as_sdk_samples(self.items())
+    }
+
+    /// Seals the written samples (header, checksum) for sending.
+    pub fn seal(self, info: &TrajectoryInfo<'_>) -> Result<PreparedTrajectory<'a>, TransportError> {
+        self.seal_with(info, |id, sequence, samples| Ok(wire::trajectory_header(id, sequence, info, samples)))
+    }
+}
+
+impl humotion_sdk::SampleBuffer for TrajectoryLoan<'_> {
+    fn allocate(&mut self, count: usize) -> Result<&mut [Sample], humotion_sdk::PlanError> {
+        self.allocate_items(count).map(wire::as_sdk_samples_mut)
+    }
+}
+
+/// A message written and sealed in shared memory, not yet sent (see
+/// [`TrajectoryPublisher::prepare`], [`TrajectoryLoan::seal`]). Dropping it discards it.
+pub struct Prepared<'a, H: WireHeader> {
+    publisher: &'a mut Publisher<H>,
+    sample: iceoryx2::sample_mut::SampleMut<ipc::Service, [H::Item], H>,
     sequence: u64,
 }
 
-impl std::fmt::Debug for PreparedTrajectory<'_> {
+/// A trajectory's samples, sealed and ready to send.
+pub type PreparedTrajectory<'a> = Prepared<'a, TrajectoryHeader>;
+
+impl<H: WireHeader> std::fmt::Debug for Prepared<'_, H> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("PreparedTrajectory").field("sequence", &self.sequence).finish_non_exhaustive()
+        f.debug_struct("Prepared").field("sequence", &self.sequence).finish_non_exhaustive()
     }
 }
 
-impl PreparedTrajectory<'_> {
-    /// Stamps the send time, hands the trajectory to every subscriber and wakes them.
+impl<H: WireHeader> Prepared<'_, H> {
+    /// Stamps the send time, hands the message to every subscriber and wakes them.
     /// Returns its sequence number.
     pub fn send(mut self) -> Result<u64, TransportError> {
-        self.sample.user_header_mut().send_time_ns = wire::now_ns();
+        self.sample.user_header_mut().set_send_time(wire::now_ns());
         let publisher = self.publisher;
         self.sample.send().map_err(|e| publisher.endpoint.port_error("send", &e))?;
         publisher.sequence = self.sequence;
@@ -428,20 +438,39 @@ impl PreparedTrajectory<'_> {
     }
 }
 
-/// A received trajectory, borrowed from shared memory until dropped.
+/// A received message, borrowed from shared memory until dropped.
 #[derive(Debug)]
-pub struct Trajectory {
-    sample: iceoryx2::sample::Sample<ipc::Service, Payload, TrajectoryHeader>,
+pub struct Received<H: WireHeader> {
+    sample: iceoryx2::sample::Sample<ipc::Service, [H::Item], H>,
     missed: u64,
     restarted: bool,
 }
 
-impl Trajectory {
+/// A received trajectory of dense samples.
+pub type Trajectory = Received<TrajectoryHeader>;
+
+impl<H: WireHeader> Received<H> {
     /// The header.
-    pub fn header(&self) -> &TrajectoryHeader {
+    pub fn header(&self) -> &H {
         self.sample.user_header()
     }
 
+    /// Messages this subscriber missed between the previous one it received and this
+    /// one (overwritten in its queue because it was slow, or published before it joined).
+    pub fn missed(&self) -> u64 {
+        self.missed
+    }
+
+    /// Whether this message comes from a publisher this subscriber had not heard from
+    /// (a publisher that restarted, or another one on the same service): `missed` then
+    /// counts that publisher's messages before this one. Sequence numbers are tracked
+    /// per publisher, so publishers taking turns on one service cause no false misses.
+    pub fn publisher_restarted(&self) -> bool {
+        self.restarted
+    }
+}
+
+impl Trajectory {
     /// The samples, in place in shared memory.
     pub fn wire_samples(&self) -> &[WireSample] {
         self.sample.payload()
@@ -451,38 +480,28 @@ impl Trajectory {
     pub fn samples(&self) -> &[Sample] {
         wire::as_sdk_samples(self.sample.payload())
     }
-
-    /// Trajectories this subscriber missed between the previous one it received and this
-    /// one (overwritten in its queue because it was slow, or published before it joined).
-    pub fn missed(&self) -> u64 {
-        self.missed
-    }
-
-    /// Whether this trajectory comes from a publisher this subscriber had not heard from
-    /// (a publisher that restarted, or another one on the same service): `missed` then
-    /// counts that publisher's trajectories before this one. Sequence numbers are tracked
-    /// per publisher, so publishers taking turns on one service cause no false misses.
-    pub fn publisher_restarted(&self) -> bool {
-        self.restarted
-    }
 }
 
-/// Receives trajectories from one service.
+/// Receives messages of one kind from one service: [`TrajectorySubscriber`] or
+/// [`PiecesSubscriber`].
 #[derive(Debug)]
-pub struct TrajectorySubscriber {
-    endpoint: TrajectoryEndpoint,
-    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, Payload, TrajectoryHeader>,
+pub struct Subscriber<H: WireHeader> {
+    endpoint: Endpoint<H::Item, H>,
+    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, [H::Item], H>,
     listener: iceoryx2::port::listener::Listener<ipc::Service>,
     /// The last sequence received from each publisher heard from, most recent last.
     last: Vec<(u64, u64)>,
     verify: bool,
 }
 
-impl TrajectorySubscriber {
-    /// Creates or opens `service` and subscribes to it. The last trajectory published
+/// Receives trajectories of dense samples.
+pub type TrajectorySubscriber = Subscriber<TrajectoryHeader>;
+
+impl<H: WireHeader> Subscriber<H> {
+    /// Creates or opens `service` and subscribes to it. The last message published
     /// before this call (if its publisher is still alive) is the first one received.
     pub fn open(service: &str) -> Result<Self, TransportError> {
-        let endpoint = TrajectoryEndpoint::open(service, "trajectory")?;
+        let endpoint = Endpoint::<H::Item, H>::open(service, H::KIND)?;
         let subscriber = endpoint
             .pubsub
             .subscriber_builder()
@@ -508,22 +527,22 @@ impl TrajectorySubscriber {
         self.endpoint.pubsub.dynamic_config().number_of_publishers()
     }
 
-    /// Whether received trajectories' checksums and values (finite, in time order) are
+    /// Whether received messages' checksums and values (finite, in time order) are
     /// verified (default: yes). The header checks (magic, version, counts) always run; the
-    /// others read every byte, so a
-    /// latency-critical subscriber next to a trusted publisher may skip it (iceoryx2 keeps a
-    /// sent sample immutable; the checksum guards against foreign or broken writers).
+    /// others read every byte, so a latency-critical subscriber next to a trusted publisher
+    /// may skip them (iceoryx2 keeps a sent sample immutable; the checksum guards against
+    /// foreign or broken writers).
     pub fn verify_checksums(&mut self, verify: bool) {
         self.verify = verify;
     }
 
-    /// The next trajectory, waiting for it on the event service (no polling) up to `timeout`
+    /// The next message, waiting for it on the event service (no polling) up to `timeout`
     /// (`None`: forever). `Ok(None)` when the time ran out.
-    pub fn next(&mut self, timeout: Option<Duration>) -> Result<Option<Trajectory>, TransportError> {
+    pub fn next(&mut self, timeout: Option<Duration>) -> Result<Option<Received<H>>, TransportError> {
         let deadline = timeout.map(|t| std::time::Instant::now() + t);
         loop {
-            if let Some(trajectory) = self.try_next()? {
-                return Ok(Some(trajectory));
+            if let Some(received) = self.try_next()? {
+                return Ok(Some(received));
             }
             let woken = match deadline {
                 None => self.listener.blocking_wait(|_| {}),
@@ -539,28 +558,29 @@ impl TrajectorySubscriber {
         }
     }
 
-    /// The next trajectory if one is queued, without waiting.
-    pub fn try_next(&mut self) -> Result<Option<Trajectory>, TransportError> {
+    /// The next message if one is queued, without waiting.
+    pub fn try_next(&mut self) -> Result<Option<Received<H>>, TransportError> {
         let Some(sample) = self.subscriber.receive().map_err(|e| self.endpoint.port_error("receive", &e))?
         else {
             return Ok(None);
         };
         let header = *sample.user_header();
-        wire::validate(&header, sample.payload(), self.verify).map_err(|problem| match problem {
-            wire::Problem::Version(found) => TransportError::Version {
+        header.validate(sample.payload(), self.verify).map_err(|problem| match problem {
+            Problem::Version(found) => TransportError::Version {
                 service: self.endpoint.name.clone(),
                 found,
-                expected: FORMAT_VERSION,
+                expected: H::FORMAT_VERSION,
             },
-            wire::Problem::Corrupt(message) => {
-                TransportError::Corrupt { service: self.endpoint.name.clone(), kind: "trajectory", message }
+            Problem::Corrupt(message) => {
+                TransportError::Corrupt { service: self.endpoint.name.clone(), kind: H::KIND, message }
             }
         })?;
-        let known = self.last.iter().position(|(publisher, _)| *publisher == header.publisher_id);
+        let (publisher_id, sequence) = (header.publisher_id(), header.sequence());
+        let known = self.last.iter().position(|(publisher, _)| *publisher == publisher_id);
         let (missed, restarted) = match known {
-            Some(i) => (header.sequence.saturating_sub(self.last[i].1 + 1), false),
+            Some(i) => (sequence.saturating_sub(self.last[i].1 + 1), false),
             None if self.last.is_empty() => (0, false),
-            None => (header.sequence.saturating_sub(1), true),
+            None => (sequence.saturating_sub(1), true),
         };
         if let Some(i) = known {
             self.last.remove(i);
@@ -569,8 +589,8 @@ impl TrajectorySubscriber {
         if self.last.len() >= 4 * MAX_PUBLISHERS {
             self.last.remove(0);
         }
-        self.last.push((header.publisher_id, header.sequence));
-        Ok(Some(Trajectory { sample, missed, restarted }))
+        self.last.push((publisher_id, sequence));
+        Ok(Some(Received { sample, missed, restarted }))
     }
 }
 

@@ -129,7 +129,7 @@ fn send_raw(
     samples: &[Sample],
     read: std::sync::mpsc::Receiver<()>,
 ) {
-    let endpoint = TrajectoryEndpoint::open(name, "trajectory").unwrap();
+    let endpoint = Endpoint::<WireSample, TrajectoryHeader>::open(name, "trajectory").unwrap();
     let publisher = endpoint.pubsub.publisher_builder().initial_max_slice_len(64).create().unwrap();
     let notifier = endpoint.event.notifier_builder().create().unwrap();
     let loan = publisher.loan_slice_uninit(samples.len()).unwrap();
@@ -214,4 +214,81 @@ fn bad_requests_are_refused_with_the_service_named() {
     assert!(
         matches!(TrajectoryPublisher::open(""), Err(TransportError::InvalidName(name)) if name.is_empty())
     );
+}
+
+/// Six DoFs over [0, 2] s in `count` pieces of a smooth, C² cubic spline-like function.
+fn pieces(count: usize) -> humotion_sdk::PiecewiseCubic {
+    let mut p = humotion_sdk::PiecewiseCubic::new(6).unwrap();
+    let h = 2.0 / count as f64;
+    for k in 0..count {
+        let t = k as f64 * h;
+        // x(t) = t³ − t on every DoF, scaled per DoF, expanded about t.
+        let c: Vec<[f64; 4]> = (0..6)
+            .map(|d| {
+                let a = 1.0 + d as f64;
+                [a * (t * t * t - t), a * (3.0 * t * t - 1.0), a * 3.0 * t, a]
+            })
+            .collect();
+        p.push(t, if k + 1 == count { 2.0 } else { (k + 1) as f64 * h }, &c).unwrap();
+    }
+    p
+}
+
+#[test]
+fn pieces_arrive_bit_identical_and_evaluate_as_sent() {
+    let name = service("pieces");
+    let mut publisher = PiecesPublisher::open(&name).unwrap();
+    let mut subscriber = PiecesSubscriber::open(&name).unwrap();
+    let sent = pieces(300);
+    let view = sent.view().unwrap();
+    publisher.publish(&INFO, &view).unwrap();
+    // And through a loan the planner writes into, as `plan --publish --wire pieces` does.
+    let mut loan = publisher.loan();
+    humotion_sdk::PieceBuffer::allocate(&mut loan, 300).unwrap().copy_from_slice(sent.pieces());
+    assert_eq!(loan.seal(&INFO, 2.0).unwrap().send().unwrap(), 2);
+    for sequence in [1, 2] {
+        let got = subscriber.next(Some(Duration::from_secs(5))).unwrap().unwrap();
+        assert_eq!((got.header().sequence, got.header().planner(), got.missed()), (sequence, "fpc", 0));
+        assert_eq!((got.header().piece_count, got.header().end_time_s), (300, 2.0));
+        assert_eq!(got.pieces().pieces(), sent.pieces());
+        let (mut a, mut b) = (Sample::default(), Sample::default());
+        for t in [0.0, 0.77, 1.999, 2.0] {
+            got.pieces().at(t, &mut a);
+            view.at(t, &mut b);
+            assert_eq!(a, b);
+            assert!((a.position[5] - 6.0 * (t * t * t - t)).abs() < 1e-12, "{t}: {a:?}");
+        }
+    }
+    // A subscriber for dense samples cannot open the pieces service, and says what it carries.
+    let error = TrajectorySubscriber::open(&name).unwrap_err().to_string();
+    assert!(
+        error.contains("humotion::PiecesHeader/v1") && error.contains("humotion::WirePiece/v1"),
+        "{error}"
+    );
+}
+
+#[test]
+fn pieces_that_do_not_form_a_trajectory_are_refused_before_sending_and_on_receipt() {
+    let name = service("bad_pieces");
+    let mut publisher = PiecesPublisher::open(&name).unwrap();
+    let mut bad = pieces(4).pieces().to_vec();
+    bad[2].start = bad[1].start;
+    let mut loan = publisher.loan();
+    humotion_sdk::PieceBuffer::allocate(&mut loan, 4).unwrap().copy_from_slice(&bad);
+    let error = loan.seal(&INFO, 2.0).unwrap_err().to_string();
+    assert!(error.contains(&name) && error.contains("piece 1 starts at 0.5 s"), "{error}");
+    // Raw bytes: a flipped bit anywhere, a wrong count, a wrong end.
+    let good = pieces(4);
+    let bytes = encode_pieces(7, 1, &INFO, &good.view().unwrap());
+    let (header, payload) = bytes.split_at(size_of::<PiecesHeader>());
+    let (decoded_header, decoded) = decode_pieces(header, payload).unwrap();
+    assert_eq!((decoded_header.piece_count, decoded.as_slice()), (4, good.pieces()));
+    for byte in (0..bytes.len()).step_by(7).filter(|b| !(104..112).contains(b)) {
+        let mut flipped = bytes.clone();
+        flipped[byte] ^= 0x10;
+        let (header, payload) = flipped.split_at(size_of::<PiecesHeader>());
+        assert!(decode_pieces(header, payload).is_err(), "byte {byte}");
+    }
+    assert!(decode_pieces(header, &payload[..200]).unwrap_err().contains("4 pieces"));
+    assert!(decode_pieces(header, &payload[..199]).unwrap_err().contains("200-byte pieces"));
 }

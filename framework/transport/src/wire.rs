@@ -125,17 +125,105 @@ pub fn checksum(header: &TrajectoryHeader, samples: &[WireSample]) -> u64 {
     let mut header = *header;
     header.checksum = 0;
     header.send_time_ns = 0;
+    // SAFETY: repr(C) plain data without padding (112 = 14 words, 152 = 19 words, checked
+    // above).
+    unsafe { checksum_of(&header, samples) }
+}
+
+/// The checksum of `header` (its checksum and send time already zeroed) followed by
+/// `items`, as u64 words.
+///
+/// # Safety
+/// `H` and `T` must be plain data without padding whose sizes are multiples of 8.
+pub(crate) unsafe fn checksum_of<H, T>(header: &H, items: &[T]) -> u64 {
     let mut sums = Sums::default();
-    // SAFETY (both views): repr(C) plain data without padding (112 = 14 words, 152 = 19
-    // words, checked above), read as u64 words.
-    let header_words = unsafe {
-        std::slice::from_raw_parts((&raw const header).cast::<u64>(), size_of::<TrajectoryHeader>() / 8)
-    };
+    // SAFETY (both views): guaranteed by the caller; read as u64 words.
+    let header_words =
+        unsafe { std::slice::from_raw_parts(std::ptr::from_ref(header).cast::<u64>(), size_of::<H>() / 8) };
     sums.add(header_words);
-    let sample_words =
-        unsafe { std::slice::from_raw_parts(samples.as_ptr().cast::<u64>(), samples.len() * 19) };
-    sums.add(sample_words);
+    let item_words =
+        unsafe { std::slice::from_raw_parts(items.as_ptr().cast::<u64>(), size_of_val(items) / 8) };
+    sums.add(item_words);
     sums.finish()
+}
+
+/// A message header of a humotion service: what [`crate::Publisher`] and
+/// [`crate::Subscriber`] need to know of it. Implemented by [`TrajectoryHeader`] (dense
+/// samples) and [`crate::PiecesHeader`] (cubic pieces); sealed.
+pub trait WireHeader: std::fmt::Debug + ZeroCopySend + Copy + Default + sealed::Sealed + 'static {
+    /// The slice's element.
+    type Item: std::fmt::Debug + ZeroCopySend + Copy + Default + 'static;
+    /// The message kind, for errors (`trajectory`, `pieces`).
+    const KIND: &'static str;
+    /// What the items are called, for errors (`samples`, `pieces`).
+    const ITEMS: &'static str;
+    /// The format version this build writes and reads.
+    const FORMAT_VERSION: u32;
+    /// The publisher's id.
+    fn publisher_id(&self) -> u64;
+    /// The message's sequence number.
+    fn sequence(&self) -> u64;
+    /// Stamps the send time (after the checksum, which does not cover it).
+    fn set_send_time(&mut self, ns: u64);
+    /// Checks a received message: the header always, its checksum and values when `verify`.
+    fn validate(&self, items: &[Self::Item], verify: bool) -> Result<(), Problem>;
+}
+
+pub(crate) mod sealed {
+    /// Only this crate's headers are [`super::WireHeader`]s.
+    pub trait Sealed {}
+    impl Sealed for super::TrajectoryHeader {}
+    impl Sealed for crate::PiecesHeader {}
+}
+
+impl WireHeader for TrajectoryHeader {
+    type Item = WireSample;
+    const KIND: &'static str = "trajectory";
+    const ITEMS: &'static str = "samples";
+    const FORMAT_VERSION: u32 = FORMAT_VERSION;
+
+    fn publisher_id(&self) -> u64 {
+        self.publisher_id
+    }
+
+    fn sequence(&self) -> u64 {
+        self.sequence
+    }
+
+    fn set_send_time(&mut self, ns: u64) {
+        self.send_time_ns = ns;
+    }
+
+    fn validate(&self, items: &[WireSample], verify: bool) -> Result<(), Problem> {
+        validate(self, items, verify)
+    }
+}
+
+/// The sealed header of a trajectory of `samples` (checksum included).
+pub(crate) fn trajectory_header(
+    publisher_id: u64,
+    sequence: u64,
+    info: &crate::TrajectoryInfo<'_>,
+    samples: &[WireSample],
+) -> TrajectoryHeader {
+    let mut header = TrajectoryHeader {
+        magic: MAGIC,
+        format_version: FORMAT_VERSION,
+        publisher_id,
+        sequence,
+        planner: planner_name(info.planner),
+        dof_count: info.dof_count as u32,
+        dof_mask: (1u32 << info.dof_count) - 1,
+        sample_count: samples.len() as u64,
+        sample_period_s: info.sample_period,
+        start_time_s: samples.first().map_or(0.0, |s| s.t),
+        status: info.status as u32,
+        reserved: 0,
+        checksum: 0,
+        send_time_ns: 0,
+    };
+    header.checksum = checksum(&header, samples);
+    header
 }
 
 /// Four interleaved Fletcher-style sums over u64 words (independent lanes: it runs at
@@ -185,8 +273,11 @@ impl Sums {
 }
 
 /// Why a received message was refused.
-pub(crate) enum Problem {
+#[derive(Debug, Clone, PartialEq)]
+pub enum Problem {
+    /// Another format version.
     Version(u32),
+    /// The header, the checksum or a value does not check out.
     Corrupt(String),
 }
 

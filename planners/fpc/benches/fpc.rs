@@ -13,7 +13,7 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use humotion_fpc::FpcPlanner;
 use humotion_scenes::{SceneClass, generate};
-use humotion_sdk::{PiecewiseCubic, PlanRequest, Planner, PlannerPlugin, Sample};
+use humotion_sdk::{Piece, Pieces, PlanRequest, Planner, PlannerPlugin, Sample};
 
 fn planner(samples: usize) -> FpcPlanner {
     FpcPlanner::from_config(&format!("samples = {samples}\nclearance = 0.2\nseed = 1"), ".".as_ref())
@@ -40,13 +40,14 @@ fn compact(c: &mut Criterion) {
     request.dof_count = 6;
     request.start.position[3..].copy_from_slice(&[0.1, -0.2, 0.3]);
     request.goal.position[3..].copy_from_slice(&[-0.4, 0.5, 0.9]);
-    let mut pieces = PiecewiseCubic::default();
+    let mut pieces: Vec<Piece> = Vec::new();
     // Planned once here too, so that the benches after this one have pieces when it is
     // filtered out.
-    planner.plan_compact(&request, &mut pieces).expect("plans");
+    planner.plan_pieces(&request, &mut pieces).expect("plans");
     c.bench_function("direct 6-DoF plan as cubic pieces", |b| {
-        b.iter(|| planner.plan_compact(std::hint::black_box(&request), &mut pieces).expect("plans"))
+        b.iter(|| planner.plan_pieces(std::hint::black_box(&request), &mut pieces).expect("plans"))
     });
+    let pieces = Pieces::new(6, &pieces, request.duration).expect("valid pieces");
     let mut sample = Sample::default();
     let mut state = 1_u64;
     c.bench_function("at(t), 6 DoFs", |b| {

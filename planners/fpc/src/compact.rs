@@ -1,20 +1,23 @@
-//! The plan as its exact cubic pieces ([`humotion_sdk::PiecewiseCubic`]): the same
-//! polynomials [`crate::plan::sample`] evaluates, written out instead of sampled.
+//! The plan as its exact cubic pieces ([`humotion_sdk::Piece`]): the same polynomials
+//! [`crate::plan::sample`] evaluates, written out instead of sampled.
 
-use humotion_sdk::PlanRequest;
+use humotion_sdk::{Piece, PieceBuffer, PlanError, PlanRequest};
 
 use crate::model::GroupModel;
 use crate::plan::{PlannedPath, orientation_rhs};
 
+/// One group's piece: start time (s) and the coefficients of `s^j`, lane-wise (three DoFs
+/// and a zero lane).
+type GroupPiece = (f64, [[f64; 4]; 4]);
+
 /// The pieces of one group (three DoFs) of `path`'s spline over the legs `legs` (start
 /// time, duration, τ-domain right-hand sides): one cubic per basis interval per leg, in
-/// seconds from the interval's start. Returns (break, coefficients of the three DoFs).
+/// seconds from the interval's start.
 fn group_pieces(
     group: &GroupModel,
     legs: impl Iterator<Item = (f64, f64, [[f64; 6]; 3])>,
-    end: f64,
     knots: &mut Vec<[[f64; 4]; 2]>,
-    out: &mut Vec<(f64, [[f64; 4]; 3])>,
+    out: &mut Vec<GroupPiece>,
 ) {
     out.clear();
     let intervals = group.intervals();
@@ -22,74 +25,107 @@ fn group_pieces(
         group.combine_knots(&group.lane_weights(&rhs), knots);
         // u in [0, 1] on an interval of duration / intervals seconds: u = s · a.
         let a = intervals as f64 / duration;
-        for k in 0..intervals {
-            let c = crate::model::interval_coefficients(&knots[k], &knots[k + 1]);
-            let coefficients =
-                std::array::from_fn(|d| [c[0][d], c[1][d] * a, c[2][d] * a * a, c[3][d] * a * a * a]);
-            out.push((start + k as f64 * duration / intervals as f64, coefficients));
-        }
+        let (a2, a3) = (a * a, a * a * a);
+        let step = duration / intervals as f64;
+        out.extend(knots.windows(2).enumerate().map(|(k, w)| {
+            let [c0, c1, c2, c3] = crate::model::interval_coefficients(&w[0], &w[1]);
+            let scaled = |c: [f64; 4], f: f64| [c[0] * f, c[1] * f, c[2] * f, c[3] * f];
+            (start + k as f64 * step, [c0, scaled(c1, a), scaled(c2, a2), scaled(c3, a3)])
+        }));
     }
-    out.push((end, [[0.0; 4]; 3]));
 }
 
-/// `c` (in s = t − from) re-expanded about `to`: the same cubic, exact up to rounding.
-fn shifted(c: [f64; 4], by: f64) -> [f64; 4] {
-    let value = c[0] + by * (c[1] + by * (c[2] + by * c[3]));
-    let slope = c[1] + by * (2.0 * c[2] + by * 3.0 * c[3]);
-    let half_curvature = c[2] + by * 3.0 * c[3];
-    [value, slope, half_curvature, c[3]]
+/// `c` (coefficients of `s^j`, lane-wise, about some start) re-expanded about a point `by`
+/// seconds later: the same cubic, exact up to rounding (and exact for `by = 0`).
+#[inline(always)]
+fn shifted(c: &[[f64; 4]; 4], by: f64) -> [[f64; 4]; 4] {
+    let mut out = [[0.0; 4]; 4];
+    for l in 0..4 {
+        out[0][l] = c[0][l] + by * (c[1][l] + by * (c[2][l] + by * c[3][l]));
+        out[1][l] = c[1][l] + by * (2.0 * c[2][l] + by * 3.0 * c[3][l]);
+        out[2][l] = c[2][l] + by * 3.0 * c[3][l];
+        out[3][l] = c[3][l];
+    }
+    out
+}
+
+/// Writes lanes 0..3 of `c` as DoFs `offset..offset + 3` of `piece`.
+#[inline(always)]
+fn write_group(piece: &mut Piece, offset: usize, c: &[[f64; 4]; 4]) {
+    for (row, cj) in piece.coefficients.iter_mut().zip(c) {
+        row[offset..offset + 3].copy_from_slice(&cj[..3]);
+    }
 }
 
 /// Reusable buffers for [`compact`].
 #[derive(Debug, Default)]
 pub struct CompactScratch {
     knots: Vec<[[f64; 4]; 2]>,
-    position: Vec<(f64, [[f64; 4]; 3])>,
-    orientation: Vec<(f64, [[f64; 4]; 3])>,
+    position: Vec<GroupPiece>,
+    orientation: Vec<GroupPiece>,
 }
 
-/// `path` as cubic pieces: the position's per leg and interval and, for 6 DoFs, the
-/// orientation's (one leg over the whole duration); where their breaks differ (several
+/// Walks the merged breaks of the position's and the orientation's pieces (each ending at
+/// `end`), calling `visit(start, position piece, orientation piece)` for every merged piece.
+fn merged(
+    position: &[GroupPiece],
+    orientation: &[GroupPiece],
+    end: f64,
+    mut visit: impl FnMut(f64, &GroupPiece, &GroupPiece),
+) {
+    let start_of = |pieces: &[GroupPiece], k: usize| pieces.get(k).map_or(end, |p| p.0);
+    let (mut i, mut j) = (0, 0);
+    let mut from = 0.0_f64;
+    while i < position.len() && j < orientation.len() {
+        let to = start_of(position, i + 1).min(start_of(orientation, j + 1));
+        if to > from {
+            visit(from, &position[i], &orientation[j]);
+        }
+        from = to;
+        if start_of(position, i + 1) <= to {
+            i += 1;
+        }
+        if start_of(orientation, j + 1) <= to {
+            j += 1;
+        }
+    }
+}
+
+/// `path` as cubic pieces into `out`: the position's per leg and interval and, for 6 DoFs,
+/// the orientation's (one leg over the whole duration); where their breaks differ (several
 /// legs) each piece is re-expanded about the merged breaks. The same polynomials
 /// [`crate::plan::sample`] evaluates: the two agree to rounding.
 pub fn compact(
     groups: &[GroupModel],
     request: &PlanRequest,
     path: &PlannedPath,
-    out: &mut humotion_sdk::PiecewiseCubic,
+    out: &mut dyn PieceBuffer,
     scratch: &mut CompactScratch,
-) -> Result<(), humotion_sdk::PiecewiseError> {
+) -> Result<(), PlanError> {
     let legs = path.segments.iter().map(|leg| (leg.start_time, leg.duration, leg.tau_rhs()));
-    group_pieces(&groups[0], legs, request.duration, &mut scratch.knots, &mut scratch.position);
-    out.reset(request.dof_count)?;
+    group_pieces(&groups[0], legs, &mut scratch.knots, &mut scratch.position);
+    let position = &scratch.position;
     if request.dof_count == 3 {
-        for w in scratch.position.windows(2) {
-            out.push(w[0].0, w[1].0, &w[0].1)?;
+        let pieces = out.allocate(position.len())?;
+        for (piece, (start, c)) in pieces.iter_mut().zip(position) {
+            *piece = Piece { start: *start, ..Piece::default() };
+            write_group(piece, 0, c);
         }
         return Ok(());
     }
     let orientation = std::iter::once((0.0, request.duration, orientation_rhs(request)));
-    group_pieces(&groups[1], orientation, request.duration, &mut scratch.knots, &mut scratch.orientation);
-    let (position, orientation) = (&scratch.position, &scratch.orientation);
-    let (mut i, mut j) = (0, 0);
-    let mut from = 0.0;
-    while i + 1 < position.len() && j + 1 < orientation.len() {
-        let to = position[i + 1].0.min(orientation[j + 1].0);
-        let mut piece = [[0.0; 4]; 6];
-        for d in 0..3 {
-            piece[d] = shifted(position[i].1[d], from - position[i].0);
-            piece[3 + d] = shifted(orientation[j].1[d], from - orientation[j].0);
+    group_pieces(&groups[1], orientation, &mut scratch.knots, &mut scratch.orientation);
+    let orientation = &scratch.orientation;
+    let mut count = 0;
+    merged(position, orientation, request.duration, |_, _, _| count += 1);
+    let pieces = out.allocate(count)?;
+    let mut next = pieces.iter_mut();
+    merged(position, orientation, request.duration, |from, (p_start, p), (o_start, o)| {
+        if let Some(piece) = next.next() {
+            piece.start = from;
+            write_group(piece, 0, &shifted(p, from - p_start));
+            write_group(piece, 3, &shifted(o, from - o_start));
         }
-        if to > from {
-            out.push(from, to, &piece)?;
-        }
-        from = to;
-        if position[i + 1].0 <= to {
-            i += 1;
-        }
-        if orientation[j + 1].0 <= to {
-            j += 1;
-        }
-    }
+    });
     Ok(())
 }

@@ -42,8 +42,8 @@ use std::path::{Path, PathBuf};
 use humotion_basis::Basis;
 use humotion_geometry::ObstacleSet;
 use humotion_sdk::{
-    Capabilities, ParamError, PlanError, PlanReport, PlanRequest, Planner, PlannerInfo, PlannerPlugin,
-    SampleBuffer, params,
+    Capabilities, ParamError, PieceBuffer, PlanError, PlanReport, PlanRequest, Planner, PlannerInfo,
+    PlannerPlugin, SampleBuffer, params,
 };
 use serde::Deserialize;
 
@@ -290,6 +290,23 @@ impl Planner for FpcPlanner {
         let (stage, via_points, candidates_evaluated) = self.scratch.recycle(path);
         Ok(PlanReport { stage, via_points, candidates_evaluated })
     }
+
+    fn offers_pieces(&self) -> bool {
+        true
+    }
+
+    /// The plan's exact cubic pieces: per leg and basis interval, with the orientation's
+    /// re-expanded about the merged breaks where the position has several legs.
+    fn plan_pieces(
+        &mut self,
+        request: &PlanRequest,
+        output: &mut dyn PieceBuffer,
+    ) -> Result<PlanReport, PlanError> {
+        let path = self.search(request)?;
+        compact::compact(&self.groups, request, &path, output, &mut self.compact)?;
+        let (stage, via_points, candidates_evaluated) = self.scratch.recycle(path);
+        Ok(PlanReport { stage, via_points, candidates_evaluated })
+    }
 }
 
 impl FpcPlanner {
@@ -301,22 +318,6 @@ impl FpcPlanner {
         self.check_waypoints(request, obstacles)?;
         let mut arm = ArmGate::new(&mut self.arm, &self.groups, request, self.arm_settings)?;
         plan::plan_path(&self.groups[0], request, obstacles, &self.settings, &mut self.scratch, &mut arm)
-    }
-
-    /// Plans `request` as [`Planner::plan`] does, but writes the trajectory as its exact
-    /// cubic pieces ([`humotion_sdk::PiecewiseCubic`]) instead of samples: a consumer samples
-    /// it at any rate with [`humotion_sdk::PiecewiseCubic::at`]. `request.rate_hz` is not
-    /// used. `out` keeps its memory across plans.
-    pub fn plan_compact(
-        &mut self,
-        request: &PlanRequest,
-        out: &mut humotion_sdk::PiecewiseCubic,
-    ) -> Result<PlanReport, PlanError> {
-        let path = self.search(request)?;
-        compact::compact(&self.groups, request, &path, out, &mut self.compact)
-            .map_err(|e| PlanError::Internal(e.to_string()))?;
-        let (stage, via_points, candidates_evaluated) = self.scratch.recycle(path);
-        Ok(PlanReport { stage, via_points, candidates_evaluated })
     }
 }
 

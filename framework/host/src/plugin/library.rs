@@ -93,6 +93,11 @@ pub(crate) trait PluginTable: Sync + 'static {
     const FUNCTIONS: &'static [(&'static str, usize)];
     /// Byte offsets of `name` and `version`.
     const STRINGS: [(&'static str, usize); 2];
+    /// The smallest table this host accepts: the fields of the ABI version's first
+    /// release. Fields appended since must be valid when all their bytes are zero (an
+    /// `Option` of a function pointer: absent), which is what an older plugin's table reads
+    /// as.
+    const MIN_SIZE: usize;
 }
 
 impl PluginTable for HmPlannerVTable {
@@ -106,6 +111,7 @@ impl PluginTable for HmPlannerVTable {
     const STRINGS: [(&'static str, usize); 2] =
         [("name", std::mem::offset_of!(Self, name)), ("version", std::mem::offset_of!(Self, version))];
     const KIND: &'static str = "planner";
+    const MIN_SIZE: usize = PLANNER_VTABLE_V1_SIZE;
     const ENTRY_SYMBOL: &'static [u8] = PLANNER_ENTRY_SYMBOL;
     const VERSION_SYMBOL: &'static [u8] = ABI_VERSION_SYMBOL;
     const ABI_VERSION: u32 = PLANNER_ABI_VERSION;
@@ -123,6 +129,7 @@ impl PluginTable for HmControllerVTable {
     const STRINGS: [(&'static str, usize); 2] =
         [("name", std::mem::offset_of!(Self, name)), ("version", std::mem::offset_of!(Self, version))];
     const KIND: &'static str = "controller";
+    const MIN_SIZE: usize = size_of::<Self>();
     const ENTRY_SYMBOL: &'static [u8] = CONTROLLER_ENTRY_SYMBOL;
     const VERSION_SYMBOL: &'static [u8] = CONTROLLER_ABI_VERSION_SYMBOL;
     const ABI_VERSION: u32 = CONTROLLER_ABI_VERSION;
@@ -162,9 +169,20 @@ pub(crate) fn open_table<T: PluginTable>(path: &Path) -> Result<(&'static T, &'s
     // SAFETY: the table is read as raw words, each only once the size read before it says
     // the table holds it, and becomes a `&T` (whose function pointers may not be null) only
     // after every check.
-    unsafe { check_raw_table::<T>(table.cast(), path)? };
-    // SAFETY: non-null, large enough, every function present, per the checks above.
-    let vtable: &'static T = unsafe { &*table };
+    let size = unsafe { check_raw_table::<T>(table.cast(), path)? };
+    // The table is read as this host's layout: a shorter (older) table is copied into a
+    // zeroed one, so that its missing appended fields read as absent instead of past its end.
+    // One small copy per library, which stays loaded for the process's life.
+    let mut copy = Box::<T>::new_uninit();
+    // SAFETY: `size.min(size_of::<T>())` bytes are readable at `table` (checked above) and
+    // writable in `copy`; the rest is zeroed, which `MIN_SIZE`'s contract makes valid, and
+    // the first `MIN_SIZE` bytes are a checked table (every function present).
+    let vtable: &'static T = unsafe {
+        let bytes = copy.as_mut_ptr().cast::<u8>();
+        std::ptr::write_bytes(bytes, 0, size_of::<T>());
+        std::ptr::copy_nonoverlapping(table.cast::<u8>(), bytes, size.min(size_of::<T>()));
+        Box::leak(copy.assume_init())
+    };
     Ok((vtable, path))
 }
 
@@ -174,10 +192,12 @@ const MAX_TABLE_STRING: usize = 256;
 /// Checks a plugin table through raw reads: its version, its size, that no function pointer
 /// is null, and that its name and version are short UTF-8 strings.
 ///
+/// Returns the table's size.
+///
 /// # Safety
 /// `table` must point to readable memory of at least the size the table's first word states
 /// (the plugin's half of the ABI contract: its table is static).
-unsafe fn check_raw_table<T: PluginTable>(table: *const u8, path: &Path) -> Result<(), LoadError> {
+unsafe fn check_raw_table<T: PluginTable>(table: *const u8, path: &Path) -> Result<usize, LoadError> {
     let bad = |reason: String| LoadError::BadTable { path: path.into(), reason };
     // SAFETY: every table starts with `struct_size: usize` then `abi_version: u32`.
     let (struct_size, abi_version) = unsafe {
@@ -190,12 +210,12 @@ unsafe fn check_raw_table<T: PluginTable>(table: *const u8, path: &Path) -> Resu
             expected: T::ABI_VERSION,
         });
     }
-    if struct_size < size_of::<T>() {
+    if struct_size < T::MIN_SIZE {
         return Err(bad(format!(
-            "{} table of {struct_size} bytes, ABI v{} needs {}",
+            "{} table of {struct_size} bytes, ABI v{} needs at least {}",
             T::KIND,
             T::ABI_VERSION,
-            size_of::<T>()
+            T::MIN_SIZE
         )));
     }
     for (function, offset) in T::FUNCTIONS {
@@ -234,7 +254,7 @@ unsafe fn check_raw_table<T: PluginTable>(table: *const u8, path: &Path) -> Resu
             Err(_) => return Err(bad(format!("the plugin's {field} is not UTF-8"))),
         }
     }
-    Ok(())
+    Ok(struct_size)
 }
 
 /// The instance a plugin's create/configure call returned, or the typed error for its status

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use humotion_sdk::abi::*;
 use humotion_sdk::{
-    Capabilities, PlanError, PlanReport, PlanRequest, PlanStage, Planner, PlannerInfo, Sample, SampleBuffer,
-    ViaPoint,
+    Capabilities, Piece, PieceBuffer, PlanError, PlanReport, PlanRequest, PlanStage, Planner, PlannerInfo,
+    Sample, SampleBuffer, ViaPoint,
 };
 
 use super::LoadError;
@@ -83,8 +83,14 @@ impl Drop for PluginPlanner {
     }
 }
 
+/// Where a plan call's output goes: samples (`plan`) or pieces (`plan_pieces`).
+enum Destination<'a> {
+    Samples(&'a mut dyn SampleBuffer),
+    Pieces(&'a mut dyn PieceBuffer),
+}
+
 struct OutputContext<'a> {
-    samples: &'a mut dyn SampleBuffer,
+    destination: Destination<'a>,
     via_points: Vec<ViaPoint>,
     error: Option<PlanError>,
 }
@@ -92,7 +98,32 @@ struct OutputContext<'a> {
 unsafe extern "C" fn allocate_samples(ctx: *mut c_void, count: usize) -> *mut Sample {
     // SAFETY: `ctx` is the `OutputContext` of the ongoing `plan` call.
     let context = unsafe { &mut *ctx.cast::<OutputContext<'_>>() };
-    match catch_unwind(AssertUnwindSafe(|| context.samples.allocate(count).map(|s| s.as_mut_ptr()))) {
+    let Destination::Samples(samples) = &mut context.destination else {
+        context.error =
+            Some(PlanError::Internal("the plugin asked for samples in a plan_pieces call".into()));
+        return std::ptr::null_mut();
+    };
+    match catch_unwind(AssertUnwindSafe(|| samples.allocate(count).map(|s| s.as_mut_ptr()))) {
+        Ok(Ok(ptr)) => ptr,
+        Ok(Err(e)) => {
+            context.error = Some(e);
+            std::ptr::null_mut()
+        }
+        Err(_) => {
+            context.error = Some(PlanError::OutputAllocation { requested: count });
+            std::ptr::null_mut()
+        }
+    }
+}
+
+unsafe extern "C" fn allocate_pieces(ctx: *mut c_void, count: usize) -> *mut Piece {
+    // SAFETY: `ctx` is the `OutputContext` of the ongoing `plan_pieces` call.
+    let context = unsafe { &mut *ctx.cast::<OutputContext<'_>>() };
+    let Destination::Pieces(pieces) = &mut context.destination else {
+        context.error = Some(PlanError::Internal("the plugin asked for pieces in a plan call".into()));
+        return std::ptr::null_mut();
+    };
+    match catch_unwind(AssertUnwindSafe(|| pieces.allocate(count).map(|s| s.as_mut_ptr()))) {
         Ok(Ok(ptr)) => ptr,
         Ok(Err(e)) => {
             context.error = Some(e);
@@ -150,7 +181,8 @@ impl PluginPlanner {
         raw: &HmPlanRequest,
         output: &mut dyn SampleBuffer,
     ) -> (i32, String, Option<PlanError>) {
-        let mut context = OutputContext { samples: output, via_points: Vec::new(), error: None };
+        let mut context =
+            OutputContext { destination: Destination::Samples(output), via_points: Vec::new(), error: None };
         let mut out = Self::output_for(&mut context);
         // SAFETY: valid instance and output for the call; `raw` is the caller's (its
         // pointers must be valid for the call); the shim catches panics.
@@ -159,6 +191,7 @@ impl PluginPlanner {
     }
 
     fn output_for(context: &mut OutputContext<'_>) -> Box<HmPlanOutput> {
+        let pieces = matches!(context.destination, Destination::Pieces(_));
         Box::new(HmPlanOutput {
             struct_size: size_of::<HmPlanOutput>(),
             ctx: (context as *mut OutputContext<'_>).cast(),
@@ -168,12 +201,12 @@ impl PluginPlanner {
             stage: 0,
             candidates_evaluated: 0,
             message: HmMessage::default(),
+            allocate_pieces: pieces.then_some(allocate_pieces as HmAllocatePieces),
         })
     }
-}
 
-impl Planner for PluginPlanner {
-    fn describe(&self) -> PlannerInfo {
+    /// The plugin's `describe`: status, capability bits and description.
+    fn describe_raw(&self) -> (i32, u64, String) {
         let mut info = Box::new(HmPlannerInfo {
             struct_size: size_of::<HmPlannerInfo>(),
             capabilities: 0,
@@ -181,7 +214,53 @@ impl Planner for PluginPlanner {
         });
         // SAFETY: valid instance and output for the call; the shim catches panics.
         let status = unsafe { (self.library.vtable.describe)(self.instance, &mut *info) };
-        let description = info.description.text();
+        (status, info.capabilities, info.description.text())
+    }
+
+    /// Calls `entry` (`plan` or `plan_pieces`) with `request` into `destination`, and turns
+    /// what came back into a report or an error.
+    fn call(
+        &mut self,
+        entry: HmPlanPieces,
+        request: &PlanRequest,
+        destination: Destination<'_>,
+    ) -> Result<PlanReport, PlanError> {
+        // The gate: a plugin never sees NaN or nonsense from the host.
+        if self.checks_requests {
+            request.validate()?;
+        }
+        let encoded = EncodedRequest::new(request);
+        let raw = encoded.raw();
+        let mut context = OutputContext { destination, via_points: Vec::new(), error: None };
+        let mut out = Self::output_for(&mut context);
+        // SAFETY: valid instance, request and output for the call; the shim catches panics.
+        let status = unsafe { entry(self.instance, &raw, &mut *out) };
+        if let Some(error) = context.error.take() {
+            return Err(error);
+        }
+        if status != STATUS_OK {
+            return Err(error_from_status(status, out.message.text()));
+        }
+        if out.dof_count as usize != request.dof_count {
+            return Err(PlanError::Internal(format!(
+                "plugin returned {} DoFs for a {}-DoF request",
+                out.dof_count, request.dof_count
+            )));
+        }
+        let stage = PlanStage::from_u32(out.stage).ok_or_else(|| {
+            PlanError::Internal(format!("plugin reported unknown plan stage {}", out.stage))
+        })?;
+        Ok(PlanReport {
+            stage,
+            via_points: context.via_points,
+            candidates_evaluated: out.candidates_evaluated,
+        })
+    }
+}
+
+impl Planner for PluginPlanner {
+    fn describe(&self) -> PlannerInfo {
+        let (status, bits, description) = self.describe_raw();
         PlannerInfo {
             name: self.library.name().into(),
             description: if status == STATUS_OK {
@@ -190,7 +269,7 @@ impl Planner for PluginPlanner {
                 format!("describe failed (status {status}): {description}")
             },
             capabilities: if status == STATUS_OK {
-                Capabilities::from_bits(info.capabilities)
+                Capabilities::from_bits(bits)
             } else {
                 Capabilities::default()
             },
@@ -214,35 +293,28 @@ impl Planner for PluginPlanner {
         request: &PlanRequest,
         output: &mut dyn SampleBuffer,
     ) -> Result<PlanReport, PlanError> {
-        // The gate: a plugin never sees NaN or nonsense from the host.
-        if self.checks_requests {
-            request.validate()?;
-        }
-        let encoded = EncodedRequest::new(request);
-        let raw = encoded.raw();
-        let mut context = OutputContext { samples: output, via_points: Vec::new(), error: None };
-        let mut out = Self::output_for(&mut context);
-        // SAFETY: valid instance, request and output for the call; the shim catches panics.
-        let status = unsafe { (self.library.vtable.plan)(self.instance, &raw, &mut *out) };
-        if let Some(error) = context.error.take() {
-            return Err(error);
-        }
-        if status != STATUS_OK {
-            return Err(error_from_status(status, out.message.text()));
-        }
-        if out.dof_count as usize != request.dof_count {
-            return Err(PlanError::Internal(format!(
-                "plugin returned {} DoFs for a {}-DoF request",
-                out.dof_count, request.dof_count
+        self.call(self.library.vtable.plan, request, Destination::Samples(output))
+    }
+
+    /// The plugin claims pieces ([`CAPABILITY_PIECES`]) and its table has `plan_pieces`
+    /// (an older plugin's table has not, and reads as not offering them).
+    fn offers_pieces(&self) -> bool {
+        let (status, bits, _) = self.describe_raw();
+        status == STATUS_OK && bits & CAPABILITY_PIECES != 0 && self.library.vtable.plan_pieces.is_some()
+    }
+
+    fn plan_pieces(
+        &mut self,
+        request: &PlanRequest,
+        output: &mut dyn PieceBuffer,
+    ) -> Result<PlanReport, PlanError> {
+        let Some(entry) = self.library.vtable.plan_pieces else {
+            return Err(PlanError::InvalidRequest(format!(
+                "the plugin {} ({}) has no plan_pieces entry (built before SDK 0.2): it returns samples only",
+                self.library.name(),
+                self.library.path().display()
             )));
-        }
-        let stage = PlanStage::from_u32(out.stage).ok_or_else(|| {
-            PlanError::Internal(format!("plugin reported unknown plan stage {}", out.stage))
-        })?;
-        Ok(PlanReport {
-            stage,
-            via_points: context.via_points,
-            candidates_evaluated: out.candidates_evaluated,
-        })
+        };
+        self.call(entry, request, Destination::Pieces(output))
     }
 }

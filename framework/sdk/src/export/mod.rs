@@ -7,7 +7,8 @@ use std::path::Path;
 
 use crate::abi::*;
 use crate::params::ParamError;
-use crate::planner::{PlanError, PlannerPlugin, SampleBuffer};
+use crate::piecewise::Piece;
+use crate::planner::{PieceBuffer, PlanError, PlannerPlugin, SampleBuffer};
 use crate::types::Sample;
 
 mod controller;
@@ -84,6 +85,26 @@ impl SampleBuffer for HostSampleBuffer {
             return Ok(&mut []);
         }
         // SAFETY: the host returned `count` writable samples that stay valid for this call.
+        Ok(unsafe { std::slice::from_raw_parts_mut(ptr, count) })
+    }
+}
+
+struct HostPieceBuffer {
+    ctx: *mut c_void,
+    allocate: HmAllocatePieces,
+}
+
+impl PieceBuffer for HostPieceBuffer {
+    fn allocate(&mut self, count: usize) -> Result<&mut [Piece], PlanError> {
+        // SAFETY: the host guarantees the callback and context are valid for this call.
+        let ptr = unsafe { (self.allocate)(self.ctx, count) };
+        if ptr.is_null() {
+            return Err(PlanError::OutputAllocation { requested: count });
+        }
+        if count == 0 {
+            return Ok(&mut []);
+        }
+        // SAFETY: the host returned `count` writable pieces that stay valid for this call.
         Ok(unsafe { std::slice::from_raw_parts_mut(ptr, count) })
     }
 }
@@ -173,7 +194,8 @@ unsafe extern "C" fn describe<P: PlannerPlugin>(instance: *mut c_void, info: *mu
         // SAFETY: `instance` came from `create::<P>`.
         let planner = unsafe { &*instance.cast::<P>() };
         let described = planner.describe();
-        info.capabilities = described.capabilities.to_bits();
+        info.capabilities =
+            described.capabilities.to_bits() | if planner.offers_pieces() { CAPABILITY_PIECES } else { 0 };
         info.description.set(&described.description);
         STATUS_OK
     })
@@ -214,18 +236,65 @@ unsafe extern "C" fn plan<P: PlannerPlugin>(
     request: *const HmPlanRequest,
     output: *mut HmPlanOutput,
 ) -> i32 {
+    // SAFETY: forwarded from the host; `plan` needs only the v1 fields of `output`.
+    unsafe {
+        planned::<P>(instance, request, output, PLAN_OUTPUT_V1_SIZE, |planner, request, output| {
+            // SAFETY: within the v1 fields.
+            let (ctx, allocate) = ((*output).ctx, (*output).allocate_samples);
+            planner.plan(request, &mut HostSampleBuffer { ctx, allocate })
+        })
+    }
+}
+
+unsafe extern "C" fn plan_pieces<P: PlannerPlugin>(
+    instance: *mut c_void,
+    request: *const HmPlanRequest,
+    output: *mut HmPlanOutput,
+) -> i32 {
+    // SAFETY: forwarded from the host, which must pass the whole struct with `allocate_pieces`.
+    unsafe {
+        planned::<P>(instance, request, output, size_of::<HmPlanOutput>(), |planner, request, output| {
+            // SAFETY: `planned` checked that `struct_size` covers `allocate_pieces`.
+            let (ctx, allocate) = ((*output).ctx, (*output).allocate_pieces);
+            let Some(allocate) = allocate else {
+                return Err(PlanError::Internal(
+                    "plan_pieces called without an allocate_pieces callback".into(),
+                ));
+            };
+            planner.plan_pieces(request, &mut HostPieceBuffer { ctx, allocate })
+        })
+    }
+}
+
+/// The body of `plan` and `plan_pieces`: checks the pointers and `output`'s size (at least
+/// `min_size`), decodes the request, runs `body`, and writes the report or the error into
+/// `output`. `output` is only touched through its fields, which lie within the size the
+/// host states, never as a whole struct (an older host's is shorter).
+///
+/// # Safety
+/// The host's side of the ABI contract: `instance` from `create::<P>`, `request` and
+/// `output` valid for the call.
+unsafe fn planned<P: PlannerPlugin>(
+    instance: *mut c_void,
+    request: *const HmPlanRequest,
+    output: *mut HmPlanOutput,
+    min_size: usize,
+    body: impl FnOnce(&mut P, &crate::PlanRequest, *mut HmPlanOutput) -> Result<crate::PlanReport, PlanError>,
+) -> i32 {
     if output.is_null() {
         return STATUS_INTERNAL;
     }
-    // SAFETY: non-null and exclusive for the call.
-    let output = unsafe { &mut *output };
-    if output.struct_size < size_of::<HmPlanOutput>() {
+    // SAFETY: non-null; every host struct starts with its size.
+    if unsafe { (*output).struct_size } < min_size {
         return STATUS_ABI;
     }
-    let message: *mut HmMessage = &mut output.message;
+    // SAFETY: the message lies within the v1 fields.
+    let message: *mut HmMessage = unsafe { &raw mut (*output).message };
     guarded(message, || {
+        // SAFETY (every access to `output` below): v1 fields, exclusive for the call.
+        let set = |text: &str| unsafe { (*message).set(text) };
         if instance.is_null() || request.is_null() {
-            output.message.set("plan called with a null pointer");
+            set("plan called with a null pointer");
             return STATUS_INTERNAL;
         }
         // SAFETY: `instance` came from `create::<P>`; `request` is valid for the call.
@@ -234,31 +303,29 @@ unsafe extern "C" fn plan<P: PlannerPlugin>(
         let request = match unsafe { decode_request(request) } {
             Ok(r) => r,
             Err(e) => {
-                output.message.set(&e);
+                set(&e);
                 return STATUS_INVALID_REQUEST;
             }
         };
-        let mut samples = HostSampleBuffer { ctx: output.ctx, allocate: output.allocate_samples };
-        match planner.plan(&request, &mut samples) {
-            Ok(report) => {
-                output.dof_count = request.dof_count as u32;
-                output.stage = report.stage as u32;
-                output.candidates_evaluated = report.candidates_evaluated;
+        match body(planner, &request, output) {
+            Ok(report) => unsafe {
+                (*output).dof_count = request.dof_count as u32;
+                (*output).stage = report.stage as u32;
+                (*output).candidates_evaluated = report.candidates_evaluated;
                 let count = report.via_points.len();
-                // SAFETY: host callback and context valid for the call.
-                let via = unsafe { (output.allocate_via_points)(output.ctx, count) };
+                let via = ((*output).allocate_via_points)((*output).ctx, count);
                 if via.is_null() && count > 0 {
-                    output.message.set("host could not allocate the via-point buffer");
+                    set("host could not allocate the via-point buffer");
                     return STATUS_ALLOCATION;
                 }
                 if count > 0 {
-                    // SAFETY: the host returned `count` writable via points.
-                    unsafe { std::slice::from_raw_parts_mut(via, count) }.copy_from_slice(&report.via_points);
+                    // The host returned `count` writable via points.
+                    std::slice::from_raw_parts_mut(via, count).copy_from_slice(&report.via_points);
                 }
                 STATUS_OK
-            }
+            },
             Err(e) => {
-                output.message.set(&error_text(&e));
+                set(&error_text(&e));
                 status_of(&e)
             }
         }
@@ -278,6 +345,7 @@ impl<P: PlannerPlugin> Table<P> {
         describe: describe::<P>,
         can_service: can_service::<P>,
         plan: plan::<P>,
+        plan_pieces: Some(plan_pieces::<P>),
     };
 }
 

@@ -1,7 +1,9 @@
 //! A planner plugin as one built before `HmCreateArgs` grew its `error_key` slot: it knows
 //! the three original fields only and reports a rejected parameter by message alone. The
 //! host must still point at the parameter table's line and exit 2. It plans a straight line
-//! at constant speed when its parameters are accepted (`speed_scale` is its one key).
+//! at constant speed when its parameters are accepted (`speed_scale` is its one key). Its
+//! function table is the first release's too, without `plan_pieces`: the host must read it
+//! as a planner that returns samples only.
 
 use std::ffi::c_void;
 
@@ -105,8 +107,27 @@ unsafe extern "C" fn plan(
     STATUS_OK
 }
 
-static TABLE: HmPlannerVTable = HmPlannerVTable {
-    struct_size: size_of::<HmPlannerVTable>(),
+/// `HmPlannerVTable` as ABI v1 first shipped it.
+#[repr(C)]
+struct PlannerVTableV1 {
+    struct_size: usize,
+    abi_version: u32,
+    name: HmStr,
+    version: HmStr,
+    create: unsafe extern "C" fn(*const HmCreateArgsOpaque, *mut *mut c_void, *mut HmMessage) -> i32,
+    destroy: unsafe extern "C" fn(*mut c_void),
+    describe: unsafe extern "C" fn(*mut c_void, *mut HmPlannerInfo) -> i32,
+    can_service: unsafe extern "C" fn(*mut c_void, *const HmPlanRequest, *mut HmMessage) -> i32,
+    plan: unsafe extern "C" fn(*mut c_void, *const HmPlanRequest, *mut HmPlanOutput) -> i32,
+}
+
+// SAFETY: the table only holds pointers to static strings and functions.
+unsafe impl Sync for PlannerVTableV1 {}
+
+const _: () = assert!(size_of::<PlannerVTableV1>() == humotion_sdk::abi::PLANNER_VTABLE_V1_SIZE);
+
+static TABLE: PlannerVTableV1 = PlannerVTableV1 {
+    struct_size: size_of::<PlannerVTableV1>(),
     abi_version: PLANNER_ABI_VERSION,
     name: HmStr::from_static("old_style"),
     version: HmStr::from_static("0.0.1"),
@@ -120,7 +141,7 @@ static TABLE: HmPlannerVTable = HmPlannerVTable {
 /// Entry point (planner ABI v1).
 #[unsafe(no_mangle)]
 pub extern "C" fn humotion_planner_v1() -> *const HmPlannerVTable {
-    &TABLE
+    (&raw const TABLE).cast()
 }
 
 /// The planner ABI version.
