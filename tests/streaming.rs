@@ -114,6 +114,30 @@ fn a_batch_named_by_its_transport_section_streams_every_trajectory_in_order() {
         assert!(text.contains(&format!("sequence {k}: 501 samples")), "{k}: {text}");
     }
     assert!(!text.contains("missed"), "{text}");
+    // The same batch as cubic pieces, by `[transport] message`.
+    let text = std::fs::read_to_string(&scenes).unwrap();
+    let pieces_service = format!("{service}/pieces");
+    std::fs::write(
+        &scenes,
+        text.replace(
+            &format!("service = \"{service}\""),
+            &format!("service = \"{pieces_service}\"\nmessage = \"pieces\""),
+        ),
+    )
+    .unwrap();
+    let listener = listen(&pieces_service, &["--wire", "pieces", "--count", "6", "--timeout", "20"]);
+    let (output, _, stderr) =
+        run(artifacts().command().arg("batch").arg(&scenes).arg("--out").arg(dir.join("out_pieces")));
+    assert!(output.status.success(), "{stderr}");
+    let (ok, text) = listener.finish(LIMIT);
+    assert!(ok, "{text}");
+    for k in 1..=6 {
+        assert!(text.contains(&format!("sequence {k}: ")) && !text.contains("samples of"), "{k}: {text}");
+    }
+    assert_eq!(text.matches("cubic pieces of 3 DoFs").count(), 6, "{text}");
+    // Pieces or samples, the batch's files are the same trajectories.
+    let trajectories = |d: &str| std::fs::read_to_string(dir.join(d).join("trajectories.csv")).unwrap();
+    assert_eq!(trajectories("out"), trajectories("out_pieces"));
 }
 
 #[test]
@@ -209,4 +233,59 @@ fn a_listener_killed_mid_stream_is_replaced_by_one_that_gets_the_latest() {
     assert!(ok, "{text}");
     assert!(text.contains("sequence 4: 501 samples"), "{text}");
     batch.kill();
+}
+
+/// The second message type end to end: `plan --publish --wire pieces` sends the fPC plan's
+/// cubic pieces (a batch's `[transport] message = "pieces"` is tested above); a listener that
+/// expects them (and a late one, which finds out what the service carries) writes the same
+/// CSV bytes from the pieces as `plan --out` writes, and `--form samples` with pieces on the
+/// wire, or the DMP (which has no pieces), is refused before planning.
+#[test]
+fn cubic_pieces_on_the_wire_give_the_same_files_as_the_plan() {
+    let dir = scratch_dir("streaming-pieces");
+    let service = service("pieces");
+    let demo = workspace_root().join("scenarios/demo.toml");
+    let early_path = dir.join("early.csv");
+    let out = early_path.to_str().unwrap();
+    let early = listen(&service, &["--wire", "pieces", "--count", "1", "--timeout", "20", "--out", out]);
+    let planned = dir.join("planned.csv");
+    let mut command = artifacts().command();
+    command
+        .arg("plan")
+        .arg(&demo)
+        .args(["--publish", &service, "--wire", "pieces", "--serve", "10", "--out"])
+        .arg(&planned);
+    let mut publisher = Watched::spawn(&mut command, "publisher");
+    publisher.wait_for("cubic pieces on", LIMIT);
+    // Joins late, without --wire: the existing service says it carries pieces.
+    let late_path = dir.join("late.csv");
+    let late = listener(&service, &late_path, 1);
+    for (child, path) in [(early, early_path), (late, late_path)] {
+        let (ok, text) = child.finish(LIMIT);
+        assert!(ok, "{}: {text}", path.display());
+        assert!(
+            text.contains("(cubic pieces)") && text.contains("cubic pieces of 3 DoFs over 0 to 5 s from fpc"),
+            "{text}"
+        );
+        assert_eq!(std::fs::read(&path).unwrap(), std::fs::read(&planned).unwrap(), "{}", path.display());
+    }
+    publisher.kill();
+    let refused = |extra: &[&str], config: &std::path::Path, expected: &str| {
+        let (output, _, stderr) = run(artifacts()
+            .command()
+            .arg("plan")
+            .arg(config)
+            .args(["--publish", &format!("{service}/refused"), "--wire", "pieces"])
+            .args(extra));
+        assert_eq!(output.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains(expected), "{stderr}");
+    };
+    refused(&["--form", "samples"], &demo, "not with --form samples");
+    let dmp = dir.join("dmp.toml");
+    std::fs::write(
+        &dmp,
+        std::fs::read_to_string(&demo).unwrap().replace("plugin = \"fpc\"", "plugin = \"dmp\""),
+    )
+    .unwrap();
+    refused(&[], &dmp, "the planner `dmp`");
 }

@@ -4,11 +4,11 @@ use std::path::{Path, PathBuf};
 
 use humotion_host::config::BatchConfig;
 use humotion_host::output::{BatchSummaryCsv, BatchTrajectoriesCsv, OutputFile, SummaryRow};
-use humotion_host::{OutputBuffer, plan_into};
+use humotion_host::{OutputBuffer, PlanResult, plan_as, plan_pieces_into};
 use humotion_sdk::{PlanError, Planner};
-use humotion_transport::{TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus};
+use humotion_transport::{TrajectoryInfo, TrajectoryStatus};
 
-use super::{Failure, create, open_publisher, say};
+use super::{AnyPublisher, Failure, FormFlag, WireFlag, create, open_publisher, say};
 
 /// Plan many scenarios with one planner and write summary.csv and trajectories.csv.
 ///
@@ -36,6 +36,14 @@ pub struct Args {
     /// `/humotion/<id>` (the trajectory, its path, the reference poses, the obstacles).
     #[arg(long, value_name = "FILE.mcap")]
     mcap: Option<PathBuf>,
+    /// How the planner returns each trajectory (see `plan --form`): `plan_us` is the
+    /// planner's time either way, `sample_us` the host's time to write the samples from the
+    /// pieces.
+    #[arg(long, value_enum, default_value_t)]
+    form: FormFlag,
+    /// With --publish: send dense `samples` or cubic `pieces` (see `plan --wire`).
+    #[arg(long, value_enum)]
+    wire: Option<WireFlag>,
 }
 
 /// Counts and distributions over a batch, for the closing line.
@@ -58,9 +66,15 @@ fn median(values: &mut [f64]) -> f64 {
 /// Runs `humotion batch`.
 pub fn run(args: &Args) -> Result<(), Failure> {
     let config = BatchConfig::load(&args.scenarios)?;
-    let (mut publisher, serve) =
-        open_publisher(args.publish.as_deref(), args.serve, config.transport.as_ref())?;
+    let (mut publisher, serve) = open_publisher(
+        args.publish.as_deref(),
+        args.serve,
+        args.wire.map(Into::into),
+        config.transport.as_ref(),
+    )?;
+    let form = args.form.into();
     let mut planner = super::planner(&config.planner)?;
+    super::require_pieces(&planner, args.form, publisher.as_ref())?;
     let planner_name = planner.describe().name;
     let safety = config.planner.safety_for(&planner_name)?;
     let out_dir = &args.out;
@@ -95,7 +109,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     // Topic prefixes taken, so that two ids that read the same as ROS names stay apart.
     let mut prefixes = std::collections::BTreeSet::new();
     let mut tally = Tally::default();
+    // One buffer each for samples and pieces, reused across scenarios.
     let mut buffer: Vec<humotion_sdk::Sample> = Vec::new();
+    let mut pieces: Vec<humotion_sdk::Piece> = Vec::new();
     for scenario in &config.scenarios {
         progress.inc(1);
         let checked = scenario
@@ -112,14 +128,32 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 continue;
             }
         };
-        // Published, the planner writes straight into a loan of shared memory; otherwise into
-        // one buffer reused across scenarios.
-        let mut loan = publisher.as_mut().map(TrajectoryPublisher::loan);
-        let output: &mut dyn OutputBuffer = match loan.as_mut() {
-            Some(loan) => loan,
-            None => &mut buffer,
+        // Published, the planner (or the host, from the pieces) writes straight into a loan of
+        // shared memory; otherwise into the reused buffers.
+        let info = TrajectoryInfo {
+            planner: &planner_name,
+            dof_count: request.dof_count,
+            sample_period: 1.0 / request.rate_hz,
+            status: TrajectoryStatus::Planned,
         };
-        match plan_into(&mut planner, request, safety, output) {
+        let mut sample_loan = None;
+        let mut piece_loan = None;
+        let planned: Result<PlanResult, _> = match publisher.as_mut() {
+            None => plan_as(&mut planner, request, safety, form, &mut pieces, &mut buffer),
+            Some(AnyPublisher::Samples(publisher)) => {
+                let loan = sample_loan.insert(publisher.loan());
+                plan_as(&mut planner, request, safety, form, &mut pieces, loan)
+            }
+            Some(AnyPublisher::Pieces(publisher)) => {
+                let loan = piece_loan.insert(publisher.loan());
+                plan_pieces_into(&mut planner, request, safety, loan, &mut buffer)
+            }
+        };
+        let output: &dyn OutputBuffer = match sample_loan.as_ref() {
+            Some(loan) => loan,
+            None => &buffer,
+        };
+        match planned {
             Ok(result) if !result.verdict.is_ok() => {
                 tally.unsafe_plans += 1;
                 summary.row(&scenario.id, SummaryRow::Planned(&result)).map_err(io(&summary_path))?;
@@ -146,14 +180,12 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                         .trajectory(&prefix, output.samples(), request.dof_count, &request.obstacles, 0)
                         .map_err(io(path))?;
                 }
-                if let Some(loan) = loan {
-                    let info = TrajectoryInfo {
-                        planner: &planner_name,
-                        dof_count: request.dof_count,
-                        sample_period: 1.0 / request.rate_hz,
-                        status: TrajectoryStatus::Planned,
-                    };
+                if let Some(loan) = sample_loan {
                     loan.seal(&info).and_then(|sealed| sealed.send()).map_err(Failure::transport)?;
+                }
+                if let Some(loan) = piece_loan {
+                    let sealed = loan.seal(&info, request.duration);
+                    sealed.and_then(|sealed| sealed.send()).map_err(Failure::transport)?;
                 }
             }
             Err((error, time)) => {

@@ -34,6 +34,11 @@ pub struct Args {
     /// Give up when nothing arrives for this long (s); exit status 4.
     #[arg(long, value_name = "SECONDS")]
     timeout: Option<f64>,
+    /// The message type to expect (`plan --wire`): by default what the service carries, or
+    /// samples for a service that does not exist yet. Cubic pieces are written out (--out,
+    /// --mcap) as samples at the period their header gives, the request's.
+    #[arg(long, value_enum)]
+    wire: Option<super::WireFlag>,
 }
 
 /// Runs `humotion listen`.
@@ -48,6 +53,15 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     };
     if arm_state {
         return listen_arm_state(args, timeout);
+    }
+    let carried = humotion_transport::service_types(service).map(|(_, payload)| payload);
+    let pieces = match (args.wire, carried.as_deref()) {
+        (Some(flag), _) => flag == super::WireFlag::Pieces,
+        (None, Some(payload)) => payload == PIECES_PAYLOAD,
+        (None, None) => false,
+    };
+    if pieces {
+        return listen_pieces(args, timeout);
     }
     let mut subscriber = TrajectorySubscriber::open(service).map_err(Failure::transport)?;
     // Subscribed from here on: scripts (and the tests) wait for this line before publishing.
@@ -112,6 +126,87 @@ pub fn run(args: &Args) -> Result<(), Failure> {
 
 /// The iceoryx2 payload type name of arm-state services.
 const ARM_STATE_PAYLOAD: &str = "humotion::ArmStateValue/v2";
+/// The iceoryx2 payload type name of pieces services.
+const PIECES_PAYLOAD: &str = "humotion::WirePiece/v1";
+
+/// `listen` on a pieces service (`plan --publish --wire pieces`): a line per trajectory;
+/// with --out and --mcap, the trajectory sampled from its pieces at its header's period.
+fn listen_pieces(args: &Args, timeout: Option<std::time::Duration>) -> Result<(), Failure> {
+    let service = &args.service;
+    let mut subscriber = humotion_transport::PiecesSubscriber::open(service).map_err(Failure::transport)?;
+    eprintln!("humotion: listening on `{service}` (cubic pieces)");
+    let mut received = 0;
+    let mut recorded: Vec<(Nanoseconds, Vec<humotion_sdk::Sample>, usize)> = Vec::new();
+    while args.count.is_none_or(|count| received < count) {
+        let Some(message) = subscriber.next(timeout).map_err(Failure::transport)? else {
+            return Err(Failure::timeout(format!(
+                "service `{service}`: nothing arrived for {:.1} s ({received} trajectories received)",
+                timeout.map_or(0.0, |t| t.as_secs_f64())
+            )));
+        };
+        received += 1;
+        let header = *message.header();
+        let dofs = header.dof_count as usize;
+        if message.missed() > 0 {
+            eprintln!(
+                "humotion: missed {} trajectories before sequence {}",
+                message.missed(),
+                header.sequence
+            );
+        }
+        let pieces = message.pieces();
+        let (start, end) = pieces.span();
+        if args.out.is_some() || args.mcap.is_some() {
+            // The sample times of a request of this period over the span (the last at the end).
+            let samples = dense(&pieces, header.sample_period_s).map_err(Failure::input)?;
+            if let Some(path) = &args.out {
+                let mut file = create(path)?;
+                humotion_host::output::write_trajectory(&mut file, &samples, dofs)
+                    .and_then(|()| file.commit())
+                    .map_err(|e| Failure::io(path, e))?;
+            }
+            if let Some(path) = &args.mcap {
+                recorded.push((now(), samples, dofs));
+                let bytes = McapRecorder::in_memory(PLAN_FRAME)
+                    .and_then(|mut recorder| {
+                        for (arrived, samples, dofs) in &recorded {
+                            recorder.trajectory("/humotion", samples, *dofs, &[], *arrived)?;
+                        }
+                        recorder.into_bytes()
+                    })
+                    .map_err(|e| Failure::io(path, e))?;
+                super::write_file(path, &bytes)?;
+            }
+        }
+        say!(
+            "sequence {}: {} cubic pieces of {} DoFs over {start} to {end} s from {}{}",
+            header.sequence,
+            header.piece_count,
+            dofs,
+            header.planner(),
+            if message.publisher_restarted() { " (a publisher not heard from before)" } else { "" }
+        )?;
+    }
+    Ok(())
+}
+
+/// `pieces` sampled as a request of `period` over their span is (`i · period` from the
+/// start, the last sample exactly at the end), under the host's memory budget.
+fn dense(pieces: &humotion_sdk::Pieces<'_>, period: f64) -> Result<Vec<humotion_sdk::Sample>, String> {
+    let (start, end) = pieces.span();
+    let mut request =
+        humotion_sdk::PlanRequest::point_to_point([0.0; 3], [0.0; 3], end - start, 1.0 / period);
+    request.dof_count = pieces.dof_count().clamp(3, 6);
+    if !(period.is_finite() && period > 0.0)
+        || request.sample_count() as f64 > humotion_sdk::PlanRequest::MAX_SAMPLES
+    {
+        return Err(format!("a sample period of {period} s over {} s cannot be written out", end - start));
+    }
+    super::budget().check_plan(&request).map_err(|e| e.to_string())?;
+    let mut samples = vec![humotion_sdk::Sample::default(); request.sample_count()];
+    pieces.sample_into(1.0 / period, &mut samples);
+    Ok(samples)
+}
 
 /// `listen` on an arm-state service (`sim --subscribe`'s SERVICE/arm_state): a line per
 /// executed trajectory; with --out, the arm's state as `arm.csv`.

@@ -18,11 +18,11 @@ use std::path::Path;
 use std::time::Duration;
 
 use humotion_host::budget::{MemoryBudget, OverBudget};
-use humotion_host::config::{ConfigError, PluginSection, Source, TransportConfig};
+use humotion_host::config::{ConfigError, PluginSection, Source, TransportConfig, WireMessage};
 use humotion_host::output::OutputFile;
 use humotion_host::plugin::{PluginController, PluginPlanner, SetupError};
 use humotion_sdk::PlanError;
-use humotion_transport::{TrajectoryPublisher, TransportError};
+use humotion_transport::{PiecesPublisher, TrajectoryPublisher, TransportError};
 
 /// Exit status: the plan could not be found (e.g. no collision-free trajectory), or the
 /// host's check found it unsafe, or (`sim`) the arm did not do what was asked.
@@ -193,8 +193,9 @@ pub fn timeout_flag(seconds: Option<f64>) -> Result<Option<Duration>, Failure> {
 pub fn open_publisher(
     publish: Option<&str>,
     serve: Option<f64>,
+    wire: Option<WireMessage>,
     transport: Option<&TransportConfig>,
-) -> Result<(Option<TrajectoryPublisher>, Duration), Failure> {
+) -> Result<(Option<AnyPublisher>, Duration), Failure> {
     let service = publish.or(transport.map(|t| t.service.as_str()));
     let serve = serve.or(transport.map(|t| t.serve)).unwrap_or(1.0);
     if !(serve.is_finite() && (0.0..1e9).contains(&serve)) {
@@ -203,8 +204,113 @@ pub fn open_publisher(
             humotion_sdk::limits::shown(serve)
         )));
     }
-    let publisher = service.map(TrajectoryPublisher::open).transpose().map_err(Failure::transport)?;
+    let message = wire.or(transport.map(|t| t.message)).unwrap_or_default();
+    let publisher = service
+        .map(|service| match message {
+            WireMessage::Samples => TrajectoryPublisher::open(service).map(AnyPublisher::Samples),
+            WireMessage::Pieces => PiecesPublisher::open(service).map(AnyPublisher::Pieces),
+        })
+        .transpose()
+        .map_err(Failure::transport)?;
     Ok((publisher, Duration::from_secs_f64(serve)))
+}
+
+/// A publisher of either message type (`--wire`, `[transport] message`).
+#[derive(Debug)]
+pub enum AnyPublisher {
+    /// Dense samples.
+    Samples(TrajectoryPublisher),
+    /// Cubic pieces.
+    Pieces(PiecesPublisher),
+}
+
+impl AnyPublisher {
+    /// The service name.
+    pub fn service(&self) -> &str {
+        match self {
+            Self::Samples(p) => p.service(),
+            Self::Pieces(p) => p.service(),
+        }
+    }
+
+    /// Messages sent so far.
+    pub fn sequence(&self) -> u64 {
+        match self {
+            Self::Samples(p) => p.sequence(),
+            Self::Pieces(p) => p.sequence(),
+        }
+    }
+
+    /// Serves late subscribers for `duration`.
+    pub fn serve(&mut self, duration: Duration) -> Result<(), TransportError> {
+        match self {
+            Self::Samples(p) => p.serve(duration),
+            Self::Pieces(p) => p.serve(duration),
+        }
+    }
+}
+
+/// Refuses, before any planning, a planner that does not offer cubic pieces when they are
+/// asked for (`--form pieces`, or `--wire pieces` which needs them).
+pub fn require_pieces(
+    planner: &PluginPlanner,
+    form: FormFlag,
+    publisher: Option<&AnyPublisher>,
+) -> Result<(), Failure> {
+    use humotion_sdk::Planner;
+    let wire = matches!(publisher, Some(AnyPublisher::Pieces(_)));
+    if wire && form == FormFlag::Samples {
+        return Err(Failure::input("--wire pieces needs the planner's pieces: not with --form samples"));
+    }
+    if (wire || form == FormFlag::Pieces) && !planner.offers_pieces() {
+        let asked = if wire { "--wire pieces" } else { "--form pieces" };
+        return Err(Failure::input(format!(
+            "{asked}: the planner `{}` ({}) returns samples only, not cubic pieces",
+            planner.library().name(),
+            planner.library().path().display()
+        )));
+    }
+    Ok(())
+}
+
+/// `--form`: how the host asks the planner for its trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum FormFlag {
+    /// Cubic pieces when the planner offers them (the host writes the samples), else samples.
+    #[default]
+    Auto,
+    /// Cubic pieces; a planner that does not offer them is refused.
+    Pieces,
+    /// Samples written by the planner.
+    Samples,
+}
+
+impl From<FormFlag> for humotion_host::OutputForm {
+    fn from(flag: FormFlag) -> Self {
+        match flag {
+            FormFlag::Auto => Self::Auto,
+            FormFlag::Pieces => Self::Pieces,
+            FormFlag::Samples => Self::Samples,
+        }
+    }
+}
+
+/// `--wire`: the message type `--publish` sends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum WireFlag {
+    /// Dense samples at the request's rate.
+    Samples,
+    /// The trajectory's exact cubic pieces.
+    Pieces,
+}
+
+impl From<WireFlag> for WireMessage {
+    fn from(flag: WireFlag) -> Self {
+        match flag {
+            WireFlag::Samples => Self::Samples,
+            WireFlag::Pieces => Self::Pieces,
+        }
+    }
 }
 
 /// Starts writing the output file `path` (see [`OutputFile`]: complete or not at all, never

@@ -4,12 +4,12 @@ use std::path::{Path, PathBuf};
 
 use humotion_host::config::PlanConfig;
 use humotion_host::verify::{Safety, Verdict};
-use humotion_host::{PlanResult, plan_into};
+use humotion_host::{PlanResult, plan_as, plan_pieces_into};
 use humotion_sdk::Sample;
 use humotion_sdk::{PlanStage, Planner};
 use humotion_transport::{TrajectoryInfo, TrajectoryStatus};
 
-use super::{Failure, create, open_publisher, say};
+use super::{AnyPublisher, Failure, FormFlag, WireFlag, create, open_publisher, say};
 
 /// Plan one task from a configuration file.
 ///
@@ -43,6 +43,15 @@ pub struct Args {
     /// obstacle or its clearance. The command still exits 1: an unsafe plan is never ok.
     #[arg(long)]
     write_unsafe: bool,
+    /// How the planner returns its trajectory: `auto` asks for its exact cubic pieces when
+    /// it offers them (the host then writes the samples at the request's rate), `samples`
+    /// has the planner write the samples, `pieces` refuses a planner without pieces.
+    #[arg(long, value_enum, default_value_t)]
+    form: FormFlag,
+    /// With --publish: send dense `samples` (the default, or `[transport] message`) or the
+    /// trajectory's cubic `pieces` (a planner that offers them; docs/wire-protocol.md).
+    #[arg(long, value_enum)]
+    wire: Option<WireFlag>,
 }
 
 /// Runs `humotion plan`.
@@ -52,61 +61,99 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     let config = PlanConfig::load(&args.config)?;
     super::budget().check_plan(&config.request)?;
-    let (mut publisher, serve) =
-        open_publisher(args.publish.as_deref(), args.serve, config.transport.as_ref())?;
+    let (mut publisher, serve) = open_publisher(
+        args.publish.as_deref(),
+        args.serve,
+        args.wire.map(Into::into),
+        config.transport.as_ref(),
+    )?;
     let mut planner = super::planner(&config.planner)?;
+    super::require_pieces(&planner, args.form, publisher.as_ref())?;
     let name = planner.describe().name;
     let safety = config.planner.safety_for(&name)?;
     let request = &config.request;
     let failed = |e: &humotion_sdk::PlanError| Failure::from_plan(e, &config.source, "task");
-    let Some(publisher) = publisher.as_mut() else {
-        let mut samples = Vec::new();
-        let result = plan_into(&mut planner, request, safety, &mut samples).map_err(|(e, _)| failed(&e))?;
-        let unsafe_plan = judge(&result, &config, args.write_unsafe)?;
-        if let Some(path) = &args.plot {
-            plotted(path, &samples, &result, &config, &name, safety)?;
-        }
-        if let Some(path) = &args.mcap {
-            recorded(path, &samples, request)?;
-        }
-        match &args.out {
-            Some(path) => written(path, &samples, &result, request.dof_count)?,
-            None => print_summary(&planner, &config, &result, samples.len())?,
-        }
-        return unsafe_plan.map_or(Ok(()), Err);
-    };
-    // Published: the planner writes straight into the loaned shared memory, which the host
-    // checks, writes to --out if asked, seals and sends. No copy of the samples is made.
-    let mut loan = publisher.loan();
-    let result = match plan_into(&mut planner, request, safety, &mut loan) {
-        Ok(result) => result,
-        Err((e, _)) => return Err(loan.take_error().map_or_else(|| failed(&e), Failure::transport)),
-    };
-    let unsafe_plan = judge(&result, &config, args.write_unsafe)?;
-    if let Some(path) = &args.out {
-        written(path, loan.samples(), &result, request.dof_count)?;
-    }
-    if let Some(path) = &args.plot {
-        plotted(path, loan.samples(), &result, &config, &name, safety)?;
-    }
-    if let Some(path) = &args.mcap {
-        recorded(path, loan.samples(), request)?;
-    }
-    let count = loan.samples().len();
+    let form = args.form.into();
+    let mut pieces: Vec<humotion_sdk::Piece> = Vec::new();
+    let mut samples: Vec<Sample> = Vec::new();
     let info = TrajectoryInfo {
         planner: &name,
         dof_count: request.dof_count,
         sample_period: 1.0 / request.rate_hz,
         status: TrajectoryStatus::Planned,
     };
-    let sequence = loan.seal(&info).and_then(|sealed| sealed.send()).map_err(Failure::transport)?;
+    let sent = match publisher.as_mut() {
+        None => {
+            let result = plan_as(&mut planner, request, safety, form, &mut pieces, &mut samples)
+                .map_err(|(e, _)| failed(&e))?;
+            let unsafe_plan = judge(&result, &config, args.write_unsafe)?;
+            outputs(args, &samples, &result, &config, &name, safety)?;
+            if args.out.is_none() {
+                print_summary(&planner, &config, &result, samples.len())?;
+            }
+            return unsafe_plan.map_or(Ok(()), Err);
+        }
+        // Published samples: the planner (or, from its pieces, the host) writes them straight
+        // into the loaned shared memory, which the host checks, writes to --out if asked,
+        // seals and sends. No copy of the samples is made.
+        Some(AnyPublisher::Samples(publisher)) => {
+            let mut loan = publisher.loan();
+            let result = match plan_as(&mut planner, request, safety, form, &mut pieces, &mut loan) {
+                Ok(result) => result,
+                Err((e, _)) => return Err(loan.take_error().map_or_else(|| failed(&e), Failure::transport)),
+            };
+            let unsafe_plan = judge(&result, &config, args.write_unsafe)?;
+            outputs(args, loan.samples(), &result, &config, &name, safety)?;
+            let count = loan.samples().len();
+            let sequence = loan.seal(&info).and_then(|sealed| sealed.send()).map_err(Failure::transport)?;
+            (format!("{count} samples"), sequence, unsafe_plan)
+        }
+        // Published pieces: the planner writes them straight into the loan; the host samples
+        // them for its check and any file.
+        Some(AnyPublisher::Pieces(publisher)) => {
+            let mut loan = publisher.loan();
+            let result = match plan_pieces_into(&mut planner, request, safety, &mut loan, &mut samples) {
+                Ok(result) => result,
+                Err((e, _)) => return Err(loan.take_error().map_or_else(|| failed(&e), Failure::transport)),
+            };
+            let unsafe_plan = judge(&result, &config, args.write_unsafe)?;
+            outputs(args, &samples, &result, &config, &name, safety)?;
+            let count = loan.pieces().len();
+            let sealed = loan.seal(&info, request.duration);
+            let sequence = sealed.and_then(|sealed| sealed.send()).map_err(Failure::transport)?;
+            (format!("{count} cubic pieces"), sequence, unsafe_plan)
+        }
+    };
+    let (what, sequence, unsafe_plan) = sent;
+    let Some(publisher) = publisher.as_mut() else { return unsafe_plan.map_or(Ok(()), Err) };
     eprintln!(
-        "humotion: published {count} samples on `{}` (sequence {sequence}); serving for {} s",
+        "humotion: published {what} on `{}` (sequence {sequence}); serving for {} s",
         publisher.service(),
         serve.as_secs_f64()
     );
     publisher.serve(serve).map_err(Failure::transport)?;
     unsafe_plan.map_or(Ok(()), Err)
+}
+
+/// --out, --plot and --mcap of one plan.
+fn outputs(
+    args: &Args,
+    samples: &[Sample],
+    result: &PlanResult,
+    config: &PlanConfig,
+    name: &str,
+    safety: Safety,
+) -> Result<(), Failure> {
+    if let Some(path) = &args.out {
+        written(path, samples, result, config.request.dof_count)?;
+    }
+    if let Some(path) = &args.plot {
+        plotted(path, samples, result, config, name, safety)?;
+    }
+    if let Some(path) = &args.mcap {
+        recorded(path, samples, &config.request)?;
+    }
+    Ok(())
 }
 
 /// The host's verdict: an unsafe plan ends the command (exit 1) unless --write-unsafe, and
@@ -209,6 +256,15 @@ fn print_summary(
         request.rate_hz,
         request.dof_count
     )?;
+    if outcome.pieces > 0 {
+        say!(
+            "form:          {} cubic pieces from the planner; samples written by the host in {:.1} µs",
+            outcome.pieces,
+            outcome.sampling_time.as_secs_f64() * 1e6
+        )?;
+    } else {
+        say!("form:          samples written by the planner")?;
+    }
     say!("path length:   {:.4} m", m.path_length_m)?;
     say!("final error:   {:.3e} m", m.final_error_m)?;
     match m.closest_obstacle {

@@ -67,6 +67,20 @@ pub struct TransportConfig {
     pub service: String,
     /// Seconds a `plan` keeps serving late listeners (`serve = ...`, default 1).
     pub serve: f64,
+    /// What is published (`message = "samples"`, the default, or `"pieces"`).
+    pub message: WireMessage,
+}
+
+/// The message type a trajectory is published as (docs/wire-protocol.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WireMessage {
+    /// Dense samples at the request's rate (`TrajectoryHeader` + `WireSample`s).
+    #[default]
+    Samples,
+    /// The trajectory's exact cubic pieces (`PiecesHeader` + `WirePiece`s), for planners
+    /// that offer them.
+    Pieces,
 }
 
 #[derive(Debug, Deserialize)]
@@ -74,6 +88,7 @@ pub struct TransportConfig {
 struct TransportSpec {
     service: String,
     serve: Option<f64>,
+    message: Option<WireMessage>,
 }
 
 /// Takes `[transport]` out of `table`.
@@ -90,7 +105,7 @@ pub(crate) fn transport(
     if !(serve.is_finite() && serve >= 0.0) {
         return Err(source.error("transport.serve", format!("{serve} is not accepted: expected seconds ≥ 0")));
     }
-    Ok(Some(TransportConfig { service: spec.service, serve }))
+    Ok(Some(TransportConfig { service: spec.service, serve, message: spec.message.unwrap_or_default() }))
 }
 
 /// Takes the array of tables `key` out of `table` (empty when absent).

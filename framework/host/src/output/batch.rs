@@ -10,7 +10,7 @@ use crate::PlanResult;
 use crate::verify::Verdict;
 
 /// The columns of `summary.csv`.
-pub const SUMMARY_COLUMNS: [&str; 13] = [
+pub const SUMMARY_COLUMNS: [&str; 15] = [
     "id",
     "status",
     "plan_us",
@@ -23,6 +23,8 @@ pub const SUMMARY_COLUMNS: [&str; 13] = [
     "stage",
     "via_points",
     "candidates",
+    "pieces",
+    "sample_us",
     "message",
 ];
 
@@ -81,6 +83,15 @@ impl<W: Write> BatchSummaryCsv<W> {
                 csv.write_field(outcome.report.stage.name())?;
                 csv.write_field(outcome.report.via_points.len().to_string())?;
                 csv.write_field(outcome.report.candidates_evaluated.to_string())?;
+                // The pieces the planner returned and the host's time to write the samples
+                // from them; empty when the planner wrote samples itself.
+                if outcome.pieces > 0 {
+                    csv.write_field(outcome.pieces.to_string())?;
+                    csv.write_field(format!("{:.3}", outcome.sampling_time.as_secs_f64() * 1e6))?;
+                } else {
+                    csv.write_field("")?;
+                    csv.write_field("")?;
+                }
                 match outcome.verdict {
                     Verdict::Ok => csv.write_field("")?,
                     Verdict::Unsafe(violation) => csv.write_field(violation.to_string())?,
@@ -89,7 +100,7 @@ impl<W: Write> BatchSummaryCsv<W> {
             SummaryRow::NotPlanned { status, plan_us, message } => {
                 csv.write_field(status)?;
                 csv.write_field(plan_us.map_or(String::new(), |t| format!("{t:.3}")))?;
-                for _ in 0..9 {
+                for _ in 0..11 {
                     csv.write_field("")?;
                 }
                 csv.write_field(message)?;
