@@ -307,3 +307,134 @@ fn the_c_header_agrees_with_the_rust_types_and_the_test_vector() {
         .collect();
     assert_eq!(last, values[(steps as usize - 1) * layout.row_len()..]);
 }
+
+/// The pieces message: its layout tables, type names and magic in the document, its test
+/// vector (documented checksum and header, and the corpus file), and the C header's structs,
+/// checksum and evaluation against the Rust types and `Pieces::at`.
+#[test]
+fn the_pieces_message_is_documented_and_read_alike_in_c() {
+    use humotion_transport::{PIECES_FORMAT_VERSION, PIECES_MAGIC, PiecesHeader, WirePiece};
+    let doc = document();
+    check_layout!(
+        &doc,
+        PiecesHeader,
+        "PiecesHeader",
+        [
+            magic,
+            format_version,
+            publisher_id,
+            sequence,
+            planner,
+            dof_count,
+            dof_mask,
+            piece_count,
+            end_time_s,
+            sample_period_s,
+            status,
+            reserved,
+            checksum,
+            send_time_ns,
+        ]
+    );
+    check_layout!(&doc, WirePiece, "WirePiece", [start, coefficients]);
+    for row in [
+        format!("## Pieces message (format version {PIECES_FORMAT_VERSION})"),
+        format!("`0x{PIECES_MAGIC:08X}`"),
+        format!("`humotion::PiecesHeader/v{PIECES_FORMAT_VERSION}`, size {}", size_of::<PiecesHeader>()),
+        format!(
+            "`humotion::WirePiece/v{PIECES_FORMAT_VERSION}`, dynamic (slice), size {}",
+            size_of::<WirePiece>()
+        ),
+    ] {
+        assert!(doc.contains(&row), "docs/wire-protocol.md lacks `{row}`");
+    }
+    let root = workspace_root();
+    let (pieces, message) = humotion_tests::pieces_test_vector();
+    let corpus = root.join("tests/fuzz/corpus/wire_pieces/two_pieces.bin");
+    if std::env::var_os("HUMOTION_BLESS").is_some() {
+        std::fs::write(&corpus, &message).unwrap();
+    }
+    assert_eq!(std::fs::read(&corpus).unwrap(), message, "{} is the encoder's test vector", corpus.display());
+    let checksum = u64::from_le_bytes(message[96..104].try_into().unwrap());
+    assert!(doc.contains(&format!("checksum **{checksum:#018x}**")), "the pieces checksum is {checksum:#018x}");
+    let hex: String = message[..size_of::<PiecesHeader>()].iter().map(|b| format!("{b:02x}")).collect();
+    let documented: String = doc
+        .lines()
+        .skip_while(|l| !l.contains("pieces header in hex"))
+        .skip(1)
+        .filter(|l| l.starts_with("    "))
+        .take_while(|l| l.trim().chars().all(|c| c.is_ascii_hexdigit()))
+        .map(str::trim)
+        .collect();
+    assert_eq!(documented, hex);
+    assert!(doc.contains(&format!("{}-byte pieces message", message.len())));
+
+    // The C reader: layout, checksum, and the value at 0.75 s.
+    let include = root.join("framework/transport/include");
+    let out = humotion_tests::scratch_dir("wire-c-pieces").join("wire_layout");
+    let status = std::process::Command::new("cc")
+        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(&include)
+        .arg("-o")
+        .arg(&out)
+        .arg(root.join("tests/c/wire_layout.c"))
+        .status()
+        .expect("a C compiler (cc) builds the header's test");
+    assert!(status.success());
+    let arm_state = out.with_file_name("arm_state.bin");
+    let layout = ArmStateLayout::new(["j"], ["c"], 1).unwrap();
+    let summary = ArmStateSummary {
+        trajectory_sequence: 1,
+        period: 1e-3,
+        status: ArmStateStatus::Ok,
+        collided: false,
+        final_position_error: 0.0,
+        tracking_rms: 0.0,
+        min_clearance: 1.0,
+    };
+    let header = layout.header(&summary, 1);
+    // SAFETY: ArmStateHeader is repr(C) plain data without padding.
+    let bytes = unsafe { std::slice::from_raw_parts((&raw const header).cast::<u8>(), size_of::<ArmStateHeader>()) };
+    let mut arm_message = bytes.to_vec();
+    arm_message.extend(std::iter::repeat_n(0u8, 8 * layout.row_len()));
+    std::fs::write(&arm_state, &arm_message).unwrap();
+    let output = std::process::Command::new(&out)
+        .arg(root.join("tests/fuzz/corpus/wire/five_samples.bin"))
+        .arg(&arm_state)
+        .arg(&corpus)
+        .arg("0.75")
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{output:?}");
+    let text = String::from_utf8(output.stdout).unwrap();
+    let value = |key: &str| -> usize {
+        text.lines()
+            .find_map(|l| l.strip_prefix(&format!("{key} ")))
+            .unwrap_or_else(|| panic!("{key} not printed in {text}"))
+            .parse()
+            .unwrap()
+    };
+    assert_eq!(value("PiecesHeader"), size_of::<PiecesHeader>());
+    assert_eq!(value("WirePiece"), size_of::<WirePiece>());
+    for (field, offset) in [
+        ("piece_count", offset_of!(PiecesHeader, piece_count)),
+        ("end_time_s", offset_of!(PiecesHeader, end_time_s)),
+        ("sample_period_s", offset_of!(PiecesHeader, sample_period_s)),
+        ("checksum", offset_of!(PiecesHeader, checksum)),
+        ("send_time_ns", offset_of!(PiecesHeader, send_time_ns)),
+    ] {
+        assert_eq!(value(&format!("HumotionPiecesHeader.{field}")), offset, "{field}");
+    }
+    assert_eq!(value("HumotionWirePiece.coefficients"), offset_of!(WirePiece, coefficients));
+    assert!(text.contains(&format!("pieces constants {PIECES_MAGIC} {PIECES_FORMAT_VERSION}\n")), "{text}");
+    assert!(text.contains(&format!("pieces checksum ok {checksum:016x}")), "{text}");
+    let at: Vec<f64> =
+        text.lines().find_map(|l| l.strip_prefix("at ")).unwrap().split(' ').map(|v| v.parse().unwrap()).collect();
+    let mut sample = humotion_sdk::Sample::default();
+    pieces.view().unwrap().at(0.75, &mut sample);
+    let expected: Vec<f64> =
+        (0..3).flat_map(|d| [sample.position[d], sample.velocity[d], sample.acceleration[d]]).collect();
+    assert_eq!(at, expected);
+    // x = t − t³ at 0.75 s, from the second piece.
+    assert!((at[0] - (0.75 - 0.75f64.powi(3))).abs() < 1e-15, "{at:?}");
+}

@@ -47,6 +47,25 @@ int main(int argc, char **argv) {
     FIELD(HumotionArmStateHeader, names);
     printf("ArmStateValue %zu\n", sizeof(HumotionArmStateValue));
     FIELD(HumotionArmStateValue, value);
+    printf("PiecesHeader %zu\n", sizeof(HumotionPiecesHeader));
+    FIELD(HumotionPiecesHeader, magic);
+    FIELD(HumotionPiecesHeader, format_version);
+    FIELD(HumotionPiecesHeader, publisher_id);
+    FIELD(HumotionPiecesHeader, sequence);
+    FIELD(HumotionPiecesHeader, planner);
+    FIELD(HumotionPiecesHeader, dof_count);
+    FIELD(HumotionPiecesHeader, dof_mask);
+    FIELD(HumotionPiecesHeader, piece_count);
+    FIELD(HumotionPiecesHeader, end_time_s);
+    FIELD(HumotionPiecesHeader, sample_period_s);
+    FIELD(HumotionPiecesHeader, status);
+    FIELD(HumotionPiecesHeader, reserved);
+    FIELD(HumotionPiecesHeader, checksum);
+    FIELD(HumotionPiecesHeader, send_time_ns);
+    printf("WirePiece %zu\n", sizeof(HumotionWirePiece));
+    FIELD(HumotionWirePiece, start);
+    FIELD(HumotionWirePiece, coefficients);
+    printf("pieces constants %u %u\n", HUMOTION_PIECES_MAGIC, HUMOTION_PIECES_VERSION);
     printf("constants %u %u %u %u %u %d %d %d %d %d %d\n", HUMOTION_FORMAT_VERSION, HUMOTION_TRAJECTORY_MAGIC,
            HUMOTION_ARM_STATE_MAGIC, HUMOTION_ARM_STATE_VERSION, HUMOTION_EVENT_HELLO,
            HUMOTION_SUBSCRIBER_MAX_BUFFER_SIZE, HUMOTION_MAX_PUBLISHERS, HUMOTION_MAX_SUBSCRIBERS,
@@ -66,6 +85,30 @@ int main(int argc, char **argv) {
                humotion_wire_checksum(&header, samples, count) == header.checksum ? "ok" : "WRONG",
                (unsigned long long)header.checksum);
         free(samples);
+    }
+    if (argc > 3) {
+        /* A pieces message: its checksum, and the trajectory at t = argv[4]. */
+        FILE *f = fopen(argv[3], "rb");
+        if (!f) return 2;
+        static unsigned char message[1 << 16];
+        size_t n = fread(message, 1, sizeof message, f);
+        fclose(f);
+        HumotionPiecesHeader header;
+        if (n < sizeof header) return 3;
+        memcpy(&header, message, sizeof header);
+        size_t count = (n - sizeof header) / sizeof(HumotionWirePiece);
+        if (header.magic != HUMOTION_PIECES_MAGIC || header.piece_count != count || count == 0) return 5;
+        HumotionWirePiece *pieces = (HumotionWirePiece *)malloc(count * sizeof *pieces);
+        memcpy(pieces, message + sizeof header, count * sizeof *pieces);
+        printf("pieces checksum %s %016llx\n",
+               humotion_pieces_checksum(&header, pieces, count) == header.checksum ? "ok" : "WRONG",
+               (unsigned long long)header.checksum);
+        double t = argc > 4 ? atof(argv[4]) : 0.0, p[6], v[6], a[6];
+        humotion_pieces_at(pieces, count, header.dof_count, t, p, v, a);
+        printf("at");
+        for (unsigned d = 0; d < header.dof_count; d++) printf(" %.17g %.17g %.17g", p[d], v[d], a[d]);
+        printf("\n");
+        free(pieces);
     }
     if (argc > 2) {
         /* An arm-state message (header, then the values): print its column names and last row. */

@@ -284,6 +284,24 @@ pub fn wire_test_vector() -> (Vec<humotion_sdk::Sample>, Vec<u8>) {
     (samples, message)
 }
 
+/// The pieces message of docs/wire-protocol.md's test vector: publisher 7, sequence 1,
+/// planner `fpc`, 3 DoFs, sample period 0.25 s, over [0, 1] s in two pieces split at 0.5 s
+/// of x = t − t³, y = 0.2 + 0.5 t², z = 0.3 (the second piece re-expanded about 0.5 s).
+/// Returns the trajectory and the encoded message (`tests/fuzz/corpus/wire_pieces/two_pieces.bin`).
+pub fn pieces_test_vector() -> (humotion_sdk::PiecewiseCubic, Vec<u8>) {
+    let mut pieces = humotion_sdk::PiecewiseCubic::new(3).unwrap();
+    pieces.push(0.0, 0.5, &[[0.0, 1.0, 0.0, -1.0], [0.2, 0.0, 0.5, 0.0], [0.3, 0.0, 0.0, 0.0]]).unwrap();
+    pieces.push(0.5, 1.0, &[[0.375, 0.25, -1.5, -1.0], [0.325, 0.5, 0.5, 0.0], [0.3, 0.0, 0.0, 0.0]]).unwrap();
+    let info = humotion_transport::TrajectoryInfo {
+        planner: "fpc",
+        dof_count: 3,
+        sample_period: 0.25,
+        status: humotion_transport::TrajectoryStatus::Planned,
+    };
+    let message = humotion_transport::encode_pieces(7, 1, &info, &pieces.view().unwrap());
+    (pieces, message)
+}
+
 /// Builds tests/plugins/c_broken/broken_table.c with `define` into `dir`.
 pub fn broken_c_plugin(dir: &Path, define: &str) -> PathBuf {
     let source = workspace_root().join("tests/plugins/c_broken/broken_table.c");

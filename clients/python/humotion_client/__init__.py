@@ -30,9 +30,14 @@ __all__ = [
     "ArmStateValue",
     "ChecksumError",
     "FORMAT_VERSION",
+    "PIECES_VERSION",
+    "PiecesHeader",
+    "PiecesSubscriber",
+    "PiecewiseTrajectory",
     "Trajectory",
     "TrajectoryHeader",
     "TrajectorySubscriber",
+    "WirePiece",
     "WireSample",
     "checksum",
 ]
@@ -41,6 +46,8 @@ FORMAT_VERSION = 1
 MAGIC = int.from_bytes(b"HMTH", "little")
 ARM_STATE_MAGIC = int.from_bytes(b"HMAS", "little")
 ARM_STATE_VERSION = 2
+PIECES_MAGIC = int.from_bytes(b"HMTP", "little")
+PIECES_VERSION = 1
 MAX_JOINTS = 12
 MAX_DISTANCES = 4096
 NAMES_LEN = 1024
@@ -92,6 +99,41 @@ class WireSample(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         return "humotion::WireSample/v1"
+
+
+class PiecesHeader(ctypes.Structure):
+    """The user header of a pieces message (112 bytes)."""
+
+    _fields_ = [
+        ("magic", ctypes.c_uint32),
+        ("format_version", ctypes.c_uint32),
+        ("publisher_id", ctypes.c_uint64),
+        ("sequence", ctypes.c_uint64),
+        ("planner", ctypes.c_uint8 * 32),
+        ("dof_count", ctypes.c_uint32),
+        ("dof_mask", ctypes.c_uint32),
+        ("piece_count", ctypes.c_uint64),
+        ("end_time_s", F64),
+        ("sample_period_s", F64),
+        ("status", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+        ("checksum", ctypes.c_uint64),
+        ("send_time_ns", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "humotion::PiecesHeader/v1"
+
+
+class WirePiece(ctypes.Structure):
+    """One cubic piece (200 bytes): its start time, then coefficients[j][d] of s^j, DoF d."""
+
+    _fields_ = [("start", F64), ("coefficients", (F64 * 6) * 4)]
+
+    @staticmethod
+    def type_name() -> str:
+        return "humotion::WirePiece/v1"
 
 
 class ArmStateHeader(ctypes.Structure):
@@ -300,6 +342,117 @@ class TrajectorySubscriber:
         self._ports = None
 
     def __enter__(self) -> "TrajectorySubscriber":
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+
+class PiecewiseTrajectory:
+    """A received trajectory as cubic pieces, in place in shared memory while this object
+    lives. Evaluate it at any times with `at`, or sample it with `sample`."""
+
+    def __init__(self, sample, verify: bool) -> None:
+        self._sample = sample
+        header = sample.user_header().contents
+        self.header = header
+        count = header.piece_count
+        if header.magic != PIECES_MAGIC:
+            raise ChecksumError(f"magic {header.magic:#010x}, expected {PIECES_MAGIC:#010x}")
+        if header.format_version != PIECES_VERSION:
+            raise ChecksumError(f"format version {header.format_version}, this client reads {PIECES_VERSION}")
+        size = ctypes.sizeof(WirePiece)
+        if count < 1 or _slice_bytes(sample) != count * size:
+            raise ChecksumError(f"piece_count {count}, but the slice holds {_slice_bytes(sample) / size:g} pieces")
+        if header.dof_count not in (3, 6):
+            raise ChecksumError(f"dof_count {header.dof_count}")
+        address = sample.payload_ptr
+        self.pieces = _view(address, count, WirePiece)
+        if verify:
+            header_bytes = ctypes.string_at(ctypes.addressof(header), ctypes.sizeof(PiecesHeader))
+            computed = checksum(header_bytes, ctypes.string_at(address, count * size))
+            if computed != header.checksum:
+                raise ChecksumError(f"checksum {header.checksum:#018x}, computed {computed:#018x}")
+        # What can be evaluated: increasing starts, the end after the last, finite coefficients,
+        # zeros past dof_count (the protocol's reader checks).
+        starts = self.starts
+        if not (np.all(np.diff(starts) > 0) and header.end_time_s > starts[-1] and np.all(np.isfinite(starts))):
+            raise ChecksumError("piece start times do not increase up to end_time_s")
+        c = self.coefficients
+        if not np.all(np.isfinite(c)) or np.any(c[:, :, header.dof_count:] != 0):
+            raise ChecksumError("a coefficient is not finite, or not zero past dof_count")
+
+    @property
+    def sequence(self) -> int:
+        return self.header.sequence
+
+    @property
+    def planner(self) -> str:
+        return bytes(self.header.planner).split(b"\0", 1)[0].decode("utf-8", "replace")
+
+    @property
+    def dof_count(self) -> int:
+        return self.header.dof_count
+
+    @property
+    def starts(self) -> np.ndarray:
+        return self.pieces["start"]
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """(pieces, 4, 6): coefficient j of DoF d of each piece, a view of shared memory."""
+        return self.pieces["coefficients"].reshape(-1, 4, 6)
+
+    @property
+    def span(self) -> tuple[float, float]:
+        return float(self.starts[0]), float(self.header.end_time_s)
+
+    def at(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration (each (len(t), dof_count)) at the times `t`,
+        from the piece holding each (the first or last piece outside the span)."""
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        k = np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0, len(self.starts) - 1)
+        s = (t - self.starts[k])[:, None]
+        c = self.coefficients[k][:, :, : self.dof_count]
+        c0, c1, c2, c3 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
+        position = c0 + s * (c1 + s * (c2 + s * c3))
+        velocity = c1 + s * (2.0 * c2 + s * 3.0 * c3)
+        acceleration = 2.0 * c2 + s * 6.0 * c3
+        return position, velocity, acceleration
+
+    def sample(self, period: Optional[float] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Times i * period from the start (the last exactly at the end; default period: the
+        header's, the request's) and position, velocity, acceleration there."""
+        period = self.header.sample_period_s if period is None else period
+        start, end = self.span
+        steps = (end - start) / period
+        count = int(round(steps)) if abs(steps - round(steps)) < 1e-9 * max(steps, 1.0) else int(np.ceil(steps))
+        t = start + np.arange(count + 1, dtype=np.float64) / (1.0 / period)
+        t[-1] = end
+        return (t, *self.at(t))
+
+    def release(self) -> None:
+        """Hands the message back to its publisher; the arrays must not be used after."""
+        self.pieces = None
+        self._sample = None
+
+
+class PiecesSubscriber:
+    """Subscribes to the humotion pieces service `name` (`plan --publish NAME --wire pieces`)."""
+
+    def __init__(self, name: str, verify_checksums: bool = True) -> None:
+        self._ports = _Endpoint(name, PiecesHeader, WirePiece)
+        self.verify = verify_checksums
+
+    def next(self, timeout: Optional[float] = None) -> Optional[PiecewiseTrajectory]:
+        """The next trajectory, waiting at most `timeout` seconds (None: for ever)."""
+        sample = self._ports.receive(timeout)
+        return None if sample is None else PiecewiseTrajectory(sample, self.verify)
+
+    def close(self) -> None:
+        self._ports = None
+
+    def __enter__(self) -> "PiecesSubscriber":
         return self
 
     def __exit__(self, *_: object) -> None:

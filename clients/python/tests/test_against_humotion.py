@@ -15,8 +15,12 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from humotion_client import (  # noqa: E402
+    PIECES_VERSION,
     ArmStateSubscriber,
     ChecksumError,
+    PiecesHeader,
+    PiecesSubscriber,
+    WirePiece,
     Trajectory,
     TrajectorySubscriber,
     checksum,
@@ -189,3 +193,54 @@ def test_a_service_created_with_other_settings_is_named_in_humotions_error() -> 
     assert "differs in max publishers 2 (humotion: 4), history 0 (humotion: 1)" in stderr, stderr
     assert "[W]" not in stderr, "no iceoryx2 warnings on humotion's stderr"
     del foreign
+
+
+def read_csv(path: Path) -> tuple[list[str], np.ndarray]:
+    lines = path.read_text().splitlines()
+    return lines[0].split(","), np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+
+
+def test_cubic_pieces_evaluate_to_the_plans_samples() -> None:
+    """`plan --publish --wire pieces`: the client's own evaluation of the pieces (from the
+    protocol document) at the request's times is the dense plan `plan --out` writes."""
+    name = service("pieces")
+    out = Path(os.environ.get("TMPDIR", "/tmp")) / f"humotion-python-pieces-{os.getpid()}.csv"
+    code, _, stderr = finish(humotion("plan", str(DEMO), "--out", str(out)))
+    assert code == 0, stderr
+    columns, dense = read_csv(out)
+    assert columns[:10] == ["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"]
+    with PiecesSubscriber(name) as subscriber:
+        publisher = humotion("plan", str(DEMO), "--publish", name, "--wire", "pieces", "--serve", "0.5")
+        trajectory = subscriber.next(timeout=60)
+        assert trajectory is not None
+        assert (trajectory.planner, trajectory.dof_count, trajectory.sequence) == ("fpc", 3, 1)
+        assert trajectory.span == (0.0, 5.0)
+        assert trajectory.header.sample_period_s == pytest.approx(0.01)
+        assert trajectory.coefficients.shape == (trajectory.header.piece_count, 4, 6)
+        t, position, velocity, acceleration = trajectory.sample()
+        assert len(t) == len(dense) == 501
+        assert np.array_equal(t, dense[:, 0]) or np.allclose(t, dense[:, 0], rtol=0, atol=1e-15)
+        # The CSV holds shortest round-trip decimals: equal to rounding.
+        for got, cols in [(position, slice(1, 4)), (velocity, slice(4, 7)), (acceleration, slice(7, 10))]:
+            assert np.allclose(got, dense[:, cols], rtol=0, atol=1e-12), np.abs(got - dense[:, cols]).max()
+        # Between samples too: the pieces are the trajectory, not just its samples; it is
+        # continuous at every break (position and velocity, evaluated from both sides).
+        inner = trajectory.starts[1:]
+        left = trajectory.at(np.nextafter(inner, -np.inf))
+        right = trajectory.at(inner)
+        assert np.abs(left[0] - right[0]).max() < 1e-12 and np.abs(left[1] - right[1]).max() < 1e-9
+        trajectory.release()
+        assert finish(publisher)[0] == 0
+
+
+def test_the_pieces_test_vector_checks_out_in_the_client() -> None:
+    """tests/fuzz/corpus/wire_pieces/two_pieces.bin, the protocol document's test vector, read
+    with this client's structs and checksum."""
+    message = (ROOT / "tests" / "fuzz" / "corpus" / "wire_pieces" / "two_pieces.bin").read_bytes()
+    header = PiecesHeader.from_buffer_copy(message[: ctypes.sizeof(PiecesHeader)])
+    assert header.format_version == PIECES_VERSION and header.piece_count == 2 and header.dof_count == 3
+    payload = message[ctypes.sizeof(PiecesHeader) :]
+    assert len(payload) == 2 * ctypes.sizeof(WirePiece)
+    assert checksum(message[: ctypes.sizeof(PiecesHeader)], payload) == header.checksum == 0xA6BD573461EB5A36
+    second = WirePiece.from_buffer_copy(payload[ctypes.sizeof(WirePiece) :])
+    assert second.start == 0.5 and list(second.coefficients[0])[:3] == [0.375, 0.325, 0.3]

@@ -21,6 +21,8 @@ extern "C" {
 #define HUMOTION_FORMAT_VERSION 1u
 #define HUMOTION_TRAJECTORY_MAGIC 0x48544D48u /* bytes H, M, T, H */
 #define HUMOTION_ARM_STATE_MAGIC 0x53414D48u  /* bytes H, M, A, S */
+#define HUMOTION_PIECES_MAGIC 0x50544D48u     /* bytes H, M, T, P */
+#define HUMOTION_PIECES_VERSION 1u
 #define HUMOTION_ARM_STATE_VERSION 2u
 #define HUMOTION_MAX_JOINTS 12
 #define HUMOTION_MAX_DISTANCES 4096 /* capsules x obstacles per arm-state row */
@@ -42,6 +44,8 @@ extern "C" {
 #define HUMOTION_WIRE_SAMPLE_TYPE_NAME "humotion::WireSample/v1"
 #define HUMOTION_ARM_STATE_HEADER_TYPE_NAME "humotion::ArmStateHeader/v2"
 #define HUMOTION_ARM_STATE_VALUE_TYPE_NAME "humotion::ArmStateValue/v2"
+#define HUMOTION_PIECES_HEADER_TYPE_NAME "humotion::PiecesHeader/v1"
+#define HUMOTION_WIRE_PIECE_TYPE_NAME "humotion::WirePiece/v1"
 
 typedef struct HumotionTrajectoryHeader {
     uint32_t magic;          /* HUMOTION_TRAJECTORY_MAGIC */
@@ -70,6 +74,31 @@ typedef struct HumotionWireSample {
 /* The arm-state message: this header, then step_count rows of row_len doubles each (the
  * payload is a slice of HumotionArmStateValue). A row is a line of `sim --out`'s arm.csv:
  * t, q[J], qd[J], tau[J], hand[6], reference[6], d[C * O] (capsule-major). */
+/* The header of a pieces message (docs/wire-protocol.md, "Pieces message"). */
+typedef struct HumotionPiecesHeader {
+    uint32_t magic;          /* HUMOTION_PIECES_MAGIC */
+    uint32_t format_version; /* HUMOTION_PIECES_VERSION */
+    uint64_t publisher_id;
+    uint64_t sequence;
+    char planner[32];        /* UTF-8, NUL-padded */
+    uint32_t dof_count;      /* 3 or 6 */
+    uint32_t dof_mask;
+    uint64_t piece_count;    /* = the slice length, at least 1 */
+    double end_time_s;       /* where the last piece ends (s) */
+    double sample_period_s;  /* the period the request asked for (s) */
+    uint32_t status;         /* 0: planned */
+    uint32_t reserved;
+    uint64_t checksum;       /* as the trajectory's, over 14 + 25 words per piece */
+    uint64_t send_time_ns;
+} HumotionPiecesHeader;
+
+/* One cubic piece: from `start` to the next piece's start (the last to end_time_s), DoF d
+ * is c[0][d] + c[1][d] s + c[2][d] s^2 + c[3][d] s^3 with s = t - start. */
+typedef struct HumotionWirePiece {
+    double start;
+    double coefficients[4][6];
+} HumotionWirePiece;
+
 typedef struct HumotionArmStateHeader {
     uint32_t magic;          /* HUMOTION_ARM_STATE_MAGIC */
     uint32_t format_version; /* HUMOTION_ARM_STATE_VERSION */
@@ -111,32 +140,33 @@ HUMOTION_ASSERT(sizeof(HumotionWireSample) == 152, "WireSample is 152 bytes");
 HUMOTION_ASSERT(sizeof(HumotionArmStateHeader) == 1112, "ArmStateHeader is 1112 bytes");
 HUMOTION_ASSERT(offsetof(HumotionArmStateHeader, names) == 88, "names at 88");
 HUMOTION_ASSERT(sizeof(HumotionArmStateValue) == 8, "ArmStateValue is 8 bytes");
+HUMOTION_ASSERT(sizeof(HumotionPiecesHeader) == 112, "PiecesHeader is 112 bytes");
+HUMOTION_ASSERT(offsetof(HumotionPiecesHeader, checksum) == 96, "checksum at 96");
+HUMOTION_ASSERT(sizeof(HumotionWirePiece) == 200, "WirePiece is 200 bytes");
 
 static inline uint64_t humotion_rotl64(uint64_t x, unsigned r) {
     r &= 63u;
     return r ? (x << r) | (x >> (64u - r)) : x;
 }
 
-/* The checksum of a trajectory message: the header with checksum and send_time_ns taken as
- * 0, then the samples, as little-endian u64 words; word i in lane i mod 4; per lane
- * a += w, b += a (mod 2^64); XOR over the lanes of rotl(a_k, 8k) ^ rotl(b_k, 8k + 32).
- * For little-endian hosts. */
-static inline uint64_t humotion_wire_checksum(const HumotionTrajectoryHeader *header,
-                                              const HumotionWireSample *samples, size_t count) {
+/* The checksum over `header_words` u64 words of a header (its checksum and send_time_ns
+ * words, 12 and 13, taken as 0) then `item_words` words of the slice: word i in lane
+ * i mod 4; per lane a += w, b += a (mod 2^64); XOR over the lanes of
+ * rotl(a_k, 8k) ^ rotl(b_k, 8k + 32). For little-endian hosts. */
+static inline uint64_t humotion_checksum_words(const void *header, size_t header_words, const void *items,
+                                               size_t item_words) {
     uint64_t a[4] = {0, 0, 0, 0}, b[4] = {0, 0, 0, 0};
     size_t lane = 0;
-    HumotionTrajectoryHeader h;
-    memcpy(&h, header, sizeof h);
-    h.checksum = 0;
-    h.send_time_ns = 0;
-    const uint64_t *words = (const uint64_t *)(const void *)&h;
-    for (size_t i = 0; i < sizeof h / 8; i++, lane = (lane + 1) & 3u) {
-        a[lane] += words[i];
+    for (size_t i = 0; i < header_words; i++, lane = (lane + 1) & 3u) {
+        uint64_t w = 0;
+        if (i != 12 && i != 13) memcpy(&w, (const unsigned char *)header + 8 * i, 8);
+        a[lane] += w;
         b[lane] += a[lane];
     }
-    const uint64_t *sample_words = (const uint64_t *)(const void *)samples;
-    for (size_t i = 0; i < count * (sizeof(HumotionWireSample) / 8); i++, lane = (lane + 1) & 3u) {
-        a[lane] += sample_words[i];
+    for (size_t i = 0; i < item_words; i++, lane = (lane + 1) & 3u) {
+        uint64_t w;
+        memcpy(&w, (const unsigned char *)items + 8 * i, 8);
+        a[lane] += w;
         b[lane] += a[lane];
     }
     uint64_t sum = 0;
@@ -144,6 +174,44 @@ static inline uint64_t humotion_wire_checksum(const HumotionTrajectoryHeader *he
         sum ^= humotion_rotl64(a[k], 8u * k) ^ humotion_rotl64(b[k], 8u * k + 32u);
     }
     return sum;
+}
+
+/* The checksum of a trajectory message: the header with checksum and send_time_ns taken as
+ * 0, then the samples, as little-endian u64 words. */
+static inline uint64_t humotion_wire_checksum(const HumotionTrajectoryHeader *header,
+                                              const HumotionWireSample *samples, size_t count) {
+    return humotion_checksum_words(header, sizeof *header / 8, samples, count * (sizeof *samples / 8));
+}
+
+/* The checksum of a pieces message: the same over the header and 25 words per piece. */
+static inline uint64_t humotion_pieces_checksum(const HumotionPiecesHeader *header,
+                                                const HumotionWirePiece *pieces, size_t count) {
+    return humotion_checksum_words(header, sizeof *header / 8, pieces, count * (sizeof *pieces / 8));
+}
+
+/* The piece holding t among `count` (the first for earlier times, the last for later ones),
+ * by binary search over the start times. */
+static inline size_t humotion_piece_at(const HumotionWirePiece *pieces, size_t count, double t) {
+    size_t lo = 0, hi = count; /* the answer is the last piece with start <= t, or 0 */
+    while (hi - lo > 1) {
+        size_t mid = lo + (hi - lo) / 2;
+        if (pieces[mid].start <= t) lo = mid; else hi = mid;
+    }
+    return lo;
+}
+
+/* Position, velocity and acceleration of the first `dofs` DoFs at time t. */
+static inline void humotion_pieces_at(const HumotionWirePiece *pieces, size_t count, unsigned dofs, double t,
+                                      double *position, double *velocity, double *acceleration) {
+    const HumotionWirePiece *p = &pieces[humotion_piece_at(pieces, count, t)];
+    double s = t - p->start;
+    for (unsigned d = 0; d < dofs && d < 6; d++) {
+        const double c0 = p->coefficients[0][d], c1 = p->coefficients[1][d];
+        const double c2 = p->coefficients[2][d], c3 = p->coefficients[3][d];
+        position[d] = c0 + s * (c1 + s * (c2 + s * c3));
+        velocity[d] = c1 + s * (2.0 * c2 + s * 3.0 * c3);
+        acceleration[d] = 2.0 * c2 + s * 6.0 * c3;
+    }
 }
 
 #ifdef __cplusplus
