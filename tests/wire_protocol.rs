@@ -356,7 +356,10 @@ fn the_pieces_message_is_documented_and_read_alike_in_c() {
     }
     assert_eq!(std::fs::read(&corpus).unwrap(), message, "{} is the encoder's test vector", corpus.display());
     let checksum = u64::from_le_bytes(message[96..104].try_into().unwrap());
-    assert!(doc.contains(&format!("checksum **{checksum:#018x}**")), "the pieces checksum is {checksum:#018x}");
+    assert!(
+        doc.contains(&format!("checksum **{checksum:#018x}**")),
+        "the pieces checksum is {checksum:#018x}"
+    );
     let hex: String = message[..size_of::<PiecesHeader>()].iter().map(|b| format!("{b:02x}")).collect();
     let documented: String = doc
         .lines()
@@ -394,7 +397,8 @@ fn the_pieces_message_is_documented_and_read_alike_in_c() {
     };
     let header = layout.header(&summary, 1);
     // SAFETY: ArmStateHeader is repr(C) plain data without padding.
-    let bytes = unsafe { std::slice::from_raw_parts((&raw const header).cast::<u8>(), size_of::<ArmStateHeader>()) };
+    let bytes =
+        unsafe { std::slice::from_raw_parts((&raw const header).cast::<u8>(), size_of::<ArmStateHeader>()) };
     let mut arm_message = bytes.to_vec();
     arm_message.extend(std::iter::repeat_n(0u8, 8 * layout.row_len()));
     std::fs::write(&arm_state, &arm_message).unwrap();
@@ -428,8 +432,13 @@ fn the_pieces_message_is_documented_and_read_alike_in_c() {
     assert_eq!(value("HumotionWirePiece.coefficients"), offset_of!(WirePiece, coefficients));
     assert!(text.contains(&format!("pieces constants {PIECES_MAGIC} {PIECES_FORMAT_VERSION}\n")), "{text}");
     assert!(text.contains(&format!("pieces checksum ok {checksum:016x}")), "{text}");
-    let at: Vec<f64> =
-        text.lines().find_map(|l| l.strip_prefix("at ")).unwrap().split(' ').map(|v| v.parse().unwrap()).collect();
+    let at: Vec<f64> = text
+        .lines()
+        .find_map(|l| l.strip_prefix("at "))
+        .unwrap()
+        .split(' ')
+        .map(|v| v.parse().unwrap())
+        .collect();
     let mut sample = humotion_sdk::Sample::default();
     pieces.view().unwrap().at(0.75, &mut sample);
     let expected: Vec<f64> =

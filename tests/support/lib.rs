@@ -291,7 +291,9 @@ pub fn wire_test_vector() -> (Vec<humotion_sdk::Sample>, Vec<u8>) {
 pub fn pieces_test_vector() -> (humotion_sdk::PiecewiseCubic, Vec<u8>) {
     let mut pieces = humotion_sdk::PiecewiseCubic::new(3).unwrap();
     pieces.push(0.0, 0.5, &[[0.0, 1.0, 0.0, -1.0], [0.2, 0.0, 0.5, 0.0], [0.3, 0.0, 0.0, 0.0]]).unwrap();
-    pieces.push(0.5, 1.0, &[[0.375, 0.25, -1.5, -1.0], [0.325, 0.5, 0.5, 0.0], [0.3, 0.0, 0.0, 0.0]]).unwrap();
+    pieces
+        .push(0.5, 1.0, &[[0.375, 0.25, -1.5, -1.0], [0.325, 0.5, 0.5, 0.0], [0.3, 0.0, 0.0, 0.0]])
+        .unwrap();
     let info = humotion_transport::TrajectoryInfo {
         planner: "fpc",
         dof_count: 3,
