@@ -140,8 +140,30 @@ impl<'a> Pieces<'a> {
     /// Dense samples at the times of a request of `rate_hz` over the span (`i / rate_hz`
     /// from the start, the last exactly at the end; see
     /// [`crate::PlanRequest::sample_time`]) into `out`, whose length is the sample count.
-    /// Walks the pieces forward instead of searching for each sample.
+    /// Walks the pieces forward instead of searching for each sample. On x86-64 with AVX2
+    /// the same operations run on 256-bit vectors (no fused multiply-add, so the results are
+    /// bit-identical to the portable path's).
     pub fn sample_into(&self, rate_hz: f64, out: &mut [Sample]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 support was detected at run time.
+            return unsafe { self.sample_into_avx2(rate_hz, out) };
+        }
+        self.sample_into_portable(rate_hz, out);
+    }
+
+    /// [`Self::sample_into`] for any CPU (and the reference the AVX2 path is tested against).
+    pub fn sample_into_portable(&self, rate_hz: f64, out: &mut [Sample]) {
+        sample_body(self, rate_hz, out);
+    }
+
+    /// [`Self::sample_into`] compiled for AVX2.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sample_into_avx2(&self, rate_hz: f64, out: &mut [Sample]) {
         let (start, end) = self.span();
         let count = out.len();
         let pieces = self.pieces;
@@ -155,7 +177,8 @@ impl<'a> Pieces<'a> {
                 next_start = pieces.get(k + 1).map_or(f64::INFINITY, |p| p.start);
             }
             sample.t = t;
-            evaluate(&pieces[k].coefficients, t - pieces[k].start, sample);
+            // SAFETY: AVX2 is enabled for this function.
+            unsafe { avx2::evaluate(&pieces[k].coefficients, t - pieces[k].start, sample) };
         }
     }
 
@@ -257,6 +280,26 @@ impl PiecewiseCubic {
     }
 }
 
+/// The portable body of [`Pieces::sample_into`].
+#[inline(always)]
+fn sample_body(pieces: &Pieces<'_>, rate_hz: f64, out: &mut [Sample]) {
+    let (start, end) = pieces.span();
+    let count = out.len();
+    let pieces = pieces.pieces;
+    let last = pieces.len() - 1;
+    let mut k = 0;
+    let mut next_start = pieces.get(1).map_or(f64::INFINITY, |p| p.start);
+    for (i, sample) in out.iter_mut().enumerate() {
+        let t = if i + 1 >= count { end } else { start + i as f64 / rate_hz };
+        while k < last && next_start <= t {
+            k += 1;
+            next_start = pieces.get(k + 1).map_or(f64::INFINITY, |p| p.start);
+        }
+        sample.t = t;
+        evaluate(&pieces[k].coefficients, t - pieces[k].start, sample);
+    }
+}
+
 /// Position, velocity and acceleration of every DoF of a piece at `s` into `out`, lane by
 /// lane (the loops over the DoFs vectorise).
 #[inline(always)]
@@ -266,6 +309,62 @@ fn evaluate(piece: &[[f64; MAX_DOFS]; 4], s: f64, out: &mut Sample) {
         out.position[d] = c0[d] + s * (c1[d] + s * (c2[d] + s * c3[d]));
         out.velocity[d] = c1[d] + s * (2.0 * c2[d] + s * 3.0 * c3[d]);
         out.acceleration[d] = 2.0 * c2[d] + s * 6.0 * c3[d];
+    }
+}
+
+/// [`evaluate`] on 256-bit vectors: DoFs 0..4 in one register, 4..6 in a half one, with the
+/// same operations in the same order (no fused multiply-add): bit-identical results.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    use crate::types::{MAX_DOFS, Sample};
+
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn evaluate(piece: &[[f64; MAX_DOFS]; 4], s: f64, out: &mut Sample) {
+        let [c0, c1, c2, c3] = piece;
+        let (vs, s3, s6) = (_mm256_set1_pd(s), _mm256_set1_pd(s * 3.0), _mm256_set1_pd(s * 6.0));
+        let two = _mm256_set1_pd(2.0);
+        // SAFETY (loads and stores): each array has 6 elements; 4 are read or written at 0 and
+        // 2 at 4, unaligned.
+        unsafe {
+            let load4 = |c: &[f64; MAX_DOFS]| _mm256_loadu_pd(c.as_ptr());
+            let load2 = |c: &[f64; MAX_DOFS]| _mm_loadu_pd(c.as_ptr().add(4));
+            let (a0, a1, a2, a3) = (load4(c0), load4(c1), load4(c2), load4(c3));
+            let position = _mm256_add_pd(
+                a0,
+                _mm256_mul_pd(
+                    vs,
+                    _mm256_add_pd(a1, _mm256_mul_pd(vs, _mm256_add_pd(a2, _mm256_mul_pd(vs, a3)))),
+                ),
+            );
+            let twice = _mm256_mul_pd(two, a2);
+            let velocity = _mm256_add_pd(a1, _mm256_mul_pd(vs, _mm256_add_pd(twice, _mm256_mul_pd(s3, a3))));
+            let acceleration = _mm256_add_pd(twice, _mm256_mul_pd(s6, a3));
+            _mm256_storeu_pd(out.position.as_mut_ptr(), position);
+            _mm256_storeu_pd(out.velocity.as_mut_ptr(), velocity);
+            _mm256_storeu_pd(out.acceleration.as_mut_ptr(), acceleration);
+            let (vs, s3, s6, two) = (
+                _mm256_castpd256_pd128(vs),
+                _mm256_castpd256_pd128(s3),
+                _mm256_castpd256_pd128(s6),
+                _mm_set1_pd(2.0),
+            );
+            let (b0, b1, b2, b3) = (load2(c0), load2(c1), load2(c2), load2(c3));
+            let position = _mm_add_pd(
+                b0,
+                _mm_mul_pd(vs, _mm_add_pd(b1, _mm_mul_pd(vs, _mm_add_pd(b2, _mm_mul_pd(vs, b3))))),
+            );
+            let twice = _mm_mul_pd(two, b2);
+            let velocity = _mm_add_pd(b1, _mm_mul_pd(vs, _mm_add_pd(twice, _mm_mul_pd(s3, b3))));
+            let acceleration = _mm_add_pd(twice, _mm_mul_pd(s6, b3));
+            _mm_storeu_pd(out.position.as_mut_ptr().add(4), position);
+            _mm_storeu_pd(out.velocity.as_mut_ptr().add(4), velocity);
+            _mm_storeu_pd(out.acceleration.as_mut_ptr().add(4), acceleration);
+        }
     }
 }
 
@@ -317,6 +416,29 @@ mod tests {
                 (t, s.position, s.velocity, s.acceleration)
             );
         }
+    }
+
+    #[test]
+    fn the_vectorised_sampling_is_bit_identical_to_the_portable_one() {
+        let mut owned = PiecewiseCubic::new(6).unwrap();
+        for k in 0..40 {
+            let t = f64::from(k) * 0.125;
+            let c: Vec<[f64; 4]> = (0..6)
+                .map(|d| [t.sin() + d as f64, (t * 1.3).cos(), 0.1 * t - 0.3, (d as f64 - 2.5) * 0.7])
+                .collect();
+            owned.push(t, f64::from(k + 1) * 0.125, &c).unwrap();
+        }
+        let p = owned.view().unwrap();
+        let (mut a, mut b) = (vec![Sample::default(); 5001], vec![Sample::default(); 5001]);
+        p.sample_into(1000.0, &mut a);
+        p.sample_into_portable(1000.0, &mut b);
+        let bits = |s: &[Sample]| -> Vec<u64> {
+            s.iter()
+                .flat_map(|s| [s.t].into_iter().chain(s.position).chain(s.velocity).chain(s.acceleration))
+                .map(f64::to_bits)
+                .collect()
+        };
+        assert_eq!(bits(&a), bits(&b));
     }
 
     #[test]
