@@ -351,7 +351,8 @@ fn plans_are_deterministic_for_a_seed_and_depend_on_it() {
 }
 
 /// The compact form (`plan_pieces` through the plugin's C ABI: the plan's cubic pieces) and
-/// the dense samples of the same plan agree to rounding at every sample time, for a direct
+/// the dense samples of the same plan agree at every sample time (the plugin writes its
+/// samples from its pieces, so exactly; `at` finds the piece itself, so to rounding), for a direct
 /// plan, a plan with via points (several legs) and a 6-DoF plan with via points (merged
 /// breaks); the pieces join with continuous position, velocity and acceleration.
 #[test]
@@ -416,6 +417,9 @@ fn the_compact_form_is_the_dense_plan() {
                     (at.position, at.velocity, at.acceleration)
                 );
             }
+            // The plugin writes its samples from the same pieces with the same sampler: the
+            // host's samples of the pieces that crossed the ABI are the plugin's, bit for bit.
+            assert_eq!(resampled, dense);
         }
         // The cases meant: a direct plan, then via points (several legs) in 3 and 6 DoFs.
         assert!(legs[0] == 0 && legs[1] >= 1 && legs[2] >= 1, "via points per case: {legs:?}");

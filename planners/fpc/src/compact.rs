@@ -22,17 +22,23 @@ fn group_pieces(
     out.clear();
     let intervals = group.intervals();
     for (start, duration, rhs) in legs {
-        group.combine_knots(&group.lane_weights(&rhs), knots);
+        group.combine_knots_affine(&rhs, knots);
         // u in [0, 1] on an interval of duration / intervals seconds: u = s · a.
         let a = intervals as f64 / duration;
-        let (a2, a3) = (a * a, a * a * a);
         let step = duration / intervals as f64;
         out.extend(knots.windows(2).enumerate().map(|(k, w)| {
-            let [c0, c1, c2, c3] = crate::model::interval_coefficients(&w[0], &w[1]);
-            let scaled = |c: [f64; 4], f: f64| [c[0] * f, c[1] * f, c[2] * f, c[3] * f];
-            (start + k as f64 * step, [c0, scaled(c1, a), scaled(c2, a2), scaled(c3, a3)])
+            let c = crate::model::interval_coefficients(&w[0], &w[1]);
+            (start + k as f64 * step, in_seconds(c, a))
         }));
     }
+}
+
+/// Interval coefficients in u ∈ [0, 1] (`interval_coefficients`) as coefficients in
+/// seconds from the interval's start, where u = s · a.
+#[inline(always)]
+fn in_seconds([c0, c1, c2, c3]: [[f64; 4]; 4], a: f64) -> [[f64; 4]; 4] {
+    let scaled = |c: [f64; 4], f: f64| [c[0] * f, c[1] * f, c[2] * f, c[3] * f];
+    [c0, scaled(c1, a), scaled(c2, a * a), scaled(c3, a * a * a)]
 }
 
 /// `c` (coefficients of `s^j`, lane-wise, about some start) re-expanded about a point `by`
@@ -61,6 +67,7 @@ fn write_group(piece: &mut Piece, offset: usize, c: &[[f64; 4]; 4]) {
 #[derive(Debug, Default)]
 pub struct CompactScratch {
     knots: Vec<[[f64; 4]; 2]>,
+    orientation_knots: Vec<[[f64; 4]; 2]>,
     position: Vec<GroupPiece>,
     orientation: Vec<GroupPiece>,
 }
@@ -102,17 +109,48 @@ pub fn compact(
     out: &mut dyn PieceBuffer,
     scratch: &mut CompactScratch,
 ) -> Result<(), PlanError> {
-    let legs = path.segments.iter().map(|leg| (leg.start_time, leg.duration, leg.tau_rhs()));
-    group_pieces(&groups[0], legs, &mut scratch.knots, &mut scratch.position);
-    let position = &scratch.position;
-    if request.dof_count == 3 {
-        let pieces = out.allocate(position.len())?;
-        for (piece, (start, c)) in pieces.iter_mut().zip(position) {
-            *piece = Piece { start: *start, ..Piece::default() };
-            write_group(piece, 0, c);
+    if let ([leg], 6) = (path.segments.as_slice(), request.dof_count)
+        && groups[0].intervals() == groups[1].intervals()
+    {
+        // One leg over the whole motion: both groups' pieces share their breaks, and each
+        // piece is written once, straight from the two groups' knots.
+        groups[0].combine_knots_affine(&leg.tau_rhs(), &mut scratch.knots);
+        groups[1].combine_knots_affine(&orientation_rhs(request), &mut scratch.orientation_knots);
+        let intervals = groups[0].intervals();
+        let (a, b) = (intervals as f64 / leg.duration, intervals as f64 / request.duration);
+        let step = leg.duration / intervals as f64;
+        let pieces = out.allocate(intervals)?;
+        let (position, orientation) = (&scratch.knots, &scratch.orientation_knots);
+        for (k, piece) in pieces.iter_mut().enumerate() {
+            piece.start = leg.start_time + k as f64 * step;
+            let p = crate::model::interval_coefficients(&position[k], &position[k + 1]);
+            let o = crate::model::interval_coefficients(&orientation[k], &orientation[k + 1]);
+            write_group(piece, 0, &in_seconds(p, a));
+            write_group(piece, 3, &in_seconds(o, b));
         }
         return Ok(());
     }
+    if request.dof_count == 3 {
+        // Written straight into the output, leg by leg.
+        let intervals = groups[0].intervals();
+        let pieces = out.allocate(path.segments.len() * intervals)?;
+        for (leg, pieces) in path.segments.iter().zip(pieces.chunks_exact_mut(intervals)) {
+            groups[0].combine_knots_affine(&leg.tau_rhs(), &mut scratch.knots);
+            let a = intervals as f64 / leg.duration;
+            let step = leg.duration / intervals as f64;
+            for (k, (piece, w)) in pieces.iter_mut().zip(scratch.knots.windows(2)).enumerate() {
+                let c = in_seconds(crate::model::interval_coefficients(&w[0], &w[1]), a);
+                piece.start = leg.start_time + k as f64 * step;
+                for (row, cj) in piece.coefficients.iter_mut().zip(&c) {
+                    *row = [cj[0], cj[1], cj[2], 0.0, 0.0, 0.0];
+                }
+            }
+        }
+        return Ok(());
+    }
+    let legs = path.segments.iter().map(|leg| (leg.start_time, leg.duration, leg.tau_rhs()));
+    group_pieces(&groups[0], legs, &mut scratch.knots, &mut scratch.position);
+    let position = &scratch.position;
     let orientation = std::iter::once((0.0, request.duration, orientation_rhs(request)));
     group_pieces(&groups[1], orientation, &mut scratch.knots, &mut scratch.orientation);
     let orientation = &scratch.orientation;

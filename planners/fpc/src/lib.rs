@@ -33,7 +33,6 @@
 
 pub mod arm;
 pub mod compact;
-pub mod fused;
 pub mod model;
 pub mod plan;
 
@@ -48,9 +47,8 @@ use humotion_sdk::{
 use serde::Deserialize;
 
 use crate::arm::{ArmCache, ArmGate, ArmSettings};
-use crate::fused::FusedModel;
 use crate::model::{DofModel, GroupModel};
-use crate::plan::{SamplingScratch, Scratch, SearchSettings};
+use crate::plan::{Scratch, SearchSettings};
 
 /// Sampling box of the via-point search.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
@@ -152,13 +150,11 @@ impl FpcParams {
 pub struct FpcPlanner {
     /// Position group, then (for a 6-DoF basis) the orientation group.
     groups: Vec<GroupModel>,
-    /// Both groups fused for the 6-DoF direct plan on AVX-512 machines.
-    fused: Option<FusedModel>,
     settings: SearchSettings,
     basis_source: String,
     scratch: Scratch,
-    sampling: SamplingScratch,
     compact: compact::CompactScratch,
+    pieces: Vec<humotion_sdk::Piece>,
     /// The request's obstacles, rebuilt in place for every plan.
     obstacles: ObstacleSet,
     arm_settings: ArmSettings,
@@ -196,11 +192,8 @@ impl FpcPlanner {
         while let (Some(a), Some(b), Some(c)) = (models.next(), models.next(), models.next()) {
             groups.push(GroupModel::new([a, b, c]));
         }
-        let fused =
-            (groups.len() == 2 && FusedModel::available()).then(|| FusedModel::new(&groups[0], &groups[1]));
         Ok(Self {
             groups,
-            fused,
             settings: SearchSettings {
                 samples: params.samples,
                 clearance: params.clearance,
@@ -210,8 +203,8 @@ impl FpcPlanner {
             },
             basis_source: basis.source().to_owned(),
             scratch: Scratch::default(),
-            sampling: SamplingScratch::default(),
             compact: compact::CompactScratch::default(),
+            pieces: Vec::new(),
             obstacles: ObstacleSet::default(),
             arm_settings: ArmSettings {
                 rate_hz: params.arm_check_rate_hz,
@@ -286,7 +279,12 @@ impl Planner for FpcPlanner {
     ) -> Result<PlanReport, PlanError> {
         let path = self.search(request)?;
         let samples = output.allocate(request.sample_count())?;
-        plan::sample(&self.groups, self.fused.as_ref(), request, &path, samples, &mut self.sampling);
+        // The samples are the pieces' (`plan_pieces`), written by the SDK's sampler: one
+        // evaluation path for both forms, bit-identical between them.
+        compact::compact(&self.groups, request, &path, &mut self.pieces, &mut self.compact)?;
+        let view = humotion_sdk::Pieces::new(request.dof_count, &self.pieces, request.duration)
+            .map_err(|e| PlanError::Internal(format!("the plan's pieces: {}", e.0)))?;
+        view.sample_into(request.rate_hz, samples);
         let (stage, via_points, candidates_evaluated) = self.scratch.recycle(path);
         Ok(PlanReport { stage, via_points, candidates_evaluated })
     }
@@ -345,34 +343,7 @@ humotion_sdk::export_planner!(FpcPlanner);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use humotion_sdk::{Obstacle, Sample};
-
-    fn six_dof_requests() -> Vec<PlanRequest> {
-        let mut direct = PlanRequest::point_to_point([-0.3, 0.4, 0.2], [0.35, -0.3, -0.25], 2.3, 97.0);
-        direct.dof_count = 6;
-        direct.start.position[3..].copy_from_slice(&[0.2, -0.1, 0.4]);
-        direct.goal.position[3..].copy_from_slice(&[-0.3, 0.6, -0.2]);
-        direct.start.velocity = [0.1, 0.0, -0.2, 0.3, 0.1, 0.0];
-        let mut around = direct.clone();
-        around.obstacles = vec![Obstacle::Sphere { center: [0.02, 0.05, 0.0], radius: 0.1 }];
-        vec![direct, around]
-    }
-
-    fn plan(planner: &mut FpcPlanner, request: &PlanRequest) -> Vec<Sample> {
-        let mut samples = Vec::new();
-        planner.plan(request, &mut samples).unwrap();
-        samples
-    }
-
-    #[test]
-    fn the_fused_avx512_path_is_bit_identical_to_the_per_group_path() {
-        let mut fused = FpcPlanner::from_config("", Path::new(".")).unwrap();
-        let mut grouped = FpcPlanner::from_config("", Path::new(".")).unwrap();
-        grouped.fused = None;
-        for request in six_dof_requests() {
-            assert_eq!(plan(&mut fused, &request), plan(&mut grouped, &request));
-        }
-    }
+    use humotion_sdk::Sample;
 
     #[test]
     #[cfg(target_arch = "x86_64")]

@@ -291,6 +291,25 @@ impl GroupModel {
         kernels::affine(&self.coarse_constant, &self.coarse_gain, &lanes(rhs), out);
     }
 
+    /// Knot values and moments (as [`GroupModel::combine_knots`] gives them) from the affine
+    /// tables, for τ-domain boundary values `rhs`: the same spline, with the right-hand
+    /// side's zero entries skipped (half the work for a reach from rest).
+    #[inline]
+    pub fn combine_knots_affine(&self, rhs: &[[f64; 6]; 3], out: &mut Vec<[[f64; 4]; 2]>) {
+        out.resize(self.intervals + 1, [[0.0; 4]; 2]);
+        // The moment m = S'' h² / 6 with h = 1 / intervals (the τ-domain spacing).
+        let scale = 1.0 / (6.0 * (self.intervals * self.intervals) as f64);
+        kernels::affine_pair(
+            &self.knot_constant,
+            &self.knot_gain,
+            &self.knot_curvature_constant,
+            &self.knot_curvature_gain,
+            scale,
+            &lanes(rhs),
+            out,
+        );
+    }
+
     /// Knot values of d²x/dτ² of the three DoFs.
     #[inline]
     pub fn knot_curvatures(&self, rhs: &[[f64; 6]; 3], out: &mut Vec<[f64; 4]>) {
@@ -372,6 +391,22 @@ pub fn evaluate_lanes(c: &[[f64; 4]; 4], u: f64, inv_h: f64) -> [[f64; 4]; 3] {
 /// multiply-add), so their results are bit-identical and plans stay deterministic across
 /// machines.
 pub(crate) mod kernels {
+    /// The right-hand-side entries that are not zero in every lane, in order, and how
+    /// many: a zero entry adds exactly nothing (its gains are finite), so the affine maps
+    /// skip it. A reach from rest has zero start velocity and acceleration: two of six.
+    #[inline(always)]
+    pub(crate) fn active_terms(rhs: &[[f64; 4]; 6]) -> ([usize; 6], usize) {
+        let mut active = [0; 6];
+        let mut count = 0;
+        for (j, r) in rhs.iter().enumerate() {
+            if r.iter().any(|v| *v != 0.0) {
+                active[count] = j;
+                count += 1;
+            }
+        }
+        (active, count)
+    }
+
     #[inline(always)]
     fn affine_body(
         constant: &[[f64; 4]],
@@ -379,9 +414,11 @@ pub(crate) mod kernels {
         rhs: &[[f64; 4]; 6],
         out: &mut [[f64; 4]],
     ) {
+        let (active, count) = active_terms(rhs);
+        let active = &active[..count];
         for (k, o) in out.iter_mut().enumerate() {
             let mut acc = constant[k];
-            for j in 0..6 {
+            for &j in active {
                 let g = gain[j][k];
                 for l in 0..4 {
                     acc[l] += g[l] * rhs[j][l];
@@ -389,6 +426,73 @@ pub(crate) mod kernels {
             }
             *o = acc;
         }
+    }
+
+    /// Two affine maps of the same right-hand side in one pass, the second scaled: knot
+    /// values and moments (`curvature · scale`) of a segment's spline.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn affine_pair_body(
+        constant: &[[f64; 4]],
+        gain: &[Vec<[f64; 4]>; 6],
+        second_constant: &[[f64; 4]],
+        second_gain: &[Vec<[f64; 4]>; 6],
+        second_scale: f64,
+        rhs: &[[f64; 4]; 6],
+        out: &mut [[[f64; 4]; 2]],
+    ) {
+        let (active, count) = active_terms(rhs);
+        let active = &active[..count];
+        for (k, o) in out.iter_mut().enumerate() {
+            let (mut a, mut b) = (constant[k], second_constant[k]);
+            for &j in active {
+                let (g, h) = (gain[j][k], second_gain[j][k]);
+                for l in 0..4 {
+                    a[l] += g[l] * rhs[j][l];
+                    b[l] += h[l] * rhs[j][l];
+                }
+            }
+            for v in &mut b {
+                *v *= second_scale;
+            }
+            *o = [a, b];
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    fn affine_pair_avx2(
+        constant: &[[f64; 4]],
+        gain: &[Vec<[f64; 4]>; 6],
+        second_constant: &[[f64; 4]],
+        second_gain: &[Vec<[f64; 4]>; 6],
+        second_scale: f64,
+        rhs: &[[f64; 4]; 6],
+        out: &mut [[[f64; 4]; 2]],
+    ) {
+        affine_pair_body(constant, gain, second_constant, second_gain, second_scale, rhs, out)
+    }
+
+    /// See [`affine_pair_body`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn affine_pair(
+        constant: &[[f64; 4]],
+        gain: &[Vec<[f64; 4]>; 6],
+        second_constant: &[[f64; 4]],
+        second_gain: &[Vec<[f64; 4]>; 6],
+        second_scale: f64,
+        rhs: &[[f64; 4]; 6],
+        out: &mut [[[f64; 4]; 2]],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: AVX2 support was detected at run time.
+            return unsafe {
+                affine_pair_avx2(constant, gain, second_constant, second_gain, second_scale, rhs, out)
+            };
+        }
+        affine_pair_body(constant, gain, second_constant, second_gain, second_scale, rhs, out)
     }
 
     #[cfg(target_arch = "x86_64")]

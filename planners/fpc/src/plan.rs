@@ -22,13 +22,12 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use humotion_geometry::ObstacleSet;
-use humotion_sdk::{PlanError, PlanRequest, PlanStage, Sample, ViaPoint};
+use humotion_sdk::{PlanError, PlanRequest, PlanStage, ViaPoint};
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::arm::ArmGate;
-use crate::fused::FusedModel;
-use crate::model::{GroupModel, SegmentBoundary, locate, write_between};
+use crate::model::{GroupModel, SegmentBoundary};
 
 type Point3 = [f64; 3];
 
@@ -549,54 +548,6 @@ fn search(
     result
 }
 
-/// Writes the samples of `path` into `out`. For 6 DoFs the orientation is planned start to
-/// goal as one segment over the whole duration (via points constrain the position only).
-pub fn sample(
-    groups: &[GroupModel],
-    fused: Option<&FusedModel>,
-    request: &PlanRequest,
-    path: &PlannedPath,
-    out: &mut [Sample],
-    scratch: &mut SamplingScratch,
-) {
-    if let Some(fused) = fused
-        && request.dof_count == 6
-        && path.segments.len() == 1
-    {
-        let position = groups[0].lane_weights(&path.segments[0].tau_rhs());
-        let orientation = groups[1].lane_weights(&orientation_rhs(request));
-        if fused.sample((&position, &orientation), request, out, &mut scratch.fused) {
-            return;
-        }
-    }
-    #[cfg(target_arch = "x86_64")]
-    if crate::model::kernels::has_avx2() {
-        // SAFETY: AVX2 support was detected at run time.
-        return unsafe { sample_avx2(groups, request, path, out, scratch) };
-    }
-    sample_body(groups, request, path, out, scratch)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn sample_avx2(
-    groups: &[GroupModel],
-    request: &PlanRequest,
-    path: &PlannedPath,
-    out: &mut [Sample],
-    scratch: &mut SamplingScratch,
-) {
-    sample_body(groups, request, path, out, scratch)
-}
-
-/// Reusable buffers for sampling.
-#[derive(Debug, Default)]
-pub struct SamplingScratch {
-    position: CombinedSpline,
-    orientation: CombinedSpline,
-    fused: Vec<[[f64; 8]; 2]>,
-}
-
 /// τ-domain right-hand sides of the orientation DoFs: one segment from start to goal.
 pub(crate) fn orientation_rhs(request: &PlanRequest) -> [[f64; 6]; 3] {
     std::array::from_fn(|i| {
@@ -607,75 +558,4 @@ pub(crate) fn orientation_rhs(request: &PlanRequest) -> [[f64; 6]; 3] {
         }
         .tau_rhs(request.duration)
     })
-}
-
-/// The segment spline of one group, combined at every knot (value and moment), then
-/// evaluated without data-dependent branches: each sample reads the two knots around it.
-#[derive(Debug, Default)]
-struct CombinedSpline {
-    knots: Vec<[[f64; 4]; 2]>,
-}
-
-impl CombinedSpline {
-    #[inline(always)]
-    fn combine(&mut self, group: &GroupModel, weights: &[[f64; 4]; 6]) {
-        group.combine_knots(weights, &mut self.knots);
-    }
-
-    /// Writes interval `k` at local coordinate `u` (from [`locate`]) into `sample` at
-    /// `offset`, with time derivatives for a segment of 1 / `inv_t` seconds.
-    #[inline(always)]
-    fn write(&self, sample: &mut Sample, offset: usize, (k, u): (usize, f64), intervals: usize, inv_t: f64) {
-        write_between(sample, offset, (&self.knots[k], &self.knots[k + 1]), u, intervals as f64, inv_t);
-    }
-}
-
-#[inline(always)]
-fn sample_body(
-    groups: &[GroupModel],
-    request: &PlanRequest,
-    path: &PlannedPath,
-    out: &mut [Sample],
-    scratch: &mut SamplingScratch,
-) {
-    let position = &groups[0];
-    let intervals = position.intervals();
-    let orientation = (request.dof_count == 6).then(|| &groups[1]);
-    if let Some(group) = orientation {
-        scratch.orientation.combine(group, &group.lane_weights(&orientation_rhs(request)));
-    }
-    let mut current = 0;
-    scratch.position.combine(position, &position.lane_weights(&path.segments[0].tau_rhs()));
-    let mut inverse_segment = 1.0 / path.segments[0].duration;
-    let count = out.len();
-    let inverse_duration = 1.0 / request.duration;
-    let single_segment = path.segments.len() == 1;
-    for (i, s) in out.iter_mut().enumerate() {
-        let t = request.sample_time(i, count);
-        while current + 1 < path.segments.len() && t >= path.segments[current + 1].start_time {
-            current += 1;
-            scratch.position.combine(position, &position.lane_weights(&path.segments[current].tau_rhs()));
-            inverse_segment = 1.0 / path.segments[current].duration;
-        }
-        let start_time = path.segments[current].start_time;
-        let last = i + 1 == count;
-        let tau =
-            if last && current + 1 == path.segments.len() { 1.0 } else { (t - start_time) * inverse_segment };
-        s.t = t;
-        let located = locate(intervals, tau);
-        scratch.position.write(s, 0, located, intervals, inverse_segment);
-        if orientation.is_some() {
-            // One position segment spans the whole duration: same τ, same interval.
-            let located = if single_segment {
-                located
-            } else {
-                locate(intervals, if last { 1.0 } else { t * inverse_duration })
-            };
-            scratch.orientation.write(s, 3, located, intervals, inverse_duration);
-        } else {
-            s.position[3..].fill(0.0);
-            s.velocity[3..].fill(0.0);
-            s.acceleration[3..].fill(0.0);
-        }
-    }
 }
