@@ -270,8 +270,32 @@ fn all_finite(values: &[f64]) -> bool {
 
 /// Cubic Hermite interpolation of the integration states at the output times: positions and
 /// velocities from the Hermite cubic on (y, ẏ) at the neighbouring steps, accelerations
-/// linearly between the ODE's accelerations there.
+/// linearly between the ODE's accelerations there; the states themselves when the output
+/// rate is the integration rate.
 fn resample(integration: &Integration, dofs: usize, request: &PlanRequest, out: &mut [Sample]) {
+    let h = integration.h;
+    let count = out.len();
+    // Output at the integration rate (1 kHz output, 1 ms step): sample i is state i (their
+    // times agree to rounding), so the states are copied instead of interpolated.
+    if count == integration.steps + 1 && (h * request.rate_hz - 1.0).abs() < 1e-9 {
+        fn rows(v: &[f64], dofs: usize) -> std::slice::ChunksExact<'_, f64> {
+            v.chunks_exact(dofs)
+        }
+        let (y, yd, ydd) = (&integration.y, &integration.yd, &integration.ydd);
+        let states = rows(y, dofs).zip(rows(yd, dofs)).zip(rows(ydd, dofs));
+        for (i, (s, ((y, yd), ydd))) in out.iter_mut().zip(states).enumerate() {
+            *s = Sample { t: request.sample_time(i, count), ..Sample::default() };
+            s.position[..dofs].copy_from_slice(y);
+            s.velocity[..dofs].copy_from_slice(yd);
+            s.acceleration[..dofs].copy_from_slice(ydd);
+        }
+        return;
+    }
+    interpolate(integration, dofs, request, out);
+}
+
+/// The Hermite interpolation of [`resample`], at any output rate.
+fn interpolate(integration: &Integration, dofs: usize, request: &PlanRequest, out: &mut [Sample]) {
     let h = integration.h;
     let count = out.len();
     for (i, s) in out.iter_mut().enumerate() {
@@ -397,6 +421,31 @@ humotion_sdk::export_planner!(DmpPlanner);
 #[cfg(test)]
 mod tests {
     use super::all_finite;
+
+    /// At 1 kHz output (the integration rate) the states are copied: the same samples as
+    /// the interpolation gives there, to rounding (it evaluates at u = 0 or 1).
+    #[test]
+    fn output_at_the_integration_rate_is_the_states() {
+        use humotion_sdk::{Obstacle, PlanRequest, Planner, PlannerPlugin, Sample};
+        let mut planner = super::DmpPlanner::from_config("clearance = 0.05", ".".as_ref()).unwrap();
+        let mut request = PlanRequest::point_to_point([-0.4, 0.1, 0.0], [0.4, -0.1, 0.1], 2.0, 1000.0);
+        request.obstacles = vec![Obstacle::Sphere { center: [0.0, 0.05, 0.05], radius: 0.1 }];
+        let mut copied = Vec::new();
+        planner.plan(&request, &mut copied).unwrap();
+        assert_eq!(copied.len(), 2001);
+        let mut interpolated = vec![Sample::default(); copied.len()];
+        super::interpolate(&planner.integration, 3, &request, &mut interpolated);
+        for (a, b) in copied.iter().zip(&interpolated) {
+            assert_eq!(a.t, b.t);
+            for d in 0..6 {
+                assert!((a.position[d] - b.position[d]).abs() < 1e-12, "{a:?} {b:?}");
+                assert!((a.velocity[d] - b.velocity[d]).abs() < 1e-9, "{a:?} {b:?}");
+                assert!((a.acceleration[d] - b.acceleration[d]).abs() < 1e-6, "{a:?} {b:?}");
+            }
+        }
+        // The states themselves: sample i is state i.
+        assert_eq!(copied[700].position[..3], planner.integration.y[700 * 3..701 * 3]);
+    }
 
     #[test]
     fn all_finite_finds_a_non_finite_value_anywhere() {

@@ -282,8 +282,10 @@ impl Planner for FpcPlanner {
         // The samples are the pieces' (`plan_pieces`), written by the SDK's sampler: one
         // evaluation path for both forms, bit-identical between them.
         compact::compact(&self.groups, request, &path, &mut self.pieces, &mut self.compact)?;
-        let view = humotion_sdk::Pieces::new(request.dof_count, &self.pieces, request.duration)
-            .map_err(|e| PlanError::Internal(format!("the plan's pieces: {}", e.0)))?;
+        // Valid by construction (one piece per basis interval, starts increasing, finite
+        // coefficients from a checked basis): not read again (`Pieces::new` would).
+        let view = humotion_sdk::Pieces::trusted(request.dof_count, &self.pieces, request.duration)
+            .ok_or_else(|| PlanError::Internal("the plan has no pieces".into()))?;
         view.sample_into(request.rate_hz, samples);
         let (stage, via_points, candidates_evaluated) = self.scratch.recycle(path);
         Ok(PlanReport { stage, via_points, candidates_evaluated })

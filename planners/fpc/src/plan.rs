@@ -108,16 +108,18 @@ fn central_velocity(previous: Point3, previous_time: f64, next: Point3, next_tim
     std::array::from_fn(|d| (next[d] - previous[d]) / (next_time - previous_time))
 }
 
-/// A candidate in the search heap, ordered by path length (shortest first).
+/// A candidate's place in the search heap: its path length and its index among the drawn
+/// points, ordered shortest first (ties by index, so the order is the draw's). 16 bytes,
+/// so that building the heap of a thousand candidates moves little memory.
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
     length: f64,
-    points: [Point3; 2],
+    index: u32,
 }
 
 impl PartialEq for Candidate {
     fn eq(&self, other: &Self) -> bool {
-        self.length.total_cmp(&other.length) == Ordering::Equal
+        self.cmp(other) == Ordering::Equal
     }
 }
 impl Eq for Candidate {}
@@ -128,7 +130,8 @@ impl PartialOrd for Candidate {
 }
 impl Ord for Candidate {
     fn cmp(&self, other: &Self) -> Ordering {
-        other.length.total_cmp(&self.length) // reversed: BinaryHeap is a max-heap
+        // Reversed: BinaryHeap is a max-heap.
+        other.length.total_cmp(&self.length).then(other.index.cmp(&self.index))
     }
 }
 
@@ -144,6 +147,7 @@ pub struct Scratch {
     active: Vec<usize>,
     active_spheres: Vec<([f64; 4], usize)>,
     heap: Vec<Candidate>,
+    points: Vec<[Point3; 2]>,
 }
 
 impl Scratch {
@@ -489,7 +493,9 @@ fn search(
         })
     };
     let mut heap = std::mem::take(&mut scratch.heap);
+    let mut points = std::mem::take(&mut scratch.points);
     heap.clear();
+    points.clear();
     for _ in 0..settings.samples {
         let first = draw(rng);
         let second = if via_count == 2 { draw(rng) } else { first };
@@ -504,14 +510,15 @@ fn search(
             distance(pa, first) + distance(first, pb)
         };
         if length > 0.0 {
-            heap.push(Candidate { length, points: [first, second] });
+            heap.push(Candidate { length, index: points.len() as u32 });
+            points.push([first, second]);
         }
     }
     let mut heap = BinaryHeap::from(heap);
     let mut result = None;
     while let Some(candidate) = heap.pop() {
         *evaluated += 1;
-        let all = via_waypoints(a, b, &candidate.points[..via_count], candidate.length);
+        let all = via_waypoints(a, b, &points[candidate.index as usize][..via_count], candidate.length);
         let vias = &all[..via_count];
         // Times must increase strictly (a candidate on top of a waypoint has none).
         if vias.iter().any(|v| v.time <= a.time || v.time >= b.time)
@@ -545,6 +552,7 @@ fn search(
         }
     }
     scratch.heap = heap.into_vec();
+    scratch.points = points;
     result
 }
 
