@@ -9,6 +9,11 @@
 //! For the socket the clock starts before `write_all` of the same bytes and stops after the
 //! reader's `read_exact`: a socket has to copy them.
 //!
+//! A last table compares the two message types for one 5 s, 6-DoF trajectory at 1 kHz: its
+//! 5 001 dense samples against its 255 cubic pieces (the fPC plan's count on the 256-point
+//! bases): bytes, the publisher's cost from a planner's output to the hand-over (written
+//! into the loan, sealed), the one-way latency and the subscriber's cost of 1 kHz samples.
+//!
 //! Run: `cargo bench -p humotion-transport --bench latency` (`-- --quick` for fewer rounds).
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -20,7 +25,8 @@ use std::time::{Duration, Instant};
 
 use humotion_sdk::Sample;
 use humotion_transport::{
-    TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus, TrajectorySubscriber, WireSample, checksum, now_ns,
+    PiecesPublisher, PiecesSubscriber, TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus,
+    TrajectorySubscriber, WireSample, checksum, now_ns,
 };
 
 const SIZES: [usize; 3] = [100, 1_000, 10_000];
@@ -57,6 +63,19 @@ fn child(mode: &str, name: &str, size: usize, rounds: usize) {
             let received = now_ns();
             let sent = u64::from_le_bytes(buffer[104..112].try_into().unwrap());
             latencies.push(received.saturating_sub(sent));
+        }
+    } else if mode == "pieces" {
+        let mut subscriber = PiecesSubscriber::open(name).unwrap();
+        subscriber.verify_checksums(false);
+        println!("ready");
+        while latencies.len() < rounds {
+            let Some(message) = subscriber.try_next().unwrap() else {
+                std::hint::spin_loop();
+                continue;
+            };
+            let received = now_ns();
+            assert_eq!(message.pieces().pieces().len(), size);
+            latencies.push(received.saturating_sub(message.header().send_time_ns));
         }
     } else {
         let mut subscriber = TrajectorySubscriber::open(name).unwrap();
@@ -180,6 +199,82 @@ fn plan_end(in_place: bool, size: usize, rounds: usize, gap: Duration) -> Vec<f6
     total
 }
 
+/// A 5 s, 6-DoF trajectory as `pieces` cubic pieces (C², smooth).
+fn pieces(count: usize) -> humotion_sdk::PiecewiseCubic {
+    let mut p = humotion_sdk::PiecewiseCubic::new(6).unwrap();
+    let h = 5.0 / count as f64;
+    for k in 0..count {
+        let t = k as f64 * h;
+        let c: Vec<[f64; 4]> = (0..6)
+            .map(|d| {
+                let a = 0.1 * (1.0 + d as f64);
+                [a * (t.sin() + 0.1 * t), a * (t.cos() + 0.1), -0.5 * a * t.sin(), -a * t.cos() / 6.0]
+            })
+            .collect();
+        p.push(t, if k + 1 == count { 5.0 } else { (k + 1) as f64 * h }, &c).unwrap();
+    }
+    p
+}
+
+/// One message type's row of the dense-against-pieces table: (bytes, publisher cost µs
+/// median, one-way latency µs sorted, subscriber's 1 kHz sampling µs median).
+fn form_row(as_pieces: bool, rounds: usize, gap: Duration) -> (usize, f64, Vec<f64>, f64) {
+    use humotion_sdk::{PieceBuffer, SampleBuffer};
+    let trajectory = pieces(255);
+    let view = trajectory.view().unwrap();
+    let mut dense = vec![Sample::default(); 5001];
+    view.sample_into(1000.0, &mut dense);
+    let info = TrajectoryInfo {
+        planner: "bench",
+        dof_count: 6,
+        sample_period: 1e-3,
+        status: TrajectoryStatus::Planned,
+    };
+    let name = format!("humotion/bench/{}/form-{as_pieces}", std::process::id());
+    let mut cost = Vec::with_capacity(rounds);
+    let (bytes, (child, lines)) = if as_pieces {
+        let mut publisher = PiecesPublisher::open(&name).unwrap();
+        let spawned = spawn("pieces", &name, 255, rounds);
+        publisher.serve(Duration::from_millis(100)).unwrap();
+        for _ in 0..rounds {
+            let started = Instant::now();
+            let mut loan = publisher.loan();
+            loan.allocate(255).unwrap().copy_from_slice(trajectory.pieces());
+            let sealed = loan.seal(&info, 5.0).unwrap();
+            cost.push(started.elapsed().as_secs_f64() * 1e6);
+            sealed.send().unwrap();
+            std::thread::sleep(gap);
+        }
+        (HEADER_BYTES + 255 * size_of::<humotion_sdk::Piece>(), spawned)
+    } else {
+        let mut publisher = TrajectoryPublisher::open(&name).unwrap();
+        let spawned = spawn("busy", &name, 5001, rounds);
+        publisher.serve(Duration::from_millis(100)).unwrap();
+        for _ in 0..rounds {
+            let started = Instant::now();
+            let mut loan = publisher.loan();
+            loan.allocate(5001).unwrap().copy_from_slice(&dense);
+            let sealed = loan.seal(&info).unwrap();
+            cost.push(started.elapsed().as_secs_f64() * 1e6);
+            sealed.send().unwrap();
+            std::thread::sleep(gap);
+        }
+        (HEADER_BYTES + 5001 * size_of::<WireSample>(), spawned)
+    };
+    let latency = collect(child, lines);
+    cost.sort_by(f64::total_cmp);
+    // The subscriber's side for pieces: its 1 kHz samples (dense ones arrive as samples).
+    let mut sampling = Vec::with_capacity(200);
+    let mut out = vec![Sample::default(); 5001];
+    for _ in 0..200 {
+        let started = Instant::now();
+        view.sample_into(1000.0, std::hint::black_box(&mut out));
+        sampling.push(started.elapsed().as_secs_f64() * 1e6);
+    }
+    sampling.sort_by(f64::total_cmp);
+    (bytes, percentile(&cost, 0.5), latency, percentile(&sampling, 0.5))
+}
+
 /// The same bytes over a Unix domain socket; returns sorted latencies (µs).
 fn socket(size: usize, rounds: usize, gap: Duration) -> Vec<f64> {
     let path = std::env::temp_dir().join(format!("humotion-bench-{}-{size}.sock", std::process::id()));
@@ -261,5 +356,22 @@ fn main() {
         let in_place = plan_end(true, size, rounds, gap);
         let cell = |v: &[f64]| format!("{:.2} / {:.2}", percentile(v, 0.5), percentile(v, 0.99));
         println!("| {size} | {} | {} |", cell(&copied), cell(&in_place));
+    }
+    println!();
+    println!(
+        "one 5 s, 6-DoF trajectory at 1 kHz: dense samples against cubic pieces (busy-polling subscriber)"
+    );
+    println!(
+        "| message | bytes | publisher: loan, write, seal (median µs) | one-way latency (median / p99 µs) | subscriber: samples at 1 kHz (median µs) |"
+    );
+    println!("|---|---|---|---|---|");
+    for (label, as_pieces) in [("5001 samples", false), ("255 pieces", true)] {
+        let (bytes, cost, latency, sampling) = form_row(as_pieces, rounds, gap);
+        let sampling = if as_pieces { format!("{sampling:.2}") } else { "— (received as samples)".into() };
+        println!(
+            "| {label} | {bytes} | {cost:.2} | {:.2} / {:.2} | {sampling} |",
+            percentile(&latency, 0.5),
+            percentile(&latency, 0.99)
+        );
     }
 }
