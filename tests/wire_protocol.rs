@@ -40,6 +40,17 @@ fn layout(doc: &str, name: &str) -> (usize, Vec<(usize, String, String)>) {
     (size, rows)
 }
 
+/// The indented hex block after the line containing `marker`, joined.
+fn documented_hex(doc: &str, marker: &str) -> String {
+    doc.lines()
+        .skip_while(|l| !l.contains(marker))
+        .skip(1)
+        .filter(|l| l.starts_with("    "))
+        .take_while(|l| l.trim().chars().all(|c| c.is_ascii_hexdigit()))
+        .map(str::trim)
+        .collect()
+}
+
 /// Bytes of a documented type: `u32`, `f64[6]`, `u8[32]`.
 fn bytes_of(kind: &str) -> usize {
     let (base, count) = match kind.split_once('[') {
@@ -164,15 +175,7 @@ fn the_checksum_test_vector_is_what_the_encoder_writes() {
         "the documented checksum is {checksum:#018x}"
     );
     let hex: String = message[..size_of::<TrajectoryHeader>()].iter().map(|b| format!("{b:02x}")).collect();
-    let documented: String = doc
-        .lines()
-        .skip_while(|l| !l.contains("its header in hex"))
-        .skip(1)
-        .filter(|l| l.starts_with("    "))
-        .take_while(|l| l.trim().chars().all(|c| c.is_ascii_hexdigit()))
-        .map(str::trim)
-        .collect();
-    assert_eq!(documented, hex);
+    assert_eq!(documented_hex(&doc, "its header in hex"), hex);
     assert!(doc.contains(&format!("{}-byte message", message.len())));
 }
 
@@ -361,15 +364,7 @@ fn the_pieces_message_is_documented_and_read_alike_in_c() {
         "the pieces checksum is {checksum:#018x}"
     );
     let hex: String = message[..size_of::<PiecesHeader>()].iter().map(|b| format!("{b:02x}")).collect();
-    let documented: String = doc
-        .lines()
-        .skip_while(|l| !l.contains("pieces header in hex"))
-        .skip(1)
-        .filter(|l| l.starts_with("    "))
-        .take_while(|l| l.trim().chars().all(|c| c.is_ascii_hexdigit()))
-        .map(str::trim)
-        .collect();
-    assert_eq!(documented, hex);
+    assert_eq!(documented_hex(&doc, "pieces header in hex"), hex);
     assert!(doc.contains(&format!("{}-byte pieces message", message.len())));
 
     // The C reader: layout, checksum, and the value at 0.75 s.

@@ -154,7 +154,7 @@ impl<'a> Pieces<'a> {
 
     /// [`Self::sample_into`] for any CPU (and the reference the AVX2 path is tested against).
     pub fn sample_into_portable(&self, rate_hz: f64, out: &mut [Sample]) {
-        sample_body(self, rate_hz, out);
+        sample_body(self, rate_hz, out, evaluate);
     }
 
     /// [`Self::sample_into`] compiled for AVX2.
@@ -164,22 +164,8 @@ impl<'a> Pieces<'a> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn sample_into_avx2(&self, rate_hz: f64, out: &mut [Sample]) {
-        let (start, end) = self.span();
-        let count = out.len();
-        let pieces = self.pieces;
-        let last = pieces.len() - 1;
-        let mut k = 0;
-        let mut next_start = pieces.get(1).map_or(f64::INFINITY, |p| p.start);
-        for (i, sample) in out.iter_mut().enumerate() {
-            let t = if i + 1 >= count { end } else { start + i as f64 / rate_hz };
-            while k < last && next_start <= t {
-                k += 1;
-                next_start = pieces.get(k + 1).map_or(f64::INFINITY, |p| p.start);
-            }
-            sample.t = t;
-            // SAFETY: AVX2 is enabled for this function.
-            unsafe { avx2::evaluate(&pieces[k].coefficients, t - pieces[k].start, sample) };
-        }
+        // SAFETY: AVX2 is enabled for this function, into which the body is inlined.
+        sample_body(self, rate_hz, out, |c, s, sample| unsafe { avx2::evaluate(c, s, sample) });
     }
 
     /// The largest jumps of position, velocity and acceleration over every DoF at the
@@ -280,9 +266,15 @@ impl PiecewiseCubic {
     }
 }
 
-/// The portable body of [`Pieces::sample_into`].
+/// The body of [`Pieces::sample_into`], with the piece evaluation of the CPU it is inlined
+/// for.
 #[inline(always)]
-fn sample_body(pieces: &Pieces<'_>, rate_hz: f64, out: &mut [Sample]) {
+fn sample_body(
+    pieces: &Pieces<'_>,
+    rate_hz: f64,
+    out: &mut [Sample],
+    evaluate: impl Fn(&[[f64; MAX_DOFS]; 4], f64, &mut Sample),
+) {
     let (start, end) = pieces.span();
     let count = out.len();
     let pieces = pieces.pieces;

@@ -95,15 +95,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         }
         if let Some(path) = &args.mcap {
             recorded.push((now(), trajectory.samples().to_vec(), dofs));
-            let bytes = McapRecorder::in_memory(PLAN_FRAME)
-                .and_then(|mut recorder| {
-                    for (arrived, samples, dofs) in &recorded {
-                        recorder.trajectory("/humotion", samples, *dofs, &[], *arrived)?;
-                    }
-                    recorder.into_bytes()
-                })
-                .map_err(|e| Failure::io(path, e))?;
-            super::write_file(path, &bytes)?;
+            record_trajectories(path, &recorded)?;
         }
         say!(
             "sequence {}: {} samples of {} DoFs from {}{}",
@@ -122,6 +114,22 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         seen_publishers = publishers;
     }
     Ok(())
+}
+
+/// Rewrites the MCAP file `path` with every trajectory received so far, each at its arrival.
+fn record_trajectories(
+    path: &std::path::Path,
+    recorded: &[(Nanoseconds, Vec<humotion_sdk::Sample>, usize)],
+) -> Result<(), Failure> {
+    let bytes = McapRecorder::in_memory(PLAN_FRAME)
+        .and_then(|mut recorder| {
+            for (arrived, samples, dofs) in recorded {
+                recorder.trajectory("/humotion", samples, *dofs, &[], *arrived)?;
+            }
+            recorder.into_bytes()
+        })
+        .map_err(|e| Failure::io(path, e))?;
+    super::write_file(path, &bytes)
 }
 
 /// The iceoryx2 payload type name of arm-state services.
@@ -167,15 +175,7 @@ fn listen_pieces(args: &Args, timeout: Option<std::time::Duration>) -> Result<()
             }
             if let Some(path) = &args.mcap {
                 recorded.push((now(), samples, dofs));
-                let bytes = McapRecorder::in_memory(PLAN_FRAME)
-                    .and_then(|mut recorder| {
-                        for (arrived, samples, dofs) in &recorded {
-                            recorder.trajectory("/humotion", samples, *dofs, &[], *arrived)?;
-                        }
-                        recorder.into_bytes()
-                    })
-                    .map_err(|e| Failure::io(path, e))?;
-                super::write_file(path, &bytes)?;
+                record_trajectories(path, &recorded)?;
             }
         }
         say!(

@@ -95,6 +95,26 @@ struct OutputContext<'a> {
     error: Option<PlanError>,
 }
 
+/// The buffer a host callback hands out: `allocate`'s, or null with the reason kept in
+/// `error` (a refusal, or a panic of the buffer, which must not unwind into the plugin).
+fn handed_out<T>(
+    error: &mut Option<PlanError>,
+    count: usize,
+    allocate: impl FnOnce() -> Result<*mut T, PlanError>,
+) -> *mut T {
+    match catch_unwind(AssertUnwindSafe(allocate)) {
+        Ok(Ok(ptr)) => ptr,
+        Ok(Err(e)) => {
+            *error = Some(e);
+            std::ptr::null_mut()
+        }
+        Err(_) => {
+            *error = Some(PlanError::OutputAllocation { requested: count });
+            std::ptr::null_mut()
+        }
+    }
+}
+
 unsafe extern "C" fn allocate_samples(ctx: *mut c_void, count: usize) -> *mut Sample {
     // SAFETY: `ctx` is the `OutputContext` of the ongoing `plan` call.
     let context = unsafe { &mut *ctx.cast::<OutputContext<'_>>() };
@@ -103,17 +123,7 @@ unsafe extern "C" fn allocate_samples(ctx: *mut c_void, count: usize) -> *mut Sa
             Some(PlanError::Internal("the plugin asked for samples in a plan_pieces call".into()));
         return std::ptr::null_mut();
     };
-    match catch_unwind(AssertUnwindSafe(|| samples.allocate(count).map(|s| s.as_mut_ptr()))) {
-        Ok(Ok(ptr)) => ptr,
-        Ok(Err(e)) => {
-            context.error = Some(e);
-            std::ptr::null_mut()
-        }
-        Err(_) => {
-            context.error = Some(PlanError::OutputAllocation { requested: count });
-            std::ptr::null_mut()
-        }
-    }
+    handed_out(&mut context.error, count, || samples.allocate(count).map(|s| s.as_mut_ptr()))
 }
 
 unsafe extern "C" fn allocate_pieces(ctx: *mut c_void, count: usize) -> *mut Piece {
@@ -123,17 +133,7 @@ unsafe extern "C" fn allocate_pieces(ctx: *mut c_void, count: usize) -> *mut Pie
         context.error = Some(PlanError::Internal("the plugin asked for pieces in a plan call".into()));
         return std::ptr::null_mut();
     };
-    match catch_unwind(AssertUnwindSafe(|| pieces.allocate(count).map(|s| s.as_mut_ptr()))) {
-        Ok(Ok(ptr)) => ptr,
-        Ok(Err(e)) => {
-            context.error = Some(e);
-            std::ptr::null_mut()
-        }
-        Err(_) => {
-            context.error = Some(PlanError::OutputAllocation { requested: count });
-            std::ptr::null_mut()
-        }
-    }
+    handed_out(&mut context.error, count, || pieces.allocate(count).map(|s| s.as_mut_ptr()))
 }
 
 unsafe extern "C" fn allocate_via_points(ctx: *mut c_void, count: usize) -> *mut ViaPoint {
