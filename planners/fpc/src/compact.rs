@@ -1,5 +1,6 @@
-//! The plan as its exact cubic pieces ([`humotion_sdk::Piece`]): the same polynomials
-//! [`crate::plan::sample`] evaluates, written out instead of sampled.
+//! The plan as its exact cubic pieces ([`humotion_sdk::Piece`]): per leg and basis
+//! interval, the segment spline's cubic in seconds from the interval's start. The planner's
+//! dense samples are these pieces sampled (`FpcPlanner::plan`).
 
 use humotion_sdk::{Piece, PieceBuffer, PlanError, PlanRequest};
 
@@ -100,8 +101,7 @@ fn merged(
 
 /// `path` as cubic pieces into `out`: the position's per leg and interval and, for 6 DoFs,
 /// the orientation's (one leg over the whole duration); where their breaks differ (several
-/// legs) each piece is re-expanded about the merged breaks. The same polynomials
-/// [`crate::plan::sample`] evaluates: the two agree to rounding.
+/// legs) each piece is re-expanded about the merged breaks.
 pub fn compact(
     groups: &[GroupModel],
     request: &PlanRequest,
