@@ -300,3 +300,43 @@ fn an_older_hosts_output_struct_still_plans_samples_and_cannot_ask_for_pieces() 
     // SAFETY: the instance is not used again.
     unsafe { (table.destroy)(instance) };
 }
+
+/// Pieces that do not form the trajectory are a plugin error naming what is wrong, through
+/// the real ABI, and a plugin asking for absurdly many is refused before anything is
+/// allocated; well-formed pieces give the samples the plugin's `plan` writes.
+#[test]
+fn malformed_pieces_from_a_plugin_are_refused_by_name() {
+    use humotion_sdk::Piece;
+    let plan = |mode: &str| {
+        let mut planner = misbehaving(mode).unwrap();
+        assert!(planner.offers_pieces());
+        let (mut pieces, mut samples) = (Vec::<Piece>::new(), Vec::new());
+        humotion_host::plan_pieces_into(
+            &mut planner,
+            &request(),
+            Safety::default(),
+            &mut pieces,
+            &mut samples,
+        )
+        .map(|result| (result, samples))
+        .map_err(|(e, _)| e.to_string())
+    };
+    let (result, samples) = plan("linear").unwrap();
+    assert!(result.verdict.is_ok() && result.pieces == 2, "{:?}", result.verdict);
+    let dense = plan_once(&mut misbehaving("linear").unwrap(), &request(), Safety::default()).unwrap();
+    for (a, b) in samples.iter().zip(&dense.samples) {
+        assert!((a.t - b.t).abs() < 1e-15 && (a.position[0] - b.position[0]).abs() < 1e-15, "{a:?} {b:?}");
+    }
+    for (mode, expected) in [
+        ("pieces_gap", "position jumps by up to 1.000e-3"),
+        ("pieces_kink", "velocity by up to 1.000e-2"),
+        ("pieces_unordered", "piece 0 starts at 0 s and the next piece's start is -1 s"),
+        ("pieces_late_start", "the first piece starts at 0.1 s, not at 0"),
+        ("pieces_nan", "piece 1: coefficient 2 of DoF 1 is not finite"),
+        ("pieces_huge", "asked for 1099511627776 pieces, more than the host hands out"),
+        ("panic_on_plan", "deliberate panic inside plan_pieces()"),
+    ] {
+        let error = plan(mode).unwrap_err();
+        assert!(error.contains(expected), "{mode}: {error}");
+    }
+}

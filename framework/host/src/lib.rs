@@ -121,6 +121,24 @@ impl OutputForm {
     }
 }
 
+/// Most pieces the host hands a planner (4 Mi, 800 MiB): a fPC plan through the 1000 via
+/// points a request may force has under a million. More is refused, not allocated.
+pub const MAX_PIECES: usize = 1 << 22;
+
+/// `output`, refusing more than [`MAX_PIECES`] pieces.
+struct CappedPieces<'a>(&'a mut dyn PieceOutput);
+
+impl PieceBuffer for CappedPieces<'_> {
+    fn allocate(&mut self, count: usize) -> Result<&mut [Piece], PlanError> {
+        if count > MAX_PIECES {
+            return Err(PlanError::Internal(format!(
+                "the planner asked for {count} pieces, more than the host hands out ({MAX_PIECES})"
+            )));
+        }
+        self.0.allocate(count)
+    }
+}
+
 /// Largest jump of position (m or rad) between consecutive pieces the host accepts: the
 /// pieces must join, to rounding, into one continuous trajectory.
 pub const PIECE_POSITION_JUMP: f64 = 1e-9;
@@ -200,7 +218,7 @@ pub fn plan_pieces_into(
     let obstacles =
         ObstacleSet::new(&request.obstacles).map_err(|e| (PlanError::InvalidRequest(e), Duration::ZERO))?;
     let started = Instant::now();
-    let result = planner.plan_pieces(request, pieces);
+    let result = planner.plan_pieces(request, &mut CappedPieces(&mut *pieces));
     let planning_time = started.elapsed();
     let report = result.map_err(|e| (e, planning_time))?;
     let malformed = |m: String| (PlanError::Internal(format!("the planner's pieces: {m}")), planning_time);
@@ -212,7 +230,7 @@ pub fn plan_pieces_into(
     let [position, velocity, _] = view.largest_jumps();
     if position > PIECE_POSITION_JUMP || velocity > PIECE_VELOCITY_JUMP {
         return Err(malformed(format!(
-            "they do not join: position jumps by up to {position:e} and velocity by up to {velocity:e} at a break (at most {PIECE_POSITION_JUMP:e} and {PIECE_VELOCITY_JUMP:e})"
+            "they do not join: position jumps by up to {position:.3e} and velocity by up to {velocity:.3e} at a break (at most {PIECE_POSITION_JUMP:e} and {PIECE_VELOCITY_JUMP:e})"
         )));
     }
     let started = Instant::now();
