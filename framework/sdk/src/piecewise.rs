@@ -297,10 +297,14 @@ fn sample_body(
 #[inline(always)]
 fn evaluate(piece: &[[f64; MAX_DOFS]; 4], s: f64, out: &mut Sample) {
     let [c0, c1, c2, c3] = piece;
+    // Estrin's scheme: shorter dependency chains than Horner's (dense sampling is
+    // latency-bound), the AVX2 kernel's operations in the same order.
+    let (s2, s3, s6) = (s * s, s * 3.0, s * 6.0);
     for d in 0..MAX_DOFS {
-        out.position[d] = c0[d] + s * (c1[d] + s * (c2[d] + s * c3[d]));
-        out.velocity[d] = c1[d] + s * (2.0 * c2[d] + s * 3.0 * c3[d]);
-        out.acceleration[d] = 2.0 * c2[d] + s * 6.0 * c3[d];
+        out.position[d] = (c0[d] + c1[d] * s) + (c2[d] + c3[d] * s) * s2;
+        let twice = 2.0 * c2[d];
+        out.velocity[d] = (c1[d] + twice * s) + (s3 * c3[d]) * s;
+        out.acceleration[d] = twice + s6 * c3[d];
     }
 }
 
@@ -318,7 +322,8 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn evaluate(piece: &[[f64; MAX_DOFS]; 4], s: f64, out: &mut Sample) {
         let [c0, c1, c2, c3] = piece;
-        let (vs, s3, s6) = (_mm256_set1_pd(s), _mm256_set1_pd(s * 3.0), _mm256_set1_pd(s * 6.0));
+        let (vs, s2, s3, s6) =
+            (_mm256_set1_pd(s), _mm256_set1_pd(s * s), _mm256_set1_pd(s * 3.0), _mm256_set1_pd(s * 6.0));
         let two = _mm256_set1_pd(2.0);
         // SAFETY (loads and stores): each array has 6 elements; 4 are read or written at 0 and
         // 2 at 4, unaligned.
@@ -327,31 +332,28 @@ mod avx2 {
             let load2 = |c: &[f64; MAX_DOFS]| _mm_loadu_pd(c.as_ptr().add(4));
             let (a0, a1, a2, a3) = (load4(c0), load4(c1), load4(c2), load4(c3));
             let position = _mm256_add_pd(
-                a0,
-                _mm256_mul_pd(
-                    vs,
-                    _mm256_add_pd(a1, _mm256_mul_pd(vs, _mm256_add_pd(a2, _mm256_mul_pd(vs, a3)))),
-                ),
+                _mm256_add_pd(a0, _mm256_mul_pd(a1, vs)),
+                _mm256_mul_pd(_mm256_add_pd(a2, _mm256_mul_pd(a3, vs)), s2),
             );
             let twice = _mm256_mul_pd(two, a2);
-            let velocity = _mm256_add_pd(a1, _mm256_mul_pd(vs, _mm256_add_pd(twice, _mm256_mul_pd(s3, a3))));
+            let velocity = _mm256_add_pd(
+                _mm256_add_pd(a1, _mm256_mul_pd(twice, vs)),
+                _mm256_mul_pd(_mm256_mul_pd(s3, a3), vs),
+            );
             let acceleration = _mm256_add_pd(twice, _mm256_mul_pd(s6, a3));
             _mm256_storeu_pd(out.position.as_mut_ptr(), position);
             _mm256_storeu_pd(out.velocity.as_mut_ptr(), velocity);
             _mm256_storeu_pd(out.acceleration.as_mut_ptr(), acceleration);
-            let (vs, s3, s6, two) = (
-                _mm256_castpd256_pd128(vs),
-                _mm256_castpd256_pd128(s3),
-                _mm256_castpd256_pd128(s6),
-                _mm_set1_pd(2.0),
-            );
+            let half = |v: __m256d| _mm256_castpd256_pd128(v);
+            let (vs, s2, s3, s6, two) = (half(vs), half(s2), half(s3), half(s6), _mm_set1_pd(2.0));
             let (b0, b1, b2, b3) = (load2(c0), load2(c1), load2(c2), load2(c3));
             let position = _mm_add_pd(
-                b0,
-                _mm_mul_pd(vs, _mm_add_pd(b1, _mm_mul_pd(vs, _mm_add_pd(b2, _mm_mul_pd(vs, b3))))),
+                _mm_add_pd(b0, _mm_mul_pd(b1, vs)),
+                _mm_mul_pd(_mm_add_pd(b2, _mm_mul_pd(b3, vs)), s2),
             );
             let twice = _mm_mul_pd(two, b2);
-            let velocity = _mm_add_pd(b1, _mm_mul_pd(vs, _mm_add_pd(twice, _mm_mul_pd(s3, b3))));
+            let velocity =
+                _mm_add_pd(_mm_add_pd(b1, _mm_mul_pd(twice, vs)), _mm_mul_pd(_mm_mul_pd(s3, b3), vs));
             let acceleration = _mm_add_pd(twice, _mm_mul_pd(s6, b3));
             _mm_storeu_pd(out.position.as_mut_ptr().add(4), position);
             _mm_storeu_pd(out.velocity.as_mut_ptr().add(4), velocity);
