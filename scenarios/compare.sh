@@ -38,7 +38,8 @@ for class in 1 2 3 4; do
       sed -e 's/^plugin = "fpc"/plugin = "dmp"/' "$work/fpc.toml" | awk -v extra="$extra" '{ print } /^\[planner.params\]$/ && extra != "" {
           n = split(extra, lines, ";"); for (i = 1; i <= n; i++) print lines[i] }' > "$config"
     fi
-    "$bin" batch "$config" --out "$work/$index" >/dev/null
+    # Each planner writes its own samples, so that planning times compare like for like.
+    "$bin" batch "$config" --out "$work/$index" --form samples >/dev/null
     summary="$work/$index/summary.csv"
     jerk=$(awk -F, 'NR > 1 && $2 == "ok" { print $7 }' "$summary" | median)
     time=$(awk -F, 'NR > 1 && $2 == "ok" { print $3 }' "$summary" | median)

@@ -152,11 +152,14 @@ fn run_unit(
     };
     std::fs::write(&config, text).map_err(|e| Failure::io(&config, e))?;
     let exe = std::env::current_exe().map_err(|e| Failure::input(format!("this executable: {e}")))?;
-    let output = Command::new(exe)
-        .arg(command)
-        .arg(&config)
-        .arg("--out")
-        .arg(&dir)
+    let mut child = Command::new(exe);
+    child.arg(command).arg(&config).arg("--out").arg(&dir);
+    if command == "batch" {
+        // Planning times compared like for like: each planner writes its own samples (the
+        // fPC planner's pieces, sampled by the host, would leave its output untimed).
+        child.args(["--form", "samples"]);
+    }
+    let output = child
         .output()
         .map_err(|e| Failure::input(format!("running {command} for {name}: {e}")))?;
     // A batch succeeds even when scenes fail (they are rows); a simulation that did not
