@@ -33,9 +33,9 @@ fn assert_holds(library: &Path, params: Option<&str>, summary: &str) {
 
 #[test]
 fn the_shipped_planners_hold_every_claim() {
-    assert_holds(&artifacts().plugin("fpc"), None, "planner `fpc`: 18 passed, 0 skipped");
+    assert_holds(&artifacts().plugin("fpc"), None, "planner `fpc`: 19 passed, 0 skipped");
     // The DMP claims orientation and obstacles only; what it does not claim is skipped.
-    assert_holds(&artifacts().plugin("dmp"), None, "planner `dmp`: 13 passed, 5 skipped");
+    assert_holds(&artifacts().plugin("dmp"), None, "planner `dmp`: 13 passed, 6 skipped");
 }
 
 #[test]
@@ -49,7 +49,7 @@ fn the_c_example_holds_every_claim() {
     let (code, stdout, _) = check(library, None);
     assert_eq!(code, Some(0), "{stdout}");
     assert!(stdout.contains("claims: orientation, via_points, exact_goal, moving_start"), "{stdout}");
-    assert!(stdout.contains("planner `min_jerk`: 15 passed, 3 skipped (not claimed), 0 failed"), "{stdout}");
+    assert!(stdout.contains("planner `min_jerk`: 15 passed, 4 skipped (not claimed), 0 failed"), "{stdout}");
 }
 
 #[test]
@@ -87,6 +87,13 @@ fn each_misbehaviour_fails_its_own_rows() {
         ("ignore_obstacles", &["FAIL  the path keeps the clearance from every obstacle", "obstacles[0]"]),
         ("miss_goal", &["FAIL  goal state is met exactly: goal error: position 9.99"]),
         ("ignore_arm", &["FAIL  keeps a described arm's links clear", "the arm's `upper_arm` comes -"]),
+        (
+            "pieces_gap",
+            &[
+                "FAIL  returns cubic pieces that join",
+                "plan_pieces: internal planner error: the planner's pieces: they do not join: position jumps by up to 1.000e-3",
+            ],
+        ),
         // Behaves, but accepts any parameter and leaves velocities unwritten.
         (
             "linear",

@@ -15,12 +15,13 @@ use crate::verify::{self, Safety, Verdict};
 const FIRST: [&str; 2] =
     ["starts with the given parameters and describes itself", "rejects an unknown parameter and names it"];
 /// The rows after the conformance suite's.
-const LAST: [&str; 5] = [
+const LAST: [&str; 6] = [
     "every plan passes the host's output checks (count, times, finite values, start, exact goal, clearance)",
     "fills exactly the buffer it asks for: once, the request's size, every sample, nothing outside, zeros past its DoFs",
     "returns an allocation error when the host has no buffer for it",
     "refuses a request struct smaller than planner ABI v1",
     "keeps a described arm's links clear (human arm, an obstacle beside the upper arm): the host's own rollout of the arm along the plan keeps the link clearance",
+    "returns cubic pieces that join, start at 0 and end at the duration, and are the trajectory its samples are (on every request its claims cover)",
 ];
 
 /// Every planner row's name, in order.
@@ -66,6 +67,7 @@ pub fn run_row(
             2 => no_buffer(&mut planner),
             3 => small_request(&mut planner),
             4 => keeps_the_arm_clear(&mut planner),
+            5 => pieces_are_the_plan(&mut planner, options),
             _ => Outcome::Failed(format!("no row {row}")),
         },
     }
@@ -117,6 +119,48 @@ fn keeps_the_arm_clear(planner: &mut PluginPlanner) -> Outcome {
         })
     })();
     result.unwrap_or_else(Outcome::Failed)
+}
+
+/// The pieces claim (`offers_pieces`): through the host's own path (`plan_pieces_into`, the
+/// pieces checked and sampled by the host), on every request the claims cover, the samples
+/// from the pieces are the plugin's own samples to 1e-9.
+fn pieces_are_the_plan(planner: &mut PluginPlanner, options: &Options) -> Outcome {
+    if !planner.offers_pieces() {
+        return Outcome::Skipped("the planner does not offer cubic pieces");
+    }
+    let info = planner.describe();
+    let clearance_m =
+        if info.capabilities.collision_free { options.clearance - options.clearance_tolerance } else { 0.0 };
+    for (what, request) in claimed_requests(planner) {
+        let dense = match plan(planner, &request) {
+            Ok(samples) => samples,
+            Err(e) => return Outcome::Failed(format!("{what}: plan failed: {e}")),
+        };
+        let (mut pieces, mut from_pieces) = (Vec::new(), Vec::new());
+        let safety = Safety { clearance_m };
+        if let Err((e, _)) = crate::plan_pieces_into(planner, &request, safety, &mut pieces, &mut from_pieces)
+        {
+            return Outcome::Failed(format!("{what}: plan_pieces: {e}"));
+        }
+        let worst = dense
+            .iter()
+            .zip(&from_pieces)
+            .flat_map(|(a, b)| {
+                let values = |s: &Sample| -> Vec<f64> {
+                    s.position.iter().chain(&s.velocity).chain(&s.acceleration).copied().collect()
+                };
+                values(a).into_iter().zip(values(b)).map(|(x, y)| (x - y).abs())
+            })
+            .fold(0.0_f64, f64::max);
+        if dense.len() != from_pieces.len() || !(worst <= 1e-9) {
+            return Outcome::Failed(format!(
+                "{what}: the samples of its pieces differ from its samples by up to {worst:e} ({} against {} samples)",
+                from_pieces.len(),
+                dense.len()
+            ));
+        }
+    }
+    Outcome::Passed
 }
 
 fn reach() -> PlanRequest {

@@ -159,9 +159,7 @@ fn run_unit(
         // fPC planner's pieces, sampled by the host, would leave its output untimed).
         child.args(["--form", "samples"]);
     }
-    let output = child
-        .output()
-        .map_err(|e| Failure::input(format!("running {command} for {name}: {e}")))?;
+    let output = child.output().map_err(|e| Failure::input(format!("running {command} for {name}: {e}")))?;
     // A batch succeeds even when scenes fail (they are rows); a simulation that did not
     // do what was asked exits 1 with its summary written. Anything else is a failure here.
     let written = dir.join(if command == "batch" { "summary.csv" } else { "summary.toml" });
