@@ -151,8 +151,9 @@ fn pieces_are_the_plan(planner: &mut PluginPlanner, options: &Options) -> Outcom
                 };
                 values(a).into_iter().zip(values(b)).map(|(x, y)| (x - y).abs())
             })
-            .fold(0.0_f64, f64::max);
-        if dense.len() != from_pieces.len() || !(worst <= 1e-9) {
+            // A NaN difference is kept (f64::max would drop it).
+            .fold(0.0_f64, |most, d| if d.is_nan() || d > most { d } else { most });
+        if dense.len() != from_pieces.len() || worst.is_nan() || worst > 1e-9 {
             return Outcome::Failed(format!(
                 "{what}: the samples of its pieces differ from its samples by up to {worst:e} ({} against {} samples)",
                 from_pieces.len(),
