@@ -335,7 +335,7 @@ fn plugin_failures_exit_three_without_crashing_the_host() {
         .replace("samples = 300\nclearance = 0.1\nseed = 7", "mode = \"panic_on_plan\"");
     for (what, text, fragment) in [
         ("wrong ABI", wrong_abi, "ABI version 999 does not match"),
-        ("panicking plugin", panicking, "planner panicked: deliberate panic inside plan()"),
+        ("panicking plugin", panicking, "planner panicked: deliberate panic inside plan_pieces()"),
     ] {
         let config = write(&dir, "plugin.toml", &text);
         let (out, _, stderr) = run(artifacts()
