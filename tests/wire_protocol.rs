@@ -40,6 +40,23 @@ fn layout(doc: &str, name: &str) -> (usize, Vec<(usize, String, String)>) {
     (size, rows)
 }
 
+/// tests/c/wire_layout.c built by the system C compiler (C11, warnings as errors) into the
+/// scratch directory `scratch`; returns the executable.
+fn c_reader(scratch: &str) -> std::path::PathBuf {
+    let root = workspace_root();
+    let out = humotion_tests::scratch_dir(scratch).join("wire_layout");
+    let status = std::process::Command::new("cc")
+        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(root.join("framework/transport/include"))
+        .arg("-o")
+        .arg(&out)
+        .arg(root.join("tests/c/wire_layout.c"))
+        .status()
+        .expect("a C compiler (cc) builds the header's test");
+    assert!(status.success());
+    out
+}
+
 /// The indented hex block after the line containing `marker`, joined.
 fn documented_hex(doc: &str, marker: &str) -> String {
     doc.lines()
@@ -186,16 +203,7 @@ fn the_checksum_test_vector_is_what_the_encoder_writes() {
 fn the_c_header_agrees_with_the_rust_types_and_the_test_vector() {
     let root = workspace_root();
     let include = root.join("framework/transport/include");
-    let out = humotion_tests::scratch_dir("wire-c-header").join("wire_layout");
-    let status = std::process::Command::new("cc")
-        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I"])
-        .arg(&include)
-        .arg("-o")
-        .arg(&out)
-        .arg(root.join("tests/c/wire_layout.c"))
-        .status()
-        .expect("a C compiler (cc) builds the header's test");
-    assert!(status.success());
+    let out = c_reader("wire-c-header");
     let cxx = std::process::Command::new("c++")
         .args(["-x", "c++", "-std=c++17", "-fsyntax-only", "-Wall", "-Werror", "-I"])
         .arg(&include)
@@ -368,17 +376,7 @@ fn the_pieces_message_is_documented_and_read_alike_in_c() {
     assert!(doc.contains(&format!("{}-byte pieces message", message.len())));
 
     // The C reader: layout, checksum, and the value at 0.75 s.
-    let include = root.join("framework/transport/include");
-    let out = humotion_tests::scratch_dir("wire-c-pieces").join("wire_layout");
-    let status = std::process::Command::new("cc")
-        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I"])
-        .arg(&include)
-        .arg("-o")
-        .arg(&out)
-        .arg(root.join("tests/c/wire_layout.c"))
-        .status()
-        .expect("a C compiler (cc) builds the header's test");
-    assert!(status.success());
+    let out = c_reader("wire-c-pieces");
     let arm_state = out.with_file_name("arm_state.bin");
     let layout = ArmStateLayout::new(["j"], ["c"], 1).unwrap();
     let summary = ArmStateSummary {

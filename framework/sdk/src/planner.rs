@@ -171,7 +171,8 @@ pub trait Planner {
     -> Result<PlanReport, PlanError>;
 
     /// Whether [`Planner::plan_pieces`] is implemented: the planner can return its
-    /// trajectory as exact cubic pieces. The default is `false`.
+    /// trajectory as exact cubic pieces. Fixed for an instance's life (the host asks once).
+    /// The default is `false`.
     fn offers_pieces(&self) -> bool {
         false
     }

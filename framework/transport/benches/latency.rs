@@ -74,7 +74,7 @@ fn child(mode: &str, name: &str, size: usize, rounds: usize) {
                 continue;
             };
             let received = now_ns();
-            assert_eq!(message.pieces().pieces().len(), size);
+            assert_eq!(message.pieces().map(|p| p.pieces().len()), Some(size));
             latencies.push(received.saturating_sub(message.header().send_time_ns));
         }
     } else {

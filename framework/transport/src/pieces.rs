@@ -5,7 +5,7 @@
 use humotion_sdk::{Piece, PieceBuffer, Pieces, PlanError};
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::wire::{Problem, WireHeader, checksum_of, planner_name};
+use crate::wire::{Problem, WireHeader, checksum_of, message_bytes, planner_name, read_message};
 use crate::{Loan, Prepared, Publisher, Received, Subscriber, TrajectoryInfo, TransportError};
 
 /// `magic` of a pieces message: the bytes `H`, `M`, `T`, `P` in memory.
@@ -244,22 +244,13 @@ impl ReceivedPieces {
     }
 
     /// The trajectory, evaluated in place ([`Pieces::at`], [`Pieces::sample_into`]). The
-    /// pieces were checked on receipt unless the subscriber turned verification off.
-    pub fn pieces(&self) -> Pieces<'_> {
+    /// pieces were checked on receipt unless the subscriber turned verification off; the
+    /// header checks, which always run, leave at least one piece of 3 or 6 DoFs, so this is
+    /// `None` only for a message that did not come through a subscriber's checks.
+    pub fn pieces(&self) -> Option<Pieces<'_>> {
         let header = self.header();
-        let pieces = as_sdk_pieces(self.sample.payload());
-        // The header checks on receipt (always run) ensure a piece and 3 or 6 DoFs.
-        Pieces::trusted(header.dof_count as usize, pieces, header.end_time_s)
-            .unwrap_or_else(|| unreachable_pieces(header))
+        Pieces::trusted(header.dof_count as usize, as_sdk_pieces(self.sample.payload()), header.end_time_s)
     }
-}
-
-#[cold]
-fn unreachable_pieces(header: &PiecesHeader) -> Pieces<'static> {
-    // Not reachable (see `ReceivedPieces::pieces`); a constant trajectory at 0 rather than
-    // a panic in a consumer's control loop.
-    static ZERO: [Piece; 1] = [Piece { start: 0.0, coefficients: [[0.0; 6]; 4] }];
-    Pieces::trusted(3, &ZERO, header.end_time_s.max(1.0)).unwrap_or_else(|| unreachable!())
 }
 
 /// Encodes a pieces message as raw bytes (the header, then the pieces), as a capture or a
@@ -273,48 +264,12 @@ pub fn encode_pieces(
     let wire: Vec<WirePiece> =
         pieces.pieces().iter().map(|p| WirePiece { start: p.start, coefficients: p.coefficients }).collect();
     let header = pieces_header(publisher_id, sequence, info, &wire, pieces.span().1);
-    let mut bytes = Vec::with_capacity(size_of::<PiecesHeader>() + size_of_val(wire.as_slice()));
-    // SAFETY: plain old data without padding: #[repr(C)] of 8-byte fields and pairs of
-    // 4-byte fields.
-    unsafe {
-        bytes.extend_from_slice(std::slice::from_raw_parts(
-            (&raw const header).cast::<u8>(),
-            size_of::<PiecesHeader>(),
-        ));
-        bytes.extend_from_slice(std::slice::from_raw_parts(
-            wire.as_ptr().cast::<u8>(),
-            size_of_val(wire.as_slice()),
-        ));
-    }
-    bytes
+    message_bytes(&header, &wire)
 }
 
 /// Decodes a pieces message from raw bytes, checked as a subscriber checks it. Any bytes
 /// give a result or an error, never a panic.
 pub fn decode_pieces(header: &[u8], payload: &[u8]) -> Result<(PiecesHeader, Vec<Piece>), String> {
-    if header.len() != size_of::<PiecesHeader>() {
-        return Err(format!("a header is {} bytes, got {}", size_of::<PiecesHeader>(), header.len()));
-    }
-    if !payload.len().is_multiple_of(size_of::<WirePiece>()) {
-        return Err(format!(
-            "a payload of {} bytes is not a whole number of {}-byte pieces",
-            payload.len(),
-            size_of::<WirePiece>()
-        ));
-    }
-    // SAFETY: plain old data (every bit pattern valid), read unaligned from slices of exactly
-    // their size.
-    let header: PiecesHeader = unsafe { header.as_ptr().cast::<PiecesHeader>().read_unaligned() };
-    let pieces: Vec<WirePiece> = payload
-        .chunks_exact(size_of::<WirePiece>())
-        // SAFETY: as above.
-        .map(|chunk| unsafe { chunk.as_ptr().cast::<WirePiece>().read_unaligned() })
-        .collect();
-    header.validate(&pieces, true).map_err(|problem| match problem {
-        Problem::Version(found) => {
-            format!("format version {found}, this build reads {PIECES_FORMAT_VERSION}")
-        }
-        Problem::Corrupt(message) => message,
-    })?;
+    let (header, pieces) = read_message::<PiecesHeader>(header, payload, "pieces")?;
     Ok((header, as_sdk_pieces(&pieces).to_vec()))
 }

@@ -250,10 +250,11 @@ fn pieces_arrive_bit_identical_and_evaluate_as_sent() {
         let got = subscriber.next(Some(Duration::from_secs(5))).unwrap().unwrap();
         assert_eq!((got.header().sequence, got.header().planner(), got.missed()), (sequence, "fpc", 0));
         assert_eq!((got.header().piece_count, got.header().end_time_s), (300, 2.0));
-        assert_eq!(got.pieces().pieces(), sent.pieces());
+        let received = got.pieces().unwrap();
+        assert_eq!(received.pieces(), sent.pieces());
         let (mut a, mut b) = (Sample::default(), Sample::default());
         for t in [0.0, 0.77, 1.999, 2.0] {
-            got.pieces().at(t, &mut a);
+            received.at(t, &mut a);
             view.at(t, &mut b);
             assert_eq!(a, b);
             assert!((a.position[5] - 6.0 * (t * t * t - t)).abs() < 1e-12, "{t}: {a:?}");

@@ -363,20 +363,54 @@ pub fn encode(
         send_time_ns: 0,
     };
     header.checksum = checksum(&header, &wire);
-    let mut bytes = Vec::with_capacity(size_of::<TrajectoryHeader>() + size_of_val(wire.as_slice()));
-    // SAFETY: plain old data without padding bytes left uninitialised: TrajectoryHeader
-    // and WireSample are #[repr(C)] of 8-byte fields and pairs of 4-byte fields.
+    message_bytes(&header, &wire)
+}
+
+/// A message as raw bytes: the header, then the items.
+pub(crate) fn message_bytes<H: WireHeader>(header: &H, items: &[H::Item]) -> Vec<u8> {
+    let mut bytes = Vec::with_capacity(size_of::<H>() + size_of_val(items));
+    // SAFETY: every `WireHeader` (sealed: this crate's two) and its item are #[repr(C)]
+    // plain old data of 8-byte fields and pairs of 4-byte fields, without padding.
     unsafe {
         bytes.extend_from_slice(std::slice::from_raw_parts(
-            (&raw const header).cast::<u8>(),
-            size_of::<TrajectoryHeader>(),
+            std::ptr::from_ref(header).cast::<u8>(),
+            size_of::<H>(),
         ));
-        bytes.extend_from_slice(std::slice::from_raw_parts(
-            wire.as_ptr().cast::<u8>(),
-            size_of_val(wire.as_slice()),
-        ));
+        bytes.extend_from_slice(std::slice::from_raw_parts(items.as_ptr().cast::<u8>(), size_of_val(items)));
     }
     bytes
+}
+
+/// A message read back from raw bytes (`what`: the items' name, for errors) and checked as
+/// a subscriber checks it. Any bytes give a result or an error, never a panic.
+pub(crate) fn read_message<H: WireHeader>(
+    header: &[u8],
+    payload: &[u8],
+    what: &str,
+) -> Result<(H, Vec<H::Item>), String> {
+    if header.len() != size_of::<H>() {
+        return Err(format!("a header is {} bytes, got {}", size_of::<H>(), header.len()));
+    }
+    if !payload.len().is_multiple_of(size_of::<H::Item>()) {
+        return Err(format!(
+            "a payload of {} bytes is not a whole number of {}-byte {what}",
+            payload.len(),
+            size_of::<H::Item>()
+        ));
+    }
+    // SAFETY: plain old data (integers and floats, every bit pattern valid; see
+    // `message_bytes`), read unaligned from slices of exactly their size.
+    let header: H = unsafe { header.as_ptr().cast::<H>().read_unaligned() };
+    let items: Vec<H::Item> = payload
+        .chunks_exact(size_of::<H::Item>())
+        // SAFETY: as above.
+        .map(|chunk| unsafe { chunk.as_ptr().cast::<H::Item>().read_unaligned() })
+        .collect();
+    header.validate(&items, true).map_err(|problem| match problem {
+        Problem::Version(found) => format!("format version {found}, this build reads {}", H::FORMAT_VERSION),
+        Problem::Corrupt(message) => message,
+    })?;
+    Ok((header, items))
 }
 
 /// Decodes a trajectory message from raw bytes, as they would come from a capture, a file
@@ -384,28 +418,7 @@ pub fn encode(
 /// as a subscriber checks them (magic, version, counts, checksum, finite values in time
 /// order). Any bytes give a result or an error, never a panic.
 pub fn decode(header: &[u8], payload: &[u8]) -> Result<(TrajectoryHeader, Vec<Sample>), String> {
-    if header.len() != size_of::<TrajectoryHeader>() {
-        return Err(format!("a header is {} bytes, got {}", size_of::<TrajectoryHeader>(), header.len()));
-    }
-    if !payload.len().is_multiple_of(size_of::<WireSample>()) {
-        return Err(format!(
-            "a payload of {} bytes is not a whole number of {}-byte samples",
-            payload.len(),
-            size_of::<WireSample>()
-        ));
-    }
-    // SAFETY: both types are plain old data (integers and floats, every bit pattern valid),
-    // read unaligned from slices of exactly their size.
-    let header: TrajectoryHeader = unsafe { header.as_ptr().cast::<TrajectoryHeader>().read_unaligned() };
-    let samples: Vec<WireSample> = payload
-        .chunks_exact(size_of::<WireSample>())
-        // SAFETY: as above.
-        .map(|chunk| unsafe { chunk.as_ptr().cast::<WireSample>().read_unaligned() })
-        .collect();
-    validate(&header, &samples, true).map_err(|problem| match problem {
-        Problem::Version(found) => format!("format version {found}, this build reads {FORMAT_VERSION}"),
-        Problem::Corrupt(message) => message,
-    })?;
+    let (header, samples) = read_message::<TrajectoryHeader>(header, payload, "samples")?;
     Ok((header, as_sdk_samples(&samples).to_vec()))
 }
 

@@ -162,7 +162,9 @@ fn listen_pieces(args: &Args, timeout: Option<std::time::Duration>) -> Result<()
                 header.sequence
             );
         }
-        let pieces = message.pieces();
+        let Some(pieces) = message.pieces() else {
+            return Err(Failure::plugin(format!("service `{service}`: a pieces message without pieces")));
+        };
         let (start, end) = pieces.span();
         if args.out.is_some() || args.mcap.is_some() {
             // The sample times of a request of this period over the span (the last at the end).

@@ -1,5 +1,6 @@
 //! Planner plugins behind the safe [`Planner`] trait.
 
+use std::cell::OnceCell;
 use std::ffi::c_void;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
@@ -59,7 +60,7 @@ impl PlannerLibrary {
         // SAFETY: valid arguments for the duration of the call; the shim catches panics.
         let status = unsafe { (self.vtable.create)(&args, &mut instance, &mut *message) };
         let instance = created(status, instance, &message, &key, self.path, self.name())?;
-        Ok(PluginPlanner { library: *self, instance, checks_requests: true })
+        Ok(PluginPlanner { library: *self, instance, checks_requests: true, offers_pieces: OnceCell::new() })
     }
 }
 
@@ -70,6 +71,9 @@ pub struct PluginPlanner {
     instance: *mut c_void,
     /// Whether requests are validated before the plugin sees them (the host's gate).
     checks_requests: bool,
+    /// [`Planner::offers_pieces`], asked of the plugin once: what an instance returns is
+    /// fixed from its creation, and the host asks before every plan (`plan_as`).
+    offers_pieces: OnceCell<bool>,
 }
 
 // SAFETY: an instance is only ever used through `&mut self` or `&self` from one thread at a
@@ -299,8 +303,10 @@ impl Planner for PluginPlanner {
     /// The plugin claims pieces ([`CAPABILITY_PIECES`]) and its table has `plan_pieces`
     /// (an older plugin's table has not, and reads as not offering them).
     fn offers_pieces(&self) -> bool {
-        let (status, bits, _) = self.describe_raw();
-        status == STATUS_OK && bits & CAPABILITY_PIECES != 0 && self.library.vtable.plan_pieces.is_some()
+        *self.offers_pieces.get_or_init(|| {
+            let (status, bits, _) = self.describe_raw();
+            status == STATUS_OK && bits & CAPABILITY_PIECES != 0 && self.library.vtable.plan_pieces.is_some()
+        })
     }
 
     fn plan_pieces(

@@ -69,13 +69,14 @@ fn write_message(message: *mut HmMessage, text: &str) {
     }
 }
 
-struct HostSampleBuffer {
+/// A buffer the host hands out through its callback `allocate` (samples or pieces).
+struct HostBuffer<T> {
     ctx: *mut c_void,
-    allocate: HmAllocateSamples,
+    allocate: unsafe extern "C" fn(ctx: *mut c_void, count: usize) -> *mut T,
 }
 
-impl SampleBuffer for HostSampleBuffer {
-    fn allocate(&mut self, count: usize) -> Result<&mut [Sample], PlanError> {
+impl<T> HostBuffer<T> {
+    fn get(&mut self, count: usize) -> Result<&mut [T], PlanError> {
         // SAFETY: the host guarantees the callback and context are valid for this call.
         let ptr = unsafe { (self.allocate)(self.ctx, count) };
         if ptr.is_null() {
@@ -84,28 +85,20 @@ impl SampleBuffer for HostSampleBuffer {
         if count == 0 {
             return Ok(&mut []);
         }
-        // SAFETY: the host returned `count` writable samples that stay valid for this call.
+        // SAFETY: the host returned `count` writable elements that stay valid for this call.
         Ok(unsafe { std::slice::from_raw_parts_mut(ptr, count) })
     }
 }
 
-struct HostPieceBuffer {
-    ctx: *mut c_void,
-    allocate: HmAllocatePieces,
+impl SampleBuffer for HostBuffer<Sample> {
+    fn allocate(&mut self, count: usize) -> Result<&mut [Sample], PlanError> {
+        self.get(count)
+    }
 }
 
-impl PieceBuffer for HostPieceBuffer {
+impl PieceBuffer for HostBuffer<Piece> {
     fn allocate(&mut self, count: usize) -> Result<&mut [Piece], PlanError> {
-        // SAFETY: the host guarantees the callback and context are valid for this call.
-        let ptr = unsafe { (self.allocate)(self.ctx, count) };
-        if ptr.is_null() {
-            return Err(PlanError::OutputAllocation { requested: count });
-        }
-        if count == 0 {
-            return Ok(&mut []);
-        }
-        // SAFETY: the host returned `count` writable pieces that stay valid for this call.
-        Ok(unsafe { std::slice::from_raw_parts_mut(ptr, count) })
+        self.get(count)
     }
 }
 
@@ -241,7 +234,7 @@ unsafe extern "C" fn plan<P: PlannerPlugin>(
         planned::<P>(instance, request, output, PLAN_OUTPUT_V1_SIZE, |planner, request, output| {
             // SAFETY: within the v1 fields.
             let (ctx, allocate) = ((*output).ctx, (*output).allocate_samples);
-            planner.plan(request, &mut HostSampleBuffer { ctx, allocate })
+            planner.plan(request, &mut HostBuffer { ctx, allocate })
         })
     }
 }
@@ -261,7 +254,7 @@ unsafe extern "C" fn plan_pieces<P: PlannerPlugin>(
                     "plan_pieces called without an allocate_pieces callback".into(),
                 ));
             };
-            planner.plan_pieces(request, &mut HostPieceBuffer { ctx, allocate })
+            planner.plan_pieces(request, &mut HostBuffer { ctx, allocate })
         })
     }
 }
