@@ -236,13 +236,9 @@ impl Chain {
     }
 
     fn update_pass<const MODE: u8>(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) {
-        // The joints' sines and cosines first: independent of each other, they overlap here,
-        // where inside the loop each would wait on the frame before it.
-        for (i, joint) in self.joints.iter().enumerate() {
-            if joint.kind == JointKind::Revolute {
-                ws.sin_cos[i] = q[i].sin_cos();
-            }
-        }
+        // The joints' sines and cosines first, all at once (vectorised; inside the loop each
+        // would wait on the frame before it). A prismatic joint's entry is computed, unused.
+        crate::trig::sin_cos_into(q, &mut ws.sin_cos);
         let mut r_prev = Matrix3::identity();
         let mut p_prev = Vector3::zeros();
         let mut w_prev = Vector3::zeros();
