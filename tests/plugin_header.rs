@@ -93,9 +93,12 @@ fn every_struct_has_the_rust_layout() {
             via_point_count,
             obstacles,
             obstacle_count,
-            arm
+            arm,
+            obstacle_motions
         ]
     );
+    same_layout!(c, humotion_sdk::MotionKnot, "HmMotionKnot", [time, offset]);
+    same_layout!(c, HmObstacleMotion, "HmObstacleMotion", [kind, velocity, knots, knot_count]);
     same_layout!(c, HmLinkCapsule, "HmLinkCapsule", [name, from, to, radius]);
     same_layout!(
         c,
@@ -207,6 +210,10 @@ fn constants_and_symbols_are_the_rust_ones() {
         ("HUMOTION_STAGE_TWO_VIA_POINTS", PlanStage::TwoViaPoints as i64),
         ("HUMOTION_STAGE_NOT_APPLICABLE", PlanStage::NotApplicable as i64),
         ("HUMOTION_PLAN_REQUEST_V1_SIZE", PLAN_REQUEST_V1_SIZE as i64),
+        ("HUMOTION_PLAN_REQUEST_ARM_SIZE", PLAN_REQUEST_ARM_SIZE as i64),
+        ("HUMOTION_MOTION_FIXED", motion_kind::FIXED.into()),
+        ("HUMOTION_MOTION_VELOCITY", motion_kind::VELOCITY.into()),
+        ("HUMOTION_MOTION_PATH", motion_kind::PATH.into()),
         ("HUMOTION_CONTROL_INPUT_V1_SIZE", CONTROL_INPUT_V1_SIZE as i64),
         ("HUMOTION_PLAN_OUTPUT_V1_SIZE", PLAN_OUTPUT_V1_SIZE as i64),
         ("HUMOTION_PLANNER_VTABLE_V1_SIZE", PLANNER_VTABLE_V1_SIZE as i64),
@@ -216,7 +223,7 @@ fn constants_and_symbols_are_the_rust_ones() {
         assert_eq!(constant(name), *value, "{name}");
     }
     // Each capability bit is the one Capabilities::to_bits sets for that flag alone.
-    let flags: [(&str, Capabilities); 7] = [
+    let flags: [(&str, Capabilities); 8] = [
         ("HUMOTION_CAP_ORIENTATION", Capabilities { orientation: true, ..Default::default() }),
         ("HUMOTION_CAP_OBSTACLES", Capabilities { obstacles: true, ..Default::default() }),
         ("HUMOTION_CAP_VIA_POINTS", Capabilities { via_points: true, ..Default::default() }),
@@ -224,6 +231,7 @@ fn constants_and_symbols_are_the_rust_ones() {
         ("HUMOTION_CAP_MOVING_START", Capabilities { moving_start: true, ..Default::default() }),
         ("HUMOTION_CAP_COLLISION_FREE", Capabilities { collision_free: true, ..Default::default() }),
         ("HUMOTION_CAP_ARM", Capabilities { arm: true, ..Default::default() }),
+        ("HUMOTION_CAP_MOVING_OBSTACLES", Capabilities { moving_obstacles: true, ..Default::default() }),
     ];
     for (name, flag) in flags {
         assert_eq!(constant(name) as u64, flag.to_bits(), "{name}");

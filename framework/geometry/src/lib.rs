@@ -11,14 +11,14 @@
 //!
 //! ```
 //! use humotion_geometry::ObstacleSet;
-//! use humotion_sdk::Obstacle;
+//! use humotion_sdk::{Obstacle, ObstacleMotion};
 //! let set = ObstacleSet::new(&[Obstacle::Sphere { center: [0.0; 3], radius: 0.1 }]).unwrap();
 //! let (d, index) = set.segment_distance([-1.0, 0.3, 0.0], [1.0, 0.3, 0.0]);
 //! assert!((d - 0.2).abs() < 1e-12 && index == Some(0));
 //! ```
 #![deny(missing_docs)]
 
-use humotion_sdk::Obstacle;
+use humotion_sdk::{Obstacle, ObstacleMotion};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::shape::{Segment, SharedShape};
@@ -407,6 +407,61 @@ impl ObstacleSet {
         best
     }
 
+    /// [`ObstacleSet::polyline_clearance`] for obstacles that move: `points` are timed
+    /// (seconds, increasing) and `motions` gives one motion per obstacle (empty: none moves;
+    /// see [`humotion_sdk::ObstacleMotion`]). The hand moves straight and at constant speed
+    /// between samples, and an obstacle linearly between its path's knots, so each sample
+    /// interval split at the knots is a straight segment in the obstacle's frame: the
+    /// clearance is exact, continuously in time. The obstacles of `self` are where they are
+    /// at t = 0.
+    pub fn timed_polyline_clearance(
+        &self,
+        points: impl IntoIterator<Item = (f64, Point3)>,
+        motions: &[ObstacleMotion],
+    ) -> Option<PathClearance> {
+        if motions.iter().all(ObstacleMotion::is_fixed) {
+            return self.polyline_clearance(points.into_iter().map(|(_, p)| p));
+        }
+        let fixed = ObstacleMotion::Fixed;
+        let mut best: Option<PathClearance> = None;
+        let mut previous: Option<(f64, Point3)> = None;
+        for (segment, (t, p)) in points.into_iter().enumerate() {
+            let (ta, a) = previous.unwrap_or((t, p));
+            let span = t - ta;
+            // Where the hand is at time s of this interval (its start for a degenerate one).
+            let hand = |s: f64| -> Point3 {
+                if span > 0.0 {
+                    let u = (s - ta) / span;
+                    std::array::from_fn(|d| a[d] + u * (p[d] - a[d]))
+                } else {
+                    a
+                }
+            };
+            for obstacle in 0..self.items.len() {
+                let motion = motions.get(obstacle).unwrap_or(&fixed);
+                let relative = |s: f64| -> Point3 {
+                    let (h, o) = (hand(s), motion.offset_at(s));
+                    std::array::from_fn(|d| h[d] - o[d])
+                };
+                let mut from = ta;
+                let breaks = motion.breaks_between(ta, t).chain(std::iter::once(t));
+                for to in breaks {
+                    let (distance, fraction) =
+                        self.segment_signed_distance_to(obstacle, relative(from), relative(to));
+                    if best.is_none_or(|b| distance < b.distance) {
+                        let at = from + fraction * (to - from);
+                        let start = segment.saturating_sub(1);
+                        let fraction = if span > 0.0 { ((at - ta) / span).clamp(0.0, 1.0) } else { 0.0 };
+                        best = Some(PathClearance { distance, obstacle, segment: start, fraction });
+                    }
+                    from = to;
+                }
+            }
+            previous = Some((t, p));
+        }
+        best
+    }
+
     /// Smallest signed distance from the polyline through `points` to any obstacle surface,
     /// with the obstacle index (see [`ObstacleSet::polyline_clearance`]; infinite and `None`
     /// without obstacles).
@@ -537,5 +592,70 @@ mod tests {
         ])
         .unwrap_err();
         assert!(e.contains("obstacles[1]"), "{e}");
+    }
+
+    #[test]
+    fn an_obstacle_that_crosses_between_two_samples_is_caught() {
+        // The hand goes along x in 2 s; a ball crosses its path along y and meets it at t = 1.
+        let ball = set(Obstacle::Sphere { center: [0.0, -1.0, 0.0], radius: 0.1 });
+        let motion = [ObstacleMotion::Velocity([0.0, 1.0, 0.0])];
+        let path = [(0.0, [-1.0, 0.0, 0.0]), (2.0, [1.0, 0.0, 0.0])];
+        let c = ball.timed_polyline_clearance(path, &motion).unwrap();
+        assert!((c.distance + 0.1).abs() < 1e-12, "{c:?}");
+        assert!((c.fraction - 0.5).abs() < 1e-12 && c.segment == 0, "{c:?}");
+        // Frozen where they are written, or where they are at either sample, it is missed.
+        assert!(ball.polyline_clearance(path.map(|(_, p)| p)).unwrap().distance > 0.8);
+        // Without motions the timed form is the untimed one.
+        assert_eq!(ball.timed_polyline_clearance(path, &[]), ball.polyline_clearance(path.map(|(_, p)| p)));
+    }
+
+    #[test]
+    fn timed_clearance_is_the_minimum_over_time_of_every_shape() {
+        use humotion_sdk::MotionKnot;
+        let obstacles = [
+            Obstacle::Sphere { center: [0.3, 0.2, 0.0], radius: 0.1 },
+            Obstacle::Box {
+                center: [-0.2, 0.3, 0.1],
+                half_extents: [0.05, 0.1, 0.08],
+                rotation_rpy: [0.3, 0.1, -0.4],
+            },
+            Obstacle::Capsule { a: [0.0, -0.3, 0.0], b: [0.1, -0.3, 0.2], radius: 0.04 },
+        ];
+        let motions = [
+            ObstacleMotion::Path(vec![
+                MotionKnot { time: 0.3, offset: [0.0; 3] },
+                MotionKnot { time: 0.55, offset: [-0.2, -0.25, 0.05] },
+                MotionKnot { time: 0.9, offset: [0.1, -0.1, 0.0] },
+            ]),
+            ObstacleMotion::Velocity([0.2, -0.35, -0.1]),
+            ObstacleMotion::Path(vec![
+                MotionKnot { time: 0.0, offset: [0.0; 3] },
+                MotionKnot { time: 0.5, offset: [0.0, 0.3, 0.0] },
+            ]),
+        ];
+        let set = ObstacleSet::new(&obstacles).unwrap();
+        // A curved hand path sampled at 20 Hz over 1 s.
+        let hand = |t: f64| [0.4 * (3.0 * t).cos() - 0.1, 0.3 * (2.0 * t).sin(), 0.05 * t];
+        let points: Vec<(f64, Point3)> = (0..=20).map(|i| i as f64 / 20.0).map(|t| (t, hand(t))).collect();
+        let c = set.timed_polyline_clearance(points.iter().copied(), &motions).unwrap();
+        // Brute force: the same straight-between-samples hand, at 20 000 instants.
+        let mut brute = (f64::INFINITY, 0);
+        for k in 0..=20_000 {
+            let t = k as f64 / 20_000.0;
+            let i = ((t * 20.0) as usize).min(19);
+            let (ta, a) = points[i];
+            let (tb, b) = points[i + 1];
+            let u = (t - ta) / (tb - ta);
+            let p: Point3 = std::array::from_fn(|d| a[d] + u * (b[d] - a[d]));
+            for (j, motion) in motions.iter().enumerate() {
+                let o = motion.offset_at(t);
+                let d = set.signed_distance_to(j, [p[0] - o[0], p[1] - o[1], p[2] - o[2]]);
+                if d < brute.0 {
+                    brute = (d, j);
+                }
+            }
+        }
+        assert_eq!(c.obstacle, brute.1, "{c:?} against {brute:?}");
+        assert!(c.distance <= brute.0 + 1e-9 && c.distance > brute.0 - 1e-4, "{c:?} against {brute:?}");
     }
 }

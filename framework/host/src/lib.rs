@@ -281,7 +281,7 @@ fn checked(
     sampling_time: Duration,
     samples: &[Sample],
 ) -> Result<PlanResult, (PlanError, Duration)> {
-    let closest = verify::path_clearance(samples, obstacles);
+    let closest = verify::path_clearance(request, samples, obstacles);
     let verdict = verify::verify(request, samples, &info.name, info.capabilities, closest, safety)
         .map_err(|e| (e, planning_time))?;
     let metrics = Metrics::measure(request, samples, closest);

@@ -103,13 +103,30 @@ pub fn admit(request: &PlanRequest, name: &str, capabilities: Capabilities) -> R
             request.obstacles.len()
         )));
     }
+    if request.has_moving_obstacles() && !capabilities.moving_obstacles {
+        let moving = request.obstacle_motions.iter().position(|m| !m.is_fixed()).unwrap_or(0);
+        return Err(PlanError::InvalidRequest(format!(
+            "planner `{name}` does not plan around moving obstacles (it does not claim the \
+             `moving_obstacles` capability), but obstacles[{moving}] moves; fix the obstacles or \
+             choose a planner that claims it"
+        )));
+    }
     Ok(())
 }
 
-/// Where the path through `samples` comes closest to (or goes deepest into) `obstacles`:
-/// computed once per plan, for [`verify`] and the metrics.
-pub fn path_clearance(samples: &[Sample], obstacles: &ObstacleSet) -> Option<PathClearance> {
-    obstacles.polyline_clearance(samples.iter().map(|s| [s.position[0], s.position[1], s.position[2]]))
+/// Where the path through `samples` comes closest to (or goes deepest into) `obstacles`
+/// (the request's, where they are at t = 0), moving as `request` says: continuously in time
+/// ([`ObstacleSet::timed_polyline_clearance`]). Computed once per plan, for [`verify`] and
+/// the metrics.
+pub fn path_clearance(
+    request: &PlanRequest,
+    samples: &[Sample],
+    obstacles: &ObstacleSet,
+) -> Option<PathClearance> {
+    obstacles.timed_polyline_clearance(
+        samples.iter().map(|s| (s.t, [s.position[0], s.position[1], s.position[2]])),
+        &request.obstacle_motions,
+    )
 }
 
 /// Checks `samples` planned by `name` for `request` (see the module docs), with `closest`
@@ -277,7 +294,7 @@ pub fn arm_problems(summary: &humotion_sim::SimSummary, dofs: usize, checks: &Ar
 #[cfg(test)]
 mod tests {
     use super::*;
-    use humotion_sdk::Obstacle;
+    use humotion_sdk::{Obstacle, ObstacleMotion};
 
     fn straight(request: &PlanRequest) -> Vec<Sample> {
         let n = request.sample_count();
@@ -303,6 +320,7 @@ mod tests {
         moving_start: false,
         collision_free: false,
         arm: false,
+        moving_obstacles: false,
     };
 
     #[test]
@@ -311,15 +329,53 @@ mod tests {
         request.obstacles = vec![Obstacle::Sphere { center: [0.5, 0.03, 0.0], radius: 0.3 }];
         let set = ObstacleSet::new(&request.obstacles).unwrap();
         let samples = straight(&request);
-        let Verdict::Unsafe(v) =
-            verify(&request, &samples, "test", EVERYTHING, path_clearance(&samples, &set), Safety::default())
-                .unwrap()
-        else {
+        let Verdict::Unsafe(v) = verify(
+            &request,
+            &samples,
+            "test",
+            EVERYTHING,
+            path_clearance(&request, &samples, &set),
+            Safety::default(),
+        )
+        .unwrap() else {
             panic!("a path through the sphere passed");
         };
         assert!((v.distance_m + 0.27).abs() < 1e-9, "{v:?}");
         assert!((v.time_s - 0.5).abs() < 1e-9, "{v:?}");
         assert_eq!(v.to_string(), "the path enters obstacles[0] (sphere) 0.2700 m deep at t = 0.5000 s");
+    }
+
+    #[test]
+    fn a_moving_obstacle_is_checked_where_it_is_at_each_instant() {
+        // The hand goes along x in 1 s; a ball written off the path crosses it at t = 0.505,
+        // between two samples (10 ms apart), where the hand is.
+        let mut request = PlanRequest::point_to_point([0.0; 3], [1.0, 0.0, 0.0], 1.0, 100.0);
+        request.obstacles = vec![Obstacle::Sphere { center: [0.505, -0.505, 0.0], radius: 0.05 }];
+        request.obstacle_motions = vec![ObstacleMotion::Velocity([0.0, 1.0, 0.0])];
+        let set = ObstacleSet::new(&request.obstacles).unwrap();
+        let samples = straight(&request);
+        let Verdict::Unsafe(v) = verify(
+            &request,
+            &samples,
+            "test",
+            EVERYTHING,
+            path_clearance(&request, &samples, &set),
+            Safety::default(),
+        )
+        .unwrap() else {
+            panic!("a path through the moving ball passed");
+        };
+        assert!(v.distance_m < -0.03, "{v:?}");
+        assert!((v.time_s - 0.505).abs() < 0.005, "{v:?}");
+        // The same ball standing where it is written is 0.455 m clear.
+        request.obstacle_motions.clear();
+        let clear = path_clearance(&request, &samples, &set).unwrap();
+        assert!((clear.distance - 0.455).abs() < 1e-9, "{clear:?}");
+        // A planner that does not claim moving obstacles is not given the moving scene.
+        request.obstacle_motions = vec![ObstacleMotion::Velocity([0.0, 1.0, 0.0])];
+        let error = admit(&request, "p", EVERYTHING).unwrap_err();
+        assert!(error.to_string().contains("obstacles[0] moves"), "{error}");
+        admit(&request, "p", Capabilities { moving_obstacles: true, ..EVERYTHING }).unwrap();
     }
 
     #[test]
@@ -334,7 +390,7 @@ mod tests {
                 &samples,
                 "t",
                 EVERYTHING,
-                path_clearance(&samples, &set),
+                path_clearance(&request, &samples, &set),
                 Safety { clearance_m },
             )
             .unwrap()
@@ -353,7 +409,14 @@ mod tests {
         let request = PlanRequest::point_to_point([0.0; 3], [1.0, 0.0, 0.0], 1.0, 100.0);
         let set = ObstacleSet::default();
         let check = |samples: &[Sample]| {
-            verify(&request, samples, "p", EVERYTHING, path_clearance(samples, &set), Safety::default())
+            verify(
+                &request,
+                samples,
+                "p",
+                EVERYTHING,
+                path_clearance(&request, samples, &set),
+                Safety::default(),
+            )
         };
         let good = straight(&request);
         assert!(check(&good).unwrap().is_ok());
@@ -371,9 +434,16 @@ mod tests {
         assert!(check(&late).unwrap_err().to_string().contains("not the start"));
         let inexact = Capabilities { exact_goal: false, ..EVERYTHING };
         assert!(
-            verify(&request, &missed, "p", inexact, path_clearance(&missed, &set), Safety::default())
-                .unwrap()
-                .is_ok()
+            verify(
+                &request,
+                &missed,
+                "p",
+                inexact,
+                path_clearance(&request, &missed, &set),
+                Safety::default()
+            )
+            .unwrap()
+            .is_ok()
         );
     }
 

@@ -60,6 +60,7 @@ extern "C" {
 #define HUMOTION_CAP_MOVING_START (1ull << 4)   /* honours start velocity and acceleration */
 #define HUMOTION_CAP_COLLISION_FREE (1ull << 5) /* guarantees the configured clearance */
 #define HUMOTION_CAP_ARM (1ull << 6)            /* keeps the request's arm's links clear too */
+#define HUMOTION_CAP_MOVING_OBSTACLES (1ull << 8) /* keeps clear of obstacles that move */
 /* Not a promise about the motion but an output form: plan_pieces returns the trajectory as
  * exact cubic pieces (set only with a plan_pieces entry). */
 #define HUMOTION_CAPABILITY_PIECES (1ull << 7)
@@ -153,6 +154,26 @@ typedef struct HmArm {
     double link_clearance; /* m every capsule keeps from every obstacle surface */
 } HmArm;
 
+/* A knot of a moving obstacle's piecewise-linear path: the whole shape's displacement (m)
+ * from where it is written, at `time` (s since the start of the motion). */
+typedef struct HmMotionKnot {
+    double time;
+    double offset[3];
+} HmMotionKnot;
+
+/* HmObstacleMotion.kind */
+#define HUMOTION_MOTION_FIXED 0u
+#define HUMOTION_MOTION_VELOCITY 1u /* `velocity` (m/s) from t = 0, for all time */
+#define HUMOTION_MOTION_PATH 2u     /* `knots`: linear between them, held before and after */
+
+/* How one obstacle moves; which fields matter depends on `kind`. */
+typedef struct HmObstacleMotion {
+    uint32_t kind;
+    double velocity[3];
+    const HmMotionKnot *knots; /* times strictly increasing, >= 0 */
+    size_t knot_count;
+} HmObstacleMotion;
+
 /* A planning request. The host has validated it (finite, within humotion_sdk::limits,
  * times and via points in order) before a plugin sees it. */
 typedef struct HmPlanRequest {
@@ -170,10 +191,16 @@ typedef struct HmPlanRequest {
      * HUMOTION_PLAN_REQUEST_V1_SIZE bytes). NULL when the request describes no arm; set only
      * for planners that claim HUMOTION_CAP_ARM. */
     const HmArm *arm;
+    /* Appended after `arm`: read only when struct_size covers it. obstacle_count motions,
+     * one per obstacle in order, or NULL when no obstacle moves; non-NULL only for planners
+     * that claim HUMOTION_CAP_MOVING_OBSTACLES. */
+    const HmObstacleMotion *obstacle_motions;
 } HmPlanRequest;
 
 /* Bytes of HmPlanRequest before `arm` was appended. */
 #define HUMOTION_PLAN_REQUEST_V1_SIZE offsetof(HmPlanRequest, arm)
+/* Bytes of HmPlanRequest up to and including `arm`. */
+#define HUMOTION_PLAN_REQUEST_ARM_SIZE offsetof(HmPlanRequest, obstacle_motions)
 
 /* Host callbacks: a buffer of exactly `count` elements, or NULL (then return
  * HUMOTION_STATUS_ALLOCATION). A buffer stays valid until the plan call returns or the same
@@ -321,6 +348,7 @@ HUMOTION_PLUGIN_ASSERT(sizeof(HmSample) == 152, "HmSample is 152 bytes");
 HUMOTION_PLUGIN_ASSERT(sizeof(HmObstacle) == 152, "HmObstacle is 152 bytes");
 HUMOTION_PLUGIN_ASSERT(sizeof(HmPiece) == 200, "HmPiece is 200 bytes");
 HUMOTION_PLUGIN_ASSERT(sizeof(HmPlannerVTable) == 96, "HmPlannerVTable is 96 bytes");
+HUMOTION_PLUGIN_ASSERT(sizeof(HmObstacleMotion) == 48, "HmObstacleMotion is 48 bytes");
 
 /* Copies `text` (NUL-terminated) into `message`, truncated to its capacity. */
 static inline void hm_message_set(HmMessage *message, const char *text) {

@@ -17,6 +17,7 @@
 
 use std::ffi::c_void;
 
+use crate::motion::{MotionKnot, ObstacleMotion};
 use crate::piecewise::Piece;
 use crate::types::{BoundaryState, Obstacle, PlanRequest, Sample, ViaPoint};
 
@@ -179,10 +180,46 @@ pub struct HmPlanRequest {
     /// Appended in 0.1 (read only when `struct_size` covers it; null for none): the arm that
     /// will execute the plan ([`PlanRequest::arm`]).
     pub arm: *const HmArm,
+    /// Appended after `arm` (read only when `struct_size` covers it): `obstacle_count`
+    /// motions, one per obstacle in order, or null when no obstacle moves
+    /// ([`PlanRequest::obstacle_motions`]). A host sends moving obstacles only to a planner
+    /// that claims [`crate::Capabilities::moving_obstacles`].
+    pub obstacle_motions: *const HmObstacleMotion,
 }
 
 /// Bytes of [`HmPlanRequest`] before `arm` was appended: what older hosts send.
 pub const PLAN_REQUEST_V1_SIZE: usize = std::mem::offset_of!(HmPlanRequest, arm);
+/// Bytes of [`HmPlanRequest`] up to and including `arm`, before `obstacle_motions`.
+pub const PLAN_REQUEST_ARM_SIZE: usize = std::mem::offset_of!(HmPlanRequest, obstacle_motions);
+/// Bytes of [`HmPlanRequest`] up to and including `obstacle_motions`.
+pub const PLAN_REQUEST_MOTIONS_SIZE: usize = PLAN_REQUEST_ARM_SIZE + size_of::<*const HmObstacleMotion>();
+
+// `obstacle_motions` is the request's last field: the sizes above cover it all.
+const _: () = assert!(PLAN_REQUEST_MOTIONS_SIZE == size_of::<HmPlanRequest>());
+
+/// Motion codes of [`HmObstacleMotion::kind`].
+pub mod motion_kind {
+    /// [`crate::ObstacleMotion::Fixed`].
+    pub const FIXED: u32 = 0;
+    /// [`crate::ObstacleMotion::Velocity`]: `velocity`.
+    pub const VELOCITY: u32 = 1;
+    /// [`crate::ObstacleMotion::Path`]: `knots`, `knot_count`.
+    pub const PATH: u32 = 2;
+}
+
+/// How one obstacle moves, as plain data; which fields matter depends on `kind`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct HmObstacleMotion {
+    /// One of [`motion_kind`].
+    pub kind: u32,
+    /// m/s, for [`motion_kind::VELOCITY`].
+    pub velocity: [f64; 3],
+    /// The path's knots, for [`motion_kind::PATH`].
+    pub knots: *const MotionKnot,
+    /// Number of knots.
+    pub knot_count: usize,
+}
 
 /// A link capsule of [`HmArm`] ([`crate::LinkCapsule`]).
 #[repr(C)]
@@ -358,6 +395,7 @@ pub type HmAbiVersionFn = unsafe extern "C" fn() -> u32;
 #[derive(Debug)]
 pub struct EncodedRequest<'a> {
     obstacles: Vec<HmObstacle>,
+    motions: Vec<HmObstacleMotion>,
     capsules: Vec<HmLinkCapsule>,
     arm: Option<HmArm>,
     request: &'a PlanRequest,
@@ -391,7 +429,13 @@ impl<'a> EncodedRequest<'a> {
             capsule_count: capsules.len(),
             link_clearance: arm.link_clearance,
         });
-        Self { obstacles, capsules, arm, request }
+        // Fixed obstacles only: null, what a host without motions sends.
+        let motions = if request.has_moving_obstacles() {
+            request.obstacle_motions.iter().map(encode_motion).collect()
+        } else {
+            Vec::new()
+        };
+        Self { obstacles, motions, capsules, arm, request }
     }
 
     /// The plain-data request, valid while `self` lives.
@@ -412,8 +456,65 @@ impl<'a> EncodedRequest<'a> {
                 debug_assert_eq!(arm.capsules, self.capsules.as_ptr());
                 arm as *const HmArm
             }),
+            obstacle_motions: if self.motions.is_empty() { std::ptr::null() } else { self.motions.as_ptr() },
         }
     }
+}
+
+fn encode_motion(motion: &ObstacleMotion) -> HmObstacleMotion {
+    let mut raw = HmObstacleMotion {
+        kind: motion_kind::FIXED,
+        velocity: [0.0; 3],
+        knots: std::ptr::null(),
+        knot_count: 0,
+    };
+    match motion {
+        ObstacleMotion::Velocity(v) => {
+            raw.kind = motion_kind::VELOCITY;
+            raw.velocity = *v;
+        }
+        ObstacleMotion::Path(knots) => {
+            raw.kind = motion_kind::PATH;
+            raw.knots = knots.as_ptr();
+            raw.knot_count = knots.len();
+        }
+        // `Fixed`, and any motion added later is encoded as its own code before it ships.
+        _ => {}
+    }
+    raw
+}
+
+/// Decodes `count` plain-data motions (plugin side).
+///
+/// # Safety
+/// When `count > 0` and `ptr` is not null, `ptr` must point to `count` valid motions whose
+/// knot pointers are valid.
+unsafe fn decode_motions(ptr: *const HmObstacleMotion, count: usize) -> Result<Vec<ObstacleMotion>, String> {
+    if ptr.is_null() {
+        return Ok(Vec::new());
+    }
+    // SAFETY: guaranteed by the caller.
+    let raw = unsafe { slice_or_empty(ptr, count) }?;
+    let mut motions = Vec::with_capacity(raw.len());
+    for (i, m) in raw.iter().enumerate() {
+        motions.push(match m.kind {
+            motion_kind::FIXED => ObstacleMotion::Fixed,
+            motion_kind::VELOCITY => ObstacleMotion::Velocity(m.velocity),
+            motion_kind::PATH => {
+                if m.knot_count > crate::limits::MOTION_KNOTS {
+                    return Err(format!(
+                        "obstacles[{i}] has a path of {} knots, more than {}",
+                        m.knot_count,
+                        crate::limits::MOTION_KNOTS
+                    ));
+                }
+                // SAFETY: guaranteed by the caller.
+                ObstacleMotion::Path(unsafe { slice_or_empty(m.knots, m.knot_count) }?.to_vec())
+            }
+            other => return Err(format!("obstacles[{i}] has unknown motion code {other}")),
+        });
+    }
+    Ok(motions)
 }
 
 fn encode_obstacle(obstacle: &Obstacle) -> HmObstacle {
@@ -482,7 +583,7 @@ pub unsafe fn decode_request(raw: &HmPlanRequest) -> Result<PlanRequest, String>
             raw.struct_size,
         ));
     }
-    let arm = if raw.struct_size >= size_of::<HmPlanRequest>() && !raw.arm.is_null() {
+    let arm = if raw.struct_size >= PLAN_REQUEST_ARM_SIZE && !raw.arm.is_null() {
         // SAFETY: guaranteed by the caller.
         Some(std::sync::Arc::new(unsafe { decode_arm(&*raw.arm) }?))
     } else {
@@ -492,6 +593,12 @@ pub unsafe fn decode_request(raw: &HmPlanRequest) -> Result<PlanRequest, String>
     let via_points = unsafe { slice_or_empty(raw.via_points, raw.via_point_count) }?.to_vec();
     // SAFETY: guaranteed by the caller.
     let obstacles = unsafe { decode_obstacles(raw.obstacles, raw.obstacle_count) }?;
+    let obstacle_motions = if raw.struct_size >= PLAN_REQUEST_MOTIONS_SIZE {
+        // SAFETY: guaranteed by the caller.
+        unsafe { decode_motions(raw.obstacle_motions, raw.obstacle_count) }?
+    } else {
+        Vec::new()
+    };
     Ok(PlanRequest {
         dof_count: raw.dof_count as usize,
         start: raw.start,
@@ -500,6 +607,7 @@ pub unsafe fn decode_request(raw: &HmPlanRequest) -> Result<PlanRequest, String>
         rate_hz: raw.rate_hz,
         via_points,
         obstacles,
+        obstacle_motions,
         arm,
     })
 }
@@ -767,6 +875,48 @@ mod tests {
         // SAFETY: as above.
         let error = unsafe { decode_request(&raw) }.unwrap_err();
         assert!(error.contains("smaller than"), "{error}");
+    }
+
+    #[test]
+    fn moving_obstacles_round_trip_and_an_older_host_sends_none() {
+        let mut request = request_with_arm();
+        request.obstacles.push(Obstacle::Capsule { a: [0.0; 3], b: [0.1, 0.0, 0.0], radius: 0.02 });
+        request.obstacles.push(Obstacle::Sphere { center: [0.5; 3], radius: 0.1 });
+        request.obstacle_motions = vec![
+            ObstacleMotion::Velocity([0.1, -0.2, 0.3]),
+            ObstacleMotion::Fixed,
+            ObstacleMotion::Path(vec![
+                MotionKnot { time: 0.0, offset: [0.0; 3] },
+                MotionKnot { time: 1.5, offset: [0.2, 0.0, -0.1] },
+            ]),
+        ];
+        let encoded = EncodedRequest::new(&request);
+        let mut raw = encoded.raw();
+        // SAFETY: built by `EncodedRequest::raw`, which `encoded` keeps alive.
+        assert_eq!(unsafe { decode_request(&raw) }.unwrap(), request);
+        // A host from before the motions were appended: the arm, and no motions.
+        raw.struct_size = PLAN_REQUEST_ARM_SIZE;
+        // SAFETY: as above; the reader must not look past the arm.
+        let older = unsafe { decode_request(&raw) }.unwrap();
+        assert!(older.obstacle_motions.is_empty() && older.arm.is_some());
+        // Fixed obstacles only: no motions are sent at all.
+        request.obstacle_motions = vec![ObstacleMotion::Fixed; 3];
+        assert!(EncodedRequest::new(&request).raw().obstacle_motions.is_null());
+    }
+
+    #[test]
+    fn an_unknown_motion_code_is_refused_with_its_obstacle() {
+        let mut request = request_with_arm();
+        request.obstacle_motions = vec![ObstacleMotion::Velocity([0.1, 0.0, 0.0])];
+        let encoded = EncodedRequest::new(&request);
+        let raw = encoded.raw();
+        // SAFETY: `raw.obstacle_motions` points into `encoded`, alive here.
+        let mut motion = unsafe { *raw.obstacle_motions };
+        motion.kind = 9;
+        let raw = HmPlanRequest { obstacle_motions: &motion, ..raw };
+        // SAFETY: every pointer is valid.
+        let error = unsafe { decode_request(&raw) }.unwrap_err();
+        assert!(error.contains("obstacles[0]") && error.contains("motion code 9"), "{error}");
     }
 
     #[test]

@@ -56,6 +56,7 @@ mod arm;
 mod controller;
 pub mod export;
 pub mod files;
+mod motion;
 pub mod naming;
 pub mod panics;
 pub mod params;
@@ -67,6 +68,7 @@ pub use arm::{ArmDescription, LinkCapsule, MAX_ARM_CAPSULES, MAX_ARM_JOINTS, MAX
 pub use controller::{
     ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
 };
+pub use motion::{MotionKnot, ObstacleMotion};
 pub use params::ParamError;
 pub use piecewise::{Piece, Pieces, PiecewiseCubic, PiecewiseError};
 pub use planner::{Capabilities, PieceBuffer, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};

@@ -25,6 +25,10 @@ pub struct Capabilities {
     /// its `link_clearance` (checked on the planner's own rollout of the arm), not only the
     /// hand. A request without an arm is planned for the hand alone.
     pub arm: bool,
+    /// Plans around obstacles that move ([`PlanRequest::obstacle_motions`]): keeps the
+    /// clearance from each obstacle where it is at every instant. A planner without it is
+    /// refused a request in which an obstacle moves, rather than given a frozen scene.
+    pub moving_obstacles: bool,
 }
 
 impl Capabilities {
@@ -37,9 +41,11 @@ impl Capabilities {
             | u64::from(self.moving_start) << 4
             | u64::from(self.collision_free) << 5
             | u64::from(self.arm) << 6
+            | u64::from(self.moving_obstacles) << 8
     }
 
-    /// Decodes ABI bit flags; unknown bits are ignored.
+    /// Decodes ABI bit flags; unknown bits are ignored. (Bit 7 is
+    /// [`crate::abi::CAPABILITY_PIECES`], outside these promises.)
     pub fn from_bits(bits: u64) -> Self {
         Self {
             orientation: bits & 1 != 0,
@@ -49,6 +55,7 @@ impl Capabilities {
             moving_start: bits & 16 != 0,
             collision_free: bits & 32 != 0,
             arm: bits & 64 != 0,
+            moving_obstacles: bits & 256 != 0,
         }
     }
 }

@@ -4,6 +4,8 @@
 //! degrees of freedom (DoFs): indices 0..3 are the hand position, 3..6 three orientation
 //! angles. `dof_count` says how many are planned (3 or 6).
 
+use crate::motion::ObstacleMotion;
+
 /// Maximum number of degrees of freedom a request or trajectory can carry.
 pub const MAX_DOFS: usize = 6;
 
@@ -30,6 +32,8 @@ pub mod limits {
     pub const HULL_POINTS: usize = 10_000;
     /// Most via points in one request.
     pub const VIA_POINTS: usize = 1_000;
+    /// Most knots of one moving obstacle's path.
+    pub const MOTION_KNOTS: usize = 100_000;
 
     /// `x` as a user would write it in a message: `-3e284`, not three hundred digits.
     pub fn shown(x: f64) -> String {
@@ -124,6 +128,28 @@ impl Obstacle {
             Obstacle::Box { .. } => "box",
             Obstacle::Capsule { .. } => "capsule",
             Obstacle::ConvexHull { .. } => "convex_hull",
+        }
+    }
+
+    /// The same shape translated by `offset` (m): where a moving obstacle is at an instant
+    /// ([`crate::ObstacleMotion::offset_at`]).
+    pub fn translated(&self, offset: [f64; 3]) -> Obstacle {
+        let moved = |p: &[f64; 3]| -> [f64; 3] { std::array::from_fn(|d| p[d] + offset[d]) };
+        match self {
+            Obstacle::Sphere { center, radius } => {
+                Obstacle::Sphere { center: moved(center), radius: *radius }
+            }
+            Obstacle::Box { center, half_extents, rotation_rpy } => Obstacle::Box {
+                center: moved(center),
+                half_extents: *half_extents,
+                rotation_rpy: *rotation_rpy,
+            },
+            Obstacle::Capsule { a, b, radius } => {
+                Obstacle::Capsule { a: moved(a), b: moved(b), radius: *radius }
+            }
+            Obstacle::ConvexHull { points } => {
+                Obstacle::ConvexHull { points: points.iter().map(moved).collect() }
+            }
         }
     }
 
@@ -248,8 +274,12 @@ pub struct PlanRequest {
     pub rate_hz: f64,
     /// Points the hand must pass through, in increasing time order.
     pub via_points: Vec<ViaPoint>,
-    /// Obstacles to keep clear of.
+    /// Obstacles to keep clear of, each where it is at t = 0.
     pub obstacles: Vec<Obstacle>,
+    /// How the obstacles move: empty when none moves, else one entry per obstacle, in the
+    /// same order ([`ObstacleMotion`]). A planner that does not claim
+    /// [`crate::Capabilities::moving_obstacles`] is not given a request in which one moves.
+    pub obstacle_motions: Vec<ObstacleMotion>,
     /// The arm that will execute the plan, for planners that keep its links clear too
     /// ([`crate::Capabilities::arm`]); `None` plans for the hand alone. Shared, not copied,
     /// when a request is cloned.
@@ -268,8 +298,29 @@ impl PlanRequest {
             rate_hz,
             via_points: Vec::new(),
             obstacles: Vec::new(),
+            obstacle_motions: Vec::new(),
             arm: None,
         }
+    }
+
+    /// Whether any obstacle moves.
+    pub fn has_moving_obstacles(&self) -> bool {
+        self.obstacle_motions.iter().any(|m| !m.is_fixed())
+    }
+
+    /// How obstacle `index` moves (fixed when the request gives no motions).
+    pub fn obstacle_motion(&self, index: usize) -> &ObstacleMotion {
+        static FIXED: ObstacleMotion = ObstacleMotion::Fixed;
+        self.obstacle_motions.get(index).unwrap_or(&FIXED)
+    }
+
+    /// The obstacles where they are at time `t` (s).
+    pub fn obstacles_at(&self, t: f64) -> Vec<Obstacle> {
+        self.obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, o)| o.translated(self.obstacle_motion(i).offset_at(t)))
+            .collect()
     }
 
     /// Number of output samples at `rate_hz` over `[0, duration]`, both ends included.
@@ -404,6 +455,19 @@ impl PlanRequest {
         }
         for (i, obstacle) in self.obstacles.iter().enumerate() {
             obstacle.validate().map_err(|e| e.within(&format!("obstacles[{i}]")))?;
+        }
+        if !self.obstacle_motions.is_empty() && self.obstacle_motions.len() != self.obstacles.len() {
+            return Err(RequestError::new(
+                "obstacle_motions",
+                format!(
+                    "{} motions for {} obstacles: give none or one per obstacle",
+                    self.obstacle_motions.len(),
+                    self.obstacles.len()
+                ),
+            ));
+        }
+        for (i, motion) in self.obstacle_motions.iter().enumerate() {
+            motion.validate().map_err(|e| e.within(&format!("obstacles[{i}]")))?;
         }
         if let Some(arm) = &self.arm {
             arm.validate().map_err(|e| e.within("arm"))?;

@@ -50,6 +50,7 @@ fn elbow_obstacle(
         rate_hz: 100.0,
         via_points: Vec::new(),
         obstacles: obstacles.to_vec(),
+        obstacle_motions: Vec::new(),
         arm: None,
     };
     let mut planner =

@@ -99,6 +99,7 @@ pub fn elbow_side_scene(
         rate_hz: 100.0,
         via_points: Vec::new(),
         obstacles: Vec::new(),
+        obstacle_motions: Vec::new(),
         arm: None,
     };
     let Some(samples) = plan(&request) else { return Ok(None) };

@@ -328,6 +328,7 @@ impl Planner for DmpPlanner {
             moving_start: false,
             collision_free: false,
             arm: false,
+            moving_obstacles: false,
         }
     }
 

@@ -255,6 +255,7 @@ impl Planner for FpcPlanner {
             moving_start: true,
             collision_free: true,
             arm: true,
+            moving_obstacles: false,
         }
     }
 

@@ -209,7 +209,7 @@ fn host_checks(planner: &mut PluginPlanner, options: &Options) -> Outcome {
             Ok(set) => set,
             Err(e) => return Outcome::Failed(e),
         };
-        let closest = verify::path_clearance(&samples, &obstacles);
+        let closest = verify::path_clearance(&request, &samples, &obstacles);
         // Only a planner that guarantees clearance breaks a promise by coming close.
         let clearance_m = if info.capabilities.collision_free {
             options.clearance - options.clearance_tolerance

@@ -3,7 +3,7 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use humotion_sdk::{Obstacle, PlanRequest};
+use humotion_sdk::{Obstacle, ObstacleMotion, PlanRequest};
 use serde::Deserialize;
 
 use super::plugin_section::PluginSection;
@@ -272,6 +272,9 @@ impl SimConfig {
         let (request, obstacles) = match task {
             Some(task) => {
                 let request = task::request(&source, fields, task, raw_obstacles)?;
+                if let Some(i) = request.obstacle_motions.iter().position(|m| !m.is_fixed()) {
+                    return Err(not_simulated(&source, i, &request.obstacle_motions[i]));
+                }
                 let obstacles = request.obstacles.clone();
                 (Some(request), obstacles)
             }
@@ -281,7 +284,10 @@ impl SimConfig {
                     .enumerate()
                     .map(|(i, value)| {
                         let field = format!("obstacles[{i}]");
-                        let obstacle = task::obstacle(&source, &field, value)?;
+                        let (obstacle, motion) = task::obstacle(&source, &field, value)?;
+                        if !motion.is_fixed() {
+                            return Err(not_simulated(&source, i, &motion));
+                        }
                         obstacle.validate().map_err(|e| {
                             let e = e.within(&field);
                             source.error(&task::config_field(fields, &e.field), e.message)
@@ -297,4 +303,14 @@ impl SimConfig {
         }
         Ok(Self { planner, request, obstacles, controller, arm, transport, source })
     }
+}
+
+/// The arm simulator's obstacles stand still: a moving one is refused where it is written.
+fn not_simulated(source: &Source, index: usize, motion: &ObstacleMotion) -> ConfigError {
+    let key = if matches!(motion, ObstacleMotion::Velocity(_)) { "velocity" } else { "path" };
+    source.error(
+        &format!("obstacles[{index}].{key}"),
+        "the arm simulation keeps obstacles where they are written; moving obstacles are planned \
+         around by `humotion plan` (with a planner that claims `moving_obstacles`), not simulated yet",
+    )
 }

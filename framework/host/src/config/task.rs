@@ -6,7 +6,7 @@
 //! decided in one place, [`PlanRequest::validate`]; its error names a request field, which
 //! [`config_field`] maps back to the key the user wrote, so the message points at its line.
 
-use humotion_sdk::{BoundaryState, MAX_DOFS, Obstacle, PlanRequest, ViaPoint};
+use humotion_sdk::{BoundaryState, MAX_DOFS, MotionKnot, Obstacle, ObstacleMotion, PlanRequest, ViaPoint};
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 
@@ -50,6 +50,17 @@ struct ObstacleSpec {
     a: Option<[f64; 3]>,
     b: Option<[f64; 3]>,
     points: Option<Vec<[f64; 3]>>,
+    velocity: Option<[f64; 3]>,
+    path: Option<Vec<KnotSpec>>,
+}
+
+/// A knot of `path = [{ time, center | offset }, …]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct KnotSpec {
+    time: f64,
+    center: Option<[f64; 3]>,
+    offset: Option<[f64; 3]>,
 }
 
 impl ObstacleSpec {
@@ -69,6 +80,21 @@ impl ObstacleSpec {
 
 /// Known shapes and their fields, for messages.
 const SHAPES: &str = "sphere (center, radius), box (center, half_extents, optional rotation = [roll, pitch, yaw]), capsule (a, b, radius), convex_hull (points)";
+
+/// The point of a shape that a path's `center` places: the centre of a sphere or box, the
+/// middle of a capsule's axis, the mean of a hull's points.
+fn reference_point(obstacle: &Obstacle) -> [f64; 3] {
+    match obstacle {
+        Obstacle::Sphere { center, .. } | Obstacle::Box { center, .. } => *center,
+        Obstacle::Capsule { a, b, .. } => std::array::from_fn(|d| 0.5 * (a[d] + b[d])),
+        Obstacle::ConvexHull { points } => {
+            let n = points.len().max(1) as f64;
+            std::array::from_fn(|d| points.iter().map(|p| p[d]).sum::<f64>() / n)
+        }
+        // A shape added later must say which point its path moves.
+        _ => [0.0; 3],
+    }
+}
 
 /// Deserializes table `value` (at key path `field`) into `T`, naming the offending key.
 pub(crate) fn typed<T: DeserializeOwned>(
@@ -102,9 +128,45 @@ fn plain_message(message: &str) -> String {
     }
 }
 
-/// One obstacle table.
-pub(crate) fn obstacle(source: &Source, field: &str, value: toml::Value) -> Result<Obstacle, ConfigError> {
-    let spec: ObstacleSpec = typed(source, field, value)?;
+/// One obstacle table: its shape where it is at t = 0, and how it moves (`velocity = [vx,
+/// vy, vz]`, or `path = [{ time, center }, …]` whose `center` is where the shape's reference
+/// point is at that time; `offset` instead of `center` gives the displacement of the shape as
+/// written). With a `path` of centres a sphere's or box's own `center` may be left out: it is
+/// the first knot's.
+pub(crate) fn obstacle(
+    source: &Source,
+    field: &str,
+    value: toml::Value,
+) -> Result<(Obstacle, ObstacleMotion), ConfigError> {
+    let mut spec: ObstacleSpec = typed(source, field, value)?;
+    if spec.velocity.is_some() && spec.path.is_some() {
+        return Err(source.error(
+            &format!("{field}.path"),
+            "an obstacle moves either at a `velocity` or along a `path`, not both",
+        ));
+    }
+    if let Some(path) = &spec.path {
+        for (k, knot) in path.iter().enumerate() {
+            if knot.center.is_some() == knot.offset.is_some() {
+                return Err(source.error(
+                    &format!("{field}.path[{k}]"),
+                    "a path knot gives its `time` and either `center` (where the obstacle is) or `offset` (how far it has moved)",
+                ));
+            }
+            if let Some((d, x)) = knot.center.iter().flatten().enumerate().find(|(_, x)| !x.is_finite()) {
+                return Err(source.error(
+                    &format!("{field}.path[{k}].center[{d}]"),
+                    format!("{x} is not accepted: expected a finite coordinate in metres"),
+                ));
+            }
+        }
+        if spec.center.is_none()
+            && matches!(spec.shape.as_str(), "sphere" | "box")
+            && let Some(first) = path.first().and_then(|k| k.center)
+        {
+            spec.center = Some(first);
+        }
+    }
     let takes: &[&str] = match spec.shape.as_str() {
         "sphere" => &["center", "radius"],
         "box" => &["center", "half_extents", "rotation"],
@@ -132,7 +194,7 @@ pub(crate) fn obstacle(source: &Source, field: &str, value: toml::Value) -> Resu
     ) -> Result<T, ConfigError> {
         value.ok_or_else(|| source.error(field, format!("a {shape} needs `{name}`")))
     }
-    Ok(match shape {
+    let obstacle = match shape {
         "sphere" => Obstacle::Sphere {
             center: need(source, field, shape, "center", spec.center)?,
             radius: need(source, field, shape, "radius", spec.radius)?,
@@ -148,7 +210,26 @@ pub(crate) fn obstacle(source: &Source, field: &str, value: toml::Value) -> Resu
             radius: need(source, field, shape, "radius", spec.radius)?,
         },
         _ => Obstacle::ConvexHull { points: need(source, field, shape, "points", spec.points)? },
-    })
+    };
+    let motion = match (spec.velocity, spec.path) {
+        (Some(velocity), _) => ObstacleMotion::Velocity(velocity),
+        (None, Some(path)) => {
+            let reference = reference_point(&obstacle);
+            ObstacleMotion::Path(
+                path.iter()
+                    .map(|k| MotionKnot {
+                        time: k.time,
+                        offset: match (k.center, k.offset) {
+                            (Some(c), _) => std::array::from_fn(|d| c[d] - reference[d]),
+                            (None, offset) => offset.unwrap_or_default(),
+                        },
+                    })
+                    .collect(),
+            )
+        }
+        (None, None) => ObstacleMotion::Fixed,
+    };
+    Ok((obstacle, motion))
 }
 
 /// Where the task's values and its obstacles sit in the file.
@@ -198,11 +279,15 @@ pub(crate) fn request(
         let o = o.unwrap_or([0.0; 3]);
         [p[0], p[1], p[2], o[0], o[1], o[2]]
     };
-    let obstacles = obstacles
+    let (obstacles, motions): (Vec<Obstacle>, Vec<ObstacleMotion>) = obstacles
         .into_iter()
         .enumerate()
         .map(|(i, o)| obstacle(source, &format!("{}[{i}]", fields.obstacles), o))
-        .collect::<Result<Vec<_>, _>>()?;
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .unzip();
+    // None moving: no motions at all, the request every planner takes.
+    let obstacle_motions = if motions.iter().all(ObstacleMotion::is_fixed) { Vec::new() } else { motions };
     let request = PlanRequest {
         dof_count,
         start: BoundaryState {
@@ -219,6 +304,7 @@ pub(crate) fn request(
         rate_hz: spec.rate_hz,
         via_points: spec.via_points.iter().map(|v| ViaPoint { position: v.position, time: v.time }).collect(),
         obstacles,
+        obstacle_motions,
         arm: None,
     };
     request.validate().map_err(|e| source.error(&config_field(fields, &e.field), e.message))?;
