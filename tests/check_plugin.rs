@@ -33,9 +33,9 @@ fn assert_holds(library: &Path, params: Option<&str>, summary: &str) {
 
 #[test]
 fn the_shipped_planners_hold_every_claim() {
-    assert_holds(&artifacts().plugin("fpc"), None, "planner `fpc`: 19 passed, 0 skipped");
+    assert_holds(&artifacts().plugin("fpc"), None, "planner `fpc`: 20 passed, 0 skipped");
     // The DMP claims orientation and obstacles only; what it does not claim is skipped.
-    assert_holds(&artifacts().plugin("dmp"), None, "planner `dmp`: 13 passed, 6 skipped");
+    assert_holds(&artifacts().plugin("dmp"), None, "planner `dmp`: 13 passed, 7 skipped");
 }
 
 #[test]
@@ -49,7 +49,7 @@ fn the_c_example_holds_every_claim() {
     let (code, stdout, _) = check(library, None);
     assert_eq!(code, Some(0), "{stdout}");
     assert!(stdout.contains("claims: orientation, via_points, exact_goal, moving_start"), "{stdout}");
-    assert!(stdout.contains("planner `min_jerk`: 15 passed, 4 skipped (not claimed), 0 failed"), "{stdout}");
+    assert!(stdout.contains("planner `min_jerk`: 15 passed, 5 skipped (not claimed), 0 failed"), "{stdout}");
 }
 
 #[test]
@@ -86,6 +86,13 @@ fn each_misbehaviour_fails_its_own_rows() {
         ),
         ("ignore_obstacles", &["FAIL  the path keeps the clearance from every obstacle", "obstacles[0]"]),
         ("miss_goal", &["FAIL  goal state is met exactly: goal error: position 9.99"]),
+        (
+            "ignore_motion",
+            &[
+                "claims: obstacles, exact_goal, collision_free, moving_obstacles",
+                "FAIL  the path keeps the clearance from obstacles where they move (moving_obstacles): the path comes within -0.0800 m of obstacles[0] where it is at t = 1.000 s",
+            ],
+        ),
         ("ignore_arm", &["FAIL  keeps a described arm's links clear", "the arm's `upper_arm` comes -"]),
         (
             "pieces_gap",

@@ -7,7 +7,9 @@
 use humotion_geometry::ObstacleSet;
 use humotion_host::plugin::{PlannerLibrary, PluginPlanner};
 use humotion_scenes::{SceneClass, generate};
-use humotion_sdk::{Obstacle, PlanError, PlanRequest, PlanStage, Planner, Sample, ViaPoint};
+use humotion_sdk::{
+    MotionKnot, Obstacle, ObstacleMotion, PlanError, PlanRequest, PlanStage, Planner, Sample, ViaPoint,
+};
 use humotion_tests::{artifacts, norm3, published_basis};
 
 fn fpc(params: &str) -> PluginPlanner {
@@ -424,4 +426,83 @@ fn the_compact_form_is_the_dense_plan() {
         // The cases meant: a direct plan, then via points (several legs) in 3 and 6 DoFs.
         assert!(legs[0] == 0 && legs[1] >= 1 && legs[2] >= 1, "via points per case: {legs:?}");
     }
+}
+
+/// A reach along x in 2 s with a ball crossing it along y at `speed` (m/s), meeting the
+/// straight path half-way; as a constant velocity, or as a path that stops and turns back.
+fn crossing(speed: f64, as_path: bool) -> PlanRequest {
+    let mut request = PlanRequest::point_to_point([-0.3, 0.3, 0.0], [0.3, 0.3, 0.0], 2.0, 2000.0);
+    let start_y = 0.3 - speed * 1.0;
+    request.obstacles = vec![Obstacle::Sphere { center: [0.0, start_y, 0.0], radius: 0.08 }];
+    request.obstacle_motions = vec![if as_path {
+        ObstacleMotion::Path(vec![
+            MotionKnot { time: 0.0, offset: [0.0; 3] },
+            MotionKnot { time: 1.2, offset: [0.0, 1.2 * speed, 0.0] },
+            MotionKnot { time: 1.7, offset: [0.05, 0.9 * speed, 0.0] },
+        ])
+    } else {
+        ObstacleMotion::Velocity([0.0, speed, 0.0])
+    }];
+    request
+}
+
+/// The smallest signed distance of the samples from the obstacles where they are at each
+/// sample's time (an independent check, sample by sample).
+fn moving_clearance(request: &PlanRequest, samples: &[Sample]) -> f64 {
+    let set = ObstacleSet::new(&request.obstacles).unwrap();
+    samples
+        .iter()
+        .flat_map(|s| {
+            (0..request.obstacles.len()).map(|i| {
+                let o = request.obstacle_motion(i).offset_at(s.t);
+                let p = point(s);
+                set.signed_distance_to(i, [p[0] - o[0], p[1] - o[1], p[2] - o[2]])
+            })
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn obstacles_that_move_are_cleared_where_they_are_at_every_instant() {
+    let clearance = 0.05;
+    let mut planner = fpc(&format!("clearance = {clearance}"));
+    for speed in [0.2, 0.5, 1.0] {
+        for as_path in [false, true] {
+            let request = crossing(speed, as_path);
+            let (samples, report) = plan(&mut planner, &request);
+            // Sampled at 2 kHz: every sample keeps the clearance from the ball where it is then.
+            let distance = moving_clearance(&request, &samples);
+            assert!(
+                distance >= clearance - 1e-9,
+                "speed {speed}, path {as_path}: {distance} m from the moving ball ({report:?})"
+            );
+            assert!(
+                report.stage != PlanStage::Direct,
+                "the direct reach meets the ball: it had to go around"
+            );
+            assert!(boundary_error(samples.last().unwrap(), &request.goal, 3)[0] < 1e-9);
+            // The same plan made for the ball frozen where it is written goes through it.
+            let mut frozen = request.clone();
+            frozen.obstacle_motions.clear();
+            let (blind, _) = plan(&mut planner, &frozen);
+            assert!(
+                moving_clearance(&request, &blind) < clearance,
+                "speed {speed}, path {as_path}: planning for the frozen ball happens to be clear, the test shows nothing"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_goal_where_a_moving_obstacle_will_be_is_rejected_at_that_time() {
+    let mut planner = fpc("clearance = 0.05");
+    let mut request = crossing(0.5, false);
+    // The ball sits on the goal at the end: 0.5 m/s along y for 2 s from 1 m below it.
+    request.obstacles = vec![Obstacle::Sphere { center: [0.3, -0.7, 0.0], radius: 0.08 }];
+    let error = planner.plan(&request, &mut Vec::new()).unwrap_err();
+    let PlanError::InvalidRequest(message) = &error else { panic!("{error}") };
+    assert!(message.contains("goal") && message.contains("t = 2 s"), "{message}");
+    // Frozen where it is written it is 1 m away, and the reach is planned.
+    request.obstacle_motions.clear();
+    plan(&mut planner, &request);
 }

@@ -163,6 +163,35 @@ fn the_host_checks_what_a_plugin_claims_and_never_passes_a_path_through_an_obsta
 }
 
 #[test]
+fn a_path_into_a_moving_obstacle_is_unsafe_and_a_planner_that_ignores_motion_gets_none() {
+    use humotion_host::verify::Verdict;
+    use humotion_sdk::{Obstacle, ObstacleMotion};
+    // The straight path of `request` passes (0.15, 0.05, 0.05) at 0.5 s; a ball written 0.4 m
+    // away along y is there then.
+    let mut crossing = request();
+    crossing.obstacles = vec![Obstacle::Sphere { center: [0.15, -0.35, 0.05], radius: 0.05 }];
+    crossing.obstacle_motions = vec![ObstacleMotion::Velocity([0.0, 0.8, 0.0])];
+    let mut liar = misbehaving("ignore_motion").unwrap();
+    let outcome = plan_once(&mut liar, &crossing, Safety { clearance_m: 0.02 }).unwrap();
+    let Verdict::Unsafe(violation) = outcome.verdict else {
+        panic!("a path into a moving ball was judged ok")
+    };
+    assert!(violation.distance_m < -0.04 && (violation.time_s - 0.5).abs() < 0.02, "{violation}");
+    // Frozen where it is written, the ball is about 0.25 m clear of the same path.
+    let mut frozen = crossing.clone();
+    frozen.obstacle_motions.clear();
+    let outcome = plan_once(&mut liar, &frozen, Safety { clearance_m: 0.02 }).unwrap();
+    assert!(outcome.verdict.is_ok(), "{:?}", outcome.verdict);
+    // A planner that avoids obstacles but does not claim motion is refused the moving scene.
+    let mut still_only = misbehaving("ignore_obstacles").unwrap();
+    let (error, _) = plan_once(&mut still_only, &crossing, Safety::default()).unwrap_err();
+    assert!(
+        matches!(&error, PlanError::InvalidRequest(m) if m.contains("moving obstacles") && m.contains("obstacles[0] moves")),
+        "{error}"
+    );
+}
+
+#[test]
 fn a_request_crosses_the_boundary_intact() {
     // The same request planned in-process and through the plugin gives bit-identical samples.
     use humotion_sdk::{Obstacle, PlannerPlugin, ViaPoint};

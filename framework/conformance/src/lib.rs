@@ -19,7 +19,8 @@ use std::fmt;
 
 use humotion_geometry::ObstacleSet;
 use humotion_sdk::{
-    BoundaryState, Capabilities, Obstacle, PlanError, PlanRequest, Planner, Sample, ViaPoint,
+    BoundaryState, Capabilities, MotionKnot, Obstacle, ObstacleMotion, PlanError, PlanRequest, Planner,
+    Sample, ViaPoint,
 };
 
 /// Settings of the suite.
@@ -83,6 +84,10 @@ const CHECKS: &[(&str, Check)] = &[
     ("orientation DoFs meet their boundary conditions", check_orientation),
     ("forced via points are passed through at their times", check_via_points),
     ("the path keeps the clearance from every obstacle (collision_free)", check_obstacles),
+    (
+        "the path keeps the clearance from obstacles where they move (moving_obstacles)",
+        check_moving_obstacles,
+    ),
     ("a goal inside an obstacle is rejected", check_goal_inside_obstacle),
     ("malformed requests are rejected, not planned", check_bad_requests),
     ("planning is deterministic", check_determinism),
@@ -303,6 +308,47 @@ fn check_obstacles(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> 
         index.map_or_else(|| "?".to_owned(), |i| i.to_string()),
         o.clearance
     );
+    Outcome::Passed
+}
+
+fn check_moving_obstacles(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> Outcome {
+    if !c.moving_obstacles {
+        return Outcome::Skipped("the planner does not claim to plan around moving obstacles");
+    }
+    // A ball that crosses the straight reach as the hand would pass, and a box whose path
+    // crosses it later: frozen where they are written, neither is in the way.
+    let mut request = reach();
+    request.obstacles = vec![
+        Obstacle::Sphere { center: [0.025, -0.55, -0.025], radius: 0.08 },
+        Obstacle::Box { center: [0.5, 0.3, 0.3], half_extents: [0.04, 0.04, 0.04], rotation_rpy: [0.0; 3] },
+    ];
+    request.obstacle_motions = vec![
+        ObstacleMotion::Velocity([0.0, 0.6, 0.0]),
+        ObstacleMotion::Path(vec![
+            MotionKnot { time: 0.5, offset: [0.0; 3] },
+            MotionKnot { time: 1.6, offset: [-0.19, -0.56, -0.52] },
+            MotionKnot { time: 2.6, offset: [-0.19, -1.76, -0.52] },
+        ]),
+    ];
+    let set = match ObstacleSet::new(&request.obstacles) {
+        Ok(s) => s,
+        Err(e) => return Outcome::Failed(e),
+    };
+    let samples = planned!(planner, &request);
+    let closest = set.timed_polyline_clearance(
+        samples.iter().map(|s| (s.t, [s.position[0], s.position[1], s.position[2]])),
+        &request.obstacle_motions,
+    );
+    if let Some(closest) = closest {
+        ensure!(
+            closest.distance >= o.clearance - o.clearance_tolerance,
+            "the path comes within {:.4} m of obstacles[{}] where it is at t = {:.3} s, clearance {}",
+            closest.distance,
+            closest.obstacle,
+            samples[closest.segment].t,
+            o.clearance
+        );
+    }
     Outcome::Passed
 }
 

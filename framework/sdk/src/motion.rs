@@ -96,6 +96,22 @@ impl ObstacleMotion {
         knots[from..].iter().map(|k| k.time).take_while(move |&t| t < t1)
     }
 
+    /// The largest distance (m) of the displacement over [t0, t1] from the straight line
+    /// between its values at t0 and t1: zero without a knot inside, else reached at one.
+    pub fn deviation_from_chord(&self, t0: f64, t1: f64) -> f64 {
+        let mut largest = 0.0_f64;
+        if t1 <= t0 {
+            return largest;
+        }
+        let (a, b) = (self.offset_at(t0), self.offset_at(t1));
+        for t in self.breaks_between(t0, t1) {
+            let (s, at) = ((t - t0) / (t1 - t0), self.offset_at(t));
+            let gap: f64 = (0..3).map(|d| (at[d] - (a[d] + s * (b[d] - a[d]))).powi(2)).sum();
+            largest = largest.max(gap.sqrt());
+        }
+        largest
+    }
+
     /// The same motion seen from time `origin`: the displacement there, and the motion from
     /// there with time counted from `origin` and displacement from that point (what a
     /// replanner puts in a request planned from `origin`).
@@ -213,6 +229,23 @@ mod tests {
                 && !v.is_fixed()
                 && ObstacleMotion::Velocity([0.0; 3]).is_fixed()
         );
+    }
+
+    #[test]
+    fn the_deviation_from_a_chord_is_the_largest_at_the_knots() {
+        let p = path();
+        // Over [1, 3]: the chord from (0,0,0) to (1,1,0); the knot at 2 is (1,0,0), half-way.
+        let expected = ((0.5f64).powi(2) + (0.5f64).powi(2)).sqrt();
+        assert!((p.deviation_from_chord(1.0, 3.0) - expected).abs() < 1e-15);
+        assert_eq!(p.deviation_from_chord(2.5, 3.5), 0.0);
+        assert_eq!(ObstacleMotion::Velocity([1.0, 0.0, 0.0]).deviation_from_chord(0.0, 9.0), 0.0);
+        // Dense check: no point of the motion is further from the chord than that.
+        for k in 0..=1000 {
+            let t = 1.0 + 2.0 * k as f64 / 1000.0;
+            let (o, s) = (p.offset_at(t), (t - 1.0) / 2.0);
+            let gap = ((o[0] - s).powi(2) + (o[1] - s).powi(2)).sqrt();
+            assert!(gap <= expected + 1e-12, "{t}: {gap}");
+        }
     }
 
     #[test]

@@ -44,6 +44,7 @@ use humotion_sdk::{
     Capabilities, ParamError, PieceBuffer, PlanError, PlanReport, PlanRequest, Planner, PlannerInfo,
     PlannerPlugin, SampleBuffer, params,
 };
+use humotion_sdk::{Obstacle, ObstacleMotion};
 use serde::Deserialize;
 
 use crate::arm::{ArmCache, ArmGate, ArmSettings};
@@ -155,8 +156,11 @@ pub struct FpcPlanner {
     scratch: Scratch,
     compact: compact::CompactScratch,
     pieces: Vec<humotion_sdk::Piece>,
-    /// The request's obstacles, rebuilt in place for every plan.
+    /// The request's obstacles (those that stand still, when some move), rebuilt in place
+    /// for every plan.
     obstacles: ObstacleSet,
+    /// The request's moving obstacles as written, their motions, and their distance set.
+    moving: (Vec<Obstacle>, Vec<ObstacleMotion>, ObstacleSet),
     arm_settings: ArmSettings,
     /// The last arm's rollout, kept across plans.
     arm: ArmCache,
@@ -206,6 +210,7 @@ impl FpcPlanner {
             compact: compact::CompactScratch::default(),
             pieces: Vec::new(),
             obstacles: ObstacleSet::default(),
+            moving: Default::default(),
             arm_settings: ArmSettings {
                 rate_hz: params.arm_check_rate_hz,
                 candidates: params.arm_candidates,
@@ -245,6 +250,33 @@ impl FpcPlanner {
     }
 }
 
+impl FpcPlanner {
+    /// [`Self::check_waypoints`] against obstacles that move: the start where they are at
+    /// t = 0, each forced via point and the goal where they are when the hand is there.
+    fn check_moving_waypoints(&self, request: &PlanRequest) -> Result<(), PlanError> {
+        let clearance = self.settings.clearance;
+        let position = |p: &[f64; 6]| [p[0], p[1], p[2]];
+        let mut points = vec![("start".to_owned(), position(&request.start.position), 0.0)];
+        points.extend(
+            request
+                .via_points
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (format!("via_points[{i}]"), v.position, v.time)),
+        );
+        points.push(("goal".to_owned(), position(&request.goal.position), request.duration));
+        for (name, p, t) in points {
+            let there = ObstacleSet::new(&request.obstacles_at(t)).map_err(PlanError::InvalidRequest)?;
+            if let Some(message) = there.violation(&name, p, clearance) {
+                return Err(PlanError::InvalidRequest(format!(
+                    "{message}, where the obstacles are at t = {t} s"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Planner for FpcPlanner {
     fn capabilities(&self) -> Capabilities {
         Capabilities {
@@ -255,7 +287,7 @@ impl Planner for FpcPlanner {
             moving_start: true,
             collision_free: true,
             arm: true,
-            moving_obstacles: false,
+            moving_obstacles: true,
         }
     }
 
@@ -314,11 +346,58 @@ impl FpcPlanner {
     /// The via-point search of [`Planner::plan`]: the path, before it is sampled.
     fn search(&mut self, request: &PlanRequest) -> Result<plan::PlannedPath, PlanError> {
         self.can_service(request)?;
+        if request.has_moving_obstacles() {
+            return self.search_moving(request);
+        }
         self.obstacles.rebuild(&request.obstacles).map_err(PlanError::InvalidRequest)?;
         let obstacles = &self.obstacles;
         self.check_waypoints(request, obstacles)?;
         let mut arm = ArmGate::new(&mut self.arm, &self.groups, request, self.arm_settings)?;
-        plan::plan_path(&self.groups[0], request, obstacles, &self.settings, &mut self.scratch, &mut arm)
+        plan::plan_path(
+            &self.groups[0],
+            request,
+            (obstacles, None),
+            &self.settings,
+            &mut self.scratch,
+            &mut arm,
+        )
+    }
+
+    /// [`Self::search`] when some obstacles move: those that stand still take the usual
+    /// checks, the others are checked where they are at every instant.
+    fn search_moving(&mut self, request: &PlanRequest) -> Result<plan::PlannedPath, PlanError> {
+        if request.arm.is_some() {
+            return Err(PlanError::InvalidRequest(
+                "the fPC planner's arm check does not follow moving obstacles yet: plan for the hand alone \
+                 (a request without an arm)"
+                    .into(),
+            ));
+        }
+        self.check_moving_waypoints(request)?;
+        let (shapes, motions, set) = &mut self.moving;
+        shapes.clear();
+        motions.clear();
+        let mut still = Vec::new();
+        for (i, obstacle) in request.obstacles.iter().enumerate() {
+            let motion = request.obstacle_motion(i);
+            if motion.is_fixed() {
+                still.push(obstacle.clone());
+            } else {
+                shapes.push(obstacle.clone());
+                motions.push(motion.clone());
+            }
+        }
+        self.obstacles.rebuild(&still).map_err(PlanError::InvalidRequest)?;
+        set.rebuild(shapes).map_err(PlanError::InvalidRequest)?;
+        let moving = plan::Moving { obstacles: shapes, set, motions };
+        plan::plan_path(
+            &self.groups[0],
+            request,
+            (&self.obstacles, Some(moving)),
+            &self.settings,
+            &mut self.scratch,
+            &mut None,
+        )
     }
 }
 

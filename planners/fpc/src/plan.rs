@@ -17,17 +17,24 @@
 //! basis grid. Between two knots the curve stays within δ = h²/8 · max‖x''_τ‖ of the chord
 //! (h the knot spacing; x'' is linear between knots, so its maximum is at a knot). A segment
 //! is clear when every chord keeps `clearance + δ` from every obstacle surface.
+//!
+//! Moving obstacles ([`Moving`]) are checked in each obstacle's own frame: at knot k (time
+//! t_k) the hand is at p_k − d(t_k) relative to the obstacle as written, d its displacement.
+//! Between two knots that relative curve stays within δ + ε of its chord, with ε the
+//! displacement's own largest distance from its chord there (zero unless a path knot falls
+//! inside, [`humotion_sdk::ObstacleMotion::deviation_from_chord`]), so a chord that keeps
+//! `clearance + δ + ε` from the obstacle keeps the curve clear of it at every instant.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use humotion_geometry::ObstacleSet;
-use humotion_sdk::{PlanError, PlanRequest, PlanStage, ViaPoint};
+use humotion_sdk::{Obstacle, ObstacleMotion, PlanError, PlanRequest, PlanStage, ViaPoint};
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::arm::ArmGate;
-use crate::model::{GroupModel, SegmentBoundary};
+use crate::model::{COARSE_STRIDE, GroupModel, SegmentBoundary};
 
 type Point3 = [f64; 3];
 
@@ -158,22 +165,87 @@ impl Scratch {
     }
 }
 
+/// The obstacles of a request that move: where they are at t = 0, and how each moves
+/// (`motions[i]` for obstacle `i` of `set`).
+#[derive(Debug, Clone, Copy)]
+pub struct Moving<'a> {
+    /// The moving obstacles as written (at t = 0).
+    pub obstacles: &'a [Obstacle],
+    /// The same, for distance queries.
+    pub set: &'a ObstacleSet,
+    /// One motion per obstacle of `set`.
+    pub motions: &'a [ObstacleMotion],
+}
+
 /// Checks segments against obstacles, continuously (see the module documentation).
 struct Checker<'a> {
     position: &'a GroupModel,
+    /// The obstacles that stand still.
     obstacles: &'a ObstacleSet,
+    moving: Option<Moving<'a>>,
     clearance: f64,
 }
 
 impl Checker<'_> {
-    /// Whether `segment` keeps the clearance from every obstacle, continuously.
+    /// Whether `segment` keeps the clearance from every obstacle, still and moving.
+    fn segment_is_clear(&self, segment: &Segment, scratch: &mut Scratch) -> bool {
+        self.still_segment_is_clear(segment, scratch) && self.moving_segment_is_clear(segment, scratch)
+    }
+
+    /// Whether `segment` keeps the clearance from every moving obstacle at every instant
+    /// (see the module documentation): every fourth knot first, then every chord.
+    fn moving_segment_is_clear(&self, segment: &Segment, scratch: &mut Scratch) -> bool {
+        let Some(moving) = self.moving else { return true };
+        let knots = self.position.intervals() + 1;
+        let h = 1.0 / (knots - 1) as f64;
+        let time = |k: usize| segment.start_time + segment.duration * (k as f64 * h);
+        let rhs = segment.tau_rhs();
+        // Where knot k is relative to a moving obstacle, from knot positions `p`.
+        let relative = |p: [f64; 4], k: usize, motion: &ObstacleMotion| -> Point3 {
+            let o = motion.offset_at(time(k));
+            [p[0] - o[0], p[1] - o[1], p[2] - o[2]]
+        };
+        // Every COARSE_STRIDE-th knot first (its own small table): most colliding candidates
+        // stop here.
+        self.position.coarse_knot_positions(&rhs, &mut scratch.knots);
+        for (i, motion) in moving.motions.iter().enumerate() {
+            let mut coarse = scratch.knots.iter().enumerate();
+            if !coarse.all(|(j, p)| {
+                moving.set.point_is_clear_of(i, relative(*p, j * COARSE_STRIDE, motion), self.clearance)
+            }) {
+                return false;
+            }
+        }
+        self.position.knot_positions(&rhs, &mut scratch.knots);
+        self.position.knot_curvatures(&rhs, &mut scratch.curvature);
+        let curvature_norm = |s: &Scratch, k: usize| {
+            let c = s.curvature[k];
+            (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt()
+        };
+        for (i, motion) in moving.motions.iter().enumerate() {
+            let mut previous = relative(scratch.knots[0], 0, motion);
+            for k in 1..knots {
+                let here = relative(scratch.knots[k], k, motion);
+                let deviation = curvature_norm(scratch, k - 1).max(curvature_norm(scratch, k)) * h * h / 8.0
+                    + motion.deviation_from_chord(time(k - 1), time(k));
+                if !moving.set.segment_is_clear_of(i, previous, here, self.clearance + deviation) {
+                    return false;
+                }
+                previous = here;
+            }
+        }
+        true
+    }
+
+    /// Whether `segment` keeps the clearance from every obstacle that stands still,
+    /// continuously.
     ///
     /// Three steps, cheapest first: (1) reject if every fourth knot is not clear of the inflated
     /// obstacle; (2) accept if every knot keeps `clearance + e` with `e` = the largest
     /// half-chord plus chord deviation (every curve point is within `e` of a knot); (3) for
     /// the knots that do not, test their two chords exactly (segment distance ≥
     /// `clearance + δ` of that chord).
-    fn segment_is_clear(&self, segment: &Segment, scratch: &mut Scratch) -> bool {
+    fn still_segment_is_clear(&self, segment: &Segment, scratch: &mut Scratch) -> bool {
         if self.obstacles.is_empty() {
             return true;
         }
@@ -290,11 +362,29 @@ fn default_workspace(waypoints: &[Waypoint], obstacles: &ObstacleSet, clearance:
     (lo.map(|x| x - 0.1), hi.map(|x| x + 0.1))
 }
 
+/// Instants of the motion at which the moving obstacles are placed for the sampling box,
+/// besides their paths' knots: enough that an obstacle crossing the reach between the start
+/// and the end is seen in it (its places are at most a sixteenth of its travel apart).
+const SWEEP_INSTANTS: usize = 16;
+
+/// The moving obstacles at [`SWEEP_INSTANTS`] + 1 instants from the start to `end` (s) and
+/// at every path knot between: the places they pass through, for the sampling box.
+fn swept(moving: Moving<'_>, end: f64) -> ObstacleSet {
+    let mut places = Vec::new();
+    for (obstacle, motion) in moving.obstacles.iter().zip(moving.motions) {
+        let even = (0..=SWEEP_INSTANTS).map(|k| end * k as f64 / SWEEP_INSTANTS as f64);
+        let times = even.chain(motion.breaks_between(0.0, end));
+        places.extend(times.map(|t| obstacle.translated(motion.offset_at(t))));
+    }
+    // Translated copies of valid obstacles are valid.
+    ObstacleSet::new(&places).unwrap_or_default()
+}
+
 /// Plans the position DoFs of `request` (already validated).
 pub fn plan_path(
     position: &GroupModel,
     request: &PlanRequest,
-    obstacles: &ObstacleSet,
+    (obstacles, moving): (&ObstacleSet, Option<Moving<'_>>),
     settings: &SearchSettings,
     scratch: &mut Scratch,
     arm: &mut Option<ArmGate<'_>>,
@@ -325,7 +415,7 @@ pub fn plan_path(
         time: request.duration,
         state: std::array::from_fn(|d| [goal.position[d], goal.velocity[d], goal.acceleration[d]]),
     });
-    let result = plan_legs(position, obstacles, settings, &waypoints, scratch, arm);
+    let result = plan_legs(position, (obstacles, moving), settings, &waypoints, scratch, arm);
     scratch.waypoints = waypoints;
     result
 }
@@ -334,15 +424,25 @@ pub fn plan_path(
 /// sampled via points.
 fn plan_legs(
     position: &GroupModel,
-    obstacles: &ObstacleSet,
+    (obstacles, moving): (&ObstacleSet, Option<Moving<'_>>),
     settings: &SearchSettings,
     waypoints: &[Waypoint],
     scratch: &mut Scratch,
     arm: &mut Option<ArmGate<'_>>,
 ) -> Result<PlannedPath, PlanError> {
-    let checker = Checker { position, obstacles, clearance: settings.clearance };
-    let workspace =
-        settings.workspace.unwrap_or_else(|| default_workspace(waypoints, obstacles, settings.clearance));
+    let checker = Checker { position, obstacles, moving, clearance: settings.clearance };
+    let workspace = settings.workspace.unwrap_or_else(|| {
+        let (lo, hi) = default_workspace(waypoints, obstacles, settings.clearance);
+        match moving {
+            // Room around everywhere the moving obstacles go during the motion as well.
+            Some(moving) => {
+                let end = waypoints.last().map_or(0.0, |w| w.time);
+                let (a, b) = default_workspace(waypoints, &swept(moving, end), settings.clearance);
+                (std::array::from_fn(|d| lo[d].min(a[d])), std::array::from_fn(|d| hi[d].max(b[d])))
+            }
+            None => (lo, hi),
+        }
+    });
     let mut segments = std::mem::take(&mut scratch.segments);
     segments.clear();
     let mut path =

@@ -216,6 +216,7 @@ fn claims(c: Capabilities) -> (Vec<&'static str>, Vec<&'static str>) {
         ("moving_start", c.moving_start),
         ("collision_free", c.collision_free),
         ("arm", c.arm),
+        ("moving_obstacles", c.moving_obstacles),
     ];
     let claimed = all.iter().filter(|(_, on)| *on).map(|(n, _)| *n).collect();
     let lacking = all.iter().filter(|(_, on)| !*on).map(|(n, _)| *n).collect();

@@ -2,7 +2,8 @@
 //! `panic_on_create`, `panic_on_plan`, `nan_samples`, `backwards_time`, `short_output`,
 //! `ignore_obstacles` (claims to avoid obstacles and plans straight through them),
 //! `miss_goal` (claims an exact goal and ends 1 mm off), `ignore_arm` (claims to keep a
-//! described arm's links clear and plans straight, whatever the arm), or `linear` (behaves).
+//! described arm's links clear and plans straight, whatever the arm), `ignore_motion`
+//! (claims to plan around moving obstacles and plans straight), or `linear` (behaves).
 //! It offers cubic pieces (the same straight line in two pieces), which misbehave in the
 //! modes `pieces_gap` (the second piece starts 1 mm off), `pieces_kink` (the velocity jumps
 //! at the break), `pieces_unordered`, `pieces_late_start` (the first piece starts at
@@ -26,10 +27,11 @@ impl Planner for Misbehaving {
             name: "misbehaving".into(),
             description: format!("mode {}", self.mode),
             capabilities: Capabilities {
-                obstacles: matches!(self.mode.as_str(), "ignore_obstacles" | "ignore_arm"),
+                obstacles: matches!(self.mode.as_str(), "ignore_obstacles" | "ignore_arm" | "ignore_motion"),
                 arm: self.mode == "ignore_arm",
-                collision_free: self.mode == "ignore_obstacles",
-                exact_goal: matches!(self.mode.as_str(), "ignore_obstacles" | "miss_goal"),
+                collision_free: matches!(self.mode.as_str(), "ignore_obstacles" | "ignore_motion"),
+                exact_goal: matches!(self.mode.as_str(), "ignore_obstacles" | "miss_goal" | "ignore_motion"),
+                moving_obstacles: self.mode == "ignore_motion",
                 ..Capabilities::default()
             },
         }
