@@ -37,8 +37,14 @@ fn the_dmp_plugin_conforms_and_skips_only_what_it_does_not_promise() {
     assert!(report.failures.is_empty(), "{report}");
     let skipped: Vec<&str> =
         report.checks.iter().filter(|(_, o)| matches!(o, Outcome::Skipped(_))).map(|(n, _)| *n).collect();
-    assert_eq!(skipped.len(), 4, "{report}");
-    for expected in ["goal state is met exactly", "moving start", "forced via points", "collision_free"] {
+    assert_eq!(skipped.len(), 5, "{report}");
+    for expected in [
+        "goal state is met exactly",
+        "moving start",
+        "forced via points",
+        "collision_free",
+        "where they move",
+    ] {
         assert!(skipped.iter().any(|s| s.contains(expected)), "`{expected}` should be skipped:\n{report}");
     }
 }
@@ -121,6 +127,40 @@ fn the_potential_field_clears_an_obstacle_the_plain_dmp_hits() {
     let coupled = plan(&mut dmp("lambda = 1\nbeta = 2\nclearance = 0.05"), &request);
     let clearance = distance(&coupled);
     assert!(clearance > 0.03, "with the field the reach keeps {clearance} m from the sphere");
+}
+
+#[test]
+fn the_field_reacts_to_an_obstacle_where_it_is_and_how_it_moves() {
+    use humotion_sdk::ObstacleMotion;
+    // A ball crosses the reach along y and meets the plain reach half-way, at t = 1 s.
+    let mut request = PlanRequest::point_to_point([-0.4, 0.0, 0.0], [0.4, 0.05, 0.0], 2.0, 1000.0);
+    request.obstacles = vec![Obstacle::Sphere { center: [0.0, -0.5, 0.0], radius: 0.08 }];
+    request.obstacle_motions = vec![ObstacleMotion::Velocity([0.0, 0.5, 0.0])];
+    let set = ObstacleSet::new(&request.obstacles).unwrap();
+    // Distance from the ball where it is at each sample's time.
+    let clearance = |samples: &[Sample]| {
+        samples
+            .iter()
+            .map(|s| {
+                let o = request.obstacle_motions[0].offset_at(s.t);
+                set.signed_distance_to(0, [s.position[0] - o[0], s.position[1] - o[1], s.position[2] - o[2]])
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let params = "lambda = 1\nbeta = 2\nclearance = 0.05";
+    let plain = plan(&mut dmp("lambda = 0\nclearance = 0.05"), &request);
+    assert!(clearance(&plain) < 0.0, "the plain reach must meet the ball ({} m)", clearance(&plain));
+    let reacting = plan(&mut dmp(params), &request);
+    // Coupled to the ball frozen where it is written, the reach does not avoid it.
+    let mut frozen = request.clone();
+    frozen.obstacle_motions.clear();
+    let blind = plan(&mut dmp(params), &frozen);
+    assert!(
+        clearance(&blind) < 0.0,
+        "coupled to the frozen ball the reach still meets it ({} m)",
+        clearance(&blind)
+    );
+    assert!(clearance(&reacting) > 0.02, "coupled to the moving ball it keeps {} m", clearance(&reacting));
 }
 
 #[test]

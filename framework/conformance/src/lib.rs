@@ -312,8 +312,10 @@ fn check_obstacles(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> 
 }
 
 fn check_moving_obstacles(planner: &mut dyn Planner, c: &Capabilities, o: &Options) -> Outcome {
-    if !c.moving_obstacles {
-        return Outcome::Skipped("the planner does not claim to plan around moving obstacles");
+    if !(c.moving_obstacles && c.collision_free) {
+        return Outcome::Skipped(
+            "the planner does not guarantee collision-free paths around moving obstacles (moving_obstacles and collision_free)",
+        );
     }
     // A ball that crosses the straight reach as the hand would pass, and a box whose path
     // crosses it later: frozen where they are written, neither is in the way.

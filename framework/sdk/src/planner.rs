@@ -25,9 +25,10 @@ pub struct Capabilities {
     /// its `link_clearance` (checked on the planner's own rollout of the arm), not only the
     /// hand. A request without an arm is planned for the hand alone.
     pub arm: bool,
-    /// Plans around obstacles that move ([`PlanRequest::obstacle_motions`]): keeps the
-    /// clearance from each obstacle where it is at every instant. A planner without it is
-    /// refused a request in which an obstacle moves, rather than given a frozen scene.
+    /// Takes the obstacles' motion into account ([`PlanRequest::obstacle_motions`]); with
+    /// `collision_free`, keeps the clearance from each obstacle where it is at every instant.
+    /// A planner without it is refused a request in which an obstacle moves, rather than
+    /// given a frozen scene.
     pub moving_obstacles: bool,
 }
 

@@ -12,11 +12,17 @@
 //! r = clearance = 0. Other shapes use central differences of U (their surface normal
 //! changes with the local curvature, which parry does not expose).
 //!
+//! An obstacle that moves (displacement d(t), velocity ḋ(t)) is seen from its own frame, as
+//! Park et al. treat moving obstacles: the same field of the relative position y − d(t) and
+//! the relative velocity v − ḋ(t), so that it pushes while the hand and the obstacle close
+//! in on each other, whichever of them moves.
+//!
 //! [`PreparedField`] evaluates the sphere terms four at a time in a rearranged, branch-free
 //! form (one square root and one division per sphere), in AVX2 where the CPU has it; a
 //! test holds it to the per-obstacle formula above and the two builds to each other.
 
 use humotion_geometry::ObstacleSet;
+use humotion_sdk::ObstacleMotion;
 
 /// Smallest distance to the grown surface used in the field, so that a trajectory that does
 /// enter the clearance zone meets a large but finite push instead of a division by zero.
@@ -86,18 +92,61 @@ pub struct PreparedField<'a> {
     exponent: Exponent,
     /// Indices of the other obstacles.
     others: Vec<usize>,
+    /// The obstacles that move, where they are at t = 0, and their motions.
+    moving: Option<(&'a ObstacleSet, &'a [ObstacleMotion])>,
 }
 
-impl PreparedField<'_> {
-    /// φ = −∇_y Σ U over all obstacles, added to `out` (see [`Field::add_coupling`]).
-    pub fn add_coupling(&self, y: [f64; 3], v: [f64; 3], out: &mut [f64; 3]) {
-        self.add_coupling_with::<false>(y, v, out);
+impl<'a> PreparedField<'a> {
+    /// The same field with obstacles that move as well (`motions[i]` for obstacle `i` of
+    /// `obstacles`, written where it is at t = 0).
+    pub fn with_moving(mut self, obstacles: &'a ObstacleSet, motions: &'a [ObstacleMotion]) -> Self {
+        self.moving = Some((obstacles, motions));
+        self
+    }
+
+    /// φ = −∇_y Σ U over all obstacles, added to `out` (see [`Field::add_coupling`]), at
+    /// time `t` (s, where the moving obstacles are then).
+    pub fn add_coupling(&self, t: f64, y: [f64; 3], v: [f64; 3], out: &mut [f64; 3]) {
+        self.add_coupling_with::<false>(t, y, v, out);
+    }
+
+    /// The moving obstacles' coupling at time `t`, each in its own frame (module docs).
+    #[inline(never)]
+    fn add_moving(&self, t: f64, y: [f64; 3], v: [f64; 3], out: &mut [f64; 3]) {
+        let Some((obstacles, motions)) = self.moving else { return };
+        for (index, motion) in motions.iter().enumerate() {
+            let (offset, velocity) = (motion.offset_at(t), motion.velocity_at(t));
+            let y: [f64; 3] = std::array::from_fn(|d| y[d] - offset[d]);
+            let v: [f64; 3] = std::array::from_fn(|d| v[d] - velocity[d]);
+            let speed = dot(v, v).sqrt();
+            if speed == 0.0 {
+                continue;
+            }
+            let term = match obstacles.sphere(index) {
+                Some((centre, radius)) => {
+                    self.field.sphere_term(centre, radius + self.field.clearance, y, v, speed)
+                }
+                None => self.field.numeric_coupling(obstacles, index, y, v),
+            };
+            for d in 0..3 {
+                out[d] += term[d];
+            }
+        }
     }
 
     /// [`Self::add_coupling`], with the sphere groups in AVX2 when `AVX2` (bit-identical).
     /// `AVX2 = true` only from code that has checked the CPU for AVX2.
     #[inline(always)]
-    pub(crate) fn add_coupling_with<const AVX2: bool>(&self, y: [f64; 3], v: [f64; 3], out: &mut [f64; 3]) {
+    pub(crate) fn add_coupling_with<const AVX2: bool>(
+        &self,
+        t: f64,
+        y: [f64; 3],
+        v: [f64; 3],
+        out: &mut [f64; 3],
+    ) {
+        if self.moving.is_some() {
+            self.add_moving(t, y, v, out);
+        }
         let speed2 = dot(v, v);
         if speed2 == 0.0 {
             return;
@@ -312,7 +361,7 @@ impl Field {
             3.0 => Exponent::Integral(2),
             _ => Exponent::General,
         };
-        PreparedField { field: *self, obstacles, lanes, exponent, others }
+        PreparedField { field: *self, obstacles, lanes, exponent, others, moving: None }
     }
 
     /// Direction n (unit, obstacle → hand), distance ρ to the reference point and p to the
@@ -425,6 +474,31 @@ mod tests {
     use humotion_sdk::Obstacle;
 
     #[test]
+    fn a_moving_obstacle_pushes_as_the_still_one_would_on_the_relative_motion() {
+        let ball = Obstacle::Sphere { center: [0.1, -0.2, 0.05], radius: 0.1 };
+        let motion = [humotion_sdk::ObstacleMotion::Velocity([0.0, 0.4, -0.1])];
+        let field = Field { lambda: 1.0, beta: 2.0, clearance: 0.05 };
+        let (none, moving) = (ObstacleSet::default(), ObstacleSet::new(std::slice::from_ref(&ball)).unwrap());
+        let prepared = field.prepare(&none).with_moving(&moving, &motion);
+        let (t, y, v) = (0.7, [0.3, 0.2, 0.0], [-0.2, 0.1, 0.05]);
+        let mut pushed = [0.0; 3];
+        prepared.add_coupling(t, y, v, &mut pushed);
+        // The ball where it is at t, the hand's velocity relative to it.
+        let there = ObstacleSet::new(&[ball.translated(motion[0].offset_at(t))]).unwrap();
+        let relative = [v[0], v[1] - 0.4, v[2] + 0.1];
+        let mut expected = [0.0; 3];
+        field.add_coupling(&there, y, relative, &mut expected);
+        assert!(expected.iter().any(|x| x.abs() > 1e-3), "the case must push: {expected:?}");
+        for d in 0..3 {
+            assert!((pushed[d] - expected[d]).abs() < 1e-12, "{pushed:?} against {expected:?}");
+        }
+        // A hand at rest is pushed by a ball that comes at it.
+        let mut at_rest = [0.0; 3];
+        prepared.add_coupling(t, [0.1, 0.4, -0.02], [0.0; 3], &mut at_rest);
+        assert!(at_rest.iter().any(|x| x.abs() > 1e-3), "{at_rest:?}");
+    }
+
+    #[test]
     fn the_analytic_sphere_gradient_matches_finite_differences() {
         let obstacles =
             ObstacleSet::new(&[Obstacle::Sphere { center: [0.1, -0.2, 0.05], radius: 0.1 }]).unwrap();
@@ -488,7 +562,7 @@ mod tests {
                 let v = [(2.1 * s).cos(), (0.4 * s).sin(), 0.3 * (1.7 * s).cos()];
                 let (mut reference, mut lanes) = ([0.0; 3], [0.0; 3]);
                 field.add_coupling(&obstacles, y, v, &mut reference);
-                prepared.add_coupling(y, v, &mut lanes);
+                prepared.add_coupling(0.0, y, v, &mut lanes);
                 for d in 0..3 {
                     let tolerance = 1e-12 * (1.0 + reference[d].abs());
                     assert!(
@@ -500,7 +574,7 @@ mod tests {
                 #[cfg(target_arch = "x86_64")]
                 if std::arch::is_x86_feature_detected!("avx2") {
                     let mut simd = [0.0; 3];
-                    prepared.add_coupling_with::<true>(y, v, &mut simd);
+                    prepared.add_coupling_with::<true>(0.0, y, v, &mut simd);
                     assert_eq!(
                         simd.map(f64::to_bits),
                         lanes.map(f64::to_bits),

@@ -5,6 +5,7 @@
 
 use humotion_basis::{CubicSpline, Recording};
 use humotion_geometry::ObstacleSet;
+use humotion_sdk::ObstacleMotion;
 use nalgebra::{DMatrix, DVector};
 
 use crate::basis::PhaseBasis;
@@ -173,12 +174,19 @@ impl Dmp {
             state[d] = rollout.start[d];
             state[6 + d] = tau * rollout.start_velocity[d];
         }
-        let spheres = rollout.field.map(|(field, obstacles)| field.prepare(obstacles));
+        let spheres = rollout.field.map(|(field, obstacles)| {
+            let prepared = field.prepare(obstacles);
+            match rollout.moving {
+                Some((moving, motions)) => prepared.with_moving(moving, motions),
+                None => prepared,
+            }
+        });
         let tables = std::mem::take(&mut out.tables);
         let forcing = &tables.forcing;
         let inverse_tau = 1.0 / tau;
         if rollout.integrator == Integrator::Exact {
             let stepper = ExactStepper {
+                h,
                 phi: tables.phi,
                 gamma0: tables.gamma0,
                 gamma1: tables.gamma1,
@@ -252,20 +260,35 @@ impl Dmp {
         }
         // No closures here: they would not inherit the AVX2 build and stay out-of-line calls.
         let (y, v) = (rollout, field);
-        let mut k1 = self.derivative::<AVX2>(y, v, &state, &forcing[..dofs], scale, inverse_tau);
+        let mut k1 = self.derivative::<AVX2>(y, v, 0.0, &state, &forcing[..dofs], scale, inverse_tau);
         record(&state, &k1, dofs, tau, out);
         for step in 0..steps {
             let middle = &forcing[(2 * step + 1) * lanes..(2 * step + 1) * lanes + dofs];
             let end = &forcing[(2 * step + 2) * lanes..(2 * step + 2) * lanes + dofs];
-            let k2 =
-                self.derivative::<AVX2>(y, v, &advance(&state, &k1, 0.5 * h), middle, scale, inverse_tau);
-            let k3 =
-                self.derivative::<AVX2>(y, v, &advance(&state, &k2, 0.5 * h), middle, scale, inverse_tau);
-            let k4 = self.derivative::<AVX2>(y, v, &advance(&state, &k3, h), end, scale, inverse_tau);
+            let (t_middle, t_end) = ((step as f64 + 0.5) * h, (step + 1) as f64 * h);
+            let k2 = self.derivative::<AVX2>(
+                y,
+                v,
+                t_middle,
+                &advance(&state, &k1, 0.5 * h),
+                middle,
+                scale,
+                inverse_tau,
+            );
+            let k3 = self.derivative::<AVX2>(
+                y,
+                v,
+                t_middle,
+                &advance(&state, &k2, 0.5 * h),
+                middle,
+                scale,
+                inverse_tau,
+            );
+            let k4 = self.derivative::<AVX2>(y, v, t_end, &advance(&state, &k3, h), end, scale, inverse_tau);
             for i in 0..12 {
                 state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
             }
-            k1 = self.derivative::<AVX2>(y, v, &state, end, scale, inverse_tau);
+            k1 = self.derivative::<AVX2>(y, v, t_end, &state, end, scale, inverse_tau);
             record(&state, &k1, dofs, tau, out);
         }
     }
@@ -296,12 +319,15 @@ impl Dmp {
         Tables { key: (self.id, steps, dofs), lanes, forcing, drive_y, drive_z, phi, gamma0, gamma1 }
     }
 
-    /// d/dt of the state `[y, z]` with the tabulated forcing `forcing` (already scaled).
+    /// d/dt of the state `[y, z]` at time `t` with the tabulated forcing `forcing` (already
+    /// scaled).
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn derivative<const AVX2: bool>(
         &self,
         r: &Rollout<'_>,
         field: Option<&PreparedField<'_>>,
+        t: f64,
         state: &[f64; 12],
         forcing: &[f64],
         scale: &[f64; 6],
@@ -315,7 +341,7 @@ impl Dmp {
         {
             let y = [state[0], state[1], state[2]];
             let v = [state[6] * inverse_tau, state[7] * inverse_tau, state[8] * inverse_tau];
-            field.add_coupling_with::<AVX2>(y, v, &mut coupling);
+            field.add_coupling_with::<AVX2>(t, y, v, &mut coupling);
         }
         let mut out = [0.0; 12];
         for dof in 0..dofs {
@@ -382,6 +408,8 @@ fn has_avx2() -> bool {
 
 /// The exact-propagator integration loop, with everything it needs hoisted out of it.
 struct ExactStepper {
+    /// The step (s).
+    h: f64,
     phi: [[f64; 2]; 2],
     gamma0: [f64; 2],
     gamma1: [f64; 2],
@@ -513,7 +541,9 @@ impl ExactStepper {
         // independent of step n's, so two evaluations overlap in the pipeline instead of the
         // whole step waiting on one.
         let mut push: [f64; P] =
-            if FIELD { coupling_at::<P, AVX2>(field, &y, &z, inverse_tau) } else { [0.0; P] };
+            if FIELD { coupling_at::<P, AVX2>(field, 0.0, &y, &z, inverse_tau) } else { [0.0; P] };
+        // The time of the step's end, where the next coupling is evaluated.
+        let mut next_time = self.h;
         let mut previous_push = push;
         debug_assert_eq!(tables.lanes, P);
         let row = |values: &[f64]| -> [f64; P] { std::array::from_fn(|lane| values[lane]) };
@@ -548,7 +578,7 @@ impl ExactStepper {
             let next_push = if FIELD {
                 let predicted_y = advance(&linear.0, &known.0, gamma0[0], &previous_push);
                 let predicted_z = advance(&linear.1, &known.1, gamma0[1], &previous_push);
-                coupling_at::<P, AVX2>(field, &predicted_y, &predicted_z, inverse_tau)
+                coupling_at::<P, AVX2>(field, next_time, &predicted_y, &predicted_z, inverse_tau)
             } else {
                 [0.0; P]
             };
@@ -568,6 +598,7 @@ impl ExactStepper {
                 z = std::array::from_fn(|dof| linear.1[dof] + known.1[dof]);
             }
             (previous_push, push) = (push, next_push);
+            next_time += self.h;
         }
     }
 }
@@ -577,6 +608,7 @@ impl ExactStepper {
 #[inline(always)]
 fn coupling_at<const P: usize, const AVX2: bool>(
     field: Option<&PreparedField<'_>>,
+    t: f64,
     y: &[f64; P],
     z: &[f64; P],
     inverse_tau: f64,
@@ -587,7 +619,7 @@ fn coupling_at<const P: usize, const AVX2: bool>(
     {
         let v = [z[0] * inverse_tau, z[1] * inverse_tau, z[2] * inverse_tau];
         let mut sum = [0.0; 3];
-        field.add_coupling_with::<AVX2>([y[0], y[1], y[2]], v, &mut sum);
+        field.add_coupling_with::<AVX2>(t, [y[0], y[1], y[2]], v, &mut sum);
         coupling[..3].copy_from_slice(&sum);
     }
     coupling
@@ -610,8 +642,11 @@ pub struct Rollout<'a> {
     pub step: f64,
     /// How to integrate.
     pub integrator: Integrator,
-    /// Obstacle coupling.
+    /// Obstacle coupling: the field and the obstacles that stand still.
     pub field: Option<(&'a Field, &'a ObstacleSet)>,
+    /// Obstacles that move (coupled only with `field`): where they are at t = 0 and their
+    /// motions.
+    pub moving: Option<(&'a ObstacleSet, &'a [ObstacleMotion])>,
 }
 
 /// Integration scheme of the transformation system.
@@ -743,6 +778,7 @@ mod tests {
                 step: 1e-3,
                 integrator: Integrator::Exact,
                 field: Some((&field, &obstacles)),
+                moving: None,
             };
             let (mut simd, mut avx2, mut portable) =
                 (Integration::default(), Integration::default(), Integration::default());
@@ -781,6 +817,7 @@ mod tests {
             step: 1e-3,
             integrator: Integrator::Exact,
             field: None,
+            moving: None,
         };
         let (mut shared, mut fresh) = (Integration::default(), Integration::default());
         straight.rollout(&rollout, &mut shared);

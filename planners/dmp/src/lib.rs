@@ -328,7 +328,7 @@ impl Planner for DmpPlanner {
             moving_start: false,
             collision_free: false,
             arm: false,
-            moving_obstacles: false,
+            moving_obstacles: true,
         }
     }
 
@@ -355,10 +355,37 @@ impl Planner for DmpPlanner {
         output: &mut dyn SampleBuffer,
     ) -> Result<PlanReport, PlanError> {
         self.can_service(request)?;
-        let obstacles = ObstacleSet::new(&request.obstacles).map_err(PlanError::InvalidRequest)?;
-        for (name, state) in [("start", &request.start), ("goal", &request.goal)] {
+        // Still and moving obstacles apart: the moving ones are coupled where they are at
+        // each instant (the field in their frame).
+        let (mut still, mut moving, mut motions) = (Vec::new(), Vec::new(), Vec::new());
+        if request.has_moving_obstacles() {
+            for (i, obstacle) in request.obstacles.iter().enumerate() {
+                let motion = request.obstacle_motion(i);
+                if motion.is_fixed() {
+                    still.push(obstacle.clone());
+                } else {
+                    moving.push(obstacle.clone());
+                    motions.push(motion.clone());
+                }
+            }
+        }
+        let still = if moving.is_empty() { &request.obstacles } else { &still };
+        let obstacles = ObstacleSet::new(still).map_err(PlanError::InvalidRequest)?;
+        let moving_set = ObstacleSet::new(&moving).map_err(PlanError::InvalidRequest)?;
+        for (name, state, t) in [("start", &request.start, 0.0), ("goal", &request.goal, request.duration)] {
             let p = [state.position[0], state.position[1], state.position[2]];
-            if let Some(message) = obstacles.violation(name, p, self.params.clearance) {
+            let there = if moving.is_empty() {
+                None
+            } else {
+                Some(ObstacleSet::new(&request.obstacles_at(t)).map_err(PlanError::InvalidRequest)?)
+            };
+            let message = match &there {
+                Some(all) => all
+                    .violation(name, p, self.params.clearance)
+                    .map(|m| format!("{m}, where the obstacles are at t = {t} s")),
+                None => obstacles.violation(name, p, self.params.clearance),
+            };
+            if let Some(message) = message {
                 return Err(PlanError::InvalidRequest(message));
             }
         }
@@ -382,7 +409,9 @@ impl Planner for DmpPlanner {
             duration: request.duration,
             step: self.params.step,
             integrator: self.params.integrator,
-            field: (!obstacles.is_empty() && self.params.lambda > 0.0).then_some((&field, &obstacles)),
+            field: (!request.obstacles.is_empty() && self.params.lambda > 0.0)
+                .then_some((&field, &obstacles)),
+            moving: (!moving.is_empty()).then_some((&moving_set, motions.as_slice())),
         };
         self.dmp.rollout(&rollout, &mut self.integration);
         if !all_finite(&self.integration.y) {
