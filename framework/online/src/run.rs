@@ -1,0 +1,201 @@
+//! A scene played back cycle by cycle, and what the executed reference did.
+
+use std::time::{Duration, Instant};
+
+use humotion_geometry::ObstacleSet;
+use humotion_sdk::{Obstacle, ObstacleMotion, PlanRequest, Planner, Sample};
+
+use crate::{CycleOutcome, CycleRecord, OnlineError, OnlineSettings, Replanner, observe};
+
+/// How the cycles are paced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pace {
+    /// One after the other, each at its scene time (a benchmark: latencies are measured, the
+    /// wall clock does not wait).
+    AsFastAsPossible,
+    /// Each cycle starts at its scene time on the wall clock (streaming to a robot).
+    RealTime,
+}
+
+/// Measures of an online run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OnlineSummary {
+    /// Cycles run (the first plan, at t = 0, included).
+    pub cycles: usize,
+    /// Cycles whose new plan was adopted.
+    pub replanned: usize,
+    /// Cycles whose planner failed (the last valid plan kept).
+    pub failed: usize,
+    /// Cycles whose plan did not pass a check (the last valid plan kept).
+    pub rejected: usize,
+    /// Cycles that kept the plan in force because it still cleared the obstacles as then
+    /// predicted ([`crate::Adoption::WhenInvalid`]).
+    pub valid: usize,
+    /// Cycles within the final hold.
+    pub held: usize,
+    /// The first reason a plan was not adopted, when one was not.
+    pub first_refusal: Option<(f64, String)>,
+    /// Median, 99th percentile and largest latency of the cycles before the final hold
+    /// (checking the plan in force, and replanning when it no longer clears).
+    pub latency: [Duration; 3],
+    /// Replanning cycles that took longer than the period (in real time: that ended after
+    /// the next cycle's start).
+    pub deadline_misses: usize,
+    /// Smallest signed distance (m) of the executed reference from the obstacles where they
+    /// truly are at each instant, continuously between cycles; infinite without obstacles.
+    pub min_clearance_m: f64,
+    /// The obstacle and the time (s) of that closest approach.
+    pub closest: Option<(usize, f64)>,
+    /// Distance of the last sample from the goal position (m).
+    pub final_error_m: f64,
+    /// Mean norm of the translational jerk (m/s³), from differences of accelerations (as the
+    /// host's plan metrics).
+    pub mean_jerk_m_s3: f64,
+}
+
+/// An online run: the executed reference at the cycle rate (the plan in force at each
+/// cycle's instant, before that cycle replans), every cycle, and the measures.
+#[derive(Debug, Clone)]
+pub struct OnlineRun {
+    /// The stitched reference, one sample per cycle and the last at the end of the motion.
+    pub executed: Vec<Sample>,
+    /// Every cycle, in order.
+    pub cycles: Vec<CycleRecord>,
+    /// The measures.
+    pub summary: OnlineSummary,
+}
+
+fn norm3(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// Plays `task` back (obstacles moving as it says, known to each cycle as
+/// `settings.prediction` lets it) with `planner` replanning every cycle, calling
+/// `on_cycle` after each. The executed reference is measured against the task's true
+/// obstacle motions.
+pub fn run(
+    planner: &mut dyn Planner,
+    task: &PlanRequest,
+    settings: OnlineSettings,
+    pace: Pace,
+    mut on_cycle: impl FnMut(&CycleRecord, &Replanner),
+) -> Result<OnlineRun, OnlineError> {
+    // The first plan, from the task's start, as the first cycle sees the obstacles.
+    let mut first = task.clone();
+    let (mut obstacles, mut motions): (Vec<Obstacle>, Vec<ObstacleMotion>) = (Vec::new(), Vec::new());
+    observe(task, 0.0, settings.prediction, &mut obstacles, &mut motions);
+    (first.obstacles, first.obstacle_motions) = (obstacles.clone(), motions.clone());
+    let wall = Instant::now();
+    let mut replanner = Replanner::start(planner, first, settings)?;
+    let mut cycles =
+        vec![CycleRecord { time: 0.0, latency: wall.elapsed(), outcome: CycleOutcome::Replanned }];
+    on_cycle(&cycles[0], &replanner);
+    let grid = PlanRequest {
+        rate_hz: settings.rate_hz,
+        ..PlanRequest::point_to_point([0.0; 3], [0.0; 3], task.duration, 1.0)
+    };
+    let count = grid.sample_count();
+    let mut executed = Vec::with_capacity(count);
+    executed.push(replanner.reference_at(0.0));
+    let period = Duration::from_secs_f64(settings.period());
+    let mut late = 0;
+    for i in 1..count {
+        let t = grid.sample_time(i, count);
+        executed.push(replanner.reference_at(t));
+        if i + 1 == count {
+            break; // the end of the motion: nothing left to plan
+        }
+        let scheduled = Duration::from_secs_f64(t);
+        if pace == Pace::RealTime {
+            while wall.elapsed() < scheduled {
+                let left = scheduled.saturating_sub(wall.elapsed());
+                if left > Duration::from_micros(200) {
+                    std::thread::sleep(left - Duration::from_micros(100));
+                } else {
+                    std::hint::spin_loop();
+                }
+            }
+        }
+        observe(task, t, settings.prediction, &mut obstacles, &mut motions);
+        let record = replanner.cycle(planner, t, &obstacles, &motions);
+        if pace == Pace::RealTime
+            && record.outcome != CycleOutcome::Held
+            && wall.elapsed() > scheduled + period
+        {
+            late += 1;
+        }
+        on_cycle(&record, &replanner);
+        cycles.push(record);
+    }
+    let summary = summarize(task, settings, &executed, &cycles, pace, late);
+    Ok(OnlineRun { executed, cycles, summary })
+}
+
+fn summarize(
+    task: &PlanRequest,
+    settings: OnlineSettings,
+    executed: &[Sample],
+    cycles: &[CycleRecord],
+    pace: Pace,
+    late: usize,
+) -> OnlineSummary {
+    let count = |f: fn(&CycleOutcome) -> bool| cycles.iter().filter(|c| f(&c.outcome)).count();
+    let mut latencies: Vec<Duration> =
+        cycles.iter().filter(|c| c.outcome != CycleOutcome::Held).map(|c| c.latency).collect();
+    latencies.sort();
+    let quantile = |q: f64| -> Duration {
+        if latencies.is_empty() {
+            return Duration::ZERO;
+        }
+        latencies[((latencies.len() - 1) as f64 * q).round() as usize]
+    };
+    let period = Duration::from_secs_f64(settings.period());
+    let deadline_misses = match pace {
+        Pace::AsFastAsPossible => latencies.iter().filter(|l| **l > period).count(),
+        Pace::RealTime => late,
+    };
+    let first_refusal = cycles.iter().find_map(|c| match &c.outcome {
+        CycleOutcome::Failed(e) => Some((c.time, e.to_string())),
+        CycleOutcome::Rejected(why) => Some((c.time, why.clone())),
+        _ => None,
+    });
+    let (min_clearance_m, closest) = match ObstacleSet::new(&task.obstacles) {
+        Ok(set) if !set.is_empty() => set
+            .timed_polyline_clearance(
+                executed.iter().map(|s| (s.t, [s.position[0], s.position[1], s.position[2]])),
+                &task.obstacle_motions,
+            )
+            .map_or((f64::INFINITY, None), |c| {
+                let (a, b) = (&executed[c.segment], &executed[(c.segment + 1).min(executed.len() - 1)]);
+                (c.distance, Some((c.obstacle, a.t + c.fraction * (b.t - a.t))))
+            }),
+        _ => (f64::INFINITY, None),
+    };
+    let last = executed.last().copied().unwrap_or_default();
+    let goal = &task.goal.position;
+    let final_error_m =
+        norm3([last.position[0] - goal[0], last.position[1] - goal[1], last.position[2] - goal[2]]);
+    let jerks: Vec<f64> = executed
+        .windows(2)
+        .filter(|w| w[1].t > w[0].t)
+        .map(|w| {
+            let dt = w[1].t - w[0].t;
+            norm3(std::array::from_fn(|d| (w[1].acceleration[d] - w[0].acceleration[d]) / dt))
+        })
+        .collect();
+    OnlineSummary {
+        cycles: cycles.len(),
+        replanned: count(|o| *o == CycleOutcome::Replanned),
+        failed: count(|o| matches!(o, CycleOutcome::Failed(_))),
+        rejected: count(|o| matches!(o, CycleOutcome::Rejected(_))),
+        valid: count(|o| *o == CycleOutcome::Valid),
+        held: count(|o| *o == CycleOutcome::Held),
+        first_refusal,
+        latency: [quantile(0.5), quantile(0.99), latencies.last().copied().unwrap_or_default()],
+        deadline_misses,
+        min_clearance_m,
+        closest,
+        final_error_m,
+        mean_jerk_m_s3: if jerks.is_empty() { 0.0 } else { jerks.iter().sum::<f64>() / jerks.len() as f64 },
+    }
+}
