@@ -251,3 +251,70 @@ fn switching_every_cycle_to_a_plan_that_is_its_own_continuation_changes_nothing(
         .fold(0.0, f64::max);
     assert!(worst < 1e-9, "the stitched quintics drift {worst} m from the single plan");
 }
+
+mod two_processes {
+    use std::time::Duration;
+
+    use humotion_tests::{Watched, artifacts, scratch_dir, workspace_root};
+
+    const LIMIT: Duration = Duration::from_secs(60);
+
+    fn service(test: &str) -> String {
+        format!("humotion/tests/{}/{test}", std::process::id())
+    }
+
+    /// `humotion replan SCENE --obstacles SERVICE` (and `extra`), once it waits for states.
+    fn replanner(service: &str, extra: &[&str]) -> Watched {
+        let scene = workspace_root().join("scenarios/online/turning_ball.toml");
+        let mut command = artifacts().command();
+        command.arg("replan").arg(scene).args(["--obstacles", service, "--timeout", "30"]).args(extra);
+        let mut child = Watched::spawn(&mut command, "replanner");
+        child.wait_for("waiting for obstacle states", LIMIT);
+        child
+    }
+
+    fn player(service: &str) -> Watched {
+        let scene = workspace_root().join("scenarios/online/turning_ball.toml");
+        let mut command = artifacts().command();
+        command.arg("obstacles").arg(scene).args(["--publish", service, "--rate-hz", "500"]);
+        Watched::spawn(&mut command, "obstacle player")
+    }
+
+    #[test]
+    fn obstacles_arriving_over_iceoryx2_are_cleared_in_real_time() {
+        let service = service("turning-ball");
+        let dir = scratch_dir("online-two-processes");
+        let out = dir.join("executed.csv");
+        let replan = replanner(&service, &["--out", out.to_str().unwrap(), "--rate-hz", "500"]);
+        let (ok, played) = player(&service).finish(LIMIT);
+        assert!(ok, "{played}");
+        let (ok, text) = replan.finish(LIMIT);
+        assert!(ok, "{text}");
+        assert!(text.contains("status:        ok"), "{text}");
+        assert!(text.contains(&format!("from `{service}`")), "{text}");
+        // The ball turned onto the reach: the plan was replaced at least once.
+        let replanned: usize = text
+            .lines()
+            .find_map(|l| l.strip_prefix("cycles:"))
+            .and_then(|l| l.split(": ").nth(1))
+            .and_then(|l| l.split(' ').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("no cycle count in {text}"));
+        assert!(replanned >= 2, "{text}");
+        let rows = std::fs::read_to_string(&out).unwrap().lines().count();
+        assert_eq!(rows, 1 + 1001, "2 s at 500 Hz and the header");
+    }
+
+    #[test]
+    fn a_tracker_that_dies_ends_the_run_with_the_service_named() {
+        let service = service("dead-tracker");
+        let replan = replanner(&service, &["--stale-after", "0.1"]);
+        let mut tracker = player(&service);
+        // Killed (SIGKILL) once it has published: no state arrives after that.
+        tracker.wait_for("publishing", LIMIT);
+        tracker.kill();
+        let (code, text) = replan.finish_code(LIMIT);
+        assert_eq!(code, Some(3), "{text}");
+        assert!(text.contains(&format!("no state from `{service}`")) && text.contains("stopped"), "{text}");
+    }
+}

@@ -29,6 +29,8 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Plan(cli::plan::Args),
+    Replan(cli::replan::Args),
+    Obstacles(cli::replan::ObstaclesArgs),
     Listen(cli::listen::Args),
     Batch(cli::batch::Args),
     Sim(cli::sim::Args),
@@ -44,6 +46,8 @@ fn main() -> ExitCode {
     cli::set_budget(arguments.memory_budget);
     let result = match arguments.command {
         Command::Plan(args) => cli::plan::run(&args),
+        Command::Replan(args) => cli::replan::run(&args),
+        Command::Obstacles(args) => cli::replan::obstacles(&args),
         Command::Listen(args) => cli::listen::run(&args),
         Command::Batch(args) => cli::batch::run(&args),
         Command::Sim(args) => cli::sim::run(&args),

@@ -33,7 +33,7 @@ use humotion_sdk::{
     Sample, ViaPoint, limits,
 };
 
-pub use run::{OnlineRun, OnlineSummary, Pace, run};
+pub use run::{Observer, OnlineRun, OnlineSummary, Pace, run, run_with, summarize};
 
 /// How far a new plan's first sample may be from the reference state it starts from.
 pub const START_TOLERANCE: [f64; 3] = [1e-9, 1e-6, 1e-4];
@@ -120,6 +120,9 @@ pub enum OnlineError {
     /// The first plan, from the start at t = 0, failed: there is nothing to execute.
     #[error("the first plan failed: {0}")]
     FirstPlan(String),
+    /// The obstacles could not be observed (a corrupt message, say).
+    #[error("the obstacles: {0}")]
+    Observer(String),
 }
 
 /// What became of one cycle.

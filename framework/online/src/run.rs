@@ -38,9 +38,11 @@ pub struct OnlineSummary {
     /// Median, 99th percentile and largest latency of the cycles before the final hold
     /// (checking the plan in force, and replanning when it no longer clears).
     pub latency: [Duration; 3],
-    /// Replanning cycles that took longer than the period (in real time: that ended after
-    /// the next cycle's start).
+    /// Cycles that took longer than the period.
     pub deadline_misses: usize,
+    /// In real time: cycles that ended after the next cycle's scheduled start (a late start
+    /// included).
+    pub late_cycles: usize,
     /// Smallest signed distance (m) of the executed reference from the obstacles where they
     /// truly are at each instant, continuously between cycles; infinite without obstacles.
     pub min_clearance_m: f64,
@@ -78,12 +80,37 @@ pub fn run(
     task: &PlanRequest,
     settings: OnlineSettings,
     pace: Pace,
+    on_cycle: impl FnMut(&CycleRecord, &Replanner),
+) -> Result<OnlineRun, OnlineError> {
+    let prediction = settings.prediction;
+    let mut playback = |t: f64, obstacles: &mut Vec<Obstacle>, motions: &mut Vec<ObstacleMotion>| {
+        observe(task, t, prediction, obstacles, motions);
+        Ok(())
+    };
+    run_with(planner, task, settings, pace, &mut playback, on_cycle)
+}
+
+/// Where the obstacles are at a cycle's time `t` (s since the start of the motion) and how
+/// they are expected to move from there, into the two buffers (motions empty when none
+/// moves); an error ends the run.
+pub type Observer<'a> =
+    dyn FnMut(f64, &mut Vec<Obstacle>, &mut Vec<ObstacleMotion>) -> Result<(), String> + 'a;
+
+/// [`run`] with the obstacles from `observe` (an obstacle service, say) instead of the
+/// task's motions; the executed reference is still measured against the task's motions
+/// (call [`summarize`] again with the motion observed, when that is the truth).
+pub fn run_with(
+    planner: &mut dyn Planner,
+    task: &PlanRequest,
+    settings: OnlineSettings,
+    pace: Pace,
+    observe: &mut Observer<'_>,
     mut on_cycle: impl FnMut(&CycleRecord, &Replanner),
 ) -> Result<OnlineRun, OnlineError> {
     // The first plan, from the task's start, as the first cycle sees the obstacles.
     let mut first = task.clone();
     let (mut obstacles, mut motions): (Vec<Obstacle>, Vec<ObstacleMotion>) = (Vec::new(), Vec::new());
-    observe(task, 0.0, settings.prediction, &mut obstacles, &mut motions);
+    observe(0.0, &mut obstacles, &mut motions).map_err(OnlineError::Observer)?;
     (first.obstacles, first.obstacle_motions) = (obstacles.clone(), motions.clone());
     let wall = Instant::now();
     let mut replanner = Replanner::start(planner, first, settings)?;
@@ -116,29 +143,28 @@ pub fn run(
                 }
             }
         }
-        observe(task, t, settings.prediction, &mut obstacles, &mut motions);
+        observe(t, &mut obstacles, &mut motions).map_err(OnlineError::Observer)?;
         let record = replanner.cycle(planner, t, &obstacles, &motions);
-        if pace == Pace::RealTime
-            && record.outcome != CycleOutcome::Held
-            && wall.elapsed() > scheduled + period
-        {
+        if pace == Pace::RealTime && wall.elapsed() > scheduled + period {
             late += 1;
         }
         on_cycle(&record, &replanner);
         cycles.push(record);
     }
-    let summary = summarize(task, settings, &executed, &cycles, pace, late);
+    let mut summary = summarize(task, settings, &executed, &cycles);
+    summary.late_cycles = late;
     Ok(OnlineRun { executed, cycles, summary })
 }
 
-fn summarize(
-    task: &PlanRequest,
+/// The measures of an executed reference and its cycles, against the obstacles of `truth`
+/// moving as it says (see [`OnlineSummary`]; `late_cycles` is left 0).
+pub fn summarize(
+    truth: &PlanRequest,
     settings: OnlineSettings,
     executed: &[Sample],
     cycles: &[CycleRecord],
-    pace: Pace,
-    late: usize,
 ) -> OnlineSummary {
+    let task = truth;
     let count = |f: fn(&CycleOutcome) -> bool| cycles.iter().filter(|c| f(&c.outcome)).count();
     let mut latencies: Vec<Duration> =
         cycles.iter().filter(|c| c.outcome != CycleOutcome::Held).map(|c| c.latency).collect();
@@ -150,10 +176,7 @@ fn summarize(
         latencies[((latencies.len() - 1) as f64 * q).round() as usize]
     };
     let period = Duration::from_secs_f64(settings.period());
-    let deadline_misses = match pace {
-        Pace::AsFastAsPossible => latencies.iter().filter(|l| **l > period).count(),
-        Pace::RealTime => late,
-    };
+    let deadline_misses = latencies.iter().filter(|l| **l > period).count();
     let first_refusal = cycles.iter().find_map(|c| match &c.outcome {
         CycleOutcome::Failed(e) => Some((c.time, e.to_string())),
         CycleOutcome::Rejected(why) => Some((c.time, why.clone())),
@@ -193,6 +216,7 @@ fn summarize(
         first_refusal,
         latency: [quantile(0.5), quantile(0.99), latencies.last().copied().unwrap_or_default()],
         deadline_misses,
+        late_cycles: 0,
         min_clearance_m,
         closest,
         final_error_m,

@@ -51,6 +51,7 @@
 
 pub mod arm_state;
 mod endpoint;
+pub mod obstacles;
 mod pieces;
 mod wire;
 
@@ -128,7 +129,7 @@ pub enum TransportError {
     Corrupt {
         /// The service.
         service: String,
-        /// `trajectory`, `pieces` or `arm state`.
+        /// `trajectory`, `pieces`, `arm state` or `obstacle state`.
         kind: &'static str,
         /// What is wrong.
         message: String,

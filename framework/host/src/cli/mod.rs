@@ -8,6 +8,7 @@ pub mod check_plugin;
 pub mod eval;
 pub mod listen;
 pub mod plan;
+pub mod replan;
 pub mod scenes;
 pub mod sim;
 mod sim_serve;
