@@ -318,3 +318,42 @@ mod two_processes {
         assert!(text.contains(&format!("no state from `{service}`")) && text.contains("stopped"), "{text}");
     }
 }
+
+#[test]
+fn the_benchmark_runs_from_one_command_and_writes_its_tables() {
+    let dir = humotion_tests::scratch_dir("bench-online");
+    let out = dir.join("bench");
+    let (output, stdout, stderr) = humotion_tests::run(artifacts().command().args([
+        "bench-online",
+        "--scenes",
+        "3",
+        "--classes",
+        "sweep,crossing",
+        "--rate-hz",
+        "200",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(output.status.success(), "{stdout}{stderr}");
+    let csv = std::fs::read_to_string(out.join("scenes.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 3 * 4, "{csv}");
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert_eq!(summary, stdout.trim_end().to_owned() + "\n");
+    for method in ["fPC online", "fPC once", "fPC once, exact motions", "DMP online"] {
+        assert_eq!(summary.matches(&format!("| {method} |")).count(), 2, "{summary}");
+    }
+    // Every fPC online row: planned, and no collision (the target, on these scenes).
+    for row in csv.lines().filter(|l| l.contains(",fpc-online,")) {
+        let fields: Vec<&str> = row.split(',').collect();
+        assert_eq!((fields[3], fields[4]), ("1", "0"), "{row}");
+    }
+    let (output, _, stderr) = humotion_tests::run(artifacts().command().args([
+        "bench-online",
+        "--classes",
+        "spiral",
+        "--out",
+        "x",
+    ]));
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr.contains("unknown class `spiral`"), "{stderr}");
+}

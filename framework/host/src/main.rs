@@ -39,6 +39,7 @@ enum Command {
     SynthReaches(cli::basis::SynthReachesArgs),
     CheckPlugin(cli::check_plugin::Args),
     Eval(cli::eval::Args),
+    BenchOnline(cli::bench_online::Args),
 }
 
 fn main() -> ExitCode {
@@ -56,6 +57,7 @@ fn main() -> ExitCode {
         Command::SynthReaches(args) => cli::basis::synth_reaches(&args),
         Command::CheckPlugin(args) => cli::check_plugin::run(&args),
         Command::Eval(args) => cli::eval::run(&args),
+        Command::BenchOnline(args) => cli::bench_online::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

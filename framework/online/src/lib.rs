@@ -177,6 +177,19 @@ pub struct Replanner {
     candidate: Plan,
     request: PlanRequest,
     obstacles: ObstacleSet,
+    /// When the plan in force was last found clear, and of which obstacles and motions:
+    /// while the obstacles move as predicted then, it stays clear without a new check.
+    checked: Option<(f64, Vec<Obstacle>, Vec<ObstacleMotion>)>,
+}
+
+/// The reference point of a shape (how far it has moved is how far this point has).
+fn anchor(obstacle: &Obstacle) -> [f64; 3] {
+    match obstacle {
+        Obstacle::Sphere { center, .. } | Obstacle::Box { center, .. } => *center,
+        Obstacle::Capsule { a, .. } => *a,
+        Obstacle::ConvexHull { points } => points.first().copied().unwrap_or_default(),
+        _ => [f64::NAN; 3],
+    }
 }
 
 /// The obstacles where they are at `t` and their motions from `t` (time counted from `t`),
@@ -279,6 +292,7 @@ impl Replanner {
             request: task.clone(),
             task,
             obstacles: ObstacleSet::default(),
+            checked: None,
         };
         let start = replanner.task.start;
         match replanner.replan(planner, 0.0, start) {
@@ -362,16 +376,57 @@ impl Replanner {
         self.request.obstacles.extend_from_slice(obstacles);
         self.request.obstacle_motions.clear();
         self.request.obstacle_motions.extend_from_slice(motions);
-        if self.settings.adoption == Adoption::WhenInvalid && self.still_clear(t) {
+        if self.settings.adoption == Adoption::WhenInvalid && (self.as_predicted(t) || self.still_clear(t)) {
             return CycleRecord { time: t, latency: began.elapsed(), outcome: CycleOutcome::Valid };
         }
         let outcome = self.replan(planner, t, state);
         CycleRecord { time: t, latency: began.elapsed(), outcome }
     }
 
+    /// Whether the request's obstacles (set for `t`) are where the last check of the plan in
+    /// force predicted them, moving alike: fixed or at the same constant velocity. Then the
+    /// rest of the plan keeps the clearance it was checked for, without a new check.
+    fn as_predicted(&self, t: f64) -> bool {
+        let Some((since, obstacles, motions)) = &self.checked else { return false };
+        let now = (&self.request.obstacles, &self.request.obstacle_motions);
+        if obstacles.len() != now.0.len() || motions.len() != now.1.len() {
+            return false;
+        }
+        let steady = |m: &ObstacleMotion| matches!(m, ObstacleMotion::Fixed | ObstacleMotion::Velocity(_));
+        if !(motions.iter().all(steady) && motions == now.1) {
+            return false;
+        }
+        obstacles.iter().zip(now.0).enumerate().all(|(i, (then, here))| {
+            let moved = motions.get(i).map_or([0.0; 3], |m| m.offset_at(t - since));
+            let (a, b) = (anchor(then), anchor(here));
+            (0..3).all(|d| (a[d] + moved[d] - b[d]).abs() <= 1e-9)
+        })
+    }
+
+    /// Remembers that the plan in force is clear of the request's obstacles as set for `t`.
+    fn remember_checked(&mut self, t: f64) {
+        let (obstacles, motions) = (&self.request.obstacles, &self.request.obstacle_motions);
+        match &mut self.checked {
+            Some((since, o, m)) => {
+                *since = t;
+                o.clone_from(obstacles);
+                m.clone_from(motions);
+            }
+            None => self.checked = Some((t, obstacles.clone(), motions.clone())),
+        }
+    }
+
     /// Whether the rest of the plan in force, from `t`, keeps the clearance from the
     /// request's obstacles (set for `t`: where they are then, moving from then on).
     fn still_clear(&mut self, t: f64) -> bool {
+        let clear = self.check_rest(t);
+        if clear {
+            self.remember_checked(t);
+        }
+        clear
+    }
+
+    fn check_rest(&mut self, t: f64) -> bool {
         if self.request.obstacles.is_empty() {
             return true;
         }
@@ -449,6 +504,7 @@ impl Replanner {
             return CycleOutcome::Rejected(why);
         }
         std::mem::swap(&mut self.plan, &mut self.candidate);
+        self.remember_checked(t);
         CycleOutcome::Replanned
     }
 }

@@ -35,8 +35,9 @@ pub struct OnlineSummary {
     pub held: usize,
     /// The first reason a plan was not adopted, when one was not.
     pub first_refusal: Option<(f64, String)>,
-    /// Median, 99th percentile and largest latency of the cycles before the final hold
-    /// (checking the plan in force, and replanning when it no longer clears).
+    /// Median, 99th percentile and largest latency of the cycles after the first plan
+    /// (made before the motion starts) and before the final hold: checking the plan in
+    /// force, and replanning when it no longer clears.
     pub latency: [Duration; 3],
     /// Cycles that took longer than the period.
     pub deadline_misses: usize,
@@ -166,8 +167,9 @@ pub fn summarize(
 ) -> OnlineSummary {
     let task = truth;
     let count = |f: fn(&CycleOutcome) -> bool| cycles.iter().filter(|c| f(&c.outcome)).count();
+    // The first plan is made before the motion starts: not a control cycle.
     let mut latencies: Vec<Duration> =
-        cycles.iter().filter(|c| c.outcome != CycleOutcome::Held).map(|c| c.latency).collect();
+        cycles.iter().skip(1).filter(|c| c.outcome != CycleOutcome::Held).map(|c| c.latency).collect();
     latencies.sort();
     let quantile = |q: f64| -> Duration {
         if latencies.is_empty() {

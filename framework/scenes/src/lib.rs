@@ -11,7 +11,10 @@
 //! is needed: the paper's planning time grows with the number of samples, so its via-point
 //! search ran in most scenes.
 
+mod moving;
+
 use humotion_sdk::{Obstacle, PlanRequest};
+pub use moving::{BALL_RADIUS, MovingClass, REACH_DURATION, generate_moving};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -4,6 +4,7 @@
 
 pub mod basis;
 pub mod batch;
+pub mod bench_online;
 pub mod check_plugin;
 pub mod eval;
 pub mod listen;
