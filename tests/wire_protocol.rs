@@ -148,6 +148,29 @@ fn the_layout_tables_match_the_types() {
         ]
     );
     check_layout!(&doc, ArmStateValue, "ArmStateValue", [value]);
+    {
+        use humotion_transport::obstacles::*;
+        check_layout!(
+            &doc,
+            ObstacleStatesHeader,
+            "ObstacleStatesHeader",
+            [magic, format_version, sequence, obstacle_count, stamp_s]
+        );
+        check_layout!(&doc, ObstacleState, "ObstacleState", [offset, velocity]);
+        assert!(doc.contains(&format!("## Obstacle-state message (format version {OBSTACLES_VERSION})")));
+        assert!(doc.contains(
+            &format!("`{:#010X}`: the bytes `H`,`M`,`O`,`S`", OBSTACLES_MAGIC).replace("0X", "0x")
+        ));
+        assert!(doc.contains(&format!("(at most {MAX_OBSTACLE_STATES})")));
+        // The type names a real service of this message carries are the documented ones.
+        let service = format!("humotion/tests/{}/obstacle-types", std::process::id());
+        let _publisher = ObstaclePublisher::open(&service).unwrap();
+        let (header, state) = humotion_transport::service_types(&service).unwrap();
+        assert!(
+            doc.contains(&format!("`{header}`")) && doc.contains(&format!("`[{state}]`")),
+            "{header} {state}"
+        );
+    }
     assert!(doc.contains(&format!("| J, at most {MAX_JOINTS} |")));
     assert!(doc.contains(&format!("(C × O at most {MAX_DISTANCES})")));
     assert!(doc.contains(&format!("| u8[{NAMES_LEN}] | names |")));

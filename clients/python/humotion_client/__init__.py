@@ -30,6 +30,10 @@ __all__ = [
     "ArmStateValue",
     "ChecksumError",
     "FORMAT_VERSION",
+    "OBSTACLES_VERSION",
+    "ObstaclePublisher",
+    "ObstacleState",
+    "ObstacleStatesHeader",
     "PIECES_VERSION",
     "PiecesHeader",
     "PiecesSubscriber",
@@ -48,6 +52,8 @@ ARM_STATE_MAGIC = int.from_bytes(b"HMAS", "little")
 ARM_STATE_VERSION = 2
 PIECES_MAGIC = int.from_bytes(b"HMTP", "little")
 PIECES_VERSION = 1
+OBSTACLES_MAGIC = int.from_bytes(b"HMOS", "little")
+OBSTACLES_VERSION = 1
 MAX_JOINTS = 12
 MAX_DISTANCES = 4096
 NAMES_LEN = 1024
@@ -564,6 +570,108 @@ class ArmStateSubscriber:
         self._ports = None
 
     def __enter__(self) -> "ArmStateSubscriber":
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+
+class ObstacleStatesHeader(ctypes.Structure):
+    """Header of an obstacle-state message (docs/wire-protocol.md, 32 bytes)."""
+
+    _fields_ = [
+        ("magic", ctypes.c_uint32),
+        ("format_version", ctypes.c_uint32),
+        ("sequence", ctypes.c_uint64),
+        ("obstacle_count", ctypes.c_uint64),
+        ("stamp_s", F64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return f"humotion::ObstacleStatesHeader/v{OBSTACLES_VERSION}"
+
+
+class ObstacleState(ctypes.Structure):
+    """One obstacle's displacement from where the reader's configuration writes it (m) and
+    its velocity (m/s), 48 bytes."""
+
+    _fields_ = [("offset", F64 * 3), ("velocity", F64 * 3)]
+
+    @staticmethod
+    def type_name() -> str:
+        return f"humotion::ObstacleState/v{OBSTACLES_VERSION}"
+
+
+class ObstaclePublisher:
+    """Publishes obstacle states (a tracker's output) for `humotion replan --obstacles NAME`.
+
+        publisher = ObstaclePublisher("humotion/obstacles")
+        publisher.publish(stamp_s, [((dx, dy, dz), (vx, vy, vz)), ...])   # one per [[obstacles]]
+    """
+
+    def __init__(self, name: str) -> None:
+        iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+        self.name = name
+        self.node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
+        service_name = iox2.ServiceName.new(name)
+        self.pubsub = (
+            self.node.service_builder(service_name)
+            .publish_subscribe(iox2.Slice[ObstacleState])
+            .user_header(ObstacleStatesHeader)
+            .history_size(HISTORY)
+            .subscriber_max_buffer_size(SUBSCRIBER_QUEUE)
+            .subscriber_max_borrowed_samples(BORROWED_SAMPLES)
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .enable_safe_overflow(True)
+            .open_or_create()
+        )
+        self.event = (
+            self.node.service_builder(service_name)
+            .event()
+            .max_notifiers(MAX_PUBLISHERS)
+            .max_listeners(MAX_SUBSCRIBERS)
+            .open_or_create()
+        )
+        self.publisher = (
+            self.pubsub.publisher_builder()
+            .initial_max_slice_len(64)
+            .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
+            .create()
+        )
+        self.notifier = self.event.notifier_builder().create()
+        self.sequence = 0
+
+    def publish(self, stamp_s: float, states) -> int:
+        """Sends one state per obstacle (pairs of offset and velocity); returns the sequence."""
+        states = list(states)
+        for i, (offset, velocity) in enumerate(states):
+            for what, values in (("offset", offset), ("velocity", velocity)):
+                if len(values) != 3 or not all(np.isfinite(v) and abs(v) <= 1e3 for v in values):
+                    raise ValueError(f"obstacles[{i}].{what} must be three finite numbers within ±1000, got {values}")
+        self.publisher.update_connections()
+        self.sequence += 1
+        sample = self.publisher.loan_slice_uninit(len(states))
+        header = sample.user_header().contents
+        header.magic = OBSTACLES_MAGIC
+        header.format_version = OBSTACLES_VERSION
+        header.sequence = self.sequence
+        header.obstacle_count = len(states)
+        header.stamp_s = stamp_s
+        payload = sample.payload()
+        for i, (offset, velocity) in enumerate(states):
+            payload[i] = ObstacleState((F64 * 3)(*offset), (F64 * 3)(*velocity))
+        sample = sample.assume_init()
+        sample.send()
+        self.notifier.notify_with_custom_event_id(iox2.EventId.new(TRAJECTORY_EVENT))
+        return self.sequence
+
+    def close(self) -> None:
+        self.publisher = None
+        self.notifier = None
+
+    def __enter__(self) -> "ObstaclePublisher":
         return self
 
     def __exit__(self, *_: object) -> None:

@@ -244,3 +244,42 @@ def test_the_pieces_test_vector_checks_out_in_the_client() -> None:
     assert checksum(message[: ctypes.sizeof(PiecesHeader)], payload) == header.checksum == 0xA6BD573461EB5A36
     second = WirePiece.from_buffer_copy(payload[ctypes.sizeof(WirePiece) :])
     assert second.start == 0.5 and list(second.coefficients[0])[:3] == [0.375, 0.325, 0.3]
+
+
+def test_obstacles_published_from_python_are_avoided_by_humotion_replan(tmp_path: Path) -> None:
+    """A Python tracker streams a ball that turns onto the reach; `humotion replan` reads the
+    states over iceoryx2, replans around the ball and says where it was."""
+    from humotion_client import ObstaclePublisher
+
+    name = service("obstacles-from-python")
+    scene = ROOT / "scenarios" / "online" / "turning_ball.toml"
+    out = tmp_path / "executed.csv"
+    replan = humotion("replan", str(scene), "--obstacles", name, "--timeout", "30", "--rate-hz", "500", "--out", str(out))
+    wait_for(replan, "waiting for obstacle states")
+    # The scene's path: away along −y until 0.6 s, then back across the reach.
+    knots = [(0.0, 0.0), (0.6, -0.18), (2.0, 0.975)]
+
+    def state(t: float):
+        for (t0, y0), (t1, y1) in zip(knots, knots[1:]):
+            if t <= t1:
+                v = (y1 - y0) / (t1 - t0)
+                return (0.0, y0 + v * (t - t0), 0.0), (0.0, v, 0.0)
+        return (0.0, knots[-1][1], 0.0), (0.0, 0.0, 0.0)
+
+    with ObstaclePublisher(name) as publisher:
+        began = time.monotonic()
+        while replan.poll() is None and time.monotonic() - began < 30:
+            t = time.monotonic() - began
+            publisher.publish(t, [state(min(t, 2.0))])
+            time.sleep(0.002)
+    code, stdout, stderr = finish(replan)
+    assert code == 0, stdout + stderr
+    assert "status:        ok" in stdout, stdout
+    assert f"from `{name}`" in stdout, stdout
+    replanned = int(stdout.split("cycles:")[1].split(": ")[1].split(" ")[0])
+    assert replanned >= 2, stdout
+    assert len(out.read_text().splitlines()) == 1 + 1001
+    # A state for the wrong number of obstacles is refused by name.
+    with pytest.raises(ValueError, match=r"obstacles\[0\].velocity"):
+        with ObstaclePublisher(service("bad-states")) as publisher:
+            publisher.publish(0.0, [((0.0, 0.0, 0.0), (0.0, float("nan"), 0.0))])
