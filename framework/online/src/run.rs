@@ -54,6 +54,20 @@ pub struct OnlineSummary {
     /// Mean norm of the translational jerk (m/s³), from differences of accelerations (as the
     /// host's plan metrics).
     pub mean_jerk_m_s3: f64,
+    /// Largest speed (m/s) and acceleration (m/s²) of the executed reference.
+    pub peak_speed_m_s: f64,
+    /// See `peak_speed_m_s`.
+    pub peak_acceleration_m_s2: f64,
+}
+
+impl OnlineSummary {
+    /// Whether the executed reference stayed within the states humotion accepts
+    /// (`humotion_sdk::limits`: speeds to 1e3 m/s, accelerations to 1e5 m/s²) and finite: a
+    /// reference that left them diverged, whatever its clearance.
+    pub fn diverged(&self) -> bool {
+        !(self.peak_speed_m_s <= humotion_sdk::limits::VELOCITY
+            && self.peak_acceleration_m_s2 <= humotion_sdk::limits::ACCELERATION)
+    }
 }
 
 /// An online run: the executed reference at the cycle rate (the plan in force at each
@@ -208,7 +222,15 @@ pub fn summarize(
             norm3(std::array::from_fn(|d| (w[1].acceleration[d] - w[0].acceleration[d]) / dt))
         })
         .collect();
+    // NaN wins: a reference with a non-finite value is not within any bound.
+    let peak = |f: fn(&Sample) -> [f64; 3]| {
+        executed.iter().map(|s| norm3(f(s))).fold(0.0_f64, |a, b| if b.is_nan() || b > a { b } else { a })
+    };
+    let peak_speed_m_s = peak(|s| [s.velocity[0], s.velocity[1], s.velocity[2]]);
+    let peak_acceleration_m_s2 = peak(|s| [s.acceleration[0], s.acceleration[1], s.acceleration[2]]);
     OnlineSummary {
+        peak_speed_m_s,
+        peak_acceleration_m_s2,
         cycles: cycles.len(),
         replanned: count(|o| *o == CycleOutcome::Replanned),
         failed: count(|o| matches!(o, CycleOutcome::Failed(_))),
@@ -223,5 +245,26 @@ pub fn summarize(
         closest,
         final_error_m,
         mean_jerk_m_s3: if jerks.is_empty() { 0.0 } else { jerks.iter().sum::<f64>() / jerks.len() as f64 },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_reference_outside_the_accepted_states_has_diverged_whatever_its_clearance() {
+        let task = PlanRequest::point_to_point([0.0; 3], [0.1, 0.0, 0.0], 1.0, 10.0);
+        let settings = OnlineSettings::default();
+        let mut executed: Vec<Sample> =
+            (0..=10).map(|i| Sample { t: i as f64 / 10.0, ..Sample::default() }).collect();
+        executed[10].position[0] = 0.1;
+        let summary = summarize(&task, settings, &executed, &[]);
+        assert!(!summary.diverged() && summary.final_error_m < 1e-12, "{summary:?}");
+        executed[5].acceleration[1] = 2e5;
+        assert!(summarize(&task, settings, &executed, &[]).diverged());
+        executed[5].acceleration[1] = f64::NAN;
+        let summary = summarize(&task, settings, &executed, &[]);
+        assert!(summary.diverged() && summary.peak_acceleration_m_s2.is_nan(), "{summary:?}");
     }
 }

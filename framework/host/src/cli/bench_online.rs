@@ -247,8 +247,8 @@ fn summary_markdown(
         "Moving-obstacle benchmark: {} scenes per class, 3 s reaches, balls r = 0.08 m, clearance {} m, {} Hz, fPC with {} candidates (`humotion bench-online`, {:.1} s).\n\n",
         args.scenes, args.clearance, args.rate_hz, args.samples, took.as_secs_f64()
     ));
-    md.push_str("| class | method | planned | collisions | collisions where solvable | inside the clearance | median final error (m) | median mean jerk (m/s³) | cycle latency p50 / p99 / max (µs) | deadline misses |\n");
-    md.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| class | method | planned | diverged | collisions | collisions where solvable | inside the clearance | median final error (m) | median mean jerk (m/s³) | median peak acceleration (m/s²) | cycle latency p50 / p99 / max (µs) | deadline misses |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let names = ["fPC online", "fPC once", "fPC once, exact motions", "DMP online"];
     for (class, rows, latencies) in table {
         let solvable: Vec<bool> = rows
@@ -266,6 +266,8 @@ fn summary_markdown(
             let inside = done.iter().filter(|(s, _)| s.min_clearance_m < args.clearance - 1e-9).count();
             let final_error = median(done.iter().map(|(s, _)| s.final_error_m).collect());
             let jerk = median(done.iter().map(|(s, _)| s.mean_jerk_m_s3).collect());
+            let peak = median(done.iter().map(|(s, _)| s.peak_acceleration_m_s2).collect());
+            let diverged = done.iter().filter(|(s, _)| s.diverged()).count();
             let latency = match m {
                 0 => {
                     let quantiles = |values: &[Duration]| {
@@ -302,7 +304,7 @@ fn summary_markdown(
             };
             let misses: usize = done.iter().map(|(s, _)| s.deadline_misses).sum();
             md.push_str(&format!(
-                "| {} | {name} | {}/{} | {collided} | {collided_solvable} of {} | {inside} | {final_error:.2e} | {jerk:.2} | {latency} | {} |\n",
+                "| {} | {name} | {}/{} | {diverged} | {collided} | {collided_solvable} of {} | {inside} | {final_error:.2e} | {jerk:.2} | {peak:.2} | {latency} | {} |\n",
                 class.name(),
                 done.len(),
                 rows.len(),

@@ -203,12 +203,12 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     let clear = summary.min_clearance_m >= safety.clearance_m - 1e-9;
     let arrived = summary.final_error_m <= 1e-6;
-    let status = if clear && arrived {
-        "ok"
-    } else if !clear {
-        "unsafe"
-    } else {
-        "missed the goal"
+    let diverged = summary.diverged();
+    let status = match (diverged, clear, arrived) {
+        (true, _, _) => "diverged",
+        (false, false, _) => "unsafe",
+        (false, true, false) => "missed the goal",
+        (false, true, true) => "ok",
     };
     let us = |d: Duration| d.as_secs_f64() * 1e6;
     say!("status:        {status}")?;
@@ -251,29 +251,34 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         None => say!("min clearance: no obstacles")?,
     }
     say!("final error:   {:.3e} m", summary.final_error_m)?;
+    say!(
+        "peaks:         speed {:.4} m/s, acceleration {:.4} m/s²",
+        summary.peak_speed_m_s,
+        summary.peak_acceleration_m_s2
+    )?;
     say!("mean jerk:     {:.4} m/s³", summary.mean_jerk_m_s3)?;
     if publisher.is_some() {
         say!("published:     {published} plans on `{}`", args.publish.as_deref().unwrap_or_default())?;
     }
-    if clear && arrived {
-        Ok(())
+    let problem = if diverged {
+        format!(
+            "reaches {:.3e} m/s and {:.3e} m/s²: it diverged (switching every cycle compounds for the fPC family; see --adoption)",
+            summary.peak_speed_m_s, summary.peak_acceleration_m_s2
+        )
+    } else if !clear {
+        format!(
+            "comes within {:.4} m of an obstacle, inside the clearance of {} m",
+            summary.min_clearance_m, safety.clearance_m
+        )
+    } else if !arrived {
+        format!("ends {:.3e} m from the goal", summary.final_error_m)
     } else {
-        Err(Failure {
-            status: EXIT_PLAN_FAILED,
-            message: format!(
-                "{}: the executed reference {}",
-                args.config.display(),
-                if clear {
-                    format!("ends {:.3e} m from the goal", summary.final_error_m)
-                } else {
-                    format!(
-                        "comes within {:.4} m of an obstacle, inside the clearance of {} m",
-                        summary.min_clearance_m, safety.clearance_m
-                    )
-                }
-            ),
-        })
-    }
+        return Ok(());
+    };
+    Err(Failure {
+        status: EXIT_PLAN_FAILED,
+        message: format!("{}: the executed reference {problem}", args.config.display()),
+    })
 }
 
 fn online_failure(config: &PlanConfig, error: humotion_online::OnlineError) -> Failure {
