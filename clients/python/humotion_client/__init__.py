@@ -209,33 +209,39 @@ def checksum(header: bytes, payload: bytes) -> int:
     return result
 
 
+def _open_services(name: str, header_type: type, sample_type: type):
+    """A node, and the publish-subscribe and event services `name` with humotion's settings."""
+    iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+    node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
+    service_name = iox2.ServiceName.new(name)
+    pubsub = (
+        node.service_builder(service_name)
+        .publish_subscribe(iox2.Slice[sample_type])
+        .user_header(header_type)
+        .history_size(HISTORY)
+        .subscriber_max_buffer_size(SUBSCRIBER_QUEUE)
+        .subscriber_max_borrowed_samples(BORROWED_SAMPLES)
+        .max_publishers(MAX_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .enable_safe_overflow(True)
+        .open_or_create()
+    )
+    event = (
+        node.service_builder(service_name)
+        .event()
+        .max_notifiers(MAX_PUBLISHERS)
+        .max_listeners(MAX_SUBSCRIBERS)
+        .open_or_create()
+    )
+    return node, pubsub, event
+
+
 class _Endpoint:
     """The iceoryx2 ports of one humotion service: publish-subscribe and event."""
 
     def __init__(self, name: str, header_type: type, sample_type: type) -> None:
-        iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
         self.name = name
-        self.node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
-        service_name = iox2.ServiceName.new(name)
-        self.pubsub = (
-            self.node.service_builder(service_name)
-            .publish_subscribe(iox2.Slice[sample_type])
-            .user_header(header_type)
-            .history_size(HISTORY)
-            .subscriber_max_buffer_size(SUBSCRIBER_QUEUE)
-            .subscriber_max_borrowed_samples(BORROWED_SAMPLES)
-            .max_publishers(MAX_PUBLISHERS)
-            .max_subscribers(MAX_SUBSCRIBERS)
-            .enable_safe_overflow(True)
-            .open_or_create()
-        )
-        self.event = (
-            self.node.service_builder(service_name)
-            .event()
-            .max_notifiers(MAX_PUBLISHERS)
-            .max_listeners(MAX_SUBSCRIBERS)
-            .open_or_create()
-        )
+        self.node, self.pubsub, self.event = _open_services(name, header_type, sample_type)
         self.subscriber = self.pubsub.subscriber_builder().create()
         self.listener = self.event.listener_builder().create()
         # Announce ourselves: a publisher that is serving hands us its last message.
@@ -611,29 +617,8 @@ class ObstaclePublisher:
     """
 
     def __init__(self, name: str) -> None:
-        iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
         self.name = name
-        self.node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
-        service_name = iox2.ServiceName.new(name)
-        self.pubsub = (
-            self.node.service_builder(service_name)
-            .publish_subscribe(iox2.Slice[ObstacleState])
-            .user_header(ObstacleStatesHeader)
-            .history_size(HISTORY)
-            .subscriber_max_buffer_size(SUBSCRIBER_QUEUE)
-            .subscriber_max_borrowed_samples(BORROWED_SAMPLES)
-            .max_publishers(MAX_PUBLISHERS)
-            .max_subscribers(MAX_SUBSCRIBERS)
-            .enable_safe_overflow(True)
-            .open_or_create()
-        )
-        self.event = (
-            self.node.service_builder(service_name)
-            .event()
-            .max_notifiers(MAX_PUBLISHERS)
-            .max_listeners(MAX_SUBSCRIBERS)
-            .open_or_create()
-        )
+        self.node, self.pubsub, self.event = _open_services(name, ObstacleStatesHeader, ObstacleState)
         self.publisher = (
             self.pubsub.publisher_builder()
             .initial_max_slice_len(64)

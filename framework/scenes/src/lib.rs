@@ -69,6 +69,24 @@ fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// 1 m cube with the clearance between them.
 pub const MAX_CLEARANCE: f64 = 0.25;
 
+/// Refuses a clearance or an output rate that no scene can be drawn for.
+fn check_ranges(clearance: f64, rate_hz: f64) -> Result<(), String> {
+    if !(clearance.is_finite() && (0.0..=MAX_CLEARANCE).contains(&clearance)) {
+        return Err(format!(
+            "a clearance of {} m is not accepted: expected 0 to {MAX_CLEARANCE} m",
+            humotion_sdk::limits::shown(clearance)
+        ));
+    }
+    if !(rate_hz.is_finite() && (1.0..=humotion_sdk::limits::RATE_HZ).contains(&rate_hz)) {
+        return Err(format!(
+            "a rate of {} Hz is not accepted: expected 1 to {:e} Hz",
+            humotion_sdk::limits::shown(rate_hz),
+            humotion_sdk::limits::RATE_HZ
+        ));
+    }
+    Ok(())
+}
+
 /// Draws before a scene is given up as impossible (a scene takes a few hundred at most).
 const MAX_DRAWS: usize = 1_000_000;
 
@@ -83,19 +101,7 @@ pub fn generate(
     clearance: f64,
     rate_hz: f64,
 ) -> Result<Vec<PlanRequest>, String> {
-    if !(clearance.is_finite() && (0.0..=MAX_CLEARANCE).contains(&clearance)) {
-        return Err(format!(
-            "a clearance of {} m is not accepted: expected 0 to {MAX_CLEARANCE} m",
-            humotion_sdk::limits::shown(clearance)
-        ));
-    }
-    if !(rate_hz.is_finite() && (1.0..=humotion_sdk::limits::RATE_HZ).contains(&rate_hz)) {
-        return Err(format!(
-            "a rate of {} Hz is not accepted: expected 1 to {:e} Hz",
-            humotion_sdk::limits::shown(rate_hz),
-            humotion_sdk::limits::RATE_HZ
-        ));
-    }
+    check_ranges(clearance, rate_hz)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((class as u64) << 32));
     let (spheres, radius) = class.obstacles();
     let keep_out = radius + clearance + 0.01;

@@ -19,7 +19,7 @@ use humotion_sdk::{MotionKnot, Obstacle, ObstacleMotion, PlanRequest};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::{MAX_CLEARANCE, distance, uniform3};
+use crate::{distance, uniform3};
 
 /// Radius of the moving balls (m).
 pub const BALL_RADIUS: f64 = 0.08;
@@ -164,7 +164,7 @@ fn ball(
 }
 
 /// Generates `count` scenes of `class` for a planner keeping `clearance` (0 to
-/// [`MAX_CLEARANCE`] m), sampled at `rate_hz`.
+/// [`crate::MAX_CLEARANCE`] m), sampled at `rate_hz`.
 pub fn generate_moving(
     class: MovingClass,
     count: usize,
@@ -172,12 +172,7 @@ pub fn generate_moving(
     clearance: f64,
     rate_hz: f64,
 ) -> Result<Vec<PlanRequest>, String> {
-    if !(clearance.is_finite() && (0.0..=MAX_CLEARANCE).contains(&clearance)) {
-        return Err(format!("a clearance of {clearance} m is not accepted: expected 0 to {MAX_CLEARANCE} m"));
-    }
-    if !(rate_hz.is_finite() && (1.0..=humotion_sdk::limits::RATE_HZ).contains(&rate_hz)) {
-        return Err(format!("a rate of {rate_hz} Hz is not accepted"));
-    }
+    crate::check_ranges(clearance, rate_hz)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (0x6d6f_7669_6e67 + class as u64));
     let balls = if class == MovingClass::Several { 3 } else { 1 };
     let keep_out = BALL_RADIUS + clearance + 0.01;

@@ -15,7 +15,7 @@ use std::time::Duration;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
-use crate::{Endpoint, HELLO_EVENT, TRAJECTORY_EVENT, TransportError};
+use crate::{Endpoint, TRAJECTORY_EVENT, TransportError};
 
 /// Format version of arm-state messages (also the `/vN` of their type names).
 pub const ARM_STATE_VERSION: u32 = 2;
@@ -388,15 +388,7 @@ impl ArmStatePublisher {
     /// Creates or opens `service` and a publisher on it, for rows of `layout`.
     pub fn open(service: &str, layout: ArmStateLayout) -> Result<Self, TransportError> {
         let ports = Ports::open(service, "arm-state")?;
-        let publisher = ports
-            .pubsub
-            .publisher_builder()
-            .initial_max_slice_len(1 << 16)
-            .allocation_strategy(AllocationStrategy::PowerOfTwo)
-            .create()
-            .map_err(|e| ports.port_error("publisher", &e))?;
-        let notifier =
-            ports.event.notifier_builder().create().map_err(|e| ports.port_error("notifier", &e))?;
+        let (publisher, notifier) = ports.publish(1 << 16)?;
         Ok(Self { ports, publisher, notifier, layout, sequence: 0 })
     }
 
@@ -485,14 +477,7 @@ impl ArmStateSubscriber {
     /// Creates or opens `service` and subscribes to it.
     pub fn open(service: &str) -> Result<Self, TransportError> {
         let ports = Ports::open(service, "arm-state")?;
-        let subscriber =
-            ports.pubsub.subscriber_builder().create().map_err(|e| ports.port_error("subscriber", &e))?;
-        let listener =
-            ports.event.listener_builder().create().map_err(|e| ports.port_error("listener", &e))?;
-        let hello = ports.event.notifier_builder().create().map_err(|e| ports.port_error("notifier", &e))?;
-        hello
-            .notify_with_custom_event_id(EventId::new(HELLO_EVENT))
-            .map_err(|e| ports.port_error("hello", &e))?;
+        let (subscriber, listener) = ports.subscribe()?;
         Ok(Self { ports, subscriber, listener })
     }
 

@@ -84,6 +84,51 @@ where
         Ok(Self { name: service.to_owned(), _node: node, pubsub, event })
     }
 
+    /// A subscriber and a listener on this service, announced to its publishers (the hello
+    /// event, so that a serving publisher hands over its last message).
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn subscribe(
+        &self,
+    ) -> Result<
+        (
+            iceoryx2::port::subscriber::Subscriber<ipc::Service, [S], H>,
+            iceoryx2::port::listener::Listener<ipc::Service>,
+        ),
+        TransportError,
+    > {
+        let subscriber =
+            self.pubsub.subscriber_builder().create().map_err(|e| self.port_error("subscriber", &e))?;
+        let listener = self.event.listener_builder().create().map_err(|e| self.port_error("listener", &e))?;
+        let hello = self.event.notifier_builder().create().map_err(|e| self.port_error("notifier", &e))?;
+        hello
+            .notify_with_custom_event_id(EventId::new(crate::HELLO_EVENT))
+            .map_err(|e| self.port_error("hello", &e))?;
+        Ok((subscriber, listener))
+    }
+
+    /// A publisher of slices growing from `initial_len` items, and a notifier.
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn publish(
+        &self,
+        initial_len: usize,
+    ) -> Result<
+        (
+            iceoryx2::port::publisher::Publisher<ipc::Service, [S], H>,
+            iceoryx2::port::notifier::Notifier<ipc::Service>,
+        ),
+        TransportError,
+    > {
+        let publisher = self
+            .pubsub
+            .publisher_builder()
+            .initial_max_slice_len(initial_len)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| self.port_error("publisher", &e))?;
+        let notifier = self.event.notifier_builder().create().map_err(|e| self.port_error("notifier", &e))?;
+        Ok((publisher, notifier))
+    }
+
     pub(crate) fn port_error(&self, what: &str, e: &dyn std::fmt::Display) -> TransportError {
         TransportError::Port { service: self.name.clone(), message: format!("{what}: {e}") }
     }

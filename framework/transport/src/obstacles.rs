@@ -17,7 +17,7 @@ use std::time::Duration;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
-use crate::{Endpoint, HELLO_EVENT, TRAJECTORY_EVENT, TransportError};
+use crate::{Endpoint, TRAJECTORY_EVENT, TransportError};
 
 /// Format version of obstacle-state messages (also the `/vN` of their type names).
 pub const OBSTACLES_VERSION: u32 = 1;
@@ -133,15 +133,7 @@ impl ObstaclePublisher {
     /// Creates or opens `service` and a publisher on it.
     pub fn open(service: &str) -> Result<Self, TransportError> {
         let ports = Ports::open(service, "obstacle-state")?;
-        let publisher = ports
-            .pubsub
-            .publisher_builder()
-            .initial_max_slice_len(64)
-            .allocation_strategy(AllocationStrategy::PowerOfTwo)
-            .create()
-            .map_err(|e| ports.port_error("publisher", &e))?;
-        let notifier =
-            ports.event.notifier_builder().create().map_err(|e| ports.port_error("notifier", &e))?;
+        let (publisher, notifier) = ports.publish(64)?;
         Ok(Self { ports, publisher, notifier, sequence: 0 })
     }
 
@@ -194,14 +186,7 @@ impl ObstacleSubscriber {
     /// Creates or opens `service` and subscribes to it.
     pub fn open(service: &str) -> Result<Self, TransportError> {
         let ports = Ports::open(service, "obstacle-state")?;
-        let subscriber =
-            ports.pubsub.subscriber_builder().create().map_err(|e| ports.port_error("subscriber", &e))?;
-        let listener =
-            ports.event.listener_builder().create().map_err(|e| ports.port_error("listener", &e))?;
-        let hello = ports.event.notifier_builder().create().map_err(|e| ports.port_error("notifier", &e))?;
-        hello
-            .notify_with_custom_event_id(EventId::new(HELLO_EVENT))
-            .map_err(|e| ports.port_error("hello", &e))?;
+        let (subscriber, listener) = ports.subscribe()?;
         Ok(Self { ports, subscriber, listener })
     }
 
