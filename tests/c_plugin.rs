@@ -33,10 +33,10 @@ fn the_c_planner_passes_the_conformance_suite_through_the_abi() {
     let mut planner = library.configure("", ".".as_ref()).unwrap();
     let report = run(&mut planner, &Options::default());
     assert!(report.failures.is_empty(), "{report}");
-    // It claims everything but obstacles: only the obstacle checks are skipped.
+    // It claims everything but obstacles: only the (three) obstacle checks are skipped.
     let skipped: Vec<&str> =
         report.checks.iter().filter(|(_, o)| matches!(o, Outcome::Skipped(_))).map(|(n, _)| *n).collect();
-    assert_eq!(skipped.len(), 2, "{report}");
+    assert_eq!(skipped.len(), 3, "{report}");
     assert!(skipped.iter().all(|n| n.contains("obstacle")), "{report}");
 }
 

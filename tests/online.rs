@@ -306,6 +306,42 @@ mod two_processes {
     }
 
     #[test]
+    fn every_adopted_plan_is_published_from_its_start_time() {
+        let service = service("published-plans");
+        let dir = scratch_dir("online-published");
+        let last = dir.join("last.csv");
+        let mut command = artifacts().command();
+        command.args([
+            "listen",
+            &service,
+            "--count",
+            "2",
+            "--timeout",
+            "30",
+            "--out",
+            last.to_str().unwrap(),
+        ]);
+        let mut listener = Watched::spawn(&mut command, "listener");
+        listener.wait_for("listening on", LIMIT);
+        let scene = workspace_root().join("scenarios/online/turning_ball.toml");
+        let mut command = artifacts().command();
+        command.arg("replan").arg(scene).args(["--publish", &service, "--rate-hz", "500"]);
+        let (ok, text) = Watched::spawn(&mut command, "replanner").finish(LIMIT);
+        assert!(ok, "{text}");
+        assert!(text.contains(&format!("published:     2 plans on `{service}`")), "{text}");
+        let (ok, heard) = listener.finish(LIMIT);
+        assert!(ok, "{heard}");
+        // The second plan starts where the first was replaced, and ends with the motion.
+        let csv = std::fs::read_to_string(&last).unwrap();
+        let times: Vec<f64> =
+            csv.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+        let (first, end) = (times[0], *times.last().unwrap());
+        assert!(first > 0.1 && first < 1.0, "the replacement starts at {first} s\n{heard}");
+        assert!((end - 2.0).abs() < 1e-9, "{end}");
+        assert_eq!(times.len(), ((2.0 - first) * 500.0).round() as usize + 1);
+    }
+
+    #[test]
     fn a_tracker_that_dies_ends_the_run_with_the_service_named() {
         let service = service("dead-tracker");
         let replan = replanner(&service, &["--stale-after", "0.1"]);
@@ -356,4 +392,76 @@ fn the_benchmark_runs_from_one_command_and_writes_its_tables() {
     ]));
     assert_eq!(output.status.code(), Some(2));
     assert!(stderr.contains("unknown class `spiral`"), "{stderr}");
+}
+
+#[test]
+fn bad_motions_are_refused_naming_file_line_and_field() {
+    let dir = humotion_tests::scratch_dir("online-bad-motions");
+    let base =
+        std::fs::read_to_string(humotion_tests::workspace_root().join("scenarios/online/turning_ball.toml"))
+            .unwrap();
+    // The knot at 2 s: its own line in the file.
+    let knot_line = base.lines().position(|l| l.contains("{ time = 2.0,")).unwrap() + 1;
+    let still = base.split("path = [").next().unwrap().to_owned();
+    let cases: Vec<(&str, String, &str, Vec<String>)> = vec![
+        (
+            "knot times out of order",
+            base.replace("{ time = 0.6, offset", "{ time = 2.5, offset"),
+            "plan",
+            vec![
+                format!("bad.toml:{knot_line}: obstacles[0].path[2].time"),
+                "after the previous knot".into(),
+            ],
+        ),
+        (
+            "a velocity of two numbers",
+            still.clone() + "velocity = [0.1, 0.2]\n",
+            "plan",
+            vec!["obstacles[0].velocity: expected 3 numbers".into()],
+        ),
+        (
+            "a NaN velocity",
+            still.clone() + "velocity = [0.0, nan, 0.0]\n",
+            "plan",
+            vec!["obstacles[0].velocity[1]: NaN is not accepted".into()],
+        ),
+        (
+            "a velocity and a path",
+            base.replace("path = [", "velocity = [0.1, 0.0, 0.0]\npath = ["),
+            "plan",
+            vec!["obstacles[0].path: an obstacle moves either at a `velocity` or along a `path`".into()],
+        ),
+        (
+            "a knot with a center and an offset",
+            base.replace(
+                "{ time = 0.6, offset = [0.0, -0.18, 0.0] }",
+                "{ time = 0.6, offset = [0.0, -0.18, 0.0], center = [0, 0, 0] }",
+            ),
+            "plan",
+            vec!["obstacles[0].path[1]: a path knot gives its `time` and either `center`".into()],
+        ),
+        (
+            "a planner that does not claim moving obstacles",
+            // The C example takes no parameters: its [planner] alone, then the task.
+            format!("[planner]\nplugin = {:?}\n\n", env!("HUMOTION_C_PLANNER"))
+                + &base[base.find("[task]").unwrap()..],
+            "plan",
+            vec!["does not take obstacles into account".into()],
+        ),
+        (
+            "replanning a planner without moving starts",
+            base.replace("plugin = \"fpc\"", "plugin = \"dmp\""),
+            "replan",
+            vec!["planner `dmp` cannot be replanned online: it does not accept a moving start".into()],
+        ),
+    ];
+    for (what, text, command, expected) in cases {
+        let file = dir.join("bad.toml");
+        std::fs::write(&file, &text).unwrap();
+        let (output, stdout, stderr) = humotion_tests::run(artifacts().command().arg(command).arg(&file));
+        assert_eq!(output.status.code(), Some(2), "{what}: {stdout}{stderr}");
+        for fragment in expected {
+            assert!(stderr.contains(&fragment), "{what}: `{fragment}` not in {stderr}");
+        }
+    }
 }

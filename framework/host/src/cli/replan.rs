@@ -289,6 +289,8 @@ fn online_failure(config: &PlanConfig, error: humotion_online::OnlineError) -> F
             Failure { status: EXIT_PLAN_FAILED, message: format!("{file}: the first plan failed: {m}") }
         }
         OnlineError::Settings(..) => Failure::input(error),
+        // A planner that cannot be replanned is the configuration's choice.
+        OnlineError::Planner(m) => Failure::input(format!("{file}: {m}")),
         OnlineError::Task(e) => Failure::input(format!("{file}: {e}")),
         OnlineError::Observer(m) => Failure::plugin(format!("{file}: obstacles: {m}")),
         other => Failure::plugin(format!("{file}: {other}")),
