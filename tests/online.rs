@@ -449,19 +449,47 @@ fn bad_motions_are_refused_naming_file_line_and_field() {
             vec!["does not take obstacles into account".into()],
         ),
         (
-            "replanning a planner without moving starts",
+            "streaming a planner that is not replanned",
             base.replace("plugin = \"fpc\"", "plugin = \"dmp\""),
-            "replan",
-            vec!["planner `dmp` cannot be replanned online: it does not accept a moving start".into()],
+            "replan --cycles c.csv",
+            vec!["--cycles: planner `dmp` is not replanned (it does not accept a moving start)".into()],
         ),
     ];
     for (what, text, command, expected) in cases {
         let file = dir.join("bad.toml");
         std::fs::write(&file, &text).unwrap();
-        let (output, stdout, stderr) = humotion_tests::run(artifacts().command().arg(command).arg(&file));
+        let mut words = command.split(' ');
+        let mut run = artifacts().command();
+        run.arg(words.next().unwrap()).arg(&file).args(words);
+        let (output, stdout, stderr) = humotion_tests::run(&mut run);
         assert_eq!(output.status.code(), Some(2), "{what}: {stdout}{stderr}");
         for fragment in expected {
             assert!(stderr.contains(&fragment), "{what}: `{fragment}` not in {stderr}");
         }
     }
+}
+
+#[test]
+fn the_dmp_reacts_online_through_its_coupling() {
+    // The turning ball with the DMP: one rollout whose coupling sees the ball where it is.
+    let dir = humotion_tests::scratch_dir("online-dmp");
+    let base =
+        std::fs::read_to_string(humotion_tests::workspace_root().join("scenarios/online/turning_ball.toml"))
+            .unwrap();
+    let file = dir.join("dmp.toml");
+    std::fs::write(&file, base.replace("plugin = \"fpc\"", "plugin = \"dmp\"")).unwrap();
+    let out = dir.join("dmp.csv");
+    let (output, stdout, stderr) =
+        humotion_tests::run(artifacts().command().arg("replan").arg(&file).arg("--out").arg(&out));
+    assert!(stdout.contains("mode:          reacting, not replanned"), "{stdout}{stderr}");
+    // Whatever it did is measured where the ball was: ok and exit 0 only when it kept clear.
+    let clearance: f64 = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("min clearance: "))
+        .and_then(|l| l.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{stdout}"));
+    assert_eq!(output.status.success(), clearance >= 0.05, "{stdout}{stderr}");
+    assert_eq!(stdout.contains("status:        ok"), clearance >= 0.05, "{stdout}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 1 + 2001);
 }

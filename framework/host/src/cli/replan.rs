@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use humotion_host::config::PlanConfig;
 use humotion_online::{Adoption, CycleOutcome, OnlineSettings, Pace, Prediction};
-use humotion_sdk::{MotionKnot, Obstacle, ObstacleMotion, Planner, Sample};
+use humotion_sdk::{MotionKnot, Obstacle, ObstacleMotion, PlanRequest, Planner, Sample};
 use humotion_transport::obstacles::{ObstaclePublisher, ObstacleState, ObstacleSubscriber};
 use humotion_transport::{TrajectoryInfo, TrajectoryPublisher, TrajectoryStatus};
 
@@ -113,6 +113,10 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             AdoptionFlag::EveryCycle => Adoption::EveryCycle,
         },
     };
+    let claims = planner.describe().capabilities;
+    if !claims.moving_start && claims.moving_obstacles {
+        return reacting(args, &config, &mut planner, settings);
+    }
     let realtime = args.realtime || args.obstacles.is_some() || args.publish.is_some();
     let pace = if realtime { Pace::RealTime } else { Pace::AsFastAsPossible };
     let mut publisher =
@@ -202,7 +206,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         write_cycles(path, &online.cycles)?;
     }
     let clear = summary.min_clearance_m >= safety.clearance_m - 1e-9;
-    let arrived = summary.final_error_m <= 1e-6;
+    // A planner that does not claim an exact goal is told its final error, not failed on it.
+    let arrived = !claims.exact_goal || summary.final_error_m <= 1e-6;
     let diverged = summary.diverged();
     let status = match (diverged, clear, arrived) {
         (true, _, _) => "diverged",
@@ -218,7 +223,14 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             "obstacles:     from `{service}` (the configuration's velocity/path are not used); stalest state {:.1} ms",
             truth.as_ref().map_or(0.0, |t| t.1 * 1e3)
         )?,
-        None => say!("obstacles:     the configuration's motions, predicted {:?}", args.prediction)?,
+        None => say!(
+            "obstacles:     the configuration's motions, {}",
+            match args.prediction {
+                PredictionFlag::Velocity =>
+                    "known to each cycle by where they are and how fast they move then",
+                PredictionFlag::Exact => "known to each cycle exactly",
+            }
+        )?,
     }
     say!(
         "cycles:        {} at {} Hz ({}): {} replanned, {} kept valid, {} failed, {} refused, {} in the final hold",
@@ -278,6 +290,95 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     Err(Failure {
         status: EXIT_PLAN_FAILED,
         message: format!("{}: the executed reference {problem}", args.config.display()),
+    })
+}
+
+/// `humotion replan` with a planner that reacts to moving obstacles but cannot be replanned
+/// from a moving start (the DMP): its online mode is its coupling, which sees each obstacle
+/// where it is, with the relative velocity, at every integration step and nothing of its
+/// future. On a scene played back that is one rollout with the true motions.
+fn reacting(
+    args: &Args,
+    config: &PlanConfig,
+    planner: &mut humotion_host::plugin::PluginPlanner,
+    settings: OnlineSettings,
+) -> Result<(), Failure> {
+    let name = planner.describe().name;
+    for (given, flag) in [
+        (args.obstacles.is_some(), "--obstacles"),
+        (args.publish.is_some(), "--publish"),
+        (args.cycles.is_some(), "--cycles"),
+    ] {
+        if given {
+            return Err(Failure::input(format!(
+                "{flag}: planner `{name}` is not replanned (it does not accept a moving start): it reacts through its coupling in one rollout of the scene played back, which has no cycles to stream or record; stepping it on a live obstacle service is not supported"
+            )));
+        }
+    }
+    let task = PlanRequest { rate_hz: settings.rate_hz, ..config.request.clone() };
+    let mut samples: Vec<Sample> = Vec::new();
+    let began = Instant::now();
+    planner.plan(&task, &mut samples).map_err(|e| Failure::from_plan(&e, &config.source, "task"))?;
+    let rollout = began.elapsed();
+    let summary = humotion_online::summarize(&task, settings, &samples, &[]);
+    if let Some(path) = &args.out {
+        let mut file = create(path)?;
+        humotion_host::output::write_trajectory(&mut file, &samples, task.dof_count)
+            .and_then(|()| file.commit())
+            .map_err(|e| Failure::io(path, e))?;
+        eprintln!("humotion: wrote the executed reference ({} samples) to {}", samples.len(), path.display());
+    }
+    let clear = summary.min_clearance_m >= settings.clearance_m - 1e-9;
+    let status = if summary.diverged() {
+        "diverged"
+    } else if clear {
+        "ok"
+    } else {
+        "unsafe"
+    };
+    say!("status:        {status}")?;
+    say!("planner:       {name} (clearance {} m)", settings.clearance_m)?;
+    say!(
+        "mode:          reacting, not replanned: its coupling sees each obstacle where it is, with the relative velocity, at every step (the configuration's motions)"
+    )?;
+    say!(
+        "rollout:       {} steps at {} Hz in {:.1} µs ({:.3} µs a step)",
+        samples.len().saturating_sub(1),
+        settings.rate_hz,
+        rollout.as_secs_f64() * 1e6,
+        rollout.as_secs_f64() * 1e6 / samples.len().saturating_sub(1).max(1) as f64
+    )?;
+    match summary.closest {
+        Some((i, t)) => say!(
+            "min clearance: {:.4} m from obstacles[{i}] at {t:.3} s (where it was then; negative is inside it)",
+            summary.min_clearance_m
+        )?,
+        None => say!("min clearance: no obstacles")?,
+    }
+    say!("final error:   {:.3e} m (it does not claim an exact goal)", summary.final_error_m)?;
+    say!(
+        "peaks:         speed {:.4} m/s, acceleration {:.4} m/s²",
+        summary.peak_speed_m_s,
+        summary.peak_acceleration_m_s2
+    )?;
+    say!("mean jerk:     {:.4} m/s³", summary.mean_jerk_m_s3)?;
+    if status == "ok" {
+        return Ok(());
+    }
+    Err(Failure {
+        status: EXIT_PLAN_FAILED,
+        message: format!(
+            "{}: the executed reference {}",
+            args.config.display(),
+            if clear {
+                format!("reaches {:.3e} m/s² and diverged", summary.peak_acceleration_m_s2)
+            } else {
+                format!(
+                    "comes within {:.4} m of an obstacle, inside the clearance of {} m",
+                    summary.min_clearance_m, settings.clearance_m
+                )
+            }
+        ),
     })
 }
 
