@@ -337,10 +337,7 @@ fn check_moving_obstacles(planner: &mut dyn Planner, c: &Capabilities, o: &Optio
         Err(e) => return Outcome::Failed(e),
     };
     let samples = planned!(planner, &request);
-    let closest = set.timed_polyline_clearance(
-        samples.iter().map(|s| (s.t, [s.position[0], s.position[1], s.position[2]])),
-        &request.obstacle_motions,
-    );
+    let closest = set.trajectory_clearance(&samples, 0.0, &request.obstacle_motions);
     if let Some(closest) = closest {
         ensure!(
             closest.distance >= o.clearance - o.clearance_tolerance,

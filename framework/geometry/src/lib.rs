@@ -11,14 +11,14 @@
 //!
 //! ```
 //! use humotion_geometry::ObstacleSet;
-//! use humotion_sdk::{Obstacle, ObstacleMotion};
+//! use humotion_sdk::{Obstacle, ObstacleMotion, Sample};
 //! let set = ObstacleSet::new(&[Obstacle::Sphere { center: [0.0; 3], radius: 0.1 }]).unwrap();
 //! let (d, index) = set.segment_distance([-1.0, 0.3, 0.0], [1.0, 0.3, 0.0]);
 //! assert!((d - 0.2).abs() < 1e-12 && index == Some(0));
 //! ```
 #![deny(missing_docs)]
 
-use humotion_sdk::{Obstacle, ObstacleMotion};
+use humotion_sdk::{Obstacle, ObstacleMotion, Sample};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::shape::{Segment, SharedShape};
@@ -460,6 +460,20 @@ impl ObstacleSet {
             previous = Some((t, p));
         }
         best
+    }
+
+    /// [`ObstacleSet::timed_polyline_clearance`] of a sampled trajectory's hand positions
+    /// (its first three DoFs), at the samples' times minus `since` (the motions' time 0).
+    pub fn trajectory_clearance(
+        &self,
+        samples: &[Sample],
+        since: f64,
+        motions: &[ObstacleMotion],
+    ) -> Option<PathClearance> {
+        self.timed_polyline_clearance(
+            samples.iter().map(|s| (s.t - since, [s.position[0], s.position[1], s.position[2]])),
+            motions,
+        )
     }
 
     /// Smallest signed distance from the polyline through `points` to any obstacle surface,

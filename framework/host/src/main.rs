@@ -30,7 +30,7 @@ struct Cli {
 enum Command {
     Plan(cli::plan::Args),
     Replan(cli::replan::Args),
-    Obstacles(cli::replan::ObstaclesArgs),
+    Obstacles(cli::obstacles::ObstaclesArgs),
     Listen(cli::listen::Args),
     Batch(cli::batch::Args),
     Sim(cli::sim::Args),
@@ -48,7 +48,7 @@ fn main() -> ExitCode {
     let result = match arguments.command {
         Command::Plan(args) => cli::plan::run(&args),
         Command::Replan(args) => cli::replan::run(&args),
-        Command::Obstacles(args) => cli::replan::obstacles(&args),
+        Command::Obstacles(args) => cli::obstacles::run(&args),
         Command::Listen(args) => cli::listen::run(&args),
         Command::Batch(args) => cli::batch::run(&args),
         Command::Sim(args) => cli::sim::run(&args),

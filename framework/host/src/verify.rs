@@ -123,10 +123,7 @@ pub fn path_clearance(
     samples: &[Sample],
     obstacles: &ObstacleSet,
 ) -> Option<PathClearance> {
-    obstacles.timed_polyline_clearance(
-        samples.iter().map(|s| (s.t, [s.position[0], s.position[1], s.position[2]])),
-        &request.obstacle_motions,
-    )
+    obstacles.trajectory_clearance(samples, 0.0, &request.obstacle_motions)
 }
 
 /// Checks `samples` planned by `name` for `request` (see the module docs), with `closest`

@@ -436,12 +436,8 @@ impl Replanner {
         if rest.len() < 2 || self.obstacles.rebuild(&self.request.obstacles).is_err() {
             return false;
         }
-        let origin = rest[0].t;
         self.obstacles
-            .timed_polyline_clearance(
-                rest.iter().map(|s| (s.t - origin, [s.position[0], s.position[1], s.position[2]])),
-                &self.request.obstacle_motions,
-            )
+            .trajectory_clearance(rest, rest[0].t, &self.request.obstacle_motions)
             .is_none_or(|c| c.distance >= self.settings.clearance_m - 1e-9)
     }
 
@@ -557,10 +553,7 @@ fn check(
     if let Err(e) = obstacles.rebuild(&request.obstacles) {
         return Some(e);
     }
-    let closest = obstacles.timed_polyline_clearance(
-        samples.iter().map(|s| (s.t, [s.position[0], s.position[1], s.position[2]])),
-        &request.obstacle_motions,
-    )?;
+    let closest = obstacles.trajectory_clearance(samples, 0.0, &request.obstacle_motions)?;
     (closest.distance < settings.clearance_m - 1e-9).then(|| {
         let at = samples[closest.segment].t;
         format!(

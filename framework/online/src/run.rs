@@ -199,15 +199,13 @@ pub fn summarize(
         _ => None,
     });
     let (min_clearance_m, closest) = match ObstacleSet::new(&task.obstacles) {
-        Ok(set) if !set.is_empty() => set
-            .timed_polyline_clearance(
-                executed.iter().map(|s| (s.t, [s.position[0], s.position[1], s.position[2]])),
-                &task.obstacle_motions,
-            )
-            .map_or((f64::INFINITY, None), |c| {
+        Ok(set) if !set.is_empty() => set.trajectory_clearance(executed, 0.0, &task.obstacle_motions).map_or(
+            (f64::INFINITY, None),
+            |c| {
                 let (a, b) = (&executed[c.segment], &executed[(c.segment + 1).min(executed.len() - 1)]);
                 (c.distance, Some((c.obstacle, a.t + c.fraction * (b.t - a.t))))
-            }),
+            },
+        ),
         _ => (f64::INFINITY, None),
     };
     let last = executed.last().copied().unwrap_or_default();

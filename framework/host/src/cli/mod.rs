@@ -8,6 +8,7 @@ pub mod bench_online;
 pub mod check_plugin;
 pub mod eval;
 pub mod listen;
+pub mod obstacles;
 pub mod plan;
 pub mod replan;
 pub mod scenes;
