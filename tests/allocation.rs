@@ -85,6 +85,7 @@ fn a_controller_update_allocates_nothing() {
                 reference: &reference,
                 reference_dofs: 3,
                 posture_reference: (step >= 500).then_some(posture.as_slice()),
+                obstacles: &[],
             };
             controller.update(&input, &mut torques).unwrap();
         }

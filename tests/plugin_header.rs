@@ -164,9 +164,20 @@ fn every_struct_has_the_rust_layout() {
         c,
         HmControlInput,
         "HmControlInput",
-        [struct_size, time, period, state, reference, reference_dofs, posture_reference]
+        [
+            struct_size,
+            time,
+            period,
+            state,
+            reference,
+            reference_dofs,
+            posture_reference,
+            obstacle_states,
+            obstacle_state_count
+        ]
     );
-    same_layout!(c, HmControllerInfo, "HmControllerInfo", [struct_size, description]);
+    same_layout!(c, humotion_sdk::ObstacleState, "HmObstacleState", [offset, velocity]);
+    same_layout!(c, HmControllerInfo, "HmControllerInfo", [struct_size, description, capabilities]);
     same_layout!(
         c,
         HmControllerVTable,
@@ -215,6 +226,9 @@ fn constants_and_symbols_are_the_rust_ones() {
         ("HUMOTION_MOTION_VELOCITY", motion_kind::VELOCITY.into()),
         ("HUMOTION_MOTION_PATH", motion_kind::PATH.into()),
         ("HUMOTION_CONTROL_INPUT_V1_SIZE", CONTROL_INPUT_V1_SIZE as i64),
+        ("HUMOTION_CONTROL_INPUT_V2_SIZE", CONTROL_INPUT_V2_SIZE as i64),
+        ("HUMOTION_CONTROLLER_INFO_V1_SIZE", CONTROLLER_INFO_V1_SIZE as i64),
+        ("HUMOTION_CONTROLLER_CAPABILITY_MOVING_OBSTACLES", CONTROLLER_CAPABILITY_MOVING_OBSTACLES as i64),
         ("HUMOTION_PLAN_OUTPUT_V1_SIZE", PLAN_OUTPUT_V1_SIZE as i64),
         ("HUMOTION_PLANNER_VTABLE_V1_SIZE", PLANNER_VTABLE_V1_SIZE as i64),
         ("HUMOTION_CAPABILITY_PIECES", CAPABILITY_PIECES as i64),

@@ -239,6 +239,7 @@ fn the_controller_plugin_through_the_c_abi_gives_the_in_process_torques_bit_for_
         reference: &reference,
         reference_dofs: 6,
         posture_reference: None,
+        obstacles: &[],
     };
     let mut torques = [[0.0; 7]; 2];
     assert!(plugin.update(&input, &mut torques[0]).is_err());
@@ -667,6 +668,8 @@ fn an_older_hosts_control_input_reads_as_no_posture_reference() {
         reference: humotion_sdk::Sample::default(),
         reference_dofs: 3,
         posture_reference: broken.as_ptr(),
+        obstacle_states: std::ptr::null(),
+        obstacle_state_count: 0,
     };
     let mut torques = [0.0; 7];
     let update = |raw: &HmControlInput, torques: &mut [f64; 7], message: &mut HmMessage| {

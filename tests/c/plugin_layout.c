@@ -55,8 +55,11 @@ int main(void) {
     SIZE(HmControlInput); FIELD(HmControlInput, struct_size); FIELD(HmControlInput, time);
     FIELD(HmControlInput, period); FIELD(HmControlInput, state); FIELD(HmControlInput, reference);
     FIELD(HmControlInput, reference_dofs);
-    FIELD(HmControlInput, posture_reference);
+    FIELD(HmControlInput, posture_reference); FIELD(HmControlInput, obstacle_states);
+    FIELD(HmControlInput, obstacle_state_count);
+    SIZE(HmObstacleState); FIELD(HmObstacleState, offset); FIELD(HmObstacleState, velocity);
     SIZE(HmControllerInfo); FIELD(HmControllerInfo, struct_size); FIELD(HmControllerInfo, description);
+    FIELD(HmControllerInfo, capabilities);
     SIZE(HmControllerVTable); FIELD(HmControllerVTable, struct_size); FIELD(HmControllerVTable, abi_version);
     FIELD(HmControllerVTable, name); FIELD(HmControllerVTable, version); FIELD(HmControllerVTable, configure);
     FIELD(HmControllerVTable, destroy); FIELD(HmControllerVTable, describe); FIELD(HmControllerVTable, activate);
@@ -71,7 +74,9 @@ int main(void) {
     CONSTANT(HUMOTION_CAP_ARM); CONSTANT(HUMOTION_CAP_MOVING_OBSTACLES); CONSTANT(HUMOTION_PLAN_REQUEST_V1_SIZE);
     CONSTANT(HUMOTION_PLAN_REQUEST_ARM_SIZE); CONSTANT(HUMOTION_MOTION_FIXED); CONSTANT(HUMOTION_MOTION_VELOCITY);
     CONSTANT(HUMOTION_MOTION_PATH);
-    CONSTANT(HUMOTION_CONTROL_INPUT_V1_SIZE); CONSTANT(HUMOTION_PLAN_OUTPUT_V1_SIZE);
+    CONSTANT(HUMOTION_CONTROL_INPUT_V1_SIZE); CONSTANT(HUMOTION_CONTROL_INPUT_V2_SIZE);
+    CONSTANT(HUMOTION_CONTROLLER_INFO_V1_SIZE); CONSTANT(HUMOTION_CONTROLLER_CAPABILITY_MOVING_OBSTACLES);
+    CONSTANT(HUMOTION_PLAN_OUTPUT_V1_SIZE);
     CONSTANT(HUMOTION_PLANNER_VTABLE_V1_SIZE); CONSTANT(HUMOTION_CAPABILITY_PIECES);
     CONSTANT(HUMOTION_OBSTACLE_SPHERE); CONSTANT(HUMOTION_OBSTACLE_BOX); CONSTANT(HUMOTION_OBSTACLE_CAPSULE);
     CONSTANT(HUMOTION_OBSTACLE_CONVEX_HULL);

@@ -39,6 +39,7 @@ fn update(c: &mut Criterion) {
                     reference: &reference,
                     reference_dofs: 6,
                     posture_reference: None,
+                    obstacles: &[],
                 };
                 controller.update(&input, &mut torques).unwrap();
                 black_box(torques[0])

@@ -44,7 +44,7 @@
 //! // Hold the hand where it is: the torques are the gravity torques.
 //! let mut reference = Sample::default();
 //! reference.position[..3].copy_from_slice(&controller.hand_pose(&rest).0);
-//! let input = ControlInput { time: 0.0, period: 1e-3, state, reference: &reference, reference_dofs: 3, posture_reference: None };
+//! let input = ControlInput { time: 0.0, period: 1e-3, state, reference: &reference, reference_dofs: 3, posture_reference: None, obstacles: &[] };
 //! let mut torques = [0.0; 7];
 //! controller.update(&input, &mut torques).unwrap();
 //! assert!(torques[3] > 0.5, "the elbow holds the forearm up: {torques:?}");
@@ -59,7 +59,7 @@ use humotion_model::nalgebra::{Cholesky, Matrix6, Matrix6xX, UnitQuaternion, Vec
 use humotion_model::{Chain, Frame, Workspace};
 use humotion_sdk::{
     ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
-    Obstacle, ParamError, params,
+    Obstacle, ObstacleState, ParamError, params,
 };
 
 pub use config::{MAX_GAIN, NullSpace, Params, RepulsionLink, RepulsionPoint};
@@ -206,13 +206,17 @@ impl ComputedTorque {
         self.chain.add_point_jacobian_transpose(&self.ws, frame.body, point, force, &mut self.null_torque);
     }
 
-    /// τ_obs of eqs. 15–16 into `null_torque` (added).
-    fn add_repulsion(&mut self) {
+    /// τ_obs of eqs. 15–16 into `null_torque` (added), against the obstacles displaced by
+    /// `moved` (empty: where they were configured).
+    fn add_repulsion(&mut self, moved: &[ObstacleState]) {
         let gain = self.params.repulsion_gain;
         for p in 0..self.points.len() {
             let (frame, offset) = self.points[p];
             let x = self.chain.point_position(&self.ws, &frame, &offset);
             for o in 0..self.obstacles.len() {
+                // In the obstacle's configured frame: the point less the obstacle's displacement.
+                let shift = moved.get(o).map_or(Vector3::zeros(), |m| Vector3::from(m.offset));
+                let x = x - shift;
                 // The paper's d_i: distance to the obstacle's centre (spheres); other shapes
                 // push from their closest surface point.
                 let (from, inside) = match self.obstacles.sphere(o) {
@@ -229,7 +233,7 @@ impl ComputedTorque {
                 }
                 let direction = if inside { -away / d } else { away / d };
                 let force = direction * (gain / d);
-                self.apply_point_force(&frame, &x, &force);
+                self.apply_point_force(&frame, &(x + shift), &force);
             }
         }
     }
@@ -237,8 +241,10 @@ impl ComputedTorque {
 
 impl ComputedTorque {
     /// The link repulsion into `null_torque` (added): for every link and obstacle within the
-    /// influence distance, a force at the link's closest point (see [`Params::repulsion_links`]).
-    fn add_link_repulsion(&mut self, qd: &[f64]) {
+    /// influence distance, a force at the link's closest point (see [`Params::repulsion_links`]);
+    /// against the obstacles displaced by `moved` (empty: where they were configured), with
+    /// the approach speed relative to the obstacle's velocity.
+    fn add_link_repulsion(&mut self, qd: &[f64], moved: &[ObstacleState]) {
         let n = self.chain.dof();
         let (rho, gain, damping) = (
             self.params.influence_distance,
@@ -251,12 +257,18 @@ impl ComputedTorque {
             let a = self.chain.point_position(&self.ws, &from, &zero);
             let b = self.chain.point_position(&self.ws, &to, &zero);
             for o in 0..self.obstacles.len() {
-                let (centre_distance, s) = self.obstacles.segment_signed_distance_to(o, a.into(), b.into());
+                let (shift, obstacle_velocity) = moved
+                    .get(o)
+                    .map_or((Vector3::zeros(), Vector3::zeros()), |m| (m.offset.into(), m.velocity.into()));
+                // The segment in the obstacle's configured frame (the same direction there).
+                let (a_rel, b_rel) = (a - shift, b - shift);
+                let (centre_distance, s) =
+                    self.obstacles.segment_signed_distance_to(o, a_rel.into(), b_rel.into());
                 let d = centre_distance - radius;
                 if d >= rho {
                     continue;
                 }
-                let x = a + (b - a) * s;
+                let x = a_rel + (b_rel - a_rel) * s;
                 let Some(normal) = self.obstacles.outward_direction(o, x.into()).map(Vector3::from) else {
                     continue;
                 };
@@ -277,7 +289,9 @@ impl ComputedTorque {
                     &(normal * s),
                     &mut self.scratch,
                 );
-                let approach: f64 = self.scratch.iter().zip(qd).map(|(row, v)| row * v).sum();
+                // Along the outward normal, relative to the obstacle: negative when closing in.
+                let approach: f64 = self.scratch.iter().zip(qd).map(|(row, v)| row * v).sum::<f64>()
+                    - normal.dot(&obstacle_velocity);
                 let force = gain * (1.0 - d.max(0.0) / rho).powi(2) - damping * approach.min(0.0);
                 for j in 0..n {
                     self.null_torque[j] += self.scratch[j] * force;
@@ -423,6 +437,7 @@ impl Controller for ComputedTorque {
                 self.points.len(),
                 self.params.null_space
             ),
+            moving_obstacles: true,
         }
     }
 
@@ -474,6 +489,20 @@ impl Controller for ComputedTorque {
                     posture[j]
                 )));
             }
+        }
+        let moved = input.obstacles;
+        if !moved.is_empty() && moved.len() != self.obstacles.len() {
+            return Err(ControlError::InvalidInput(format!(
+                "{} obstacle states for the {} obstacles it was configured with",
+                moved.len(),
+                self.obstacles.len()
+            )));
+        }
+        if let Some(i) = moved.iter().position(|m| !m.is_finite()) {
+            return Err(ControlError::InvalidInput(format!(
+                "the state of obstacle {i} at t = {} s is not finite",
+                input.time
+            )));
         }
         self.chain
             .update(&mut self.ws, input.state.position, input.state.velocity)
@@ -530,10 +559,10 @@ impl Controller for ComputedTorque {
             };
         }
         if self.params.repulsion_gain > 0.0 && !self.obstacles.is_empty() {
-            self.add_repulsion();
+            self.add_repulsion(moved);
         }
         if !self.links.is_empty() {
-            self.add_link_repulsion(qd);
+            self.add_link_repulsion(qd, moved);
         }
         match self.params.null_space {
             NullSpace::DynamicallyConsistent => self.bounded_torques(

@@ -161,6 +161,13 @@ typedef struct HmMotionKnot {
     double offset[3];
 } HmMotionKnot;
 
+/* Where an obstacle is now: its displacement (m) from where it was described and its
+   velocity (m/s), base frame. */
+typedef struct HmObstacleState {
+    double offset[3];
+    double velocity[3];
+} HmObstacleState;
+
 /* HmObstacleMotion.kind */
 #define HUMOTION_MOTION_FIXED 0u
 #define HUMOTION_MOTION_VELOCITY 1u /* `velocity` (m/s) from t = 0, for all time */
@@ -305,16 +312,34 @@ typedef struct HmControlInput {
     /* Appended: `state.dof_count` joint positions for the redundancy to follow, or NULL.
        Hosts that send HUMOTION_CONTROL_INPUT_V1_SIZE bytes do not have it. */
     const double *posture_reference;
+    /* Appended: `obstacle_state_count` states of the configured obstacles (their displacement
+       from where they were configured and their velocity, base frame), or NULL while they
+       stand where they were configured. Sent only to a controller whose describe sets
+       HUMOTION_CONTROLLER_CAPABILITY_MOVING_OBSTACLES; hosts that send
+       HUMOTION_CONTROL_INPUT_V2_SIZE bytes do not have it. */
+    const HmObstacleState *obstacle_states;
+    size_t obstacle_state_count;
 } HmControlInput;
 
 /* Bytes of HmControlInput before `posture_reference` was appended. */
 #define HUMOTION_CONTROL_INPUT_V1_SIZE offsetof(HmControlInput, posture_reference)
+/* Bytes of HmControlInput before `obstacle_states` was appended. */
+#define HUMOTION_CONTROL_INPUT_V2_SIZE offsetof(HmControlInput, obstacle_states)
+
+/* HmControllerInfo.capabilities: the controller reads HmControlInput.obstacle_states. */
+#define HUMOTION_CONTROLLER_CAPABILITY_MOVING_OBSTACLES (1ull << 0)
 
 /* A controller's self-description. */
 typedef struct HmControllerInfo {
     size_t struct_size;
     HmMessage description;
+    /* Appended: HUMOTION_CONTROLLER_CAPABILITY_* bits. The host sets it to 0; write it only
+       when struct_size >= sizeof(HmControllerInfo). */
+    uint64_t capabilities;
 } HmControllerInfo;
+
+/* Bytes of HmControllerInfo before `capabilities` was appended. */
+#define HUMOTION_CONTROLLER_INFO_V1_SIZE offsetof(HmControllerInfo, capabilities)
 
 /* The table a controller library exports through humotion_controller_v1. */
 typedef struct HmControllerVTable {

@@ -17,7 +17,7 @@
 
 use std::ffi::c_void;
 
-use crate::motion::{MotionKnot, ObstacleMotion};
+use crate::motion::{MotionKnot, ObstacleMotion, ObstacleState};
 use crate::piecewise::Piece;
 use crate::types::{BoundaryState, Obstacle, PlanRequest, Sample, ViaPoint};
 
@@ -771,10 +771,23 @@ pub struct HmControlInput {
     /// `state.dof_count` joint positions for the redundancy to follow, or null (appended;
     /// absent, as null, from hosts that send [`CONTROL_INPUT_V1_SIZE`] bytes).
     pub posture_reference: *const f64,
+    /// `obstacle_state_count` states of the configured obstacles, or null while they stand
+    /// where they were configured (appended; absent, as null, from hosts that send
+    /// [`CONTROL_INPUT_V2_SIZE`] bytes). A host sends them only to a controller whose
+    /// `describe` sets [`CONTROLLER_CAPABILITY_MOVING_OBSTACLES`].
+    pub obstacle_states: *const ObstacleState,
+    /// Entries of `obstacle_states`: the configured obstacle count, or 0.
+    pub obstacle_state_count: usize,
 }
 
 /// Bytes of [`HmControlInput`] before `posture_reference` was appended: what older hosts send.
 pub const CONTROL_INPUT_V1_SIZE: usize = std::mem::offset_of!(HmControlInput, posture_reference);
+/// Bytes of [`HmControlInput`] before `obstacle_states` was appended.
+pub const CONTROL_INPUT_V2_SIZE: usize = std::mem::offset_of!(HmControlInput, obstacle_states);
+
+/// [`HmControllerInfo::capabilities`]: the controller reads
+/// [`HmControlInput::obstacle_states`] (it follows obstacles that move).
+pub const CONTROLLER_CAPABILITY_MOVING_OBSTACLES: u64 = 1;
 
 /// A controller's self-description as plain data.
 #[repr(C)]
@@ -784,7 +797,14 @@ pub struct HmControllerInfo {
     pub struct_size: usize,
     /// One human-readable line.
     pub description: HmMessage,
+    /// `CONTROLLER_CAPABILITY_*` bits (appended: the host sets it to 0 and a controller built
+    /// before it leaves it so, claiming nothing; written only when the host's `struct_size`
+    /// covers it).
+    pub capabilities: u64,
 }
+
+/// Bytes of [`HmControllerInfo`] before `capabilities` was appended.
+pub const CONTROLLER_INFO_V1_SIZE: usize = std::mem::offset_of!(HmControllerInfo, capabilities);
 
 /// The table a controller plugin exports.
 #[repr(C)]

@@ -5,6 +5,7 @@
 //! with the initial joint state → `update` once per control period, writing torques into a
 //! caller-owned buffer without allocating → `deactivate`.
 
+use crate::motion::ObstacleState;
 use crate::types::{Obstacle, Sample};
 
 /// What a controller is built from.
@@ -55,6 +56,12 @@ pub struct ControlInput<'a> {
     /// kinematic rollout along a plan made for the arm, the motion whose link clearance the
     /// planner verified; the hand's task keeps priority over it.
     pub posture_reference: Option<&'a [f64]>,
+    /// Where the obstacles of [`ControllerSetup::obstacles`] are now: empty while they stand
+    /// where they were configured, else one state per configured obstacle, in order (its
+    /// displacement from there and its velocity). Sent only to a controller that claims
+    /// [`ControllerInfo::moving_obstacles`]; a host does not run a moving scene with one
+    /// that does not.
+    pub obstacles: &'a [ObstacleState],
 }
 
 /// A controller's self-description.
@@ -65,6 +72,9 @@ pub struct ControllerInfo {
     pub name: String,
     /// One line for humans.
     pub description: String,
+    /// Whether it reads [`ControlInput::obstacles`]: it keeps the arm clear of obstacles
+    /// where they are at each period, not only where they were configured.
+    pub moving_obstacles: bool,
 }
 
 /// Why a controller refused.

@@ -68,7 +68,7 @@ pub use arm::{ArmDescription, LinkCapsule, MAX_ARM_CAPSULES, MAX_ARM_JOINTS, MAX
 pub use controller::{
     ControlError, ControlInput, Controller, ControllerInfo, ControllerPlugin, ControllerSetup, JointState,
 };
-pub use motion::{MotionKnot, ObstacleMotion};
+pub use motion::{MotionKnot, ObstacleMotion, ObstacleState};
 pub use params::ParamError;
 pub use piecewise::{Piece, Pieces, PiecewiseCubic, PiecewiseError};
 pub use planner::{Capabilities, PieceBuffer, PlanError, Planner, PlannerInfo, PlannerPlugin, SampleBuffer};

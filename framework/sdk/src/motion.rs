@@ -21,6 +21,27 @@ pub struct MotionKnot {
     pub offset: [f64; 3],
 }
 
+/// Where an obstacle is now and how fast it moves: its displacement (m) from where it was
+/// described and its velocity (m/s), both in the base frame. What a controller is told every
+/// period about the obstacles it was configured with ([`crate::ControlInput::obstacles`]);
+/// `#[repr(C)]`: the ABI layout (and the layout of the obstacle service's
+/// `humotion::ObstacleState/v1`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ObstacleState {
+    /// Displacement of the whole shape from where it was described (m).
+    pub offset: [f64; 3],
+    /// Its velocity (m/s).
+    pub velocity: [f64; 3],
+}
+
+impl ObstacleState {
+    /// Whether both vectors are finite.
+    pub fn is_finite(&self) -> bool {
+        self.offset.iter().chain(&self.velocity).all(|x| x.is_finite())
+    }
+}
+
 /// How an obstacle moves. `Fixed` unless said otherwise.
 #[derive(Debug, Clone, PartialEq, Default)]
 #[non_exhaustive]
@@ -41,6 +62,11 @@ fn lerp(a: &MotionKnot, b: &MotionKnot, t: f64) -> [f64; 3] {
 }
 
 impl ObstacleMotion {
+    /// Its displacement and velocity at time `t` (s).
+    pub fn state_at(&self, t: f64) -> ObstacleState {
+        ObstacleState { offset: self.offset_at(t), velocity: self.velocity_at(t) }
+    }
+
     /// Whether the obstacle stays put (also a path whose knots never move it).
     pub fn is_fixed(&self) -> bool {
         match self {

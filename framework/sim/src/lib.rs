@@ -45,7 +45,7 @@ pub use arm::{ArmSpec, Capsule, HUMAN_REST_POSTURE};
 use humotion_geometry::ObstacleSet;
 use humotion_model::nalgebra::{Isometry3, Translation3, Vector3};
 use humotion_model::{Chain, Frame, IkOptions, Workspace, pose_error, pose_from_rpy, rpy_of};
-use humotion_sdk::{ControlInput, Controller, JointState, Obstacle, Sample};
+use humotion_sdk::{ControlInput, Controller, JointState, Obstacle, ObstacleMotion, ObstacleState, Sample};
 
 /// Fixed-step integrators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -242,6 +242,99 @@ pub fn reference_at(trajectory: &[Sample], dofs: usize, t: f64) -> Sample {
     out
 }
 
+/// Where the hand is to be at each control step: a planned trajectory, or one that changes
+/// while the arm moves (an online replanner's reference). Asked once per step, in
+/// increasing time.
+pub trait Reference {
+    /// The reference at the start (t = 0): where the initial posture puts the hand.
+    fn start(&self) -> Sample;
+    /// The motion's duration (s); a run lasts this plus its settle time, and the hand is
+    /// measured against the goal at its end.
+    fn duration(&self) -> f64;
+    /// The reference at `t` (s since the start of the motion, possibly past its end), with
+    /// `t` as its time; an error ends the run, named.
+    fn at(&mut self, t: f64) -> Result<Sample, String>;
+}
+
+/// A planned trajectory as a [`Reference`]: the quintic Hermite interpolant of its samples
+/// ([`reference_at`]), from its first sample's time.
+#[derive(Debug, Clone, Copy)]
+pub struct Trajectory<'a> {
+    samples: &'a [Sample],
+    dofs: usize,
+}
+
+impl<'a> Trajectory<'a> {
+    /// The samples (at least one, all finite) of a `dofs`-DoF trajectory.
+    pub fn new(samples: &'a [Sample], dofs: usize) -> Result<Self, SimError> {
+        if samples.is_empty() {
+            return Err(SimError::Trajectory("no samples".into()));
+        }
+        if let Some(s) = samples.iter().find(|s| {
+            s.position[..dofs.min(6)]
+                .iter()
+                .chain(&s.velocity[..dofs.min(6)])
+                .chain(&s.acceleration[..dofs.min(6)])
+                .any(|v| !v.is_finite())
+                || !s.t.is_finite()
+        }) {
+            return Err(SimError::Trajectory(format!("sample at t = {} s is not finite", s.t)));
+        }
+        Ok(Self { samples, dofs })
+    }
+}
+
+impl Reference for Trajectory<'_> {
+    fn start(&self) -> Sample {
+        self.samples[0]
+    }
+
+    fn duration(&self) -> f64 {
+        self.samples[self.samples.len() - 1].t - self.samples[0].t
+    }
+
+    fn at(&mut self, t: f64) -> Result<Sample, String> {
+        let t0 = self.samples[0].t;
+        Ok(Sample { t, ..reference_at(self.samples, self.dofs, t0 + t) })
+    }
+}
+
+/// The obstacles of a run: where they are at t = 0 and how they move from there (`motions`
+/// empty when none moves, else one per obstacle).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Scene<'a> {
+    /// The obstacles at t = 0.
+    pub obstacles: &'a [Obstacle],
+    /// Their motions.
+    pub motions: &'a [ObstacleMotion],
+}
+
+impl<'a> Scene<'a> {
+    /// Obstacles that stand still.
+    pub fn fixed(obstacles: &'a [Obstacle]) -> Self {
+        Self { obstacles, motions: &[] }
+    }
+
+    /// Whether any obstacle moves.
+    pub fn moves(&self) -> bool {
+        !self.motions.iter().all(ObstacleMotion::is_fixed)
+    }
+
+    fn validate(&self) -> Result<(), SimError> {
+        if !self.motions.is_empty() && self.motions.len() != self.obstacles.len() {
+            return Err(SimError::Trajectory(format!(
+                "{} obstacle motions for {} obstacles",
+                self.motions.len(),
+                self.obstacles.len()
+            )));
+        }
+        for (i, motion) in self.motions.iter().enumerate() {
+            motion.validate().map_err(|e| SimError::Trajectory(format!("obstacles[{i}]: {e}")))?;
+        }
+        Ok(())
+    }
+}
+
 /// The simulator: one arm, reusable across runs.
 #[derive(Debug)]
 pub struct Simulator {
@@ -336,20 +429,32 @@ impl Simulator {
             .map_err(|e| SimError::Trajectory(format!("start pose: {e}")))
     }
 
-    fn capsule_distances(&self, ws: &Workspace, obstacles: &ObstacleSet, out: &mut [f64]) {
+    /// Each capsule's clearance from each obstacle, displaced by `moved` (empty: where they
+    /// are written), into `out` (capsule-major).
+    fn capsule_distances(
+        &self,
+        ws: &Workspace,
+        obstacles: &ObstacleSet,
+        moved: &[ObstacleState],
+        out: &mut [f64],
+    ) {
         let zero = Vector3::zeros();
         for (c, (_, from, to, radius)) in self.capsules.iter().enumerate() {
             let a: [f64; 3] = self.chain.point_position(ws, from, &zero).into();
             let b: [f64; 3] = self.chain.point_position(ws, to, &zero).into();
             for o in 0..obstacles.len() {
+                // In the obstacle's frame: the capsule less the obstacle's displacement.
+                let shift = moved.get(o).map_or([0.0; 3], |m| m.offset);
+                let (a, b) =
+                    (std::array::from_fn(|d| a[d] - shift[d]), std::array::from_fn(|d| b[d] - shift[d]));
                 out[c * obstacles.len() + o] = obstacles.segment_distance_to(o, a, b) - radius;
             }
         }
     }
 
     /// Executes `trajectory` (`dofs` = 3 or 6) under `controller`, from the initial posture
-    /// of [`Simulator::initial_posture`], for the trajectory's duration plus `settle` seconds.
-    /// Every step goes to `on_step`.
+    /// of [`Simulator::initial_posture`], for the trajectory's duration plus `settle` seconds,
+    /// among `obstacles` standing still. Every step goes to `on_step`.
     pub fn run(
         &mut self,
         controller: &mut dyn Controller,
@@ -357,26 +462,54 @@ impl Simulator {
         dofs: usize,
         obstacles: &[Obstacle],
         settle: f64,
+        on_step: impl FnMut(&ArmRow<'_>),
+    ) -> Result<SimSummary, SimError> {
+        let mut reference = Trajectory::new(trajectory, dofs)?;
+        self.run_following(controller, &mut reference, dofs, Scene::fixed(obstacles), settle, on_step)
+    }
+
+    /// Executes `reference` (`dofs` = 3 or 6) under `controller` among the obstacles of
+    /// `scene`, moving as it says, for the reference's duration plus `settle` seconds. The
+    /// controller is told where each obstacle is at every step
+    /// ([`ControlInput::obstacles`]); a scene that moves needs a controller that claims to
+    /// follow it ([`humotion_sdk::ControllerInfo::moving_obstacles`]). Every step goes to
+    /// `on_step`; link clearances are measured at every step against the obstacles where
+    /// they are then.
+    pub fn run_following(
+        &mut self,
+        controller: &mut dyn Controller,
+        reference: &mut dyn Reference,
+        dofs: usize,
+        scene: Scene<'_>,
+        settle: f64,
         mut on_step: impl FnMut(&ArmRow<'_>),
     ) -> Result<SimSummary, SimError> {
         let n = self.chain.dof();
-        let Some(first) = trajectory.first() else { return Err(SimError::Trajectory("no samples".into())) };
         if dofs != 3 && dofs != 6 {
             return Err(SimError::Trajectory(format!("{dofs} DoFs; expected 3 or 6")));
         }
-        if let Some(s) = trajectory.iter().find(|s| {
-            s.position[..dofs]
-                .iter()
-                .chain(&s.velocity[..dofs])
-                .chain(&s.acceleration[..dofs])
-                .any(|v| !v.is_finite())
-                || !s.t.is_finite()
-        }) {
-            return Err(SimError::Trajectory(format!("sample at t = {} s is not finite", s.t)));
+        let first = &reference.start();
+        let duration = reference.duration();
+        if !(duration.is_finite() && duration >= 0.0) {
+            return Err(SimError::Trajectory(format!("duration {duration} s is not ≥ 0")));
         }
         if !(settle.is_finite() && settle >= 0.0) {
             return Err(SimError::Trajectory(format!("settle time {settle} s is not ≥ 0")));
         }
+        scene.validate()?;
+        let moving = scene.moves();
+        if moving && !controller.describe().moving_obstacles {
+            return Err(SimError::Controller {
+                time: 0.0,
+                message: format!(
+                    "controller `{}` does not follow moving obstacles (it does not claim \
+                     `moving_obstacles`): it would keep the arm clear of them only where they start",
+                    controller.describe().name
+                ),
+            });
+        }
+        let obstacles = scene.obstacles;
+        let mut moved = vec![ObstacleState::default(); if moving { obstacles.len() } else { 0 }];
         let obstacle_set = ObstacleSet::new(obstacles).map_err(SimError::Trajectory)?;
         let mut q = self.initial_posture(first, dofs)?;
         let mut qd = vec![0.0; n];
@@ -390,8 +523,6 @@ impl Simulator {
             .map_err(|e| SimError::Controller { time: 0.0, message: e.to_string() })?;
 
         let dt = 1.0 / self.settings.rate_hz;
-        let t0 = first.t;
-        let duration = trajectory[trajectory.len() - 1].t - t0;
         let steps = ((duration + settle) / dt).round() as usize + 1;
         let track_steps = (duration / dt).round() as usize + 1;
         let mut tau = vec![0.0; n];
@@ -432,7 +563,20 @@ impl Simulator {
             self.chain.update_unchecked(&mut self.ws, &q, &qd);
             let pose = self.chain.frame_pose(&self.ws, &tip);
             let twist = self.chain.frame_velocity(&self.ws, &tip);
-            let reference = reference_at(trajectory, dofs, t0 + t);
+            let reference =
+                reference.at(t).map_err(|e| SimError::Trajectory(format!("at t = {t:.3} s: {e}")))?;
+            if let Some(d) = (0..dofs).find(|&d| {
+                !(reference.position[d].is_finite()
+                    && reference.velocity[d].is_finite()
+                    && reference.acceleration[d].is_finite())
+            }) {
+                return Err(SimError::Trajectory(format!(
+                    "the reference at t = {t:.3} s is not finite in DoF {d}"
+                )));
+            }
+            for (state, motion) in moved.iter_mut().zip(scene.motions) {
+                *state = motion.state_at(t);
+            }
             let reference_rpy = if dofs == 6 {
                 [reference.position[3], reference.position[4], reference.position[5]]
             } else {
@@ -464,7 +608,7 @@ impl Simulator {
                 summary.final_orientation_error = eo;
             }
             summary.settled_position_error = ep;
-            self.capsule_distances(&self.ws, &obstacle_set, &mut distances);
+            self.capsule_distances(&self.ws, &obstacle_set, &moved, &mut distances);
             for (i, d) in distances.iter().enumerate() {
                 let (capsule, obstacle) = (i / obstacle_set.len().max(1), i % obstacle_set.len().max(1));
                 if *d < summary.min_clearance {
@@ -488,7 +632,7 @@ impl Simulator {
             }
             let posture_reference = match &self.postures {
                 Some(track) => {
-                    track.at(t0 + t, &mut posture);
+                    track.at(first.t + t, &mut posture);
                     Some(posture.as_slice())
                 }
                 None => None,
@@ -500,6 +644,7 @@ impl Simulator {
                 reference: &reference,
                 reference_dofs: dofs,
                 posture_reference,
+                obstacles: &moved,
             };
             controller
                 .update(&input, &mut tau)

@@ -188,6 +188,7 @@ fn a_posture_reference_that_is_not_finite_or_of_another_size_is_refused() {
             reference: &reference,
             reference_dofs: 3,
             posture_reference: Some(posture),
+            obstacles: &[],
         };
         c.update(&input, &mut torques)
     };
@@ -237,6 +238,7 @@ fn null_space_torques_do_not_accelerate_the_hand_with_the_consistent_projector_o
                 reference: &reference,
                 reference_dofs: 6,
                 posture_reference: None,
+                obstacles: &[],
             };
             c.update(&input, &mut torques[k]).unwrap();
         }
@@ -400,4 +402,140 @@ fn bad_trajectories_and_arms_are_refused_with_the_reason() {
     spec.rest_posture[3] = -1.0;
     let error = Simulator::new(spec, SimSettings::default()).unwrap_err().to_string();
     assert!(error.contains("elbow_flexion"), "{error}");
+}
+
+/// A controller that forwards to `inner` and claims to follow moving obstacles as told,
+/// but, with `blind`, hands `inner` no obstacle states: it keeps the arm clear of the
+/// obstacles only where they were configured.
+struct Forwarding {
+    inner: ComputedTorque,
+    claims: bool,
+    blind: bool,
+}
+
+impl Controller for Forwarding {
+    fn describe(&self) -> humotion_sdk::ControllerInfo {
+        humotion_sdk::ControllerInfo { moving_obstacles: self.claims, ..self.inner.describe() }
+    }
+
+    fn activate(&mut self, state: &JointState<'_>) -> Result<(), ControlError> {
+        self.inner.activate(state)
+    }
+
+    fn update(&mut self, input: &ControlInput<'_>, torques: &mut [f64]) -> Result<(), ControlError> {
+        let seen = if self.blind { &[] } else { input.obstacles };
+        self.inner.update(&ControlInput { obstacles: seen, ..*input }, torques)
+    }
+}
+
+/// The elbow obstacle of [`elbow_obstacle`], written 0.3 m behind where it is (beyond the
+/// links' influence distance of 0.15 m) and moving forward past the upper arm to it by
+/// t = 2 s.
+fn incoming_elbow_ball(s: &mut Setup) -> (Obstacle, humotion_sdk::ObstacleMotion) {
+    use humotion_sdk::{MotionKnot, ObstacleMotion};
+    let Obstacle::Sphere { center, radius } = elbow_obstacle(s) else { unreachable!() };
+    let written = Obstacle::Sphere { center: [center[0] - 0.3, center[1], center[2]], radius };
+    let knot = |time: f64, x: f64| MotionKnot { time, offset: [x, 0.0, 0.0] };
+    (written, ObstacleMotion::Path(vec![knot(0.0, 0.0), knot(2.0, 0.3)]))
+}
+
+#[test]
+fn a_ball_moving_into_the_elbow_is_repelled_where_it_is_not_where_it_was_written() {
+    use humotion_sim::{Scene, Trajectory};
+    let mut s = setup();
+    let (ball, motion) = incoming_elbow_ball(&mut s);
+    let obstacles = [ball];
+    let motions = [motion.clone()];
+    let scene = Scene { obstacles: &obstacles, motions: &motions };
+    let spec = s.spec.clone();
+    let run =
+        |s: &mut Setup, params: &str, blind: bool, on_step: &mut dyn FnMut(&humotion_sim::ArmRow<'_>)| {
+            let inner = controller(&spec, params, &obstacles);
+            let mut c = Forwarding { inner, claims: true, blind };
+            let mut reference = Trajectory::new(&s.trajectory, 3).unwrap();
+            s.sim.run_following(&mut c, &mut reference, 3, scene, 0.0, on_step).unwrap()
+        };
+    let plain = run(&mut s, "repulsion_gain = 0.0\nlink_repulsion_gain = 0.0", false, &mut |_| {});
+    let (t, link, _) = plain.first_collision.clone().expect("without repulsion the upper arm meets the ball");
+    assert_eq!(link, "upper_arm");
+    // Measured: first contact at 1.03 s, 2.3 cm deep; told, 6.3 cm clear; blind, 1.7 cm deep.
+    assert!(t > 0.5, "where it was written it is far from the arm: {plain:?}");
+    // Told where the ball is, the controller pushes the elbow away from it...
+    let repelled = run(&mut s, "", false, &mut |_| {});
+    assert!(repelled.first_collision.is_none(), "{repelled:?}");
+    assert!(repelled.min_clearance > 0.005, "{repelled:?}");
+    assert!(repelled.tracking_rms_position < 2e-5, "{repelled:?}");
+    // ...and not told, the same controller repels it where it was written and meets it.
+    let blind = run(&mut s, "", true, &mut |_| {});
+    assert!(blind.first_collision.is_some(), "{blind:?}");
+    // The link clearances of every step are against the ball where it is then (parry).
+    use parry3d_f64::math::{Pose, Vector};
+    use parry3d_f64::shape::{Ball, Capsule};
+    let arm = human_arm();
+    let mut ws = Workspace::new(&arm);
+    let Obstacle::Sphere { center, radius } = obstacles[0] else { unreachable!() };
+    let mut checked = 0;
+    run(&mut s, "", false, &mut |row| {
+        if !((row.t * 1000.0).round() as usize).is_multiple_of(250) {
+            return;
+        }
+        arm.update(&mut ws, row.q, row.qd).unwrap();
+        let moved = motion.offset_at(row.t);
+        let ball_pose = Pose::from_translation(Vector::new(
+            center[0] + moved[0],
+            center[1] + moved[1],
+            center[2] + moved[2],
+        ));
+        for (k, capsule) in spec.capsules.iter().enumerate() {
+            let end = |link: &str| arm.point_position(&ws, &arm.frame(link).unwrap(), &Vector3::zeros());
+            let (a, b) = (end(&capsule.from), end(&capsule.to));
+            let shape = Capsule::new(Vector::new(a.x, a.y, a.z), Vector::new(b.x, b.y, b.z), capsule.radius);
+            let expected =
+                parry3d_f64::query::distance(&Pose::IDENTITY, &shape, &ball_pose, &Ball::new(radius))
+                    .unwrap()
+                    .distance;
+            assert!(
+                (row.distances[k] - expected).abs() < 1e-12,
+                "t = {}: {} vs parry {expected}",
+                row.t,
+                row.distances[k]
+            );
+        }
+        checked += 1;
+    });
+    assert_eq!(checked, 21);
+}
+
+#[test]
+fn a_moving_scene_is_refused_to_a_controller_that_does_not_follow_it() {
+    use humotion_sim::{Scene, Trajectory};
+    let mut s = setup();
+    let (ball, motion) = incoming_elbow_ball(&mut s);
+    let obstacles = [ball];
+    let mut c = Forwarding { inner: controller(&s.spec, "", &obstacles), claims: false, blind: false };
+    let mut reference = Trajectory::new(&s.trajectory, 3).unwrap();
+    let motions = [motion];
+    let scene = Scene { obstacles: &obstacles, motions: &motions };
+    let error = s.sim.run_following(&mut c, &mut reference, 3, scene, 0.0, |_| {}).unwrap_err();
+    assert!(
+        matches!(&error, SimError::Controller { message, .. } if message.contains("does not follow moving obstacles")),
+        "{error}"
+    );
+    // A motion per obstacle, each valid.
+    let two = [humotion_sdk::ObstacleMotion::Fixed, humotion_sdk::ObstacleMotion::Fixed];
+    let error = s
+        .sim
+        .run_following(&mut c, &mut reference, 3, Scene { obstacles: &obstacles, motions: &two }, 0.0, |_| {})
+        .unwrap_err();
+    assert!(error.to_string().contains("2 obstacle motions for 1 obstacles"), "{error}");
+    let nan = [humotion_sdk::ObstacleMotion::Velocity([f64::NAN, 0.0, 0.0])];
+    let error = s
+        .sim
+        .run_following(&mut c, &mut reference, 3, Scene { obstacles: &obstacles, motions: &nan }, 0.0, |_| {})
+        .unwrap_err();
+    assert!(error.to_string().contains("obstacles[0]"), "{error}");
+    // A scene whose obstacles stand still needs no such claim.
+    let summary =
+        s.sim.run_following(&mut c, &mut reference, 3, Scene::fixed(&obstacles), 0.0, |_| {}).unwrap();
+    assert!(summary.first_collision.is_none(), "{summary:?}");
 }

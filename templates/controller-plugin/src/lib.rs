@@ -54,6 +54,8 @@ impl Controller for TemplateController {
                 self.chain.dof(),
                 self.params.stiffness
             ),
+            // It keeps no obstacle clearance of its own: it does not follow moving obstacles.
+            moving_obstacles: false,
         }
     }
 

@@ -87,6 +87,7 @@ fn at_rest<'a>(spec: &'a ArmSpec, velocity: &'a [f64], reference: &'a Sample) ->
         reference,
         reference_dofs: 3,
         posture_reference: None,
+        obstacles: &[],
     }
 }
 

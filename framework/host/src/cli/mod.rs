@@ -13,6 +13,7 @@ pub mod plan;
 pub mod replan;
 pub mod scenes;
 pub mod sim;
+mod sim_online;
 mod sim_serve;
 
 use std::fmt;

@@ -77,6 +77,16 @@ pub enum PredictionFlag {
     Exact,
 }
 
+impl PredictionFlag {
+    /// As written on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Velocity => "velocity",
+            Self::Exact => "exact",
+        }
+    }
+}
+
 /// `--adoption`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum AdoptionFlag {
@@ -159,7 +169,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let (online, truth, observed_from) = match &args.obstacles {
         None => {
             let online = humotion_online::run(&mut planner, task, settings, pace, &mut on_cycle)
-                .map_err(|e| online_failure(&config, e))?;
+                .map_err(|e| online_failure(&config.source.file, e))?;
             (online, None, None)
         }
         Some(service) => {
@@ -176,7 +186,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             };
             let online =
                 humotion_online::run_with(&mut planner, task, settings, pace, &mut observe, &mut on_cycle)
-                    .map_err(|e| online_failure(&config, e))?;
+                    .map_err(|e| online_failure(&config.source.file, e))?;
             let truth = tracker.truth(task, online.executed.last().map_or(task.duration, |s| s.t));
             (online, Some((truth, tracker.stalest)), Some(service.clone()))
         }
@@ -357,7 +367,10 @@ fn reacting(
 }
 
 /// The measures of an executed reference, as both modes print them.
-fn say_measures(summary: &humotion_online::OnlineSummary, exact_goal: bool) -> Result<(), Failure> {
+pub(super) fn say_measures(
+    summary: &humotion_online::OnlineSummary,
+    exact_goal: bool,
+) -> Result<(), Failure> {
     match summary.closest {
         Some((i, t)) => say!(
             "min clearance: {:.4} m from obstacles[{i}] at {t:.3} s (where it was then; negative is inside it)",
@@ -375,9 +388,10 @@ fn say_measures(summary: &humotion_online::OnlineSummary, exact_goal: bool) -> R
     say!("mean jerk:     {:.4} m/s³", summary.mean_jerk_m_s3)
 }
 
-fn online_failure(config: &PlanConfig, error: humotion_online::OnlineError) -> Failure {
+/// Why online replanning could not start, for the configuration file `file`.
+pub(super) fn online_failure(file: &std::path::Path, error: humotion_online::OnlineError) -> Failure {
     use humotion_online::OnlineError;
-    let file = config.source.file.display();
+    let file = file.display();
     match error {
         OnlineError::FirstPlan(m) => {
             Failure { status: EXIT_PLAN_FAILED, message: format!("{file}: the first plan failed: {m}") }
@@ -391,7 +405,10 @@ fn online_failure(config: &PlanConfig, error: humotion_online::OnlineError) -> F
     }
 }
 
-fn write_cycles(path: &std::path::Path, cycles: &[humotion_online::CycleRecord]) -> Result<(), Failure> {
+pub(super) fn write_cycles(
+    path: &std::path::Path,
+    cycles: &[humotion_online::CycleRecord],
+) -> Result<(), Failure> {
     let mut file = create(path)?;
     let written = (|| -> std::io::Result<()> {
         let mut csv = csv::Writer::from_writer(&mut file);

@@ -53,6 +53,17 @@ pub struct Args {
     /// tracking error.
     #[arg(long, value_name = "FILE.svg", conflicts_with = "subscribe")]
     pub(super) plot: Option<PathBuf>,
+    /// Replan online while the arm moves (`humotion replan`'s replanner at the control
+    /// rate): every period the plan in force is checked against the obstacles where they
+    /// are, and replaced from the reference state when it no longer keeps the clearance; the
+    /// controller follows the replanned reference. The replanner plans for the hand; the
+    /// controller keeps the links clear of the obstacles where they are.
+    #[arg(long, conflicts_with = "subscribe")]
+    pub(super) replan: bool,
+    /// With --replan: what each cycle knows of the obstacles' future, `velocity` (default:
+    /// where each is and how fast it moves now) or `exact` (the configuration's motions).
+    #[arg(long, value_enum, value_name = "KIND", requires = "replan")]
+    pub(super) prediction: Option<super::replan::PredictionFlag>,
 }
 
 /// Runs `humotion sim`.
@@ -62,6 +73,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         None => {
             if let Some(path) = &args.plot {
                 humotion_plot::require_svg(path).map_err(Failure::input)?;
+            }
+            if args.replan {
+                return super::sim_online::simulate(args);
             }
             simulate(&args.config, args.out.as_deref(), args.plot.as_deref(), args.mcap.as_deref())
         }
@@ -132,23 +146,16 @@ fn simulate(
     mcap: Option<&Path>,
 ) -> Result<(), Failure> {
     let config = SimConfig::load(path)?;
-    let (Some(planner_section), Some(request)) = (&config.planner, &config.request) else {
-        return Err(Failure::input(format!(
-            "{}: `humotion sim` without --subscribe plans first: it needs [planner] and [task]",
-            path.display()
-        )));
-    };
-    super::budget().check_plan(request)?;
-    // Each step keeps its arm.csv row (tens of numbers as text) and velocity histories.
-    let steps = (request.duration + config.arm.settle) * config.arm.settings.rate_hz;
-    super::budget().check(format_args!("a simulation of {steps:.0} steps"), steps * 2048.0)?;
+    let (planner_section, request) = planned_task(&config)?;
     let mut sim = simulator(&config)?;
     let mut controller = controller_for(&config)?;
     let mut planner = super::planner(planner_section)?;
     let safety = planner_section.safety_for(&planner.describe().name)?;
     // Without obstacles or capsules there is nothing for the arm to clear.
+    let moving = request.has_moving_obstacles();
     let plans_for_arm = config.arm.plan_for_arm
         && planner.capabilities().arm
+        && !moving
         && !config.obstacles.is_empty()
         && !config.arm.spec.capsules.is_empty();
     let arm_request;
@@ -158,8 +165,13 @@ fn simulate(
         &arm_request
     } else {
         if config.arm.plan_for_arm && !config.obstacles.is_empty() {
+            let why = if moving {
+                "the arm check does not follow moving obstacles; the controller keeps the links clear of them"
+            } else {
+                "it does not claim `arm`"
+            };
             eprintln!(
-                "humotion: planner `{}` keeps the hand clear, not the arm's links (it does not claim `arm`)",
+                "humotion: planner `{}` keeps the hand clear, not the arm's links ({why})",
                 planner.describe().name
             );
         }
@@ -181,45 +193,16 @@ fn simulate(
         }
         _ => None,
     };
-    let mut arm_csv = ArmCsv::new(Vec::with_capacity(1 << 20), &arm_columns(&sim, config.obstacles.len()))
-        .map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
-    let mut written = Ok(());
-    let mut trace = plot.map(|_| RunTrace::new(&sim, config.obstacles.len(), steps));
-    // The steps for --mcap: time, q, q̇, τ and the hand's pose, recorded after the run.
-    let mut recorded_steps: Vec<humotion_host::output::mcap::ArmStep> = Vec::new();
-    let started = Instant::now();
-    let summary = sim
-        .run(
-            &mut controller,
-            &outcome.samples,
-            request.dof_count,
-            &config.obstacles,
-            config.arm.settle,
-            |row| {
-                if written.is_ok() {
-                    written = arm_csv.row(row);
-                }
-                if let Some(trace) = trace.as_mut() {
-                    trace.record(row);
-                }
-                if mcap.is_some() {
-                    recorded_steps.push(humotion_host::output::mcap::ArmStep::of(row));
-                }
-            },
-        )
-        .map_err(|e| Failure::input(format!("{}: simulation: {e}", path.display())))?;
-    let elapsed = started.elapsed();
-    let arm_csv =
-        written.and_then(|()| arm_csv.finish()).map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
-    let mut problems = humotion_host::verify::arm_problems(&summary, request.dof_count, &config.arm.checks);
+    let mut reference = humotion_sim::Trajectory::new(&outcome.samples, request.dof_count)
+        .map_err(|e| Failure::plugin(format!("{}: the plan: {e}", path.display())))?;
+    let outputs = Outputs { out, plot, mcap };
+    let run = execute(&mut sim, &mut controller, &mut reference, &config, request.dof_count, outputs)?;
+    let mut problems =
+        humotion_host::verify::arm_problems(&run.summary, request.dof_count, &config.arm.checks);
     if let Verdict::Unsafe(violation) = outcome.verdict {
         problems.insert(0, format!("the planned reference is unsafe: {violation}"));
     }
     let mut extra = vec![
-        ("status", toml::Value::String(if problems.is_empty() { "ok" } else { "failed" }.into())),
-        ("problems", toml::Value::Array(problems.iter().cloned().map(toml::Value::String).collect())),
-        ("planner", toml::Value::String(planner.describe().name)),
-        ("controller", toml::Value::String(config.controller.plugin.clone())),
         ("planning_time_us", toml::Value::Float(outcome.planning_time.as_secs_f64() * 1e6)),
         ("planned_for_arm", toml::Value::Boolean(plans_for_arm)),
         ("followed_planned_postures", toml::Value::Boolean(rollout_clearance.is_some())),
@@ -227,8 +210,6 @@ fn simulate(
         // error); `final_position_error_m` is the arm's distance from the plan.
         ("plan_final_error_m", toml::Value::Float(outcome.metrics.final_error_m)),
         ("hand_clearance_m", toml::Value::Float(outcome.metrics.min_clearance_m)),
-        ("simulation_time_ms", toml::Value::Float(elapsed.as_secs_f64() * 1e3)),
-        ("rate_hz", toml::Value::Float(config.arm.settings.rate_hz)),
     ];
     if let Some((clearance, smoothed)) = rollout_clearance {
         // The smallest link clearance along the postures the controller followed (m), and
@@ -236,48 +217,167 @@ fn simulate(
         extra.push(("planned_link_clearance_m", toml::Value::Float(clearance)));
         extra.push(("planned_postures_smoothed", toml::Value::Boolean(smoothed)));
     }
-    if let Some(dir) = out {
-        write_outputs(dir, &arm_csv, &sim_summary_toml(&summary, &extra))?;
-        eprintln!(
-            "humotion: simulated {} steps in {:.1} ms; wrote {} and {}",
-            summary.steps,
-            elapsed.as_secs_f64() * 1e3,
-            dir.join("arm.csv").display(),
-            dir.join("summary.toml").display()
-        );
-    }
-    if let (Some(file), Some(trace)) = (plot, &trace) {
-        let title = format!(
-            "{} with {}: {} ({})",
-            planner.describe().name,
-            config.controller.plugin,
-            path.display(),
-            if problems.is_empty() { "ok" } else { "failed" }
-        );
-        let link_clearance = if plans_for_arm { config.arm.link_clearance } else { 0.0 };
-        let svg = trace
-            .figure(&sim, &config.obstacles, &title, safety.clearance_m, link_clearance)
-            .map_err(|e| Failure::input(format!("{}: {e}", file.display())))?;
-        super::write_file(file, svg.as_bytes())?;
-        eprintln!("humotion: drew the run to {}", file.display());
-    }
-    if let Some(file) = mcap {
-        record_run(file, &sim, &config, &outcome.samples, request.dof_count, &recorded_steps)?;
-    }
-    say!("{}", summary_line(&summary))?;
-    status_line(&problems)?;
-    if problems.is_empty() {
-        Ok(())
-    } else {
-        Err(Failure {
-            status: super::EXIT_PLAN_FAILED,
-            message: format!(
-                "{}: the simulated arm did not do what was asked ({} problem{})",
-                path.display(),
-                problems.len(),
-                if problems.len() == 1 { "" } else { "s" }
-            ),
+    let link_clearance = if plans_for_arm { config.arm.link_clearance } else { 0.0 };
+    let report = Report {
+        path,
+        planner: planner.describe().name,
+        clearance: safety.clearance_m,
+        link_clearance,
+        reference: &outcome.samples,
+        dof_count: request.dof_count,
+    };
+    report.finish(&sim, &config, run, problems, extra, outputs)
+}
+
+/// The `[planner]` and `[task]` of a configuration that plans before it simulates, within
+/// the budget.
+pub(super) fn planned_task(
+    config: &SimConfig,
+) -> Result<(&humotion_host::config::PluginSection, &PlanRequest), Failure> {
+    let (Some(planner_section), Some(request)) = (&config.planner, &config.request) else {
+        return Err(Failure::input(format!(
+            "{}: `humotion sim` without --subscribe plans first: it needs [planner] and [task]",
+            config.source.file.display()
+        )));
+    };
+    super::budget().check_plan(request)?;
+    // Each step keeps its arm.csv row (tens of numbers as text) and velocity histories.
+    let steps = (request.duration + config.arm.settle) * config.arm.settings.rate_hz;
+    super::budget().check(format_args!("a simulation of {steps:.0} steps"), steps * 2048.0)?;
+    Ok((planner_section, request))
+}
+
+/// Where a run's results go (`--out`, `--plot`, `--mcap`).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Outputs<'a> {
+    pub out: Option<&'a Path>,
+    pub plot: Option<&'a Path>,
+    pub mcap: Option<&'a Path>,
+}
+
+/// A simulated run and what was recorded of it for the outputs.
+pub(super) struct Executed {
+    pub summary: SimSummary,
+    arm_csv: Vec<u8>,
+    trace: Option<RunTrace>,
+    steps: Vec<humotion_host::output::mcap::ArmStep>,
+    elapsed: std::time::Duration,
+}
+
+/// Runs the arm along `reference` among the configuration's obstacles (moving as it says),
+/// recording what `outputs` ask for.
+pub(super) fn execute(
+    sim: &mut Simulator,
+    controller: &mut PluginController,
+    reference: &mut dyn humotion_sim::Reference,
+    config: &SimConfig,
+    dof_count: usize,
+    outputs: Outputs<'_>,
+) -> Result<Executed, Failure> {
+    let steps = (reference.duration() + config.arm.settle) * config.arm.settings.rate_hz;
+    let mut arm_csv = ArmCsv::new(Vec::with_capacity(1 << 20), &arm_columns(sim, config.obstacles.len()))
+        .map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
+    let mut written = Ok(());
+    let mut trace = outputs.plot.map(|_| RunTrace::new(sim, config.obstacles.len(), steps));
+    // The steps for --mcap: time, q, q̇, τ and the hand's pose, recorded after the run.
+    let mut recorded_steps: Vec<humotion_host::output::mcap::ArmStep> = Vec::new();
+    let scene = humotion_sim::Scene { obstacles: &config.obstacles, motions: &config.motions };
+    let started = Instant::now();
+    let summary = sim
+        .run_following(controller, reference, dof_count, scene, config.arm.settle, |row| {
+            if written.is_ok() {
+                written = arm_csv.row(row);
+            }
+            if let Some(trace) = trace.as_mut() {
+                trace.record(row);
+            }
+            if outputs.mcap.is_some() {
+                recorded_steps.push(humotion_host::output::mcap::ArmStep::of(row));
+            }
         })
+        .map_err(|e| Failure::input(format!("{}: simulation: {e}", config.source.file.display())))?;
+    let elapsed = started.elapsed();
+    let arm_csv =
+        written.and_then(|()| arm_csv.finish()).map_err(|e| Failure::plugin(format!("arm.csv: {e}")))?;
+    Ok(Executed { summary, arm_csv, trace, steps: recorded_steps, elapsed })
+}
+
+/// What the outputs and the printed summary say of a run besides its measures.
+pub(super) struct Report<'a> {
+    pub path: &'a Path,
+    pub planner: String,
+    /// The hand's clearance (m) and the links' (m; 0 when the plan was not made for the arm).
+    pub clearance: f64,
+    pub link_clearance: f64,
+    /// The reference the arm followed (the plan, or the executed replanned reference).
+    pub reference: &'a [humotion_sdk::Sample],
+    pub dof_count: usize,
+}
+
+impl Report<'_> {
+    /// Writes the outputs, prints the summary and the status, and fails on any problem.
+    pub(super) fn finish(
+        &self,
+        sim: &Simulator,
+        config: &SimConfig,
+        run: Executed,
+        problems: Vec<String>,
+        extra: Vec<(&str, toml::Value)>,
+        outputs: Outputs<'_>,
+    ) -> Result<(), Failure> {
+        let path = self.path;
+        let summary = &run.summary;
+        let mut fields = vec![
+            ("status", toml::Value::String(if problems.is_empty() { "ok" } else { "failed" }.into())),
+            ("problems", toml::Value::Array(problems.iter().cloned().map(toml::Value::String).collect())),
+            ("planner", toml::Value::String(self.planner.clone())),
+            ("controller", toml::Value::String(config.controller.plugin.clone())),
+        ];
+        fields.extend(extra);
+        fields.push(("simulation_time_ms", toml::Value::Float(run.elapsed.as_secs_f64() * 1e3)));
+        fields.push(("rate_hz", toml::Value::Float(config.arm.settings.rate_hz)));
+        if let Some(dir) = outputs.out {
+            write_outputs(dir, &run.arm_csv, &sim_summary_toml(summary, &fields))?;
+            eprintln!(
+                "humotion: simulated {} steps in {:.1} ms; wrote {} and {}",
+                summary.steps,
+                run.elapsed.as_secs_f64() * 1e3,
+                dir.join("arm.csv").display(),
+                dir.join("summary.toml").display()
+            );
+        }
+        if let (Some(file), Some(trace)) = (outputs.plot, &run.trace) {
+            let title = format!(
+                "{} with {}: {} ({})",
+                self.planner,
+                config.controller.plugin,
+                path.display(),
+                if problems.is_empty() { "ok" } else { "failed" }
+            );
+            let svg = trace
+                .figure(sim, &config.obstacles, &title, self.clearance, self.link_clearance)
+                .map_err(|e| Failure::input(format!("{}: {e}", file.display())))?;
+            super::write_file(file, svg.as_bytes())?;
+            eprintln!("humotion: drew the run to {}", file.display());
+        }
+        if let Some(file) = outputs.mcap {
+            record_run(file, sim, config, self.reference, self.dof_count, &run.steps)?;
+        }
+        say!("{}", summary_line(summary))?;
+        status_line(&problems)?;
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            Err(Failure {
+                status: super::EXIT_PLAN_FAILED,
+                message: format!(
+                    "{}: the simulated arm did not do what was asked ({} problem{})",
+                    path.display(),
+                    problems.len(),
+                    if problems.len() == 1 { "" } else { "s" }
+                ),
+            })
+        }
     }
 }
 
@@ -369,7 +469,7 @@ pub(super) fn status_line(problems: &[String]) -> Result<(), Failure> {
 }
 
 /// Writes the run to the MCAP file `file`: the plan, then every step.
-fn record_run(
+pub(super) fn record_run(
     file: &Path,
     sim: &Simulator,
     config: &SimConfig,
@@ -407,7 +507,7 @@ fn record_run(
 
 /// What `--plot` draws of a run, recorded at every `stride`-th step (at most about 2000
 /// points a line, so that the figure stays a few hundred kilobytes).
-struct RunTrace {
+pub(super) struct RunTrace {
     stride: usize,
     step: usize,
     obstacles: usize,

@@ -52,8 +52,12 @@ pub struct SimConfig {
     pub planner: Option<PluginSection>,
     /// The request from `[task]` and `[[obstacles]]`, when `[task]` is given.
     pub request: Option<PlanRequest>,
-    /// The obstacles (also inside `request`).
+    /// The obstacles, where they are at t = 0 (also inside `request`).
     pub obstacles: Vec<Obstacle>,
+    /// How they move (also inside `request`): empty when none moves, else one per obstacle.
+    /// Only with a `[task]`: the trajectories `--subscribe` executes have no common clock
+    /// with a scene's motions.
+    pub motions: Vec<ObstacleMotion>,
     /// `[controller]`.
     pub controller: PluginSection,
     /// `[arm]`.
@@ -272,9 +276,6 @@ impl SimConfig {
         let (request, obstacles) = match task {
             Some(task) => {
                 let request = task::request(&source, fields, task, raw_obstacles)?;
-                if let Some(i) = request.obstacle_motions.iter().position(|m| !m.is_fixed()) {
-                    return Err(not_simulated(&source, i, &request.obstacle_motions[i]));
-                }
                 let obstacles = request.obstacles.clone();
                 (Some(request), obstacles)
             }
@@ -301,16 +302,18 @@ impl SimConfig {
         if request.is_some() && planner.is_none() {
             return Err(source.error("task", "a [task] needs a [planner] to plan it"));
         }
-        Ok(Self { planner, request, obstacles, controller, arm, transport, source })
+        let motions = request.as_ref().map(|r| r.obstacle_motions.clone()).unwrap_or_default();
+        Ok(Self { planner, request, obstacles, motions, controller, arm, transport, source })
     }
 }
 
-/// The arm simulator's obstacles stand still: a moving one is refused where it is written.
+/// Without a `[task]` (`sim --subscribe`) obstacles stand still: the trajectories that arrive
+/// share no clock with a scene's motions. A moving one is refused where it is written.
 fn not_simulated(source: &Source, index: usize, motion: &ObstacleMotion) -> ConfigError {
     let key = if matches!(motion, ObstacleMotion::Velocity(_)) { "velocity" } else { "path" };
     source.error(
         &format!("obstacles[{index}].{key}"),
-        "the arm simulation keeps obstacles where they are written; moving obstacles are planned \
-         around by `humotion plan` (with a planner that claims `moving_obstacles`), not simulated yet",
+        "without a [task] (`humotion sim --subscribe`) the obstacles stand still: the trajectories \
+         that arrive share no clock with their motions; moving obstacles are simulated with a [task]",
     )
 }

@@ -116,12 +116,16 @@ impl Controller for PluginController {
         let mut info = HmControllerInfo {
             struct_size: size_of::<HmControllerInfo>(),
             description: HmMessage::default(),
+            // A controller built before the field leaves it 0: it claims nothing.
+            capabilities: 0,
         };
         // SAFETY: a live instance and a valid info slot.
         let status = unsafe { (self.library.vtable.describe)(self.instance, &mut info) };
+        let described = status == STATUS_OK;
         ControllerInfo {
             name: self.library.name().into(),
-            description: if status == STATUS_OK { info.description.text() } else { String::new() },
+            description: if described { info.description.text() } else { String::new() },
+            moving_obstacles: described && info.capabilities & CONTROLLER_CAPABILITY_MOVING_OBSTACLES != 0,
         }
     }
 
@@ -163,6 +167,12 @@ impl Controller for PluginController {
             reference: *input.reference,
             reference_dofs: input.reference_dofs as u32,
             posture_reference: input.posture_reference.map_or(std::ptr::null(), <[f64]>::as_ptr),
+            obstacle_states: if input.obstacles.is_empty() {
+                std::ptr::null()
+            } else {
+                input.obstacles.as_ptr()
+            },
+            obstacle_state_count: input.obstacles.len(),
         };
         // SAFETY: a live instance; arrays valid for the call; `torques` exclusively borrowed.
         let status = unsafe {

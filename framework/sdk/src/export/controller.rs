@@ -8,6 +8,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use super::{guarded, key_slot, write_message, write_param_error};
 use crate::abi::*;
 use crate::controller::{ControlError, ControlInput, ControllerPlugin, ControllerSetup, JointState};
+use crate::motion::ObstacleState;
 
 /// Maps a controller error to its ABI status code.
 pub fn controller_status_of(error: &ControlError) -> i32 {
@@ -145,16 +146,25 @@ unsafe extern "C" fn controller_describe<C: ControllerPlugin>(
     if instance.is_null() || info.is_null() {
         return STATUS_INTERNAL;
     }
-    // SAFETY: non-null and exclusive for the call.
-    let info = unsafe { &mut *info };
-    if info.struct_size < size_of::<HmControllerInfo>() {
+    // SAFETY: non-null; every host sends at least `struct_size`.
+    let struct_size = unsafe { (*info).struct_size };
+    if struct_size < CONTROLLER_INFO_V1_SIZE {
         return STATUS_ABI;
     }
-    let message: *mut HmMessage = &mut info.description;
+    // Field pointers, not a reference to the whole struct: an older host's is shorter.
+    // SAFETY: within the V1 fields the host sent.
+    let message: *mut HmMessage = unsafe { &raw mut (*info).description };
     guarded(message, || {
         // SAFETY: a live instance of `C`.
         let controller = unsafe { &*instance.cast::<C>() };
-        info.description.set(&controller.describe().description);
+        let described = controller.describe();
+        // SAFETY: exclusive for the call, within the V1 fields.
+        unsafe { (*message).set(&described.description) };
+        if struct_size >= size_of::<HmControllerInfo>() {
+            let bits = if described.moving_obstacles { CONTROLLER_CAPABILITY_MOVING_OBSTACLES } else { 0 };
+            // SAFETY: the host's struct covers the appended field.
+            unsafe { (&raw mut (*info).capabilities).write(bits) };
+        }
         STATUS_OK
     })
 }
@@ -210,21 +220,46 @@ unsafe extern "C" fn controller_update<C: ControllerPlugin>(
             write_message(error, "update called with a null pointer");
             return STATUS_INTERNAL;
         }
-        // SAFETY: valid for the call.
-        let raw = unsafe { &*input };
-        if raw.struct_size < CONTROL_INPUT_V1_SIZE {
+        // Fields through the raw pointer, never a reference to the whole struct: an older
+        // host's is shorter than this build's.
+        // SAFETY: every host sends at least `struct_size`.
+        let struct_size = unsafe { (*input).struct_size };
+        if struct_size < CONTROL_INPUT_V1_SIZE {
             write_message(error, "control input is smaller than this ABI version requires");
             return STATUS_ABI;
         }
-        let posture_reference =
-            if raw.struct_size >= size_of::<HmControlInput>() && !raw.posture_reference.is_null() {
-                // SAFETY: the host passes `dof_count` positions for the call.
-                Some(unsafe { std::slice::from_raw_parts(raw.posture_reference, raw.state.dof_count) })
-            } else {
-                None
-            };
+        // SAFETY: V1 fields, which the size covers.
+        let (time, period, raw_state, reference, reference_dofs) = unsafe {
+            ((*input).time, (*input).period, (*input).state, (*input).reference, (*input).reference_dofs)
+        };
+        // SAFETY: read only when the size covers the appended field.
+        let posture = if struct_size >= CONTROL_INPUT_V2_SIZE {
+            unsafe { (*input).posture_reference }
+        } else {
+            std::ptr::null()
+        };
+        let posture_reference = (!posture.is_null()).then(|| {
+            // SAFETY: the host passes `dof_count` positions for the call.
+            unsafe { std::slice::from_raw_parts(posture, raw_state.dof_count) }
+        });
+        let (states, state_count) = if struct_size >= size_of::<HmControlInput>() {
+            // SAFETY: the size covers the appended fields.
+            unsafe { ((*input).obstacle_states, (*input).obstacle_state_count) }
+        } else {
+            (std::ptr::null(), 0)
+        };
+        let obstacles: &[ObstacleState] = if states.is_null() || state_count == 0 {
+            &[]
+        } else {
+            // SAFETY: the host passes `obstacle_state_count` states for the call.
+            unsafe { std::slice::from_raw_parts(states, state_count) }
+        };
+        if let Some(i) = obstacles.iter().position(|o| !o.is_finite()) {
+            write_message(error, &format!("obstacle state {i} is not finite"));
+            return STATUS_INVALID_REQUEST;
+        }
         // SAFETY: valid for the call.
-        let Some(state) = (unsafe { joint_state(&raw.state) }) else {
+        let Some(state) = (unsafe { joint_state(&raw_state) }) else {
             write_message(error, "null joint state arrays");
             return STATUS_INVALID_REQUEST;
         };
@@ -235,12 +270,13 @@ unsafe extern "C" fn controller_update<C: ControllerPlugin>(
             unsafe { std::slice::from_raw_parts_mut(torques, torque_count) }
         };
         let input = ControlInput {
-            time: raw.time,
-            period: raw.period,
+            time,
+            period,
             state,
-            reference: &raw.reference,
-            reference_dofs: raw.reference_dofs as usize,
+            reference: &reference,
+            reference_dofs: reference_dofs as usize,
             posture_reference,
+            obstacles,
         };
         // SAFETY: a live, exclusively borrowed instance of `C`.
         let controller = unsafe { &mut *instance.cast::<C>() };
