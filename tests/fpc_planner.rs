@@ -506,3 +506,61 @@ fn a_goal_where_a_moving_obstacle_will_be_is_rejected_at_that_time() {
     request.obstacle_motions.clear();
     plan(&mut planner, &request);
 }
+
+/// The links' clearance (m) along `samples` from `obstacles` moving as `motions` say, by the
+/// host's own kinematic rollout of the human arm from `start_posture`.
+fn arm_clearance(
+    samples: &[Sample],
+    start_posture: &[f64],
+    obstacles: &[Obstacle],
+    motions: &[humotion_sdk::ObstacleMotion],
+) -> f64 {
+    use humotion_sim::rollout::{ArmRollout, ROLLOUT_RATE_HZ, RolloutSettings};
+    let spec = humotion_sim::ArmSpec::human();
+    let mut rollout = ArmRollout::new(&spec, RolloutSettings::default()).unwrap();
+    rollout.set_motions(motions);
+    let held = rollout.hand_rotation(start_posture).unwrap();
+    let end = samples.last().unwrap().t;
+    let count = (end * ROLLOUT_RATE_HZ).ceil() as usize + 1;
+    let poses = (0..count).map(|i| {
+        let t = (i as f64 / ROLLOUT_RATE_HZ).min(end);
+        let s = humotion_sim::reference_at(samples, 3, t);
+        let mut pose = humotion_model::pose_from_rpy([s.position[0], s.position[1], s.position[2]], [0.0; 3]);
+        pose.rotation = held;
+        (t, pose)
+    });
+    let set = ObstacleSet::new(obstacles).unwrap();
+    rollout.run(start_posture, &set, poses, f64::NEG_INFINITY).unwrap().min_clearance
+}
+
+#[test]
+fn the_arm_aware_plan_keeps_the_links_clear_of_a_ball_where_it_moves() {
+    // The human arm's reach of the simulation tests; a ball 0.3 m behind the upper arm's
+    // way that moves forward into it by t = 1 s (the upper arm meets it there without
+    // avoidance: `humotion sim` without repulsion collides at 0.58 s).
+    let mut request = PlanRequest::point_to_point([0.4054, -0.1624, -0.1735], [0.55, -0.1, 0.05], 3.0, 100.0);
+    request.obstacles = vec![Obstacle::Sphere { center: [-0.18, -0.27, -0.10], radius: 0.03 }];
+    let knot = |time: f64, x: f64| MotionKnot { time, offset: [x, 0.0, 0.0] };
+    request.obstacle_motions = vec![ObstacleMotion::Path(vec![knot(0.0, 0.0), knot(1.0, 0.3)])];
+    let spec = humotion_sim::ArmSpec::human();
+    let mut sim = humotion_sim::Simulator::new(spec.clone(), humotion_sim::SimSettings::default()).unwrap();
+    let start = Sample { position: request.start.position, ..Sample::default() };
+    let posture = sim.initial_posture(&start, 3).unwrap();
+    let link_clearance = 0.01;
+    request.arm = Some(std::sync::Arc::new(spec.describe(posture.clone(), link_clearance)));
+    let mut planner = fpc("samples = 200\nclearance = 0.1\nseed = 3\n");
+    let (aware, _) = plan(&mut planner, &request);
+    let motions = request.obstacle_motions.clone();
+    let kept = arm_clearance(&aware, &posture, &request.obstacles, &motions);
+    // The planner's own rollout samples the plan's knots, this one the samples: a few mm.
+    // Measured: 0.0117 m kept; the frozen ball's plan 0.0041 m.
+    assert!(kept >= link_clearance - 2e-3, "the arm-aware plan keeps {kept} m");
+    // The same request with the ball frozen where it is written: the plan the arm check
+    // accepts for that scene brings a link into the ball as it truly moves.
+    let frozen = PlanRequest { obstacle_motions: Vec::new(), ..request.clone() };
+    let (blind, _) = plan(&mut planner, &frozen);
+    let met = arm_clearance(&blind, &posture, &request.obstacles, &motions);
+    assert!(met < link_clearance, "the plan for the frozen ball keeps {met} m: the motion mattered nothing");
+    // The hand's own plan keeps its clearance from the ball where it is at every instant.
+    assert!(moving_clearance(&request, &aware) >= 0.1 - 1e-9);
+}

@@ -217,13 +217,15 @@ fn sim_executes_a_reach_around_a_moving_ball_planned_once_and_replanned_online()
             run(artifacts().command().arg("sim").arg(&config).args(flags).arg("--out").arg(&out));
         (output.status.code(), summary(&out), stdout, stderr)
     };
-    // Planned once with the ball's path known: the plan is for the hand (the arm check does
-    // not follow moving obstacles, and says so); the controller keeps the links clear.
+    // Planned once with the ball's path known, for the arm: its rollout takes the ball
+    // where it is at each pose, and the controller follows the rollout's postures.
     let (code, once, stdout, stderr) = sim("once", &[]);
     assert_eq!(code, Some(0), "{stdout}{stderr}");
-    assert!(stderr.contains("the arm check does not follow moving obstacles"), "{stderr}");
-    assert_eq!(once["planned_for_arm"].as_bool(), Some(false));
+    assert_eq!(once["planned_for_arm"].as_bool(), Some(true));
+    assert_eq!(once["followed_planned_postures"].as_bool(), Some(true));
+    assert!(number(&once, "planned_link_clearance_m") > 0.0, "{once:?}");
     assert!(number(&once, "hand_clearance_m") >= 0.05 - 1e-9, "{once:?}");
+    assert_eq!(once["collided"].as_bool(), Some(false), "{once:?}");
     // Replanned online, each cycle knowing only where the ball is and how fast it moves.
     let (code, online, stdout, stderr) = sim("online", &["--replan"]);
     assert_eq!(code, Some(0), "{stdout}{stderr}");

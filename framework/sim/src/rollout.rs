@@ -14,11 +14,15 @@
 //! Clearance is checked continuously under the assumption that each capsule's ends move
 //! straight between two poses: the distance from a segment to a convex set is 1-Lipschitz in
 //! the segment's ends, so between poses with clearances d₀ and d₁ whose ends moved at most Δ
-//! the clearance is at least (d₀ + d₁ − Δ) / 2.
+//! the clearance is at least (d₀ + d₁ − Δ) / 2. Against an obstacle that moves
+//! ([`ArmRollout::set_motions`]) the distances are taken where it is at each pose, and Δ
+//! grows by how far it moved between them (its chord, and its path's distance from the
+//! chord where a knot lies between): in the obstacle's frame that is how far the ends moved.
 
 use humotion_geometry::ObstacleSet;
 use humotion_model::nalgebra::{Isometry3, Matrix3, Matrix6xX, Vector3, Vector6};
 use humotion_model::{Chain, Frame, Workspace, pose_error};
+use humotion_sdk::ObstacleMotion;
 
 use crate::{ArmSpec, SimError};
 
@@ -193,6 +197,11 @@ pub struct ArmRollout {
     point_a: Matrix6xX<f64>,
     point_b: Matrix6xX<f64>,
     settings: RolloutSettings,
+    /// How the obstacles of the runs move: empty when they stand still, else one per
+    /// obstacle (time from the start of the motion).
+    motions: Vec<ObstacleMotion>,
+    /// The time of the last pose measured, for how far the obstacles moved since.
+    previous_time: f64,
 }
 
 impl ArmRollout {
@@ -227,7 +236,22 @@ impl ArmRollout {
             capsules,
             chain,
             settings,
+            motions: Vec::new(),
+            previous_time: 0.0,
         })
+    }
+
+    /// The obstacles of the runs that follow move as `motions` say (one per obstacle, in
+    /// the order of the runs' obstacle set; empty: they stand still), the poses' times
+    /// counted from the start of the motion.
+    pub fn set_motions(&mut self, motions: &[ObstacleMotion]) {
+        self.motions.clear();
+        self.motions.extend_from_slice(motions);
+    }
+
+    /// Where obstacle `o` is displaced at `time`.
+    fn shift(&self, o: usize, time: f64) -> Vector3<f64> {
+        self.motions.get(o).map_or(Vector3::zeros(), |m| m.offset_at(time).into())
     }
 
     /// The arm model.
@@ -317,7 +341,7 @@ impl ArmRollout {
             // At least `iterations` steps; more, up to `max_iterations`, while the hand is
             // off the pose by more than 0.1 mm (where limits bind, one step closes little).
             for i in 0..self.settings.max_iterations.max(self.settings.iterations) {
-                let off = self.step(obstacles, &target);
+                let off = self.step(obstacles, &target, time);
                 if i + 1 >= self.settings.iterations && off < 1e-4 {
                     break;
                 }
@@ -346,7 +370,7 @@ impl ArmRollout {
     /// the Jacobian and its null-space motion zeroed) and the step is solved again, so the
     /// other joints take over the hand's task, as the controller's limit handling does.
     /// Returns the hand's position error before the step (m).
-    fn step(&mut self, obstacles: &ObstacleSet, target: &Isometry3<f64>) -> f64 {
+    fn step(&mut self, obstacles: &ObstacleSet, target: &Isometry3<f64>, time: f64) -> f64 {
         let n = self.chain.dof();
         let s = self.settings;
         self.chain.update_at_rest_unchecked(&mut self.ws, &self.q);
@@ -358,7 +382,7 @@ impl ArmRollout {
             self.null[j] = s.rest_gain * (self.rest[j] - self.q[j]);
         }
         if s.repulsion_gain > 0.0 {
-            self.add_repulsion(obstacles);
+            self.add_repulsion(obstacles, time);
         }
         self.locked.fill(false);
         for _ in 0..3 {
@@ -443,9 +467,9 @@ impl ArmRollout {
         true
     }
 
-    /// Adds to `null` the push of every obstacle within the influence distance on every
-    /// capsule's closest point.
-    fn add_repulsion(&mut self, obstacles: &ObstacleSet) {
+    /// Adds to `null` the push of every obstacle (where it is at `time`) within the
+    /// influence distance on every capsule's closest point.
+    fn add_repulsion(&mut self, obstacles: &ObstacleSet, time: f64) {
         let n = self.chain.dof();
         let (rho, gain) = (self.settings.influence, self.settings.repulsion_gain);
         let zero = Vector3::zeros();
@@ -455,12 +479,16 @@ impl ArmRollout {
             let b = self.chain.point_position(&self.ws, to, &zero);
             let mut jacobians_ready = false;
             for o in 0..obstacles.len() {
-                let (centre_distance, s) = obstacles.segment_signed_distance_to(o, a.into(), b.into());
+                // In the obstacle's frame (the directions are the same there).
+                let shift = self.shift(o, time);
+                let (a_rel, b_rel) = (a - shift, b - shift);
+                let (centre_distance, s) =
+                    obstacles.segment_signed_distance_to(o, a_rel.into(), b_rel.into());
                 let d = centre_distance - radius;
                 if d >= rho {
                     continue;
                 }
-                let x = a + (b - a) * s;
+                let x = a_rel + (b_rel - a_rel) * s;
                 let Some(outward) = obstacles.outward_direction(o, x.into()).map(Vector3::from) else {
                     continue;
                 };
@@ -513,9 +541,18 @@ impl ArmRollout {
             let moved = if first { 0.0 } else { distance(a, pa).max(distance(b, pb)) };
             self.ends[c] = [a, b];
             for o in 0..obstacles.len() {
-                let d = obstacles.segment_signed_distance_to(o, a, b).0 - radius;
+                let (shift, obstacle_moved) = match self.motions.get(o) {
+                    Some(motion) if !first => {
+                        let (before, now) = (motion.offset_at(self.previous_time), motion.offset_at(time));
+                        (now, distance(now, before) + motion.deviation_from_chord(self.previous_time, time))
+                    }
+                    Some(motion) => (motion.offset_at(time), 0.0),
+                    None => ([0.0; 3], 0.0),
+                };
+                let relative = |p: [f64; 3]| std::array::from_fn(|d| p[d] - shift[d]);
+                let d = obstacles.segment_signed_distance_to(o, relative(a), relative(b)).0 - radius;
                 let slot = &mut self.clearances[c * obstacles.len() + o];
-                let between = if first { d } else { 0.5 * (d + *slot - moved) };
+                let between = if first { d } else { 0.5 * (d + *slot - moved - obstacle_moved) };
                 *slot = d;
                 let worst = d.min(between);
                 if worst < report.min_clearance {
@@ -524,6 +561,7 @@ impl ArmRollout {
                 }
             }
         }
+        self.previous_time = time;
     }
 }
 

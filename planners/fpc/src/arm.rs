@@ -7,7 +7,9 @@
 //! after the hand's own collision check passes, in the search's order (shortest first), so
 //! the kept trajectory is the shortest one that both the hand and the arm clear. A leg's
 //! rollout starts at t = 0 and covers the legs already fixed, since the arm's posture at a
-//! leg's start depends on them.
+//! leg's start depends on them. When obstacles move, the rollout takes every obstacle of
+//! the request where it is at each pose (the hand's own check takes the still and the
+//! moving ones apart).
 
 use std::sync::Arc;
 
@@ -28,6 +30,9 @@ pub struct ArmCache {
     built: Option<(Arc<ArmDescription>, ArmRollout)>,
     knots: Vec<[[f64; 4]; 2]>,
     orientation_knots: Vec<[[f64; 4]; 2]>,
+    /// Every obstacle of a request whose obstacles move, for the rollout (which takes each
+    /// where it is at each pose).
+    scene: ObstacleSet,
 }
 
 fn same_arm(a: &ArmDescription, b: &ArmDescription) -> bool {
@@ -75,6 +80,9 @@ pub struct ArmGate<'a> {
     rollout: &'a mut ArmRollout,
     knots: &'a mut Vec<[[f64; 4]; 2]>,
     arm: &'a ArmDescription,
+    /// With moving obstacles: all of the request's, which the rollout checks instead of the
+    /// still ones the search hands it.
+    scene: Option<&'a ObstacleSet>,
     /// Orientation knots (6-DoF requests), combined once per plan.
     orientation: Option<&'a [[[f64; 4]; 2]]>,
     /// The hand orientation a 3-DoF request holds (the start posture's).
@@ -110,8 +118,16 @@ impl<'a> ArmGate<'a> {
         settings: ArmSettings,
     ) -> Result<Option<Self>, PlanError> {
         let Some(arm) = &request.arm else { return Ok(None) };
-        let ArmCache { built, knots, orientation_knots } = cache;
+        let ArmCache { built, knots, orientation_knots, scene } = cache;
         let rollout = rollout_for(built, arm)?;
+        let scene = if request.has_moving_obstacles() {
+            scene.rebuild(&request.obstacles).map_err(PlanError::InvalidRequest)?;
+            rollout.set_motions(&request.obstacle_motions);
+            Some(&*scene)
+        } else {
+            rollout.set_motions(&[]);
+            None
+        };
         let held = rollout
             .hand_rotation(&arm.start_posture)
             .map_err(|e| PlanError::InvalidRequest(format!("arm: {e}")))?;
@@ -127,6 +143,7 @@ impl<'a> ArmGate<'a> {
             rollout,
             knots,
             arm,
+            scene,
             orientation,
             held,
             duration: request.duration,
@@ -206,6 +223,7 @@ impl<'a> ArmGate<'a> {
             (t, pose)
         });
         let clearance = self.arm.link_clearance;
+        let obstacles = self.scene.unwrap_or(obstacles);
         let Ok(report) = self.rollout.run(&self.arm.start_posture, obstacles, poses, clearance) else {
             return false;
         };

@@ -366,13 +366,6 @@ impl FpcPlanner {
     /// [`Self::search`] when some obstacles move: those that stand still take the usual
     /// checks, the others are checked where they are at every instant.
     fn search_moving(&mut self, request: &PlanRequest) -> Result<plan::PlannedPath, PlanError> {
-        if request.arm.is_some() {
-            return Err(PlanError::InvalidRequest(
-                "the fPC planner's arm check does not follow moving obstacles yet: plan for the hand alone \
-                 (a request without an arm)"
-                    .into(),
-            ));
-        }
         self.check_moving_waypoints(request)?;
         let (shapes, motions, set) = &mut self.moving;
         shapes.clear();
@@ -390,13 +383,14 @@ impl FpcPlanner {
         self.obstacles.rebuild(&still).map_err(PlanError::InvalidRequest)?;
         set.rebuild(shapes).map_err(PlanError::InvalidRequest)?;
         let moving = plan::Moving { obstacles: shapes, set, motions };
+        let mut arm = ArmGate::new(&mut self.arm, &self.groups, request, self.arm_settings)?;
         plan::plan_path(
             &self.groups[0],
             request,
             (&self.obstacles, Some(moving)),
             &self.settings,
             &mut self.scratch,
-            &mut None,
+            &mut arm,
         )
     }
 }

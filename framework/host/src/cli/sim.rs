@@ -152,10 +152,8 @@ fn simulate(
     let mut planner = super::planner(planner_section)?;
     let safety = planner_section.safety_for(&planner.describe().name)?;
     // Without obstacles or capsules there is nothing for the arm to clear.
-    let moving = request.has_moving_obstacles();
     let plans_for_arm = config.arm.plan_for_arm
         && planner.capabilities().arm
-        && !moving
         && !config.obstacles.is_empty()
         && !config.arm.spec.capsules.is_empty();
     let arm_request;
@@ -165,13 +163,8 @@ fn simulate(
         &arm_request
     } else {
         if config.arm.plan_for_arm && !config.obstacles.is_empty() {
-            let why = if moving {
-                "the arm check does not follow moving obstacles; the controller keeps the links clear of them"
-            } else {
-                "it does not claim `arm`"
-            };
             eprintln!(
-                "humotion: planner `{}` keeps the hand clear, not the arm's links ({why})",
+                "humotion: planner `{}` keeps the hand clear, not the arm's links (it does not claim `arm`)",
                 planner.describe().name
             );
         }
@@ -415,6 +408,8 @@ fn planned_postures(
         ArmRollout::new(&config.arm.spec, RolloutSettings::default()).map_err(|e| e.to_string())?;
     let held = rollout.hand_rotation(&arm.start_posture).map_err(|e| e.to_string())?;
     let obstacles = humotion_geometry::ObstacleSet::new(&config.obstacles)?;
+    // Each obstacle where it is at each pose (the plan's clock starts with the motion).
+    rollout.set_motions(&config.motions);
     let step = 1.0 / ROLLOUT_RATE_HZ;
     let count = ((last.t - first.t) / step).ceil() as usize + 1;
     let poses = (0..count).map(|i| {
