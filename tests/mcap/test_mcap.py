@@ -233,6 +233,53 @@ def test_an_arm_run_records_joint_states_links_and_hand_equal_to_arm_csv(tmp_pat
     assert obstacles.markers[0].scale.x == 0.06
 
 
+def test_moving_obstacles_are_recorded_where_they_are_at_every_sample(tmp_path: Path) -> None:
+    # A ball and a capsule, moving; a box standing still (its markers stay put).
+    moving = PLAN.split("[[obstacles]]")[0] + """
+[[obstacles]]
+shape = "sphere"
+center = [0.0, 0.8, 0.0]
+radius = 0.1
+velocity = [0.1, -0.2, 0.05]
+[[obstacles]]
+shape = "box"
+center = [0.6, 0.6, 0.6]
+half_extents = [0.05, 0.1, 0.2]
+[[obstacles]]
+shape = "capsule"
+a = [-0.6, 0.6, -0.6]
+b = [-0.6, 0.6, -0.3]
+radius = 0.05
+path = [{ time = 0.0, offset = [0.0, 0.0, 0.0] }, { time = 1.0, offset = [0.2, 0.0, 0.0] }, { time = 2.0, offset = [0.2, -0.1, 0.0] }]
+"""
+    config = tmp_path / "moving.toml"
+    config.write_text(moving)
+    recording, table = tmp_path / "moving.mcap", tmp_path / "moving.csv"
+    humotion("plan", str(config), "--out", str(table), "--mcap", str(recording))
+    _, messages = read(recording)
+    samples = rows(table)
+    arrays = messages["/humotion/obstacles"]
+    assert len(arrays) == len(samples), "one marker array at every sample's time"
+
+    def capsule_offset(t: float) -> tuple[float, float, float]:
+        if t <= 1.0:
+            return (0.2 * t, 0.0, 0.0)
+        return (0.2, -0.1 * (t - 1.0), 0.0)
+
+    for (log_time, array), s in zip(arrays, samples):
+        t = s["t"]
+        assert log_time == nanoseconds(t)
+        ball, box, cylinder, end_a, end_b = array.markers
+        assert [m.id for m in array.markers] == [0, 1, 2, 3, 4], "the same ids: a viewer moves them"
+        assert all(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == log_time for m in array.markers)
+        where = (ball.pose.position.x, ball.pose.position.y, ball.pose.position.z)
+        assert math.dist(where, (0.1 * t, 0.8 - 0.2 * t, 0.05 * t)) < 1e-12
+        assert (box.pose.position.x, box.pose.position.y, box.pose.position.z) == (0.6, 0.6, 0.6)
+        dx, dy, dz = capsule_offset(t)
+        assert math.dist((end_a.pose.position.x, end_a.pose.position.y, end_a.pose.position.z), (-0.6 + dx, 0.6 + dy, -0.6 + dz)) < 1e-12
+        assert math.dist((cylinder.pose.position.x, cylinder.pose.position.y, cylinder.pose.position.z), (-0.6 + dx, 0.6 + dy, -0.45 + dz)) < 1e-12
+
+
 def test_a_batch_records_each_acceptable_plan_under_its_scenario(tmp_path: Path) -> None:
     out, recording = tmp_path / "out", tmp_path / "batch.mcap"
     humotion("batch", str(ROOT / "scenarios" / "class1.toml"), "--out", str(out), "--mcap", str(recording))

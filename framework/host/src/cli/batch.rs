@@ -177,7 +177,13 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                         prefix = format!("{base}_{n}");
                     }
                     recorder
-                        .trajectory(&prefix, output.samples(), request.dof_count, &request.obstacles, 0)
+                        .trajectory(
+                            &prefix,
+                            output.samples(),
+                            request.dof_count,
+                            (&request.obstacles, &request.obstacle_motions),
+                            0,
+                        )
                         .map_err(io(path))?;
                 }
                 if let Some(loan) = sample_loan {

@@ -124,7 +124,7 @@ fn record_trajectories(
     let bytes = McapRecorder::in_memory(PLAN_FRAME)
         .and_then(|mut recorder| {
             for (arrived, samples, dofs) in recorded {
-                recorder.trajectory("/humotion", samples, *dofs, &[], *arrived)?;
+                recorder.trajectory("/humotion", samples, *dofs, (&[], &[]), *arrived)?;
             }
             recorder.into_bytes()
         })

@@ -189,7 +189,13 @@ fn recorded(path: &Path, samples: &[Sample], request: &humotion_sdk::PlanRequest
     use humotion_host::output::mcap::{McapRecorder, PLAN_FRAME};
     let bytes = McapRecorder::in_memory(PLAN_FRAME)
         .and_then(|mut recorder| {
-            recorder.trajectory("/humotion", samples, request.dof_count, &request.obstacles, 0)?;
+            recorder.trajectory(
+                "/humotion",
+                samples,
+                request.dof_count,
+                (&request.obstacles, &request.obstacle_motions),
+                0,
+            )?;
             recorder.into_bytes()
         })
         .map_err(|e| Failure::io(path, e))?;

@@ -478,7 +478,7 @@ pub(super) fn record_run(
     let joints: Vec<&str> = chain.joints().iter().map(|j| j.name.as_str()).collect();
     let bytes = McapRecorder::in_memory(chain.base_link())
         .and_then(|mut recorder| {
-            recorder.trajectory("/humotion", plan, dof_count, &config.obstacles, 0)?;
+            recorder.trajectory("/humotion", plan, dof_count, (&config.obstacles, &config.motions), 0)?;
             for step in steps {
                 let links = link_poses(chain, &mut ws, &step.position);
                 let hand = step.hand_pose();

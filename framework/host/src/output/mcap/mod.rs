@@ -11,7 +11,9 @@
 //! - `PREFIX/path` (nav_msgs/msg/Path): the poses, for a 3-D view.
 //! - `PREFIX/reference` (geometry_msgs/msg/PoseStamped): one per sample, at its time.
 //! - `PREFIX/obstacles` (visualization_msgs/msg/MarkerArray): at the start; spheres, boxes,
-//!   capsules (a cylinder and two spheres) and convex hulls (their triangles).
+//!   capsules (a cylinder and two spheres) and convex hulls (their triangles). When
+//!   obstacles move, again at every sample's time, each where it is then (same ids, so a
+//!   viewer moves them).
 //!
 //! An arm run (`sim`) adds, at every simulation step: `/joint_states`
 //! (sensor_msgs/msg/JointState: position, velocity and torque as effort), `/tf`
@@ -31,7 +33,7 @@ use std::io::{self, Cursor, Seek, Write};
 
 use humotion_geometry::ObstacleSet;
 use humotion_model::nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use humotion_sdk::{Obstacle, Sample};
+use humotion_sdk::{Obstacle, ObstacleMotion, Sample};
 
 use cdr::Cdr;
 use ros::MessageType;
@@ -116,13 +118,14 @@ impl<W: Write + Seek> McapRecorder<W> {
     }
 
     /// Records a trajectory under `prefix` (see the module documentation), its times offset
-    /// by `start` nanoseconds.
+    /// by `start` nanoseconds, among `obstacles` moving as `motions` say (empty: still; the
+    /// samples' times are the motions' clock).
     pub fn trajectory(
         &mut self,
         prefix: &str,
         samples: &[Sample],
         dof_count: usize,
-        obstacles: &[Obstacle],
+        (obstacles, motions): (&[Obstacle], &[ObstacleMotion]),
         start: Nanoseconds,
     ) -> io::Result<()> {
         let Some(first) = samples.first() else { return Ok(()) };
@@ -183,11 +186,24 @@ impl<W: Write + Seek> McapRecorder<W> {
         }
         self.write(&format!("{prefix}/obstacles"), ros::MARKER_ARRAY, t0, &cdr.finish())?;
         let topic = format!("{prefix}/reference");
-        for s in samples {
+        let moving = motions.iter().any(|m| !m.is_fixed());
+        let mut moved = Vec::with_capacity(if moving { obstacles.len() } else { 0 });
+        for (k, s) in samples.iter().enumerate() {
             let (position, orientation) = pose(s);
             let mut cdr = Cdr::new();
             ros::pose_stamped(&mut cdr, stamp(s.t), &frame, &position, &orientation);
             self.write(&topic, ros::POSE_STAMPED_TYPE, stamp(s.t), &cdr.finish())?;
+            if moving && k > 0 {
+                moved.clear();
+                moved.extend(obstacles.iter().zip(motions).map(|(o, m)| o.translated(m.offset_at(s.t))));
+                let markers = obstacle_markers(&moved)?;
+                let mut cdr = Cdr::new();
+                cdr.length(markers.len());
+                for m in &markers {
+                    ros::marker(&mut cdr, stamp(s.t), &frame, m);
+                }
+                self.write(&format!("{prefix}/obstacles"), ros::MARKER_ARRAY, stamp(s.t), &cdr.finish())?;
+            }
         }
         Ok(())
     }
