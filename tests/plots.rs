@@ -92,6 +92,65 @@ fn a_plans_figure_draws_its_path_profiles_and_clearance_from_the_data() {
 }
 
 #[test]
+fn a_moving_obstacles_path_is_drawn_and_the_clearance_is_from_where_it_is() {
+    let dir = scratch_dir("plot-moving");
+    let config = dir.join("crossing.toml");
+    // A ball crossing a 2 s reach at 0.4 m/s.
+    let scene = r#"[planner]
+plugin = "fpc"
+[planner.params]
+samples = 300
+clearance = 0.05
+seed = 7
+[task]
+start = [-0.30, 0.30, 0.0]
+goal = [0.30, 0.30, 0.0]
+duration = 2.0
+rate_hz = 100
+[[obstacles]]
+shape = "sphere"
+center = [0.0, 0.7, 0.0]
+radius = 0.08
+velocity = [0.0, -0.4, 0.0]
+"#;
+    std::fs::write(&config, scene).unwrap();
+    let (svg, csv) = (dir.join("plan.svg"), dir.join("plan.csv"));
+    let (output, _, stderr) =
+        run(artifacts().command().arg("plan").arg(&config).arg("--out").arg(&csv).arg("--plot").arg(&svg));
+    assert!(output.status.success(), "{stderr}");
+    let data = rows(&csv);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("obstacles[0], drawn at t = 0, moves"), "the legend names the moving ball");
+    // One point per sample: three projections of the hand and three of the ball's path,
+    // speed, acceleration, clearance.
+    let lines: Vec<Vec<(f64, f64)>> =
+        svg_polylines(&text).into_iter().filter(|l| l.len() == data.len()).collect();
+    assert_eq!(lines.len(), 9, "{} samples", data.len());
+    // The ball's path from above: x stays 0, y falls 0.4 m/s, on the hand's scale.
+    let (hand, ball) = (&lines[0], &lines[1]);
+    let (hx, hy): (Vec<f64>, Vec<f64>) = hand.iter().copied().unzip();
+    let (scale_x, _) = affine_fit(&data.iter().map(|r| r[1]).collect::<Vec<_>>(), &hx);
+    let (scale_y, _) = affine_fit(&data.iter().map(|r| r[2]).collect::<Vec<_>>(), &hy);
+    let ball_y: Vec<f64> = data.iter().map(|r| 0.7 - 0.4 * r[0]).collect();
+    let (by, bx): (Vec<f64>, Vec<f64>) =
+        (ball.iter().map(|p| p.1).collect(), ball.iter().map(|p| p.0).collect());
+    assert!(bx.iter().all(|x| (x - bx[0]).abs() <= 1.0), "the ball's x stays put");
+    let (ball_scale, off) = affine_fit(&ball_y, &by);
+    assert!(
+        off <= 1.0 && (ball_scale - scale_y).abs() / scale_y.abs() < 0.02,
+        "{ball_scale} vs {scale_y} ({scale_x})"
+    );
+    // The clearance line is the distance from the ball where it is at each sample.
+    let clearance: Vec<f64> = data
+        .iter()
+        .map(|r| ((r[1]).powi(2) + (r[2] - (0.7 - 0.4 * r[0])).powi(2) + r[3].powi(2)).sqrt() - 0.08)
+        .collect();
+    let (_, pv): (Vec<f64>, Vec<f64>) = lines[8].iter().copied().unzip();
+    assert!(affine_fit(&clearance, &pv).1 <= 1.0, "the clearance drawn is not from the moving ball");
+    assert!(clearance.iter().all(|c| *c >= 0.05 - 1e-9));
+}
+
+#[test]
 fn a_figure_that_is_not_svg_is_refused_before_planning() {
     let dir = scratch_dir("plot-refused");
     let config = dir.join("around.toml");

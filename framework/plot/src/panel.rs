@@ -314,3 +314,44 @@ pub fn note<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, caption: &str, te
     ))?;
     Ok(())
 }
+
+/// Where each moving obstacle's reference point is at `times`, with its legend entry (the
+/// obstacles themselves are outlined where they are at t = 0).
+pub(crate) fn moving_tracks(
+    obstacles: &[humotion_sdk::Obstacle],
+    motions: &[humotion_sdk::ObstacleMotion],
+    times: &[f64],
+) -> Vec<(String, Vec<[f64; 3]>)> {
+    obstacles
+        .iter()
+        .zip(motions)
+        .enumerate()
+        .filter(|(_, (_, motion))| !motion.is_fixed())
+        .map(|(i, (obstacle, motion))| {
+            let anchor = reference_point(obstacle);
+            let track = times
+                .iter()
+                .map(|&t| {
+                    let offset = motion.offset_at(t);
+                    std::array::from_fn(|d| anchor[d] + offset[d])
+                })
+                .collect();
+            (format!("obstacles[{i}], drawn at t = 0, moves"), track)
+        })
+        .collect()
+}
+
+/// The point of `obstacle` whose path shows how it moves: a sphere's or box's centre, the
+/// middle of a capsule's axis, the mean of a hull's points.
+fn reference_point(obstacle: &humotion_sdk::Obstacle) -> [f64; 3] {
+    use humotion_sdk::Obstacle;
+    match obstacle {
+        Obstacle::Sphere { center, .. } | Obstacle::Box { center, .. } => *center,
+        Obstacle::Capsule { a, b, .. } => std::array::from_fn(|d| 0.5 * (a[d] + b[d])),
+        Obstacle::ConvexHull { points } => {
+            let n = points.len().max(1) as f64;
+            std::array::from_fn(|d| points.iter().map(|p| p[d]).sum::<f64>() / n)
+        }
+        _ => [f64::NAN; 3],
+    }
+}

@@ -1,7 +1,7 @@
 //! The figure of a planned trajectory.
 
 use humotion_geometry::ObstacleSet;
-use humotion_sdk::{Obstacle, Sample, ViaPoint};
+use humotion_sdk::{Obstacle, ObstacleMotion, Sample, ViaPoint};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -18,8 +18,12 @@ pub struct PlanFigure<'a> {
     pub samples: &'a [Sample],
     /// 3 (hand position) or 6 (position and roll, pitch, yaw).
     pub dof_count: usize,
-    /// The obstacles of the request.
+    /// The obstacles of the request, where they are at t = 0.
     pub obstacles: &'a [Obstacle],
+    /// How they move (empty: they stand still, else one per obstacle). Moving obstacles are
+    /// outlined where they are at t = 0, with the path of their reference point over the
+    /// motion; the clearance panel takes each where it is at each sample's time.
+    pub motions: &'a [ObstacleMotion],
     /// Clearance the plan keeps from obstacle surfaces (m); drawn around each obstacle.
     pub clearance: f64,
     /// Via points of the plan (sampled by the planner or forced by the request).
@@ -51,6 +55,13 @@ pub fn plan_svg(figure: &PlanFigure<'_>) -> Result<String, PlotError> {
         return Err(data_error(format!("the sample at t = {} s is not finite", s.t)));
     }
     let obstacles = ObstacleSet::new(figure.obstacles).map_err(data_error)?;
+    if !figure.motions.is_empty() && figure.motions.len() != figure.obstacles.len() {
+        return Err(data_error(format!(
+            "{} obstacle motions for {} obstacles",
+            figure.motions.len(),
+            figure.obstacles.len()
+        )));
+    }
     let rows = if dofs == 6 { 3 } else { 2 };
     crate::to_svg(&PlanDrawing { figure, obstacles, rows })
 }
@@ -79,25 +90,23 @@ impl Figure for PlanDrawing<'_, '_> {
         let hand: Vec<[f64; 3]> =
             samples.iter().map(|s| [s.position[0], s.position[1], s.position[2]]).collect();
         let (start, goal) = (hand[0], hand[hand.len() - 1]);
+        let times: Vec<f64> = samples.iter().map(|s| s.t).collect();
+        let tracks = panel::moving_tracks(figure.obstacles, figure.motions, &times);
         for (area, (axes, caption)) in panels.iter().zip([
             ((0, 1), "path from above (x–y)"),
             ((0, 2), "path from the side (x–z)"),
             ((1, 2), "path from the front (y–z)"),
         ]) {
             let project = |p: &[f64; 3]| (p[axes.0], p[axes.1]);
+            let mut paths = vec![Series::new("hand", hand.iter().map(project).collect())];
+            paths.extend(
+                tracks.iter().map(|(name, track)| Series::new(name, track.iter().map(project).collect())),
+            );
             let mut markers = vec![Marker::start(project(&start)), Marker::goal(project(&goal))];
             markers.extend(
                 figure.via_points.iter().enumerate().map(|(i, v)| Marker::via(project(&v.position), i + 1)),
             );
-            panel::projection(
-                area,
-                caption,
-                axes,
-                &[Series::new("hand", hand.iter().map(project).collect())],
-                figure.obstacles,
-                figure.clearance,
-                &markers,
-            )?;
+            panel::projection(area, caption, axes, &paths, figure.obstacles, figure.clearance, &markers)?;
         }
 
         let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -122,8 +131,19 @@ impl Figure for PlanDrawing<'_, '_> {
         if obstacles.is_empty() {
             panel::note(&panels[5], "clearance", "no obstacles")?;
         } else {
-            let clearance =
-                over_time(&|s| obstacles.signed_distance([s.position[0], s.position[1], s.position[2]]).0);
+            let clearance = over_time(&|s| {
+                let p = [s.position[0], s.position[1], s.position[2]];
+                if figure.motions.is_empty() {
+                    return obstacles.signed_distance(p).0;
+                }
+                // Each obstacle where it is at this sample's time.
+                (0..obstacles.len())
+                    .map(|o| {
+                        let offset = figure.motions[o].offset_at(s.t);
+                        obstacles.signed_distance_to(o, std::array::from_fn(|d| p[d] - offset[d]))
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            });
             let required = format!("required ({} m)", figure.clearance);
             let levels = [(required.as_str(), figure.clearance), ("surface (0 m)", 0.0)];
             panel::over_time(

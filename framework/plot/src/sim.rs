@@ -44,8 +44,11 @@ pub struct SimFigure<'a> {
     pub joints: &'a [JointTrace<'a>],
     /// The links checked against obstacles (empty without obstacles).
     pub links: &'a [LinkTrace<'a>],
-    /// The scene's obstacles.
+    /// The scene's obstacles, where they are at t = 0.
     pub obstacles: &'a [Obstacle],
+    /// How they move (empty: they stand still, else one per obstacle): moving ones are
+    /// outlined where they are at t = 0, with the path of their reference point.
+    pub motions: &'a [humotion_sdk::ObstacleMotion],
     /// Clearance the plan kept between hand and obstacles (m), drawn around them.
     pub hand_clearance: f64,
     /// Clearance planned for the links (m; 0 for none), drawn on the links' panel.
@@ -96,20 +99,25 @@ impl Figure for SimDrawing<'_, '_> {
         let root = root.titled(figure.title, ("sans-serif", 22))?;
         let panels = root.split_evenly((2, 3));
         let (start, goal) = (figure.reference[0], figure.reference[n - 1]);
+        let tracks = panel::moving_tracks(figure.obstacles, figure.motions, figure.times);
         for (area, (axes, caption)) in panels.iter().zip([
             ((0, 1), "hand from above (x–y)"),
             ((0, 2), "hand from the side (x–z)"),
             ((1, 2), "hand from the front (y–z)"),
         ]) {
             let project = |p: &[f64; 3]| (p[axes.0], p[axes.1]);
+            let mut paths = vec![
+                Series::new("arm's hand", figure.hand.iter().map(project).collect()),
+                Series::new("reference", figure.reference.iter().map(project).collect()),
+            ];
+            paths.extend(
+                tracks.iter().map(|(name, track)| Series::new(name, track.iter().map(project).collect())),
+            );
             panel::projection(
                 area,
                 caption,
                 axes,
-                &[
-                    Series::new("arm's hand", figure.hand.iter().map(project).collect()),
-                    Series::new("reference", figure.reference.iter().map(project).collect()),
-                ],
+                &paths,
                 figure.obstacles,
                 figure.hand_clearance,
                 &[Marker::start(project(&start)), Marker::goal(project(&goal))],

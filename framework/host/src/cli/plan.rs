@@ -225,6 +225,7 @@ fn plotted(
         samples,
         dof_count: request.dof_count,
         obstacles: &request.obstacles,
+        motions: &request.obstacle_motions,
         clearance: safety.clearance_m,
         via_points: &result.report.via_points,
     };

@@ -348,7 +348,13 @@ impl Report<'_> {
                 if problems.is_empty() { "ok" } else { "failed" }
             );
             let svg = trace
-                .figure(sim, &config.obstacles, &title, self.clearance, self.link_clearance)
+                .figure(
+                    sim,
+                    (&config.obstacles, &config.motions),
+                    &title,
+                    self.clearance,
+                    self.link_clearance,
+                )
                 .map_err(|e| Failure::input(format!("{}: {e}", file.display())))?;
             super::write_file(file, svg.as_bytes())?;
             eprintln!("humotion: drew the run to {}", file.display());
@@ -550,7 +556,7 @@ impl RunTrace {
     fn figure(
         &self,
         sim: &Simulator,
-        obstacles: &[humotion_sdk::Obstacle],
+        (obstacles, motions): (&[humotion_sdk::Obstacle], &[humotion_sdk::ObstacleMotion]),
         title: &str,
         hand_clearance: f64,
         link_clearance: f64,
@@ -579,6 +585,7 @@ impl RunTrace {
             joints: &joints,
             links: &links,
             obstacles,
+            motions,
             hand_clearance,
             link_clearance,
         })
