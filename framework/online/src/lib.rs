@@ -182,16 +182,6 @@ pub struct Replanner {
     checked: Option<(f64, Vec<Obstacle>, Vec<ObstacleMotion>)>,
 }
 
-/// The reference point of a shape (how far it has moved is how far this point has).
-fn anchor(obstacle: &Obstacle) -> [f64; 3] {
-    match obstacle {
-        Obstacle::Sphere { center, .. } | Obstacle::Box { center, .. } => *center,
-        Obstacle::Capsule { a, .. } => *a,
-        Obstacle::ConvexHull { points } => points.first().copied().unwrap_or_default(),
-        _ => [f64::NAN; 3],
-    }
-}
-
 /// The obstacles where they are at `t` and their motions from `t` (time counted from `t`),
 /// as `prediction` lets a plan at `t` know them, into `obstacles` and `motions`.
 pub fn observe(
@@ -398,7 +388,7 @@ impl Replanner {
         }
         obstacles.iter().zip(now.0).enumerate().all(|(i, (then, here))| {
             let moved = motions.get(i).map_or([0.0; 3], |m| m.offset_at(t - since));
-            let (a, b) = (anchor(then), anchor(here));
+            let (a, b) = (then.reference_point(), here.reference_point());
             (0..3).all(|d| (a[d] + moved[d] - b[d]).abs() <= 1e-9)
         })
     }

@@ -328,7 +328,7 @@ pub(crate) fn moving_tracks(
         .enumerate()
         .filter(|(_, (_, motion))| !motion.is_fixed())
         .map(|(i, (obstacle, motion))| {
-            let anchor = reference_point(obstacle);
+            let anchor = obstacle.reference_point();
             let track = times
                 .iter()
                 .map(|&t| {
@@ -339,19 +339,4 @@ pub(crate) fn moving_tracks(
             (format!("obstacles[{i}], drawn at t = 0, moves"), track)
         })
         .collect()
-}
-
-/// The point of `obstacle` whose path shows how it moves: a sphere's or box's centre, the
-/// middle of a capsule's axis, the mean of a hull's points.
-fn reference_point(obstacle: &humotion_sdk::Obstacle) -> [f64; 3] {
-    use humotion_sdk::Obstacle;
-    match obstacle {
-        Obstacle::Sphere { center, .. } | Obstacle::Box { center, .. } => *center,
-        Obstacle::Capsule { a, b, .. } => std::array::from_fn(|d| 0.5 * (a[d] + b[d])),
-        Obstacle::ConvexHull { points } => {
-            let n = points.len().max(1) as f64;
-            std::array::from_fn(|d| points.iter().map(|p| p[d]).sum::<f64>() / n)
-        }
-        _ => [f64::NAN; 3],
-    }
 }

@@ -131,6 +131,20 @@ impl Obstacle {
         }
     }
 
+    /// The point that stands for where the shape is: a sphere's or box's centre, the middle
+    /// of a capsule's axis, the mean of a hull's points. A path's `center` places it, and a
+    /// moving obstacle's path is this point's.
+    pub fn reference_point(&self) -> [f64; 3] {
+        match self {
+            Obstacle::Sphere { center, .. } | Obstacle::Box { center, .. } => *center,
+            Obstacle::Capsule { a, b, .. } => std::array::from_fn(|d| 0.5 * (a[d] + b[d])),
+            Obstacle::ConvexHull { points } => {
+                let n = points.len().max(1) as f64;
+                std::array::from_fn(|d| points.iter().map(|p| p[d]).sum::<f64>() / n)
+            }
+        }
+    }
+
     /// The same shape translated by `offset` (m): where a moving obstacle is at an instant
     /// ([`crate::ObstacleMotion::offset_at`]).
     pub fn translated(&self, offset: [f64; 3]) -> Obstacle {

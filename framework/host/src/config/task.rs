@@ -81,21 +81,6 @@ impl ObstacleSpec {
 /// Known shapes and their fields, for messages.
 const SHAPES: &str = "sphere (center, radius), box (center, half_extents, optional rotation = [roll, pitch, yaw]), capsule (a, b, radius), convex_hull (points)";
 
-/// The point of a shape that a path's `center` places: the centre of a sphere or box, the
-/// middle of a capsule's axis, the mean of a hull's points.
-fn reference_point(obstacle: &Obstacle) -> [f64; 3] {
-    match obstacle {
-        Obstacle::Sphere { center, .. } | Obstacle::Box { center, .. } => *center,
-        Obstacle::Capsule { a, b, .. } => std::array::from_fn(|d| 0.5 * (a[d] + b[d])),
-        Obstacle::ConvexHull { points } => {
-            let n = points.len().max(1) as f64;
-            std::array::from_fn(|d| points.iter().map(|p| p[d]).sum::<f64>() / n)
-        }
-        // A shape added later must say which point its path moves.
-        _ => [0.0; 3],
-    }
-}
-
 /// Deserializes table `value` (at key path `field`) into `T`, naming the offending key.
 pub(crate) fn typed<T: DeserializeOwned>(
     source: &Source,
@@ -214,7 +199,7 @@ pub(crate) fn obstacle(
     let motion = match (spec.velocity, spec.path) {
         (Some(velocity), _) => ObstacleMotion::Velocity(velocity),
         (None, Some(path)) => {
-            let reference = reference_point(&obstacle);
+            let reference = obstacle.reference_point();
             ObstacleMotion::Path(
                 path.iter()
                     .map(|k| MotionKnot {
