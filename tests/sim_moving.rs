@@ -251,6 +251,17 @@ fn sim_executes_a_reach_around_a_moving_ball_planned_once_and_replanned_online()
     assert_eq!(code, Some(0), "{stdout}{stderr}");
     assert_eq!(number(&exact, "replanned_cycles"), 1.0, "{exact:?}");
     assert!(number(&exact, "hand_clearance_m") >= 0.05 - 1e-9, "{exact:?}");
+    // The DMP is not replanned: its rollout reacts as it goes, which sim without --replan runs.
+    let dmp = dir.join("dmp.toml");
+    let text = std::fs::read_to_string(&config).unwrap().replace("plugin = \"fpc\"", "plugin = \"dmp\"");
+    std::fs::write(&dmp, text).unwrap();
+    let (output, _, stderr) = run(artifacts().command().arg("sim").arg(&dmp).arg("--replan"));
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("without --replan"), "{stderr}");
+    let (output, stdout, stderr) =
+        run(artifacts().command().arg("sim").arg(&dmp).arg("--out").arg(dir.join("dmp")));
+    assert!(output.status.code().is_some_and(|c| c <= 1), "{stdout}{stderr}");
+    assert!(stdout.contains("min link clearance"), "{stdout}");
     // --prediction belongs to --replan.
     let (output, _, stderr) =
         run(artifacts().command().arg("sim").arg(&config).args(["--prediction", "exact"]));

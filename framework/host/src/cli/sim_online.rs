@@ -65,6 +65,16 @@ pub(super) fn simulate(args: &super::sim::Args) -> Result<(), Failure> {
     let mut planner = super::planner(planner_section)?;
     let name = planner.describe().name;
     let safety = planner_section.safety_for(&name)?;
+    let claims = planner.describe().capabilities;
+    if claims.moving_obstacles && !claims.moving_start {
+        // The DMP: its online mode is its coupling, which sees each obstacle where it is at
+        // every step of the one rollout `humotion sim` makes without --replan.
+        return Err(Failure::input(format!(
+            "{}: planner `{name}` cannot be replanned from a moving start; it reacts to moving \
+             obstacles as it rolls out: run `humotion sim` without --replan",
+            path.display()
+        )));
+    }
     let prediction = match args.prediction.unwrap_or_default() {
         PredictionFlag::Velocity => Prediction::ConstantVelocity,
         PredictionFlag::Exact => Prediction::Exact,
