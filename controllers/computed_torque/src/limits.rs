@@ -77,6 +77,17 @@ pub(crate) fn symmetric_eigenvalue_range(a: &Matrix3<f64>) -> (f64, f64) {
     (smallest, largest)
 }
 
+/// Whether a symmetric positive semi-definite 3 × 3 matrix certainly has its smallest
+/// eigenvalue above a thousandth of its largest (the variable damping's threshold), from its
+/// determinant and trace alone: λ_min ≥ det / λ_max² ≥ det / tr², so det ≥ 1e-3 tr³ gives
+/// λ_min ≥ 1e-3 tr ≥ 1e-3 λ_max. The bound is loose by λ₂λ₃/λ_max² ≤ 1/4 at least, far
+/// beyond the rounding of [`symmetric_eigenvalue_range`], so where it holds both give no
+/// damping; it saves the closed form's arccosine and cosines in most control steps.
+pub(crate) fn well_conditioned(a: &Matrix3<f64>) -> bool {
+    let trace = a.trace();
+    trace > 0.0 && a.determinant() >= 1e-3 * trace * trace * trace
+}
+
 /// The prioritised solution (see the module documentation), with its buffers: nothing is
 /// allocated after [`Prioritized::new`].
 #[derive(Debug, Clone)]
@@ -222,11 +233,14 @@ impl Prioritized {
         // squares there, with a damping that grows as the smallest eigenvalue falls below a
         // thousandth of the largest and is zero above (Chiaverini's variable damping).
         let a_o = gram((3, 3), &self.minv_jt, &self.jacobian);
-        let (smallest, largest) = symmetric_eigenvalue_range(&a_o);
-        let largest = largest.max(0.0);
-        let threshold = 1e-3 * largest;
-        let variable =
-            if smallest < threshold { 1e-2 * largest * (1.0 - smallest.max(0.0) / threshold) } else { 0.0 };
+        let variable = if well_conditioned(&a_o) {
+            0.0
+        } else {
+            let (smallest, largest) = symmetric_eigenvalue_range(&a_o);
+            let largest = largest.max(0.0);
+            let threshold = 1e-3 * largest;
+            if smallest < threshold { 1e-2 * largest * (1.0 - smallest.max(0.0) / threshold) } else { 0.0 }
+        };
         let a_o = a_o + Matrix3::identity() * damping.max(variable);
         let weights = a_o.cholesky()?.solve(&residual(&self.x, 3..6));
         for i in 0..n {
@@ -304,6 +318,39 @@ mod tests {
                 reference.max()
             );
         }
+    }
+
+    #[test]
+    fn the_conditioning_test_never_claims_what_the_eigenvalues_deny() {
+        // Random symmetric positive semi-definite matrices B Bᵀ over conditioning from 1 to
+        // 1e-12: where the cheap test says well conditioned, the eigenvalues must agree with
+        // a wide margin; and it must say so for the well-conditioned ones it is there for.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut claimed, mut eligible) = (0, 0);
+        for k in 0..20_000 {
+            let scale = [1.0, 1e-3, 1e-6, 1e-12][k % 4];
+            let b = Matrix3::from_fn(|_, c| (uniform() - 0.5) * if c == 2 { scale } else { 1.0 });
+            let a = b * b.transpose();
+            let eigen = a.symmetric_eigenvalues();
+            let (smallest, largest) = (eigen.min(), eigen.max());
+            let claims = well_conditioned(&a);
+            if claims {
+                claimed += 1;
+                assert!(smallest >= 2e-3 * largest, "{a}: {smallest} against {largest}");
+            }
+            // λ_min ≥ λ_max / 20 gives det / tr³ ≥ 0.05² / 1.1³ > 1e-3: always recognised.
+            if smallest >= 5e-2 * largest {
+                eligible += 1;
+                assert!(claims, "{a}: {smallest} against {largest} not recognised");
+            }
+        }
+        assert!(eligible > 1000 && claimed > eligible, "{claimed} claimed, {eligible} eligible");
     }
 
     /// A 4-joint planar-ish toy: M diagonal, J of full rank.

@@ -85,6 +85,12 @@ impl Workspace {
     }
 }
 
+/// Whether a unit quaternion is exactly the identity (a URDF `rpy="0 0 0"`).
+#[inline]
+fn is_identity(rotation: &UnitQuaternion<f64>) -> bool {
+    rotation.quaternion().coords == Vector4::new(0.0, 0.0, 0.0, 1.0)
+}
+
 #[inline]
 fn rotation_about(axis: &Vector3<f64>, (s, c): (f64, f64)) -> Matrix3<f64> {
     // Rodrigues, R = c I + s [a]× + (1 − c) a aᵀ for the unit vector a, entry by entry
@@ -247,7 +253,7 @@ impl Chain {
         let mut a_prev = Vector3::zeros();
         for (i, joint) in self.joints.iter().enumerate() {
             // Most URDF joint frames are not rotated against their parent's: skip the product.
-            let r_origin = if joint.origin.rotation.quaternion().coords == Vector4::new(0.0, 0.0, 0.0, 1.0) {
+            let r_origin = if is_identity(&joint.origin.rotation) {
                 r_prev
             } else {
                 r_prev * joint.origin.rotation.to_rotation_matrix().matrix()
@@ -322,11 +328,25 @@ impl Chain {
     /// Rotation matrix and position of `frame` (cheaper than [`Chain::frame_pose`]).
     pub fn frame_rotation_position(&self, ws: &Workspace, frame: &Frame) -> (Matrix3<f64>, Vector3<f64>) {
         let (r, p) = self.body_pose(ws, frame.body);
-        (r * frame.offset.rotation.to_rotation_matrix().matrix(), p + r * frame.offset.translation.vector)
+        let position = p + r * frame.offset.translation.vector;
+        // Most frames (link origins, repulsion points) are not rotated against their body.
+        if is_identity(&frame.offset.rotation) {
+            return (r, position);
+        }
+        (r * frame.offset.rotation.to_rotation_matrix().matrix(), position)
+    }
+
+    /// World position of `frame`'s origin (its rotation not computed).
+    fn frame_position(&self, ws: &Workspace, frame: &Frame) -> Vector3<f64> {
+        let (r, p) = self.body_pose(ws, frame.body);
+        p + r * frame.offset.translation.vector
     }
 
     /// World position of a point given in `frame`'s coordinates.
     pub fn point_position(&self, ws: &Workspace, frame: &Frame, local: &Vector3<f64>) -> Vector3<f64> {
+        if *local == Vector3::zeros() {
+            return self.frame_position(ws, frame);
+        }
         let (r, p) = self.frame_rotation_position(ws, frame);
         p + r * local
     }
@@ -379,7 +399,7 @@ impl Chain {
 
     /// Geometric Jacobian of `frame`'s origin and orientation.
     pub fn frame_jacobian(&self, ws: &Workspace, frame: &Frame, out: &mut Matrix6xX<f64>) {
-        let (_, p) = self.frame_rotation_position(ws, frame);
+        let p = self.frame_position(ws, frame);
         self.point_jacobian(ws, frame.body, &p, out);
     }
 
@@ -409,71 +429,114 @@ impl Chain {
 
     /// Twist of `frame`.
     pub fn frame_velocity(&self, ws: &Workspace, frame: &Frame) -> Vector6<f64> {
-        let (_, p) = self.frame_rotation_position(ws, frame);
+        let p = self.frame_position(ws, frame);
         self.point_velocity(ws, frame.body, &p)
+    }
+
+    /// Twist of `frame` as J(q) q̇, summed over the joints' axes: the same twist as
+    /// [`Chain::frame_velocity`] up to rounding, and valid after
+    /// [`Chain::update_for_dynamics_unchecked`], which skips the linear velocities (a
+    /// simulator that needs the hand's twist but no bias accelerations).
+    pub fn frame_velocity_from_axes(&self, ws: &Workspace, frame: &Frame) -> Vector6<f64> {
+        debug_assert!(ws.has_state);
+        let Some(last) = frame.body else { return Vector6::zeros() };
+        let point = self.frame_position(ws, frame);
+        let mut linear = Vector3::zeros();
+        for j in 0..=last {
+            let z = ws.axis[j];
+            linear += match self.joints[j].kind {
+                JointKind::Revolute => z.cross(&(point - ws.pos[j])) * ws.qd[j],
+                JointKind::Prismatic => z * ws.qd[j],
+            };
+        }
+        let w = ws.omega[last];
+        Vector6::new(linear.x, linear.y, linear.z, w.x, w.y, w.z)
     }
 
     /// J̇ q̇ of `frame`.
     pub fn frame_bias_acceleration(&self, ws: &Workspace, frame: &Frame) -> Vector6<f64> {
-        let (_, p) = self.frame_rotation_position(ws, frame);
+        let p = self.frame_position(ws, frame);
         self.point_bias_acceleration(ws, frame.body, &p)
     }
 
-    /// Recursive Newton-Euler at the workspace's (q, q̇): τ = M q̈ + C q̇ + g, with `qdd = None`
-    /// meaning q̈ = 0, `velocity = false` meaning q̇ taken as 0, and gravity optional.
-    fn rnea_pass(
+    /// Recursive Newton-Euler at the workspace's (q, q̇): τ = M q̈ + C q̇ + g, with q̈ from
+    /// `qdd` when `ACCELERATION` (else 0 and `qdd` unused), q̇ when `VELOCITY` (else taken as
+    /// 0) and gravity when `GRAVITY`. Constant flags: each use compiles without the terms it
+    /// does not have (forward dynamics' q̈ = 0 pass, gravity compensation's static one).
+    fn rnea_pass<const ACCELERATION: bool, const VELOCITY: bool, const GRAVITY: bool>(
         &self,
         ws: &mut Workspace,
-        qdd: Option<&[f64]>,
-        velocity: bool,
-        gravity: bool,
+        qdd: &[f64],
         tau: &mut [f64],
     ) {
-        debug_assert!(ws.has_state && tau.len() == self.dof());
+        let n = self.dof();
+        debug_assert!(ws.has_state);
+        assert!(tau.len() == n && (!ACCELERATION || qdd.len() == n), "one value per joint");
         let mut p_prev = Vector3::zeros();
         let mut w_prev = Vector3::zeros();
         let mut dw_prev = Vector3::zeros();
-        let mut a_prev = if gravity { -self.gravity } else { Vector3::zeros() };
-        let zero = Vector3::zeros();
-        for i in 0..self.dof() {
+        let mut a_prev = if GRAVITY { -self.gravity } else { Vector3::zeros() };
+        for i in 0..n {
             let z = ws.axis[i];
-            let qd = if velocity { ws.qd[i] } else { 0.0 };
-            let qdd = qdd.map_or(0.0, |a| a[i]);
-            let omega = if velocity { ws.omega[i] } else { zero };
             let r = ws.pos[i] - p_prev;
-            let mut acc = a_prev + dw_prev.cross(&r) + w_prev.cross(&w_prev.cross(&r));
+            let mut acc = a_prev + dw_prev.cross(&r);
+            if VELOCITY {
+                acc += w_prev.cross(&w_prev.cross(&r));
+            }
             let dw = match self.joints[i].kind {
-                JointKind::Revolute => dw_prev + w_prev.cross(&z) * qd + z * qdd,
+                JointKind::Revolute => {
+                    let mut dw = dw_prev;
+                    if VELOCITY {
+                        dw += w_prev.cross(&z) * ws.qd[i];
+                    }
+                    if ACCELERATION {
+                        dw += z * qdd[i];
+                    }
+                    dw
+                }
                 JointKind::Prismatic => {
-                    acc += w_prev.cross(&z) * (2.0 * qd) + z * qdd;
+                    if VELOCITY {
+                        acc += w_prev.cross(&z) * (2.0 * ws.qd[i]);
+                    }
+                    if ACCELERATION {
+                        acc += z * qdd[i];
+                    }
                     dw_prev
                 }
             };
             let d = ws.com[i] - ws.pos[i];
-            let a_com = acc + dw.cross(&d) + omega.cross(&omega.cross(&d));
             let inertia = &ws.inertia[i];
-            ws.force[i] = a_com * self.bodies[i].mass;
-            ws.moment[i] = inertia * dw + omega.cross(&(inertia * omega)) + d.cross(&ws.force[i]);
-            (p_prev, w_prev, dw_prev, a_prev) = (ws.pos[i], omega, dw, acc);
+            let mut a_com = acc + dw.cross(&d);
+            let mut moment = inertia * dw;
+            if VELOCITY {
+                let omega = ws.omega[i];
+                a_com += omega.cross(&omega.cross(&d));
+                moment += omega.cross(&(inertia * omega));
+                w_prev = omega;
+            }
+            let force = a_com * self.bodies[i].mass;
+            ws.force[i] = force;
+            ws.moment[i] = moment + d.cross(&force);
+            (p_prev, dw_prev, a_prev) = (ws.pos[i], dw, acc);
         }
         let mut f_next = Vector3::zeros();
         let mut n_next = Vector3::zeros();
         let mut p_next = Vector3::zeros();
-        for i in (0..self.dof()).rev() {
-            let n = ws.moment[i] + n_next + (p_next - ws.pos[i]).cross(&f_next);
+        for i in (0..n).rev() {
+            let moment = ws.moment[i] + n_next + (p_next - ws.pos[i]).cross(&f_next);
             let f = ws.force[i] + f_next;
             tau[i] = match self.joints[i].kind {
-                JointKind::Revolute => ws.axis[i].dot(&n),
+                JointKind::Revolute => ws.axis[i].dot(&moment),
                 JointKind::Prismatic => ws.axis[i].dot(&f),
             };
-            (f_next, n_next, p_next) = (f, n, ws.pos[i]);
+            (f_next, n_next, p_next) = (f, moment, ws.pos[i]);
         }
     }
 
     /// Inverse dynamics (recursive Newton-Euler) at the workspace's state: the joint
     /// torques that produce `qdd` under gravity.
     pub fn inverse_dynamics(&self, ws: &mut Workspace, qdd: &[f64], tau: &mut [f64]) {
-        self.rnea_pass(ws, Some(qdd), true, true, tau);
+        self.rnea_pass::<true, true, true>(ws, qdd, tau);
     }
 
     /// Inverse dynamics from scratch: [`Chain::update`] then [`Chain::inverse_dynamics`].
@@ -500,17 +563,17 @@ impl Chain {
 
     /// h(q, q̇) = C(q, q̇) q̇ + g(q) at the workspace's state.
     pub fn nonlinear_effects(&self, ws: &mut Workspace, h: &mut [f64]) {
-        self.rnea_pass(ws, None, true, true, h);
+        self.rnea_pass::<false, true, true>(ws, &[], h);
     }
 
     /// Gravity torques g(q) at the workspace's configuration.
     pub fn gravity_torques(&self, ws: &mut Workspace, g: &mut [f64]) {
-        self.rnea_pass(ws, None, false, true, g);
+        self.rnea_pass::<false, false, true>(ws, &[], g);
     }
 
     /// Coriolis and centrifugal torques C(q, q̇) q̇ (no gravity).
     pub fn coriolis_torques(&self, ws: &mut Workspace, c: &mut [f64]) {
-        self.rnea_pass(ws, None, true, false, c);
+        self.rnea_pass::<false, true, false>(ws, &[], c);
     }
 
     /// Joint-space mass matrix by the composite-rigid-body algorithm, into
@@ -531,21 +594,39 @@ impl Chain {
         }
         let mut mass = 0.0;
         let mut first = Vector3::zeros();
-        let mut rotational = Matrix3::zeros();
+        // The composite's rotational inertia, symmetric: its six distinct entries
+        // (xx, yy, zz, xy, xz, yz), each updated as the full matrix expression
+        // Ī += I_c + (|c|² 1 − c cᵀ) m would update it (the same operations, half of them).
+        let mut rotational = [0.0; 6];
+        let dim = ws.mass_matrix.nrows();
+        assert!(dim == n && ws.mass_matrix.ncols() == n, "the mass matrix is sized for the chain");
         for i in (0..n).rev() {
             let m = self.bodies[i].mass;
             let c = ws.com[i];
             mass += m;
             first += c * m;
-            rotational += ws.inertia[i] + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * m;
+            let inertia = &ws.inertia[i];
+            let squared = c.norm_squared();
+            for (a, entry) in rotational.iter_mut().take(3).enumerate() {
+                *entry += inertia[(a, a)] + (squared - c[a] * c[a]) * m;
+            }
+            for (k, (a, b)) in [(0, 1), (0, 2), (1, 2)].into_iter().enumerate() {
+                rotational[3 + k] += inertia[(a, b)] - c[a] * c[b] * m;
+            }
+            let [xx, yy, zz, xy, xz, yz] = rotational;
+            let rotational = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
             let (w, v) = (ws.motion_angular[i], ws.motion_linear[i]);
             // Momentum of the composite moving with that twist.
             let angular = rotational * w + first.cross(&v);
             let linear = v * mass + w.cross(&first);
-            for j in 0..=i {
-                let value = ws.motion_angular[j].dot(&angular) + ws.motion_linear[j].dot(&linear);
-                ws.mass_matrix[(i, j)] = value;
-                ws.mass_matrix[(j, i)] = value;
+            // Row i left of the diagonal and column i above it, through the column-major
+            // storage (no per-entry index checks).
+            let entries = ws.mass_matrix.as_mut_slice();
+            let (motion_angular, motion_linear) = (&ws.motion_angular[..=i], &ws.motion_linear[..=i]);
+            for (j, (a, l)) in motion_angular.iter().zip(motion_linear).enumerate() {
+                let value = a.dot(&angular) + l.dot(&linear);
+                entries[j * dim + i] = value;
+                entries[i * dim + j] = value;
             }
         }
         &ws.mass_matrix

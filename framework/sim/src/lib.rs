@@ -560,9 +560,10 @@ impl Simulator {
         let tip = self.chain.tip();
         for k in 0..steps {
             let t = k as f64 * dt;
-            self.chain.update_unchecked(&mut self.ws, &q, &qd);
+            // What the poses, the hand's twist and the first RK4 stage need: the bias
+            // accelerations of a full update are the controller's business, not the arm's.
+            self.chain.update_for_dynamics_unchecked(&mut self.ws, &q, &qd);
             let pose = self.chain.frame_pose(&self.ws, &tip);
-            let twist = self.chain.frame_velocity(&self.ws, &tip);
             let reference =
                 reference.at(t).map_err(|e| SimError::Trajectory(format!("at t = {t:.3} s: {e}")))?;
             if let Some(d) = (0..dofs).find(|&d| {
@@ -592,6 +593,7 @@ impl Simulator {
             let error = pose_error(&pose, &target);
             let (ep, eo) = (error.fixed_rows::<3>(0).norm(), error.fixed_rows::<3>(3).norm());
             if k < track_steps {
+                let twist = self.chain.frame_velocity_from_axes(&self.ws, &tip);
                 sum_p += ep * ep;
                 sum_o += eo * eo;
                 summary.max_position_error = summary.max_position_error.max(ep);
@@ -759,7 +761,7 @@ impl RkScratch {
         }
     }
 
-    /// One step from (q, q̇), which `ws` must hold (after [`Chain::update_unchecked`]).
+    /// One step from (q, q̇), which `ws` must hold (after [`Chain::update_for_dynamics_unchecked`]).
     fn step(
         &mut self,
         chain: &Chain,
