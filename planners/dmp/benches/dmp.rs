@@ -1,5 +1,6 @@
 //! DMP speed, in-process: learning from a 5 s demonstration, and a 5 s rollout at a 1 kHz
-//! internal step (RK4) with 0, 1 and 5 spherical obstacles, output at 100 Hz.
+//! internal step (RK4 and the exact integrator) with 0, 1 and 5 spherical obstacles, output
+//! at 100 Hz and at 1 kHz.
 //!
 //! Run: `cargo bench -p humotion-dmp --bench dmp`
 
@@ -46,6 +47,11 @@ fn rollout(c: &mut Criterion) {
                 centres[..count].iter().map(|&center| Obstacle::Sphere { center, radius: 0.1 }).collect();
             let mut samples = Vec::new();
             group.bench_with_input(BenchmarkId::new("obstacles", count), &count, |b, _| {
+                b.iter(|| planner.plan(std::hint::black_box(&request), &mut samples).expect("plans"))
+            });
+            // Output at the integration rate: the states copied into 5001 samples.
+            request.rate_hz = 1000.0;
+            group.bench_with_input(BenchmarkId::new("obstacles, 1 kHz output", count), &count, |b, _| {
                 b.iter(|| planner.plan(std::hint::black_box(&request), &mut samples).expect("plans"))
             });
         }

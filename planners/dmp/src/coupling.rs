@@ -65,7 +65,7 @@ const LANES: usize = 4;
 /// Four spheres in structure-of-arrays form. Padding lanes sit far away with weight 0.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(32))]
-struct SphereLanes {
+pub(crate) struct SphereLanes {
     centre: [[f64; LANES]; 3],
     /// Radius + clearance.
     grown: [f64; LANES],
@@ -96,7 +96,33 @@ pub struct PreparedField<'a> {
     moving: Option<(&'a ObstacleSet, &'a [ObstacleMotion])>,
 }
 
+/// A field of spheres alone, standing still, with an integral β: what the integrator's
+/// AVX2 kernel evaluates (the common case: every obstacle of the paper's classes).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SphereField<'a> {
+    /// The spheres in lane groups.
+    pub(crate) lanes: &'a [SphereLanes],
+    /// β − 1.
+    pub(crate) power: u32,
+    /// β.
+    pub(crate) beta: f64,
+    /// λ.
+    pub(crate) lambda: f64,
+}
+
 impl<'a> PreparedField<'a> {
+    /// The field as spheres alone, when it is that: no other shape, nothing moving, β
+    /// 1, 2 or 3.
+    pub(crate) fn spheres_only(&self) -> Option<SphereField<'_>> {
+        let Exponent::Integral(power @ 0..=2) = self.exponent else { return None };
+        (self.moving.is_none() && self.others.is_empty()).then_some(SphereField {
+            lanes: &self.lanes,
+            power,
+            beta: self.field.beta,
+            lambda: self.field.lambda,
+        })
+    }
+
     /// The same field with obstacles that move as well (`motions[i]` for obstacle `i` of
     /// `obstacles`, written where it is at t = 0).
     pub fn with_moving(mut self, obstacles: &'a ObstacleSet, motions: &'a [ObstacleMotion]) -> Self {
@@ -262,7 +288,7 @@ impl<'a> PreparedField<'a> {
 /// FMA), so the two agree bit for bit. Written out because LLVM stops vectorising the lane
 /// loop once it is inlined into the integrator.
 #[cfg(target_arch = "x86_64")]
-mod avx2 {
+pub(crate) mod avx2 {
     use std::arch::x86_64::*;
 
     use super::{MIN_DISTANCE, SphereLanes};
@@ -275,12 +301,40 @@ mod avx2 {
         v: [f64; 3],
         beta: f64,
     ) -> Option<[f64; 3]> {
+        let accumulated =
+            accumulate::<N>(groups, y.map(|x| _mm256_set1_pd(x)), v.map(|x| _mm256_set1_pd(x)), beta)?;
+        let (xy, zz) = reduce(&accumulated);
+        Some([_mm_cvtsd_f64(xy), _mm_cvtsd_f64(_mm_unpackhi_pd(xy, xy)), _mm_cvtsd_f64(zz)])
+    }
+
+    /// [`groups`] from and to registers: `yy` and `vv` hold each axis in every lane, and the
+    /// sums come back as `[x, y, z, 0]`.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(crate) fn groups_in_lanes<const N: u32>(
+        groups: &[SphereLanes],
+        yy: [__m256d; 3],
+        vv: [__m256d; 3],
+        beta: f64,
+    ) -> Option<__m256d> {
+        let (xy, zz) = reduce(&accumulate::<N>(groups, yy, vv, beta)?);
+        Some(_mm256_blend_pd::<0b1000>(_mm256_set_m128d(zz, xy), _mm256_setzero_pd()))
+    }
+
+    /// The lane-wise sums of the pushing terms over the groups (`None` when no sphere
+    /// pushes).
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn accumulate<const N: u32>(
+        groups: &[SphereLanes],
+        yy: [__m256d; 3],
+        vv: [__m256d; 3],
+        beta: f64,
+    ) -> Option<[__m256d; 3]> {
         // SAFETY: each load reads the 4 elements of one lane array.
         let load = |lanes: &[f64; 4]| unsafe { _mm256_loadu_pd(lanes.as_ptr()) };
         let zero = _mm256_setzero_pd();
         let minimum = _mm256_set1_pd(MIN_DISTANCE);
-        let vv = v.map(|x| _mm256_set1_pd(x));
-        let yy = y.map(|x| _mm256_set1_pd(x));
         let mut accumulated = [zero; 3];
         let mut pushed = false;
         for group in groups {
@@ -316,15 +370,19 @@ mod avx2 {
                 accumulated[d] = _mm256_add_pd(accumulated[d], _mm256_and_pd(active, term));
             }
         }
-        if !pushed {
-            return None;
-        }
-        // (l0 + l1) + (l2 + l3), as the portable sum, for the three axes with two hadds.
+        pushed.then_some(accumulated)
+    }
+
+    /// (l0 + l1) + (l2 + l3) per axis, as the portable sum, with two hadds: `[x, y]` and
+    /// `[z, z]`.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn reduce(accumulated: &[__m256d; 3]) -> (__m128d, __m128d) {
         let xy = _mm256_hadd_pd(accumulated[0], accumulated[1]);
         let zz = _mm256_hadd_pd(accumulated[2], accumulated[2]);
         let xy = _mm_add_pd(_mm256_castpd256_pd128(xy), _mm256_extractf128_pd::<1>(xy));
         let zz = _mm_add_pd(_mm256_castpd256_pd128(zz), _mm256_extractf128_pd::<1>(zz));
-        Some([_mm_cvtsd_f64(xy), _mm_cvtsd_f64(_mm_unpackhi_pd(xy, xy)), _mm_cvtsd_f64(zz)])
+        (xy, zz)
     }
 }
 

@@ -11,6 +11,9 @@ use nalgebra::{DMatrix, DVector};
 use crate::basis::PhaseBasis;
 use crate::coupling::{Field, PreparedField};
 
+#[cfg(target_arch = "x86_64")]
+mod kernel;
+
 /// Start–goal distances below this count as "no displacement": the forcing term is then
 /// learned and applied without the (g − y₀) scaling, which would divide by zero.
 const MIN_SPAN: f64 = 1e-6;
@@ -434,6 +437,15 @@ impl ExactStepper {
         out: &mut Integration,
     ) {
         #[cfg(target_arch = "x86_64")]
+        if has_avx2()
+            && dofs == 3
+            && let Some(spheres) = field.and_then(PreparedField::spheres_only)
+        {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { self.run_spheres_avx2(state, &spheres, tables, out) };
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
         if has_avx512() {
             // SAFETY: the CPU supports AVX-512F and VL (checked just above).
             unsafe { self.run_avx512(state, field, tables, dofs, out) };
@@ -741,6 +753,73 @@ mod tests {
     use super::*;
     use crate::basis::BasisKind;
     use humotion_sdk::Obstacle;
+
+    #[test]
+    fn the_sphere_kernel_agrees_with_the_generic_loops_bit_for_bit() {
+        // Three DoFs among spheres alone (the kernel's case) for β = 1, 2, 3 and one or six
+        // spheres, the hand passing close to them; the best build (the kernel where the CPU
+        // has AVX2) against the generic AVX2 and portable loops.
+        let t: Vec<f64> = (0..=400).map(|k| k as f64 * 0.005).collect();
+        let shape = |k: f64, scale: f64| scale * (1.0 - (std::f64::consts::PI * k / 2.0).cos()) / 2.0;
+        let y: Vec<Vec<f64>> =
+            (0..3).map(|d| t.iter().map(|&s| shape(s, 0.1 * (d as f64 + 1.0))).collect()).collect();
+        let demo = Demonstration::from_positions(&Recording { t, dofs: y }, 400).unwrap();
+        let dmp = Dmp::learn(
+            &demo,
+            Gains { k: 1050.0, alpha: 4.0 },
+            PhaseBasis::new(BasisKind::Mollifier, 21, 4.0),
+        )
+        .unwrap();
+        for count in [1, 6] {
+            let list: Vec<Obstacle> = (0..count)
+                .map(|i| Obstacle::Sphere {
+                    center: [
+                        0.05 * i as f64 - 0.1 + 0.1 * (count == 1) as u8 as f64,
+                        0.04,
+                        0.02 * i as f64 + 0.1,
+                    ],
+                    radius: 0.03,
+                })
+                .collect();
+            let obstacles = ObstacleSet::new(&list).unwrap();
+            for beta in [1.0, 2.0, 3.0] {
+                let field = Field { lambda: 1.0, beta, clearance: 0.02 };
+                let rollout = Rollout {
+                    dofs: 3,
+                    start: &[-0.2, -0.1, 0.0],
+                    start_velocity: &[0.0; 3],
+                    goal: &[0.3, 0.2, 0.25],
+                    duration: 1.5,
+                    step: 1e-3,
+                    integrator: Integrator::Exact,
+                    field: Some((&field, &obstacles)),
+                    moving: None,
+                };
+                let (mut best, mut avx2, mut portable, mut free) = (
+                    Integration::default(),
+                    Integration::default(),
+                    Integration::default(),
+                    Integration::default(),
+                );
+                dmp.rollout_with(&rollout, &mut best, Build::Best);
+                dmp.rollout_with(&rollout, &mut avx2, Build::Avx2);
+                dmp.rollout_with(&rollout, &mut portable, Build::Portable);
+                dmp.rollout_with(&Rollout { field: None, ..rollout }, &mut free, Build::Portable);
+                let what = format!("{count} spheres, β = {beta}");
+                for other in [&best, &avx2] {
+                    for (a, b) in
+                        [(&other.y, &portable.y), (&other.yd, &portable.yd), (&other.ydd, &portable.ydd)]
+                    {
+                        assert_eq!(a.len(), b.len(), "{what}");
+                        assert!(a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits()), "{what}: differ");
+                    }
+                }
+                // The field acted: the coupled rollout leaves the free one.
+                let apart = best.y.iter().zip(&free.y).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                assert!(apart > 1e-3, "{what}: the spheres pushed ({apart} m)");
+            }
+        }
+    }
 
     #[test]
     fn the_avx512_avx2_and_portable_exact_loops_agree_bit_for_bit() {
