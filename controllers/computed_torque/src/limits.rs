@@ -96,8 +96,10 @@ pub(crate) struct Prioritized {
     /// (the caller's factor of M serves while no joint is held).
     mass: DMatrix<f64>,
     held_factor: LdltFactor,
-    /// The task Jacobian with the columns of held joints zeroed.
-    jacobian: Matrix6xX<f64>,
+    /// The task Jacobian by columns, as given (`task`) and with the columns of held joints
+    /// zeroed (`free`; its rows 3..6 become the projected orientation rows).
+    task: Vec<[f64; 6]>,
+    free: Vec<[f64; 6]>,
     /// M⁻¹ Jᵀ of the free joints, row i of it (one per joint; zero for held joints).
     minv_jt: Vec<[f64; 6]>,
     x: Vec<f64>,
@@ -109,7 +111,8 @@ impl Prioritized {
         Self {
             mass: DMatrix::zeros(n, n),
             held_factor: LdltFactor::new(n),
-            jacobian: Matrix6xX::zeros(n),
+            task: vec![[0.0; 6]; n],
+            free: vec![[0.0; 6]; n],
             minv_jt: vec![[0.0; 6]; n],
             x: vec![0.0; n],
             held: vec![false; n],
@@ -185,54 +188,71 @@ impl Prioritized {
                 self.x[i] = qdd0[i];
             }
         }
-        self.jacobian.copy_from(j);
-        for i in (0..n).filter(|&i| self.held[i]) {
-            self.jacobian.column_mut(i).fill(0.0);
-        }
-        // M⁻¹ Jᵀ of the free joints, all six columns in one pass.
+        // The Jacobian by columns (the loops below run over joints, six or three rows at a
+        // time), and M⁻¹ Jᵀ of the free joints, all six columns in one pass.
         for i in 0..n {
-            self.minv_jt[i] = std::array::from_fn(|r| self.jacobian[(r, i)]);
+            self.task[i] = std::array::from_fn(|r| j[(r, i)]);
+            self.free[i] = if self.held[i] { [0.0; 6] } else { self.task[i] };
+            self.minv_jt[i] = self.free[i];
         }
         factor.solve_columns(&mut self.minv_jt);
         for i in (0..n).filter(|&i| self.held[i]) {
             self.minv_jt[i] = [0.0; 6];
         }
+        let (task, free, minv_jt) = (&self.task[..n], &mut self.free[..n], &mut self.minv_jt[..n]);
+        // a − J x over rows `first..first + 3`, with the Jacobian as given.
+        let residual = |x: &[f64], first: usize| -> Vector3<f64> {
+            let mut done = [0.0; 3];
+            for (column, x) in task.iter().zip(x) {
+                for k in 0..3 {
+                    done[k] += column[first + k] * x;
+                }
+            }
+            Vector3::new(a[first] - done[0], a[first + 1] - done[1], a[first + 2] - done[2])
+        };
+        // Σᵢ free[i][rows + p] · minv_jt[i][cols + q], the 3 × 3 blocks of J M⁻¹ Jᵀ.
+        let gram = |rows: usize, cols: usize, free: &[[f64; 6]], minv_jt: &[[f64; 6]]| -> Matrix3<f64> {
+            let mut sum = Matrix3::zeros();
+            for (column, inverse) in free.iter().zip(minv_jt) {
+                for q in 0..3 {
+                    for p in 0..3 {
+                        sum[(p, q)] += column[rows + p] * inverse[cols + q];
+                    }
+                }
+            }
+            sum
+        };
+        let add_scaled = |x: &mut [f64], minv_jt: &[[f64; 6]], cols: usize, weights: &Vector3<f64>| {
+            for (x, inverse) in x.iter_mut().zip(minv_jt) {
+                *x += inverse[cols] * weights[0]
+                    + inverse[cols + 1] * weights[1]
+                    + inverse[cols + 2] * weights[2];
+            }
+        };
         // Level 1, position: x += Y A⁻¹ (a_P − J_P x), Y = M⁻¹ J_Pᵀ, A = J_P Y + δ I.
-        let residual = |x: &[f64], rows: std::ops::Range<usize>| -> Vector3<f64> {
-            Vector3::from_fn(|k, _| {
-                let r = rows.start + k;
-                a[r] - (0..n).map(|i| j[(r, i)] * x[i]).sum::<f64>()
-            })
-        };
-        let gram = |rows: (usize, usize), minv_jt: &[[f64; 6]], jac: &Matrix6xX<f64>| -> Matrix3<f64> {
-            Matrix3::from_fn(|p, q| (0..n).map(|i| jac[(rows.0 + p, i)] * minv_jt[i][rows.1 + q]).sum())
-        };
-        let a_p = gram((0, 0), &self.minv_jt, &self.jacobian) + Matrix3::identity() * damping;
+        let a_p = gram(0, 0, free, minv_jt) + Matrix3::identity() * damping;
         // Its inverse serves this level, the projection of the next and the final correction.
         let a_p_inverse = a_p.try_inverse()?;
-        let weights = a_p_inverse * residual(&self.x, 0..3);
-        for i in 0..n {
-            self.x[i] += (0..3).map(|k| self.minv_jt[i][k] * weights[k]).sum::<f64>();
-        }
+        let weights = a_p_inverse * residual(&self.x, 0);
+        add_scaled(&mut self.x, minv_jt, 0, &weights);
         // Level 2, orientation, in the consistent null space of level 1: Ĵ = J_O N with
         // N = I − Y A⁻¹ J_P, so Ĵ = J_O − (J_O Y) A⁻¹ J_P, and M⁻¹ Ĵᵀ = (N M⁻¹ J_Oᵀ).
-        let coupling = gram((3, 0), &self.minv_jt, &self.jacobian); // J_O Y (3 × 3)
-        let mix = coupling * a_p_inverse; // (J_O Y) A⁻¹
-        for k in 0..3 {
-            for i in 0..n {
-                let projected = self.jacobian[(3 + k, i)]
-                    - (0..3).map(|l| mix[(k, l)] * self.jacobian[(l, i)]).sum::<f64>();
-                let projected_inverse =
-                    self.minv_jt[i][3 + k] - (0..3).map(|l| mix[(k, l)] * self.minv_jt[i][l]).sum::<f64>();
+        let mix = gram(3, 0, free, minv_jt) * a_p_inverse; // (J_O Y) A⁻¹
+        for (column, inverse) in free.iter_mut().zip(minv_jt.iter_mut()) {
+            for k in 0..3 {
+                let projected = column[3 + k]
+                    - (mix[(k, 0)] * column[0] + mix[(k, 1)] * column[1] + mix[(k, 2)] * column[2]);
+                let projected_inverse = inverse[3 + k]
+                    - (mix[(k, 0)] * inverse[0] + mix[(k, 1)] * inverse[1] + mix[(k, 2)] * inverse[2]);
                 // Rows 3..6 now hold Ĵ and M⁻¹ Ĵᵀ.
-                self.jacobian[(3 + k, i)] = projected;
-                self.minv_jt[i][3 + k] = projected_inverse;
+                column[3 + k] = projected;
+                inverse[3 + k] = projected_inverse;
             }
         }
         // When the joints left cannot turn the hand every way, Ĵ loses rank: damped least
         // squares there, with a damping that grows as the smallest eigenvalue falls below a
         // thousandth of the largest and is zero above (Chiaverini's variable damping).
-        let a_o = gram((3, 3), &self.minv_jt, &self.jacobian);
+        let a_o = gram(3, 3, free, minv_jt);
         let variable = if well_conditioned(&a_o) {
             0.0
         } else {
@@ -242,15 +262,11 @@ impl Prioritized {
             if smallest < threshold { 1e-2 * largest * (1.0 - smallest.max(0.0) / threshold) } else { 0.0 }
         };
         let a_o = a_o + Matrix3::identity() * damping.max(variable);
-        let weights = a_o.cholesky()?.solve(&residual(&self.x, 3..6));
-        for i in 0..n {
-            self.x[i] += (0..3).map(|k| self.minv_jt[i][3 + k] * weights[k]).sum::<f64>();
-        }
+        let weights = a_o.cholesky()?.solve(&residual(&self.x, 3));
+        add_scaled(&mut self.x, minv_jt, 3, &weights);
         // The first level once more, for what rounding in the second took from it.
-        let correction = a_p_inverse * residual(&self.x, 0..3);
-        for i in 0..n {
-            self.x[i] += (0..3).map(|k| self.minv_jt[i][k] * correction[k]).sum::<f64>();
-        }
+        let correction = a_p_inverse * residual(&self.x, 0);
+        add_scaled(&mut self.x, minv_jt, 0, &correction);
         Some(())
     }
 
