@@ -212,11 +212,13 @@ impl ComputedTorque {
         let gain = self.params.repulsion_gain;
         for p in 0..self.points.len() {
             let (frame, offset) = self.points[p];
-            let x = self.chain.point_position(&self.ws, &frame, &offset);
+            let point = self.chain.point_position(&self.ws, &frame, &offset);
+            // The obstacles' forces on the point, summed: one Jᵀ f for all of them.
+            let mut total = Vector3::zeros();
             for o in 0..self.obstacles.len() {
                 // In the obstacle's configured frame: the point less the obstacle's displacement.
                 let shift = moved.get(o).map_or(Vector3::zeros(), |m| Vector3::from(m.offset));
-                let x = x - shift;
+                let x = point - shift;
                 // The paper's d_i: distance to the obstacle's centre (spheres); other shapes
                 // push from their closest surface point.
                 let (from, inside) = match self.obstacles.sphere(o) {
@@ -232,8 +234,10 @@ impl ComputedTorque {
                     continue;
                 }
                 let direction = if inside { -away / d } else { away / d };
-                let force = direction * (gain / d);
-                self.apply_point_force(&frame, &(x + shift), &force);
+                total += direction * (gain / d);
+            }
+            if total != Vector3::zeros() {
+                self.apply_point_force(&frame, &point, &total);
             }
         }
     }

@@ -599,8 +599,11 @@ impl Simulator {
                 summary.max_position_error = summary.max_position_error.max(ep);
                 hand_velocity.push([twist[0], twist[1], twist[2], twist[3], twist[4], twist[5]]);
                 joint_velocity.extend_from_slice(&qd);
-                let omega = previous_target
-                    .map_or(Vector3::zeros(), |p| (target.rotation * p.inverse()).scaled_axis() / dt);
+                // A 3-DoF reference holds its orientation: no angular velocity to difference.
+                let omega = match previous_target {
+                    Some(p) if dofs == 6 => (target.rotation * p.inverse()).scaled_axis() / dt,
+                    _ => Vector3::zeros(),
+                };
                 previous_target = Some(target.rotation);
                 let v = &reference.velocity;
                 reference_velocity.push([v[0], v[1], v[2], omega.x, omega.y, omega.z]);
