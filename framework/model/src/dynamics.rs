@@ -242,6 +242,22 @@ impl Chain {
     }
 
     fn update_pass<const MODE: u8>(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::has_avx2() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { self.update_pass_avx2::<MODE>(ws, q, qd) };
+        }
+        self.update_pass_body::<MODE>(ws, q, qd)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn update_pass_avx2<const MODE: u8>(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) {
+        self.update_pass_body::<MODE>(ws, q, qd)
+    }
+
+    #[inline(always)]
+    fn update_pass_body<const MODE: u8>(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) {
         // The joints' sines and cosines first, all at once (vectorised; inside the loop each
         // would wait on the frame before it). A prismatic joint's entry is computed, unused.
         crate::trig::sin_cos_into(q, &mut ws.sin_cos);
@@ -268,7 +284,9 @@ impl Chain {
             ws.rot[i] = rot;
             ws.pos[i] = pos;
             ws.axis[i] = z;
-            ws.com[i] = pos + rot * body.com;
+            // Massless intermediate links carry no centre of mass (URDF links between the
+            // axes of a spherical joint): pos + R·0 is pos exactly.
+            ws.com[i] = if body.com == Vector3::zeros() { pos } else { pos + rot * body.com };
             ws.inertia[i] = world_inertia(&rot, &body.inertia);
             if MODE == DYNAMICS {
                 if joint.kind == JointKind::Revolute {
@@ -469,6 +487,32 @@ impl Chain {
         qdd: &[f64],
         tau: &mut [f64],
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::has_avx2() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { self.rnea_pass_avx2::<ACCELERATION, VELOCITY, GRAVITY>(ws, qdd, tau) };
+        }
+        self.rnea_pass_body::<ACCELERATION, VELOCITY, GRAVITY>(ws, qdd, tau)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn rnea_pass_avx2<const ACCELERATION: bool, const VELOCITY: bool, const GRAVITY: bool>(
+        &self,
+        ws: &mut Workspace,
+        qdd: &[f64],
+        tau: &mut [f64],
+    ) {
+        self.rnea_pass_body::<ACCELERATION, VELOCITY, GRAVITY>(ws, qdd, tau)
+    }
+
+    #[inline(always)]
+    fn rnea_pass_body<const ACCELERATION: bool, const VELOCITY: bool, const GRAVITY: bool>(
+        &self,
+        ws: &mut Workspace,
+        qdd: &[f64],
+        tau: &mut [f64],
+    ) {
         let n = self.dof();
         debug_assert!(ws.has_state);
         assert!(tau.len() == n && (!ACCELERATION || qdd.len() == n), "one value per joint");
@@ -504,19 +548,30 @@ impl Chain {
                     dw_prev
                 }
             };
-            let d = ws.com[i] - ws.pos[i];
             let inertia = &ws.inertia[i];
-            let mut a_com = acc + dw.cross(&d);
             let mut moment = inertia * dw;
             if VELOCITY {
                 let omega = ws.omega[i];
-                a_com += omega.cross(&omega.cross(&d));
                 moment += omega.cross(&(inertia * omega));
                 w_prev = omega;
             }
-            let force = a_com * self.bodies[i].mass;
-            ws.force[i] = force;
-            ws.moment[i] = moment + d.cross(&force);
+            let mass = self.bodies[i].mass;
+            if mass == 0.0 {
+                // A massless link (rotational inertia only): no force, and the moment of a
+                // zero force adds exact zeros; skipping them changes no result.
+                ws.force[i] = Vector3::zeros();
+                ws.moment[i] = moment;
+            } else {
+                let d = ws.com[i] - ws.pos[i];
+                let mut a_com = acc + dw.cross(&d);
+                if VELOCITY {
+                    let omega = ws.omega[i];
+                    a_com += omega.cross(&omega.cross(&d));
+                }
+                let force = a_com * mass;
+                ws.force[i] = force;
+                ws.moment[i] = moment + d.cross(&force);
+            }
             (p_prev, dw_prev, a_prev) = (ws.pos[i], dw, acc);
         }
         let mut f_next = Vector3::zeros();
@@ -579,6 +634,24 @@ impl Chain {
     /// Joint-space mass matrix by the composite-rigid-body algorithm, into
     /// `ws.mass_matrix` (after [`Chain::update`]).
     pub fn mass_matrix<'w>(&self, ws: &'w mut Workspace) -> &'w DMatrix<f64> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::has_avx2() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            unsafe { self.mass_matrix_avx2(ws) };
+            return &ws.mass_matrix;
+        }
+        self.mass_matrix_body(ws);
+        &ws.mass_matrix
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn mass_matrix_avx2(&self, ws: &mut Workspace) {
+        self.mass_matrix_body(ws)
+    }
+
+    #[inline(always)]
+    fn mass_matrix_body(&self, ws: &mut Workspace) {
         debug_assert!(ws.has_state);
         let n = self.dof();
         // Composite inertia of bodies i..n about the base origin: mass, first moment, and the
@@ -602,16 +675,27 @@ impl Chain {
         assert!(dim == n && ws.mass_matrix.ncols() == n, "the mass matrix is sized for the chain");
         for i in (0..n).rev() {
             let m = self.bodies[i].mass;
-            let c = ws.com[i];
-            mass += m;
-            first += c * m;
             let inertia = &ws.inertia[i];
-            let squared = c.norm_squared();
-            for (a, entry) in rotational.iter_mut().take(3).enumerate() {
-                *entry += inertia[(a, a)] + (squared - c[a] * c[a]) * m;
-            }
-            for (k, (a, b)) in [(0, 1), (0, 2), (1, 2)].into_iter().enumerate() {
-                rotational[3 + k] += inertia[(a, b)] - c[a] * c[b] * m;
+            if m == 0.0 {
+                // A massless link adds its rotational inertia alone (the mass terms are exact
+                // zeros).
+                for (a, entry) in rotational.iter_mut().take(3).enumerate() {
+                    *entry += inertia[(a, a)];
+                }
+                for (k, (a, b)) in [(0, 1), (0, 2), (1, 2)].into_iter().enumerate() {
+                    rotational[3 + k] += inertia[(a, b)];
+                }
+            } else {
+                let c = ws.com[i];
+                mass += m;
+                first += c * m;
+                let squared = c.norm_squared();
+                for (a, entry) in rotational.iter_mut().take(3).enumerate() {
+                    *entry += inertia[(a, a)] + (squared - c[a] * c[a]) * m;
+                }
+                for (k, (a, b)) in [(0, 1), (0, 2), (1, 2)].into_iter().enumerate() {
+                    rotational[3 + k] += inertia[(a, b)] - c[a] * c[b] * m;
+                }
             }
             let [xx, yy, zz, xy, xz, yz] = rotational;
             let rotational = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
@@ -629,7 +713,6 @@ impl Chain {
                 entries[i * dim + j] = value;
             }
         }
-        &ws.mass_matrix
     }
 
     /// The Coriolis matrix C(q, q̇) in the Christoffel-consistent factorisation (Ṁ − 2C is
@@ -746,6 +829,86 @@ impl Chain {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every buffer of two workspaces, bit for bit.
+    #[cfg(target_arch = "x86_64")]
+    fn assert_same(a: &Workspace, b: &Workspace, what: &str) {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let flat3 = |v: &[Vector3<f64>]| bits(&v.iter().flat_map(|x| x.iter().copied()).collect::<Vec<_>>());
+        let flat33 = |v: &[Matrix3<f64>]| bits(&v.iter().flat_map(|x| x.iter().copied()).collect::<Vec<_>>());
+        assert_eq!(flat33(&a.rot), flat33(&b.rot), "{what}: rotations");
+        assert_eq!(flat33(&a.inertia), flat33(&b.inertia), "{what}: inertias");
+        for (name, x, y) in [
+            ("positions", &a.pos, &b.pos),
+            ("axes", &a.axis, &b.axis),
+            ("centres of mass", &a.com, &b.com),
+            ("angular velocities", &a.omega, &b.omega),
+            ("velocities", &a.vel, &b.vel),
+            ("bias angular accelerations", &a.bias_domega, &b.bias_domega),
+            ("bias accelerations", &a.bias_acc, &b.bias_acc),
+            ("forces", &a.force, &b.force),
+            ("moments", &a.moment, &b.moment),
+        ] {
+            assert_eq!(flat3(x), flat3(y), "{what}: {name}");
+        }
+        assert_eq!(bits(a.mass_matrix.as_slice()), bits(b.mass_matrix.as_slice()), "{what}: M");
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_builds_of_the_kernels_give_the_baseline_results_bit_for_bit() {
+        if !crate::simd::has_avx2() {
+            eprintln!("SKIPPED: this CPU has no AVX2 and FMA; only the baseline build runs here");
+            return;
+        }
+        let iiwa = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/kuka_iiwa.urdf");
+        let iiwa = Chain::from_urdf_file(&iiwa, Some("lbr_iiwa_link_0"), Some("lbr_iiwa_link_7")).unwrap();
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for chain in [crate::human_arm(), iiwa] {
+            let n = chain.dof();
+            let (mut base, mut avx2) = (Workspace::new(&chain), Workspace::new(&chain));
+            for _ in 0..200 {
+                let q: Vec<f64> = (0..n).map(|_| 2.0 * uniform()).collect();
+                let qd: Vec<f64> = (0..n).map(|_| 3.0 * uniform()).collect();
+                let qdd: Vec<f64> = (0..n).map(|_| 10.0 * uniform()).collect();
+                let name = &chain.name;
+                chain.update_pass_body::<FULL>(&mut base, &q, &qd);
+                // SAFETY (each call): AVX2 and FMA detected above.
+                unsafe { chain.update_pass_avx2::<FULL>(&mut avx2, &q, &qd) };
+                assert_same(&base, &avx2, &format!("{name}: full pass"));
+                let (mut t1, mut t2) = (vec![0.0; n], vec![0.0; n]);
+                chain.rnea_pass_body::<true, true, true>(&mut base, &qdd, &mut t1);
+                unsafe { chain.rnea_pass_avx2::<true, true, true>(&mut avx2, &qdd, &mut t2) };
+                assert_eq!(t1, t2, "{name}: inverse dynamics");
+                chain.rnea_pass_body::<false, true, true>(&mut base, &[], &mut t1);
+                unsafe { chain.rnea_pass_avx2::<false, true, true>(&mut avx2, &[], &mut t2) };
+                assert_eq!(t1, t2, "{name}: h(q, q̇)");
+                chain.mass_matrix_body(&mut base);
+                unsafe { chain.mass_matrix_avx2(&mut avx2) };
+                assert_same(&base, &avx2, &format!("{name}: mass matrix"));
+                let (mut f1, mut f2) = (LdltFactor::new(n), LdltFactor::new(n));
+                let (r1, r2) =
+                    (f1.factor_sized(&base.mass_matrix), unsafe { f2.factor_avx2(&avx2.mass_matrix) });
+                assert_eq!((r1, &f1), (r2, &f2), "{name}: LDLᵀ");
+                for mode in [DYNAMICS, AT_REST] {
+                    if mode == DYNAMICS {
+                        chain.update_pass_body::<DYNAMICS>(&mut base, &q, &qd);
+                        unsafe { chain.update_pass_avx2::<DYNAMICS>(&mut avx2, &q, &qd) };
+                    } else {
+                        chain.update_pass_body::<AT_REST>(&mut base, &q, &[]);
+                        unsafe { chain.update_pass_avx2::<AT_REST>(&mut avx2, &q, &[]) };
+                    }
+                    assert_same(&base, &avx2, &format!("{name}: pass {mode}"));
+                }
+            }
+        }
+    }
 
     #[test]
     fn the_world_inertia_is_the_general_product() {

@@ -59,27 +59,47 @@ impl LdltFactor {
         let n = self.n;
         assert!(a.nrows() == n && a.ncols() == n, "a {}×{} matrix for a factor of {n}", a.nrows(), a.ncols());
         // The arms' sizes with every loop bound a constant (unrolled, in registers).
-        match n {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::has_avx2() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { self.factor_avx2(a) };
+        }
+        self.factor_sized(a)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn factor_avx2(&mut self, a: &DMatrix<f64>) -> Result<(), usize> {
+        self.factor_sized(a)
+    }
+
+    #[inline(always)]
+    pub(crate) fn factor_sized(&mut self, a: &DMatrix<f64>) -> Result<(), usize> {
+        match self.n {
             6 => self.factor_fixed::<6>(a),
             7 => self.factor_fixed::<7>(a),
             _ => self.factor_any(a),
         }
     }
 
+    #[inline(always)]
     fn factor_fixed<const N: usize>(&mut self, a: &DMatrix<f64>) -> Result<(), usize> {
+        // Column-major entries with the size known: no per-entry index checks.
+        let a = a.as_slice();
+        assert_eq!(a.len(), N * N, "an N × N matrix");
         let mut l = [[0.0; N]; N];
         let mut inverse = [0.0; N];
         for i in 0..N {
             let mut w = [0.0; N];
             for j in 0..i {
-                let mut v = a[(i, j)];
+                let mut v = a[j * N + i];
                 for k in 0..j {
                     v -= w[k] * l[j][k];
                 }
                 w[j] = v;
                 l[i][j] = v * inverse[j];
             }
-            let mut pivot = a[(i, i)];
+            let mut pivot = a[i * N + i];
             for k in 0..i {
                 pivot -= w[k] * l[i][k];
             }

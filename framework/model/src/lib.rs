@@ -35,6 +35,7 @@ mod chain;
 mod dynamics;
 mod ik;
 mod ldlt;
+mod simd;
 mod trig;
 
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
