@@ -639,19 +639,7 @@ fn an_older_hosts_control_input_reads_as_no_posture_reference() {
     let table = unsafe { &*entry() };
     let rest = humotion_sim::ArmSpec::human().rest_posture;
     let mut message = HmMessage::default();
-    let setup = HmControllerSetup {
-        struct_size: size_of::<HmControllerSetup>(),
-        params_toml: HmStr::new(""),
-        base_dir: HmStr::new("."),
-        urdf: HmStr::new(humotion_model::HUMAN_ARM_URDF),
-        base_link: HmStr::new("chest"),
-        tip_link: HmStr::new("hand"),
-        rest_posture: rest.as_ptr(),
-        rest_posture_count: rest.len(),
-        obstacles: std::ptr::null(),
-        obstacle_count: 0,
-        error_key: std::ptr::null_mut(),
-    };
+    let setup = humotion_tests::raw_human_arm_setup(&rest, &[], std::ptr::null_mut());
     let mut instance: *mut std::ffi::c_void = std::ptr::null_mut();
     // SAFETY: valid arguments for the call.
     assert_eq!(unsafe { (table.configure)(&setup, &mut instance, &mut message) }, 0, "{}", message.text());

@@ -136,19 +136,7 @@ fn older_hosts_send_no_obstacle_states_and_older_controllers_claim_none() {
     let obstacles = encode_obstacles(&written);
     let mut message = HmMessage::default();
     let mut key = HmMessage::default();
-    let raw_setup = HmControllerSetup {
-        struct_size: size_of::<HmControllerSetup>(),
-        params_toml: HmStr::new(""),
-        base_dir: HmStr::new("."),
-        urdf: HmStr::new(humotion_model::HUMAN_ARM_URDF),
-        base_link: HmStr::new("chest"),
-        tip_link: HmStr::new("hand"),
-        rest_posture: REST.as_ptr(),
-        rest_posture_count: 7,
-        obstacles: obstacles.as_ptr(),
-        obstacle_count: obstacles.len(),
-        error_key: &mut key,
-    };
+    let raw_setup = humotion_tests::raw_human_arm_setup(&REST, &obstacles, &mut key);
     let mut instance: *mut std::ffi::c_void = std::ptr::null_mut();
     // SAFETY: valid arguments for the call.
     assert_eq!(

@@ -358,3 +358,28 @@ rate_hz = 100
 [controller]
 plugin = "computed_torque"
 "#;
+
+/// The raw C-ABI setup of a controller on humotion's human arm (chest to hand, empty
+/// parameters), as a host passes it: for the tests that call a controller plugin's table
+/// directly (older-host sizes, appended fields). The pointers borrow `rest`, `obstacles`
+/// and `error_key`, which must outlive the configure call.
+pub fn raw_human_arm_setup(
+    rest: &[f64],
+    obstacles: &[humotion_sdk::abi::HmObstacle],
+    error_key: *mut humotion_sdk::abi::HmMessage,
+) -> humotion_sdk::abi::HmControllerSetup {
+    use humotion_sdk::abi::{HmControllerSetup, HmStr};
+    HmControllerSetup {
+        struct_size: size_of::<HmControllerSetup>(),
+        params_toml: HmStr::new(""),
+        base_dir: HmStr::new("."),
+        urdf: HmStr::new(humotion_model::HUMAN_ARM_URDF),
+        base_link: HmStr::new("chest"),
+        tip_link: HmStr::new("hand"),
+        rest_posture: rest.as_ptr(),
+        rest_posture_count: rest.len(),
+        obstacles: if obstacles.is_empty() { std::ptr::null() } else { obstacles.as_ptr() },
+        obstacle_count: obstacles.len(),
+        error_key,
+    }
+}
