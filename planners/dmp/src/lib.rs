@@ -283,11 +283,16 @@ fn resample(integration: &Integration, dofs: usize, request: &PlanRequest, out: 
         }
         let (y, yd, ydd) = (&integration.y, &integration.yd, &integration.ydd);
         let states = rows(y, dofs).zip(rows(yd, dofs)).zip(rows(ydd, dofs));
+        // Each sample built whole and written once (not zeroed, then partly overwritten).
+        let padded =
+            |values: &[f64]| -> [f64; 6] { std::array::from_fn(|d| values.get(d).copied().unwrap_or(0.0)) };
         for (i, (s, ((y, yd), ydd))) in out.iter_mut().zip(states).enumerate() {
-            *s = Sample { t: request.sample_time(i, count), ..Sample::default() };
-            s.position[..dofs].copy_from_slice(y);
-            s.velocity[..dofs].copy_from_slice(yd);
-            s.acceleration[..dofs].copy_from_slice(ydd);
+            *s = Sample {
+                t: request.sample_time(i, count),
+                position: padded(y),
+                velocity: padded(yd),
+                acceleration: padded(ydd),
+            };
         }
         return;
     }
