@@ -676,26 +676,19 @@ impl Chain {
         for i in (0..n).rev() {
             let m = self.bodies[i].mass;
             let inertia = &ws.inertia[i];
-            if m == 0.0 {
-                // A massless link adds its rotational inertia alone (the mass terms are exact
-                // zeros).
-                for (a, entry) in rotational.iter_mut().take(3).enumerate() {
-                    *entry += inertia[(a, a)];
-                }
-                for (k, (a, b)) in [(0, 1), (0, 2), (1, 2)].into_iter().enumerate() {
-                    rotational[3 + k] += inertia[(a, b)];
-                }
-            } else {
-                let c = ws.com[i];
+            let c = ws.com[i];
+            // A massless link adds its rotational inertia alone (its mass terms are zeros).
+            let massless = m == 0.0;
+            if !massless {
                 mass += m;
                 first += c * m;
-                let squared = c.norm_squared();
-                for (a, entry) in rotational.iter_mut().take(3).enumerate() {
-                    *entry += inertia[(a, a)] + (squared - c[a] * c[a]) * m;
-                }
-                for (k, (a, b)) in [(0, 1), (0, 2), (1, 2)].into_iter().enumerate() {
-                    rotational[3 + k] += inertia[(a, b)] - c[a] * c[b] * m;
-                }
+            }
+            let squared = c.norm_squared();
+            for (entry, (a, b)) in rotational.iter_mut().zip([(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)])
+            {
+                let diagonal = if a == b { squared } else { 0.0 };
+                *entry +=
+                    if massless { inertia[(a, b)] } else { inertia[(a, b)] + (diagonal - c[a] * c[b]) * m };
             }
             let [xx, yy, zz, xy, xz, yz] = rotational;
             let rotational = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);

@@ -754,22 +754,23 @@ mod tests {
     use crate::basis::BasisKind;
     use humotion_sdk::Obstacle;
 
+    /// A DMP learnt from a smooth 2 s demonstration of `dofs` DoFs (raised cosines).
+    fn smooth_dmp(dofs: usize) -> Dmp {
+        let t: Vec<f64> = (0..=400).map(|k| k as f64 * 0.005).collect();
+        let shape = |k: f64, scale: f64| scale * (1.0 - (std::f64::consts::PI * k / 2.0).cos()) / 2.0;
+        let y: Vec<Vec<f64>> =
+            (0..dofs).map(|d| t.iter().map(|&s| shape(s, 0.1 * (d as f64 + 1.0))).collect()).collect();
+        let demo = Demonstration::from_positions(&Recording { t, dofs: y }, 400).unwrap();
+        Dmp::learn(&demo, Gains { k: 1050.0, alpha: 4.0 }, PhaseBasis::new(BasisKind::Mollifier, 21, 4.0))
+            .unwrap()
+    }
+
     #[test]
     fn the_sphere_kernel_agrees_with_the_generic_loops_bit_for_bit() {
         // Three DoFs among spheres alone (the kernel's case) for β = 1, 2, 3 and one or six
         // spheres, the hand passing close to them; the best build (the kernel where the CPU
         // has AVX2) against the generic AVX2 and portable loops.
-        let t: Vec<f64> = (0..=400).map(|k| k as f64 * 0.005).collect();
-        let shape = |k: f64, scale: f64| scale * (1.0 - (std::f64::consts::PI * k / 2.0).cos()) / 2.0;
-        let y: Vec<Vec<f64>> =
-            (0..3).map(|d| t.iter().map(|&s| shape(s, 0.1 * (d as f64 + 1.0))).collect()).collect();
-        let demo = Demonstration::from_positions(&Recording { t, dofs: y }, 400).unwrap();
-        let dmp = Dmp::learn(
-            &demo,
-            Gains { k: 1050.0, alpha: 4.0 },
-            PhaseBasis::new(BasisKind::Mollifier, 21, 4.0),
-        )
-        .unwrap();
+        let dmp = smooth_dmp(3);
         for count in [1, 6] {
             let list: Vec<Obstacle> = (0..count)
                 .map(|i| Obstacle::Sphere {
@@ -784,6 +785,7 @@ mod tests {
             let obstacles = ObstacleSet::new(&list).unwrap();
             for beta in [1.0, 2.0, 3.0] {
                 let field = Field { lambda: 1.0, beta, clearance: 0.02 };
+                assert!(field.prepare(&obstacles).spheres_only().is_some(), "the kernel's case");
                 let rollout = Rollout {
                     dofs: 3,
                     start: &[-0.2, -0.1, 0.0],
@@ -824,18 +826,7 @@ mod tests {
     #[test]
     fn the_avx512_avx2_and_portable_exact_loops_agree_bit_for_bit() {
         // A smooth 6-DoF demonstration; rollouts of 3 and 6 DoFs past six spheres and a box.
-        let t: Vec<f64> = (0..=400).map(|k| k as f64 * 0.005).collect();
-        let shape = |k: f64, scale: f64| scale * (1.0 - (std::f64::consts::PI * k / 2.0).cos()) / 2.0;
-        let y: Vec<Vec<f64>> =
-            (0..6).map(|d| t.iter().map(|&s| shape(s, 0.1 * (d as f64 + 1.0))).collect()).collect();
-        let recording = Recording { t, dofs: y };
-        let demo = Demonstration::from_positions(&recording, 400).unwrap();
-        let dmp = Dmp::learn(
-            &demo,
-            Gains { k: 1050.0, alpha: 4.0 },
-            PhaseBasis::new(BasisKind::Mollifier, 21, 4.0),
-        )
-        .unwrap();
+        let dmp = smooth_dmp(6);
         let mut list: Vec<Obstacle> = (0..6)
             .map(|i| Obstacle::Sphere {
                 center: [0.05 * i as f64 - 0.1, 0.04, 0.02 * i as f64],
