@@ -134,38 +134,48 @@ impl<'a> Pieces<'a> {
     pub fn at(&self, t: f64, out: &mut Sample) {
         let piece = &self.pieces[self.piece_at(t)];
         out.t = t;
-        evaluate(&piece.coefficients, t - piece.start, out);
+        evaluate_piece(&piece.coefficients, t - piece.start, out);
     }
 
     /// Dense samples at the times of a request of `rate_hz` over the span (`i / rate_hz`
     /// from the start, the last exactly at the end; see
     /// [`crate::PlanRequest::sample_time`]) into `out`, whose length is the sample count.
-    /// Walks the pieces forward instead of searching for each sample. On x86-64 with AVX2
-    /// the same operations run on 256-bit vectors (no fused multiply-add, so the results are
-    /// bit-identical to the portable path's).
+    /// Walks the pieces forward, each piece's derived coefficients computed once for all
+    /// its samples. On x86-64 with AVX2 and FMA the same operations run on 256-bit vectors:
+    /// fused multiply-adds are rounded once on every CPU (`f64::mul_add` in the portable
+    /// path), so the results are bit-identical to the portable path's and to [`Self::at`].
     pub fn sample_into(&self, rate_hz: f64, out: &mut [Sample]) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 support was detected at run time.
+        if avx2::available() {
+            // SAFETY: AVX2 and FMA support was detected at run time.
             return unsafe { self.sample_into_avx2(rate_hz, out) };
         }
         self.sample_into_portable(rate_hz, out);
     }
 
     /// [`Self::sample_into`] for any CPU (and the reference the AVX2 path is tested against).
+    /// Where the CPU has no fused multiply-add, `f64::mul_add` is a library call: correct,
+    /// and several times slower.
     pub fn sample_into_portable(&self, rate_hz: f64, out: &mut [Sample]) {
-        sample_body(self, rate_hz, out, evaluate);
+        sample_body(self, rate_hz, out, prepare, evaluate);
     }
 
-    /// [`Self::sample_into`] compiled for AVX2.
+    /// [`Self::sample_into`] compiled for AVX2 and FMA.
     ///
     /// # Safety
-    /// The CPU must support AVX2.
+    /// The CPU must support AVX2 and FMA.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn sample_into_avx2(&self, rate_hz: f64, out: &mut [Sample]) {
-        // SAFETY: AVX2 is enabled for this function, into which the body is inlined.
-        sample_body(self, rate_hz, out, |c, s, sample| unsafe { avx2::evaluate(c, s, sample) });
+        // SAFETY: AVX2 and FMA are enabled for this function, into which the body and the
+        // closures are inlined.
+        sample_body(
+            self,
+            rate_hz,
+            out,
+            |c| unsafe { avx2::prepare(c) },
+            |p, s, sample| unsafe { avx2::evaluate(p, s, sample) },
+        );
     }
 
     /// The largest jumps of position, velocity and acceleration over every DoF at the
@@ -175,8 +185,8 @@ impl<'a> Pieces<'a> {
         let mut jumps = [0.0_f64; 3];
         let (mut end_of, mut start_of) = (Sample::default(), Sample::default());
         for w in self.pieces.windows(2) {
-            evaluate(&w[0].coefficients, w[1].start - w[0].start, &mut end_of);
-            evaluate(&w[1].coefficients, 0.0, &mut start_of);
+            evaluate_piece(&w[0].coefficients, w[1].start - w[0].start, &mut end_of);
+            evaluate_piece(&w[1].coefficients, 0.0, &mut start_of);
             for d in 0..self.dof_count {
                 jumps[0] = jumps[0].max((end_of.position[d] - start_of.position[d]).abs());
                 jumps[1] = jumps[1].max((end_of.velocity[d] - start_of.velocity[d]).abs());
@@ -266,99 +276,171 @@ impl PiecewiseCubic {
     }
 }
 
-/// The body of [`Pieces::sample_into`], with the piece evaluation of the CPU it is inlined
-/// for.
+/// The body of [`Pieces::sample_into`], with the piece preparation and evaluation of the
+/// CPU it is inlined for: piece by piece, the samples whose times fall in it.
 #[inline(always)]
-fn sample_body(
+fn sample_body<P>(
     pieces: &Pieces<'_>,
     rate_hz: f64,
     out: &mut [Sample],
-    evaluate: impl Fn(&[[f64; MAX_DOFS]; 4], f64, &mut Sample),
+    prepare: impl Fn(&[[f64; MAX_DOFS]; 4]) -> P,
+    evaluate: impl Fn(&P, f64, &mut Sample),
 ) {
+    let Some(last_index) = out.len().checked_sub(1) else { return };
     let (start, end) = pieces.span();
-    let count = out.len();
     let pieces = pieces.pieces;
-    let last = pieces.len() - 1;
-    let mut k = 0;
-    let mut next_start = pieces.get(1).map_or(f64::INFINITY, |p| p.start);
-    for (i, sample) in out.iter_mut().enumerate() {
-        let t = if i + 1 >= count { end } else { start + i as f64 / rate_hz };
-        while k < last && next_start <= t {
-            k += 1;
-            next_start = pieces.get(k + 1).map_or(f64::INFINITY, |p| p.start);
+    let last_piece = pieces.len() - 1;
+    // The time of every sample but the last, which is the end itself. `i as f64` through
+    // i64 is one instruction (and the same value: counts are far below 2⁶³); from usize it
+    // is five.
+    let time = |i: usize| start + i as i64 as f64 / rate_hz;
+    let mut i = 0;
+    for (k, piece) in pieces.iter().enumerate() {
+        // A sample belongs to the last piece starting at or before its time (the first
+        // piece for earlier times); times increase, so the pieces are walked forward.
+        let next = if k == last_piece { f64::INFINITY } else { pieces[k + 1].start };
+        if i == last_index || time(i) >= next {
+            continue;
         }
-        sample.t = t;
-        evaluate(&pieces[k].coefficients, t - pieces[k].start, sample);
+        let prepared = prepare(&piece.coefficients);
+        for sample in &mut out[i..last_index] {
+            let t = time(i);
+            if t >= next {
+                break;
+            }
+            sample.t = t;
+            evaluate(&prepared, t - piece.start, sample);
+            i += 1;
+        }
     }
+    let piece = &pieces[last_piece];
+    let sample = &mut out[last_index];
+    sample.t = end;
+    evaluate(&prepare(&piece.coefficients), end - piece.start, sample);
 }
 
-/// Position, velocity and acceleration of every DoF of a piece at `s` into `out`, lane by
-/// lane (the loops over the DoFs vectorise).
+/// One piece at `s` into `out`: the vector path where the CPU has it, as
+/// [`Pieces::sample_into`] does, so that single evaluations and dense samples agree bit for
+/// bit.
+#[inline]
+fn evaluate_piece(c: &[[f64; MAX_DOFS]; 4], s: f64, out: &mut Sample) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2::available() {
+        // SAFETY: AVX2 and FMA support was detected at run time.
+        return unsafe { avx2::at(c, s, out) };
+    }
+    evaluate(&prepare(c), s, out);
+}
+
+/// A piece's coefficients with the derived ones of the velocity and acceleration
+/// (2 c₂, 3 c₃, 6 c₃), computed once per piece.
+struct Prepared {
+    c: [[f64; MAX_DOFS]; 4],
+    twice_c2: [f64; MAX_DOFS],
+    thrice_c3: [f64; MAX_DOFS],
+    six_c3: [f64; MAX_DOFS],
+}
+
 #[inline(always)]
-fn evaluate(piece: &[[f64; MAX_DOFS]; 4], s: f64, out: &mut Sample) {
-    let [c0, c1, c2, c3] = piece;
-    // Estrin's scheme: shorter dependency chains than Horner's (dense sampling is
-    // latency-bound), the AVX2 kernel's operations in the same order.
-    let (s2, s3, s6) = (s * s, s * 3.0, s * 6.0);
-    for d in 0..MAX_DOFS {
-        out.position[d] = (c0[d] + c1[d] * s) + (c2[d] + c3[d] * s) * s2;
-        let twice = 2.0 * c2[d];
-        out.velocity[d] = (c1[d] + twice * s) + (s3 * c3[d]) * s;
-        out.acceleration[d] = twice + s6 * c3[d];
+fn prepare(c: &[[f64; MAX_DOFS]; 4]) -> Prepared {
+    Prepared {
+        c: *c,
+        twice_c2: c[2].map(|c| 2.0 * c),
+        thrice_c3: c[3].map(|c| 3.0 * c),
+        six_c3: c[3].map(|c| 6.0 * c),
     }
 }
 
-/// [`evaluate`] on 256-bit vectors: DoFs 0..4 in one register, 4..6 in a half one, with the
-/// same operations in the same order (no fused multiply-add): bit-identical results.
+/// Position, velocity and acceleration of every DoF of a piece at `s` into `out`, by
+/// Horner's rule in fused multiply-adds (one rounding each, the same on every CPU).
+#[inline(always)]
+fn evaluate(p: &Prepared, s: f64, out: &mut Sample) {
+    let [c0, c1, c2, c3] = &p.c;
+    for d in 0..MAX_DOFS {
+        out.position[d] = c3[d].mul_add(s, c2[d]).mul_add(s, c1[d]).mul_add(s, c0[d]);
+        out.velocity[d] = p.thrice_c3[d].mul_add(s, p.twice_c2[d]).mul_add(s, c1[d]);
+        out.acceleration[d] = p.six_c3[d].mul_add(s, p.twice_c2[d]);
+    }
+}
+
+/// [`prepare`] and [`evaluate`] on 256-bit vectors: DoFs 0..4 in one register, 4..6 in a
+/// half one, with the same operations in the same order: bit-identical results.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use std::arch::x86_64::*;
 
     use crate::types::{MAX_DOFS, Sample};
 
-    /// # Safety
-    /// The CPU must support AVX2.
+    /// Whether this CPU runs the vector path (detected once, then a cached load).
     #[inline]
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn evaluate(piece: &[[f64; MAX_DOFS]; 4], s: f64, out: &mut Sample) {
-        let [c0, c1, c2, c3] = piece;
-        let (vs, s2, s3, s6) =
-            (_mm256_set1_pd(s), _mm256_set1_pd(s * s), _mm256_set1_pd(s * 3.0), _mm256_set1_pd(s * 6.0));
-        let two = _mm256_set1_pd(2.0);
-        // SAFETY (loads and stores): each array has 6 elements; 4 are read or written at 0 and
-        // 2 at 4, unaligned.
+    pub(super) fn available() -> bool {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+
+    /// One coefficient row (the value of each DoF) in a full and a half register.
+    #[derive(Clone, Copy)]
+    pub(super) struct Row(__m256d, __m128d);
+
+    pub(super) struct Prepared {
+        c: [Row; 4],
+        twice_c2: Row,
+        thrice_c3: Row,
+        six_c3: Row,
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn scaled(k: f64, r: Row) -> Row {
+        Row(_mm256_mul_pd(_mm256_set1_pd(k), r.0), _mm_mul_pd(_mm_set1_pd(k), r.1))
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn fma(a: Row, s: (__m256d, __m128d), b: Row) -> Row {
+        Row(_mm256_fmadd_pd(a.0, s.0, b.0), _mm_fmadd_pd(a.1, s.1, b.1))
+    }
+
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn prepare(c: &[[f64; MAX_DOFS]; 4]) -> Prepared {
+        // SAFETY: each row has 6 elements; 4 are read at 0 and 2 at 4, unaligned.
+        let c = c.map(|row| unsafe { Row(_mm256_loadu_pd(row.as_ptr()), _mm_loadu_pd(row.as_ptr().add(4))) });
+        Prepared { c, twice_c2: scaled(2.0, c[2]), thrice_c3: scaled(3.0, c[3]), six_c3: scaled(6.0, c[3]) }
+    }
+
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn evaluate(p: &Prepared, s: f64, out: &mut Sample) {
+        let s = (_mm256_set1_pd(s), _mm_set1_pd(s));
+        let [c0, c1, c2, c3] = p.c;
+        let position = fma(fma(fma(c3, s, c2), s, c1), s, c0);
+        let velocity = fma(fma(p.thrice_c3, s, p.twice_c2), s, c1);
+        let acceleration = fma(p.six_c3, s, p.twice_c2);
+        // SAFETY: each array has 6 elements; 4 are written at 0 and 2 at 4, unaligned.
         unsafe {
-            let load4 = |c: &[f64; MAX_DOFS]| _mm256_loadu_pd(c.as_ptr());
-            let load2 = |c: &[f64; MAX_DOFS]| _mm_loadu_pd(c.as_ptr().add(4));
-            let (a0, a1, a2, a3) = (load4(c0), load4(c1), load4(c2), load4(c3));
-            let position = _mm256_add_pd(
-                _mm256_add_pd(a0, _mm256_mul_pd(a1, vs)),
-                _mm256_mul_pd(_mm256_add_pd(a2, _mm256_mul_pd(a3, vs)), s2),
-            );
-            let twice = _mm256_mul_pd(two, a2);
-            let velocity = _mm256_add_pd(
-                _mm256_add_pd(a1, _mm256_mul_pd(twice, vs)),
-                _mm256_mul_pd(_mm256_mul_pd(s3, a3), vs),
-            );
-            let acceleration = _mm256_add_pd(twice, _mm256_mul_pd(s6, a3));
-            _mm256_storeu_pd(out.position.as_mut_ptr(), position);
-            _mm256_storeu_pd(out.velocity.as_mut_ptr(), velocity);
-            _mm256_storeu_pd(out.acceleration.as_mut_ptr(), acceleration);
-            let half = |v: __m256d| _mm256_castpd256_pd128(v);
-            let (vs, s2, s3, s6, two) = (half(vs), half(s2), half(s3), half(s6), _mm_set1_pd(2.0));
-            let (b0, b1, b2, b3) = (load2(c0), load2(c1), load2(c2), load2(c3));
-            let position = _mm_add_pd(
-                _mm_add_pd(b0, _mm_mul_pd(b1, vs)),
-                _mm_mul_pd(_mm_add_pd(b2, _mm_mul_pd(b3, vs)), s2),
-            );
-            let twice = _mm_mul_pd(two, b2);
-            let velocity =
-                _mm_add_pd(_mm_add_pd(b1, _mm_mul_pd(twice, vs)), _mm_mul_pd(_mm_mul_pd(s3, b3), vs));
-            let acceleration = _mm_add_pd(twice, _mm_mul_pd(s6, b3));
-            _mm_storeu_pd(out.position.as_mut_ptr().add(4), position);
-            _mm_storeu_pd(out.velocity.as_mut_ptr().add(4), velocity);
-            _mm_storeu_pd(out.acceleration.as_mut_ptr().add(4), acceleration);
+            for (row, value) in [
+                (&mut out.position, position),
+                (&mut out.velocity, velocity),
+                (&mut out.acceleration, acceleration),
+            ] {
+                _mm256_storeu_pd(row.as_mut_ptr(), value.0);
+                _mm_storeu_pd(row.as_mut_ptr().add(4), value.1);
+            }
         }
+    }
+
+    /// [`super::Pieces::at`]'s evaluation.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn at(c: &[[f64; MAX_DOFS]; 4], s: f64, out: &mut Sample) {
+        // SAFETY: the caller's CPU has the features, which this function enables.
+        unsafe { evaluate(&prepare(c), s, out) }
     }
 }
 
@@ -433,6 +515,44 @@ mod tests {
                 .collect()
         };
         assert_eq!(bits(&a), bits(&b));
+    }
+
+    #[test]
+    fn dense_samples_are_the_function_on_uneven_breaks_at_any_rate_and_count() {
+        // Breaks every 0.1 s, then far apart, then 10 ms apart: pieces with many samples,
+        // with none, and samples falling exactly on breaks.
+        let mut breaks: Vec<f64> = (0..=10).map(|i| i as f64 / 10.0).collect();
+        breaks.extend([1.5, 4.0, 4.01, 4.02, 4.5]);
+        let mut owned = PiecewiseCubic::new(6).unwrap();
+        for (k, w) in breaks.windows(2).enumerate() {
+            let c: Vec<[f64; 4]> = (0..6)
+                .map(|d| [k as f64 - d as f64, 0.3 * d as f64, -1.7 + k as f64, 0.01 * (k * d) as f64])
+                .collect();
+            owned.push(w[0], w[1], &c).unwrap();
+        }
+        let p = owned.view().unwrap();
+        let mut at = Sample::default();
+        for (rate_hz, count) in
+            [(1000.0, 4501), (100.0, 451), (333.0, 1500), (7.0, 3), (1000.0, 1), (1000.0, 2)]
+        {
+            let (mut dense, mut portable) = (vec![Sample::default(); count], vec![Sample::default(); count]);
+            p.sample_into(rate_hz, &mut dense);
+            p.sample_into_portable(rate_hz, &mut portable);
+            for (i, (d, q)) in dense.iter().zip(&portable).enumerate() {
+                let t = if i + 1 >= count { 4.5 } else { i as f64 / rate_hz };
+                p.at(t, &mut at);
+                let bits = |s: &Sample| {
+                    [s.t]
+                        .into_iter()
+                        .chain(s.position)
+                        .chain(s.velocity)
+                        .chain(s.acceleration)
+                        .map(f64::to_bits)
+                };
+                assert!(bits(d).eq(bits(&at)), "{rate_hz} Hz, {count} samples: sample {i} at {t} s");
+                assert!(bits(q).eq(bits(&at)), "portable, {rate_hz} Hz, {count} samples: sample {i}");
+            }
+        }
     }
 
     #[test]
