@@ -19,16 +19,56 @@ pub(crate) fn active_terms(rhs: &[[f64; 4]; 6]) -> ([usize; 6], usize) {
     (active, count)
 }
 
+/// Calls `$body::<N>` for the number of active terms `$count` (0 to 6): each count gets
+/// its own loop with the term loop unrolled and every table sliced to the output's length
+/// up front, so the per-knot work has no bounds checks and no indirection.
+macro_rules! by_active_count {
+    ($count:expr, $($body:ident)::+($($arg:expr),*)) => {
+        match $count {
+            0 => $($body)::+::<0>($($arg),*),
+            1 => $($body)::+::<1>($($arg),*),
+            2 => $($body)::+::<2>($($arg),*),
+            3 => $($body)::+::<3>($($arg),*),
+            4 => $($body)::+::<4>($($arg),*),
+            5 => $($body)::+::<5>($($arg),*),
+            _ => $($body)::+::<6>($($arg),*),
+        }
+    };
+}
+
+/// The active terms' tables (each sliced to `n` knots) and right-hand sides.
+#[inline(always)]
+fn active_tables<'a, const N: usize>(
+    gain: &'a [Vec<[f64; 4]>; 6],
+    rhs: &[[f64; 4]; 6],
+    active: &[usize; 6],
+    n: usize,
+) -> ([&'a [[f64; 4]]; N], [[f64; 4]; N]) {
+    (std::array::from_fn(|i| &gain[active[i]][..n]), std::array::from_fn(|i| rhs[active[i]]))
+}
+
 #[inline(always)]
 fn affine_body(constant: &[[f64; 4]], gain: &[Vec<[f64; 4]>; 6], rhs: &[[f64; 4]; 6], out: &mut [[f64; 4]]) {
     let (active, count) = active_terms(rhs);
-    let active = &active[..count];
-    for (k, o) in out.iter_mut().enumerate() {
-        let mut acc = constant[k];
-        for &j in active {
-            let g = gain[j][k];
+    by_active_count!(count, affine_terms(constant, gain, rhs, &active, out))
+}
+
+#[inline(always)]
+fn affine_terms<const N: usize>(
+    constant: &[[f64; 4]],
+    gain: &[Vec<[f64; 4]>; 6],
+    rhs: &[[f64; 4]; 6],
+    active: &[usize; 6],
+    out: &mut [[f64; 4]],
+) {
+    let n = out.len();
+    let (g, r) = active_tables::<N>(gain, rhs, active, n);
+    for (k, (o, c)) in out.iter_mut().zip(&constant[..n]).enumerate() {
+        let mut acc = *c;
+        for i in 0..N {
+            let g = g[i][k];
             for l in 0..4 {
-                acc[l] += g[l] * rhs[j][l];
+                acc[l] += g[l] * r[i][l];
             }
         }
         *o = acc;
@@ -49,14 +89,35 @@ fn affine_pair_body(
     out: &mut [[[f64; 4]; 2]],
 ) {
     let (active, count) = active_terms(rhs);
-    let active = &active[..count];
-    for (k, o) in out.iter_mut().enumerate() {
-        let (mut a, mut b) = (constant[k], second_constant[k]);
-        for &j in active {
-            let (g, h) = (gain[j][k], second_gain[j][k]);
+    by_active_count!(
+        count,
+        affine_pair_terms(constant, gain, second_constant, second_gain, second_scale, rhs, &active, out)
+    )
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn affine_pair_terms<const N: usize>(
+    constant: &[[f64; 4]],
+    gain: &[Vec<[f64; 4]>; 6],
+    second_constant: &[[f64; 4]],
+    second_gain: &[Vec<[f64; 4]>; 6],
+    second_scale: f64,
+    rhs: &[[f64; 4]; 6],
+    active: &[usize; 6],
+    out: &mut [[[f64; 4]; 2]],
+) {
+    let n = out.len();
+    let (g, r) = active_tables::<N>(gain, rhs, active, n);
+    let (h, _) = active_tables::<N>(second_gain, rhs, active, n);
+    let constants = constant[..n].iter().zip(&second_constant[..n]);
+    for (k, (o, (c, d))) in out.iter_mut().zip(constants).enumerate() {
+        let (mut a, mut b) = (*c, *d);
+        for i in 0..N {
+            let (g, h) = (g[i][k], h[i][k]);
             for l in 0..4 {
-                a[l] += g[l] * rhs[j][l];
-                b[l] += h[l] * rhs[j][l];
+                a[l] += g[l] * r[i][l];
+                b[l] += h[l] * r[i][l];
             }
         }
         for v in &mut b {
@@ -78,7 +139,20 @@ fn affine_pair_avx2(
     rhs: &[[f64; 4]; 6],
     out: &mut [[[f64; 4]; 2]],
 ) {
-    affine_pair_body(constant, gain, second_constant, second_gain, second_scale, rhs, out)
+    let (active, count) = active_terms(rhs);
+    by_active_count!(
+        count,
+        avx2::affine_pair_terms(
+            constant,
+            gain,
+            second_constant,
+            second_gain,
+            second_scale,
+            rhs,
+            &active,
+            out
+        )
+    )
 }
 
 /// See [`affine_pair_body`].
@@ -111,7 +185,8 @@ pub(crate) fn has_avx2() -> bool {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn affine_avx2(constant: &[[f64; 4]], gain: &[Vec<[f64; 4]>; 6], rhs: &[[f64; 4]; 6], out: &mut [[f64; 4]]) {
-    affine_body(constant, gain, rhs, out)
+    let (active, count) = active_terms(rhs);
+    by_active_count!(count, avx2::affine_terms(constant, gain, rhs, &active, out))
 }
 
 /// Explicit AVX2 versions of the lane-wise kernels. LLVM does not reliably vectorise
@@ -133,6 +208,59 @@ pub(crate) mod avx2 {
         // SAFETY: `out` is four writable f64s.
         unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
         out
+    }
+
+    /// See `super::affine_terms`: the same operations on one register per knot (LLVM
+    /// otherwise transposes four knots at a time through shuffles).
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub fn affine_terms<const N: usize>(
+        constant: &[[f64; 4]],
+        gain: &[Vec<[f64; 4]>; 6],
+        rhs: &[[f64; 4]; 6],
+        active: &[usize; 6],
+        out: &mut [[f64; 4]],
+    ) {
+        let n = out.len();
+        let (g, r) = super::active_tables::<N>(gain, rhs, active, n);
+        let r: [__m256d; N] = std::array::from_fn(|i| load(&r[i]));
+        for (k, (o, c)) in out.iter_mut().zip(&constant[..n]).enumerate() {
+            let mut acc = load(c);
+            for i in 0..N {
+                acc = _mm256_add_pd(acc, _mm256_mul_pd(load(&g[i][k]), r[i]));
+            }
+            *o = store(acc);
+        }
+    }
+
+    /// See `super::affine_pair_terms`, as [`affine_terms`].
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn affine_pair_terms<const N: usize>(
+        constant: &[[f64; 4]],
+        gain: &[Vec<[f64; 4]>; 6],
+        second_constant: &[[f64; 4]],
+        second_gain: &[Vec<[f64; 4]>; 6],
+        second_scale: f64,
+        rhs: &[[f64; 4]; 6],
+        active: &[usize; 6],
+        out: &mut [[[f64; 4]; 2]],
+    ) {
+        let n = out.len();
+        let (g, r) = super::active_tables::<N>(gain, rhs, active, n);
+        let (h, _) = super::active_tables::<N>(second_gain, rhs, active, n);
+        let r: [__m256d; N] = std::array::from_fn(|i| load(&r[i]));
+        let scale = _mm256_set1_pd(second_scale);
+        let constants = constant[..n].iter().zip(&second_constant[..n]);
+        for (k, (o, (c, d))) in out.iter_mut().zip(constants).enumerate() {
+            let (mut a, mut b) = (load(c), load(d));
+            for i in 0..N {
+                a = _mm256_add_pd(a, _mm256_mul_pd(load(&g[i][k]), r[i]));
+                b = _mm256_add_pd(b, _mm256_mul_pd(load(&h[i][k]), r[i]));
+            }
+            *o = [store(a), store(_mm256_mul_pd(b, scale))];
+        }
     }
 
     /// See `GroupModel::combine_knots`.
@@ -233,4 +361,50 @@ pub fn affine(constant: &[[f64; 4]], gain: &[Vec<[f64; 4]>; 6], rhs: &[[f64; 4];
         return unsafe { affine_avx2(constant, gain, rhs, out) };
     }
     affine_body(constant, gain, rhs, out)
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_avx2_affine_maps_are_bit_identical_to_the_portable_ones_for_every_set_of_active_terms() {
+        if !has_avx2() {
+            eprintln!("SKIPPED: this CPU has no AVX2, so there is no vector path to compare");
+            return;
+        }
+        let knots = 257;
+        let table = |seed: f64| -> Vec<[f64; 4]> {
+            (0..knots).map(|k| std::array::from_fn(|l| ((4 * k + l) as f64 * 0.37 + seed).sin())).collect()
+        };
+        let (constant, second_constant) = (table(0.1), table(0.2));
+        let gain: [Vec<[f64; 4]>; 6] = std::array::from_fn(|j| table(1.0 + j as f64));
+        let second_gain: [Vec<[f64; 4]>; 6] = std::array::from_fn(|j| table(-1.0 - j as f64));
+        let bits = |v: &[[f64; 4]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+        // Every subset of the six terms: each count of active terms has its own loop.
+        for mask in 0..64_u32 {
+            let rhs: [[f64; 4]; 6] = std::array::from_fn(|j| {
+                if mask & (1 << j) != 0 {
+                    [0.3 * j as f64 - 0.5, 1.7, -0.9 + j as f64, 0.0]
+                } else {
+                    [0.0; 4]
+                }
+            });
+            let (mut portable, mut simd) = (vec![[0.0; 4]; knots], vec![[0.0; 4]; knots]);
+            affine_body(&constant, &gain, &rhs, &mut portable);
+            // SAFETY: AVX2 support was detected above.
+            unsafe { affine_avx2(&constant, &gain, &rhs, &mut simd) };
+            assert_eq!(bits(&portable), bits(&simd), "affine, terms {mask:06b}");
+            assert_ne!(portable, vec![[0.0; 4]; knots]);
+
+            let (mut portable, mut simd) = (vec![[[0.0; 4]; 2]; knots], vec![[[0.0; 4]; 2]; knots]);
+            affine_pair_body(&constant, &gain, &second_constant, &second_gain, 0.013, &rhs, &mut portable);
+            // SAFETY: as above.
+            unsafe {
+                affine_pair_avx2(&constant, &gain, &second_constant, &second_gain, 0.013, &rhs, &mut simd)
+            };
+            let flat = |v: &[[[f64; 4]; 2]]| v.iter().flatten().copied().collect::<Vec<_>>();
+            assert_eq!(bits(&flat(&portable)), bits(&flat(&simd)), "affine pair, terms {mask:06b}");
+        }
+    }
 }
