@@ -783,7 +783,8 @@ mod tests {
                 })
                 .collect();
             let obstacles = ObstacleSet::new(&list).unwrap();
-            for beta in [1.0, 2.0, 3.0] {
+            // An even and an odd number of steps: the kernel takes two at a time.
+            for (beta, duration) in [(1.0, 1.5), (2.0, 1.5), (3.0, 1.5), (2.0, 1.501)] {
                 let field = Field { lambda: 1.0, beta, clearance: 0.02 };
                 assert!(field.prepare(&obstacles).spheres_only().is_some(), "the kernel's case");
                 let rollout = Rollout {
@@ -791,7 +792,7 @@ mod tests {
                     start: &[-0.2, -0.1, 0.0],
                     start_velocity: &[0.0; 3],
                     goal: &[0.3, 0.2, 0.25],
-                    duration: 1.5,
+                    duration,
                     step: 1e-3,
                     integrator: Integrator::Exact,
                     field: Some((&field, &obstacles)),
@@ -807,7 +808,7 @@ mod tests {
                 dmp.rollout_with(&rollout, &mut avx2, Build::Avx2);
                 dmp.rollout_with(&rollout, &mut portable, Build::Portable);
                 dmp.rollout_with(&Rollout { field: None, ..rollout }, &mut free, Build::Portable);
-                let what = format!("{count} spheres, β = {beta}");
+                let what = format!("{count} spheres, β = {beta}, {} steps", best.steps);
                 for other in [&best, &avx2] {
                     for (a, b) in
                         [(&other.y, &portable.y), (&other.yd, &portable.yd), (&other.ydd, &portable.ydd)]

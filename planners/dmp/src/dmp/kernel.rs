@@ -55,7 +55,7 @@ impl ExactStepper {
         let set = _mm256_set1_pd;
         let (add, sub, mul) = (_mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd);
         let xyz = |v: &[f64]| _mm256_set_pd(0.0, v[2], v[1], v[0]);
-        // SAFETY (both): a table row is four readable lanes; `chunks_exact` gives exactly four.
+        // SAFETY: a table row is four readable lanes (the callers slice exactly four).
         let row = |values: &[f64]| unsafe { _mm256_loadu_pd(values.as_ptr()) };
         let (phi, gamma0, gamma1) = (self.phi, self.gamma0, self.gamma1);
         let inverse_tau = self.inverse_tau;
@@ -70,41 +70,78 @@ impl ExactStepper {
         let (gamma0, gamma1) = ((set(gamma0[0]), set(gamma0[1])), (set(gamma1[0]), set(gamma1[1])));
         let (phi_y, phi_z) = ((set(phi[0][0]), set(phi[0][1])), (set(phi[1][0]), set(phi[1][1])));
         let velocity_scale = set(inverse_tau);
-        let first_three = _mm256_set_epi64x(0, -1, -1, -1);
-        let mut push = coupling::<POWER>(field, y, z, velocity_scale);
-        let mut previous_push = push;
-        let forcing = tables.forcing.chunks_exact(4).step_by(2);
-        let drive = tables.drive_y.chunks_exact(4).zip(tables.drive_z.chunks_exact(4)).map(Some);
-        let outputs = out
-            .y
-            .chunks_exact_mut(DOFS)
-            .zip(out.yd.chunks_exact_mut(DOFS))
-            .zip(out.ydd.chunks_exact_mut(DOFS));
-        for (((y_out, yd_out), ydd_out), (f, drive)) in
-            outputs.zip(forcing.zip(drive.chain(std::iter::once(None))))
-        {
-            let acceleration =
-                mul(sub(sub(add(add(k_goal, mul(scale, row(f))), push), mul(k, y)), mul(d, z)), inverse_tau2);
-            // SAFETY: each output row is three writable f64 and the mask stores three lanes.
-            unsafe {
-                _mm256_maskstore_pd(y_out.as_mut_ptr(), first_three, y);
-                _mm256_maskstore_pd(yd_out.as_mut_ptr(), first_three, mul(z, velocity_scale));
-                _mm256_maskstore_pd(ydd_out.as_mut_ptr(), first_three, acceleration);
-            }
-            let Some((drive_y, drive_z)) = drive else { break };
+        let forcing = |n: usize| row(&tables.forcing[8 * n..8 * n + 4]);
+        let drive =
+            |n: usize| (row(&tables.drive_y[4 * n..4 * n + 4]), row(&tables.drive_z[4 * n..4 * n + 4]));
+        // Row n of the output: the state and its acceleration under `push` (the coupling
+        // predicted for step n). Three lanes as a two-lane and a one-lane store: masked
+        // stores (vmaskmovpd) are microcoded on AMD Zen (about 7 cycles each on Zen 3).
+        let mut output = |n: usize, y: __m256d, z: __m256d, push: __m256d| {
+            let acceleration = mul(
+                sub(sub(add(add(k_goal, mul(scale, forcing(n))), push), mul(k, y)), mul(d, z)),
+                inverse_tau2,
+            );
+            let rows = 3 * n..3 * n + 3;
+            let store3 = |row: &mut [f64], value: __m256d| {
+                // SAFETY: `row` is three writable f64: two are written at 0, one at 2.
+                unsafe {
+                    _mm_storeu_pd(row.as_mut_ptr(), _mm256_castpd256_pd128(value));
+                    _mm_store_sd(row.as_mut_ptr().add(2), _mm256_extractf128_pd::<1>(value));
+                }
+            };
+            store3(&mut out.y[rows.clone()], y);
+            store3(&mut out.yd[rows.clone()], mul(z, velocity_scale));
+            store3(&mut out.ydd[rows], acceleration);
+        };
+        // Step n's linear part, known drive and the state at which its coupling is predicted
+        // (`previous_push` the coupling of step n − 2).
+        let prepare = |n: usize, y: __m256d, z: __m256d, previous_push: __m256d| {
+            let (drive_y, drive_z) = drive(n);
             let linear_y = add(mul(phi_y.0, y), mul(phi_y.1, z));
             let linear_z = add(mul(phi_z.0, y), mul(phi_z.1, z));
-            let known_y = add(held_y, mul(scale, row(drive_y)));
-            let known_z = add(held_z, mul(scale, row(drive_z)));
+            let known_y = add(held_y, mul(scale, drive_y));
+            let known_z = add(held_z, mul(scale, drive_z));
             let predicted_y = add(linear_y, add(known_y, mul(gamma0.0, previous_push)));
             let predicted_z = add(linear_z, add(known_z, mul(gamma0.1, previous_push)));
-            let next_push = coupling::<POWER>(field, predicted_y, predicted_z, velocity_scale);
+            ((linear_y, linear_z), (known_y, known_z), (predicted_y, predicted_z))
+        };
+        // The state after a step, with the couplings of the two steps before it.
+        let advance = |(linear_y, linear_z): (__m256d, __m256d),
+                       (known_y, known_z): (__m256d, __m256d),
+                       push: __m256d,
+                       previous_push: __m256d| {
             let input_y = sub(mul(ramp_now.0, push), mul(gamma1.0, previous_push));
             let input_z = sub(mul(ramp_now.1, push), mul(gamma1.1, previous_push));
-            y = add(linear_y, add(known_y, input_y));
-            z = add(linear_z, add(known_z, input_z));
-            (previous_push, push) = (push, next_push);
+            (add(linear_y, add(known_y, input_y)), add(linear_z, add(known_z, input_z)))
+        };
+        let mut push = coupling::<POWER>(field, y, z, velocity_scale);
+        let mut previous_push = push;
+        // Step n's coupling needs the state of step n, which needs the coupling of step
+        // n − 1 but not of step n − 1's own prediction: the couplings form two interleaved
+        // chains (even and odd steps). Two steps at a time evaluate both chains' couplings
+        // together, so that their square roots and divisions overlap. Each value is
+        // computed by the same operations as one step at a time: the same bits.
+        let mut n = 0;
+        while n + 1 < steps {
+            output(n, y, z, push);
+            let (linear, known, predicted) = prepare(n, y, z, previous_push);
+            let (y1, z1) = advance(linear, known, push, previous_push);
+            let (linear1, known1, predicted1) = prepare(n + 1, y1, z1, push);
+            let (push_n, push_n1) = coupling_pair::<POWER>(field, predicted, predicted1, velocity_scale);
+            output(n + 1, y1, z1, push_n);
+            (y, z) = advance(linear1, known1, push_n, push);
+            (previous_push, push) = (push_n, push_n1);
+            n += 2;
         }
+        while n < steps {
+            output(n, y, z, push);
+            let (linear, known, (predicted_y, predicted_z)) = prepare(n, y, z, previous_push);
+            let next_push = coupling::<POWER>(field, predicted_y, predicted_z, velocity_scale);
+            (y, z) = advance(linear, known, push, previous_push);
+            (previous_push, push) = (push, next_push);
+            n += 1;
+        }
+        output(steps, y, z, push);
     }
 }
 
@@ -121,23 +158,63 @@ fn coupling<const POWER: u32>(
 ) -> __m256d {
     let zero = _mm256_setzero_pd();
     let v = _mm256_mul_pd(z, velocity_scale);
-    // ‖v‖² = (v0² + v1²) + v2², the scalar dot's order.
-    let squares = _mm256_mul_pd(v, v);
-    let low = _mm256_castpd256_pd128(squares);
-    let speed2 = _mm_cvtsd_f64(_mm_add_sd(
-        _mm_add_sd(low, _mm_unpackhi_pd(low, low)),
-        _mm256_extractf128_pd::<1>(squares),
-    ));
+    let speed2 = speed_squared(v);
     if speed2 == 0.0 {
         return zero;
     }
-    let broadcast = |v: __m256d| {
-        [_mm256_permute4x64_pd::<0x00>(v), _mm256_permute4x64_pd::<0x55>(v), _mm256_permute4x64_pd::<0xAA>(v)]
-    };
     let Some(total) = avx2::groups_in_lanes::<POWER>(field.lanes, broadcast(y), broadcast(v), field.beta)
     else {
         return zero;
     };
+    scaled::<POWER>(field, speed2, total)
+}
+
+/// [`coupling`] at two states (`(y, z)` each) at once.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn coupling_pair<const POWER: u32>(
+    field: &SphereField<'_>,
+    (y_a, z_a): (__m256d, __m256d),
+    (y_b, z_b): (__m256d, __m256d),
+    velocity_scale: __m256d,
+) -> (__m256d, __m256d) {
+    let (v_a, v_b) = (_mm256_mul_pd(z_a, velocity_scale), _mm256_mul_pd(z_b, velocity_scale));
+    let (speed2_a, speed2_b) = (speed_squared(v_a), speed_squared(v_b));
+    let (total_a, total_b) = avx2::groups_in_lanes_pair::<POWER>(
+        field.lanes,
+        (broadcast(y_a), broadcast(v_a)),
+        (broadcast(y_b), broadcast(v_b)),
+        field.beta,
+    );
+    // At rest a state has no coupling, whatever its sums (computed here for its partner).
+    let finish = |speed2: f64, total: Option<__m256d>| match total {
+        Some(total) if speed2 != 0.0 => scaled::<POWER>(field, speed2, total),
+        _ => _mm256_setzero_pd(),
+    };
+    (finish(speed2_a, total_a), finish(speed2_b, total_b))
+}
+
+/// ‖v‖² = (v0² + v1²) + v2², the scalar dot's order.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn speed_squared(v: __m256d) -> f64 {
+    let squares = _mm256_mul_pd(v, v);
+    let low = _mm256_castpd256_pd128(squares);
+    _mm_cvtsd_f64(_mm_add_sd(_mm_add_sd(low, _mm_unpackhi_pd(low, low)), _mm256_extractf128_pd::<1>(squares)))
+}
+
+/// Each axis of `v` in every lane.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn broadcast(v: __m256d) -> [__m256d; 3] {
+    [_mm256_permute4x64_pd::<0x00>(v), _mm256_permute4x64_pd::<0x55>(v), _mm256_permute4x64_pd::<0xAA>(v)]
+}
+
+/// 0 + λ ‖v‖^(1−β) (0 + total), for ‖v‖² = `speed2` > 0.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn scaled<const POWER: u32>(field: &SphereField<'_>, speed2: f64, total: __m256d) -> __m256d {
+    let zero = _mm256_setzero_pd();
     let factor = field.lambda
         * match POWER {
             0 => 1.0,
