@@ -64,6 +64,53 @@ fn write_group(piece: &mut Piece, offset: usize, c: &[[f64; 4]; 4]) {
     }
 }
 
+/// The pieces of a one-leg 6-DoF plan from both groups' knots (`scale` = the position's and
+/// the orientation's intervals per second), compiled for AVX2 where the CPU has it (the
+/// same operations: bit-identical).
+fn one_leg_pieces(
+    pieces: &mut [Piece],
+    start: f64,
+    step: f64,
+    scale: (f64, f64),
+    position: &[[[f64; 4]; 2]],
+    orientation: &[[[f64; 4]; 2]],
+) {
+    #[inline(always)]
+    fn body(
+        pieces: &mut [Piece],
+        start: f64,
+        step: f64,
+        (a, b): (f64, f64),
+        position: &[[[f64; 4]; 2]],
+        orientation: &[[[f64; 4]; 2]],
+    ) {
+        let knots = position.windows(2).zip(orientation.windows(2));
+        for (k, (piece, (p, o))) in pieces.iter_mut().zip(knots).enumerate() {
+            piece.start = start + k as f64 * step;
+            write_group(piece, 0, &in_seconds(crate::model::interval_coefficients(&p[0], &p[1]), a));
+            write_group(piece, 3, &in_seconds(crate::model::interval_coefficients(&o[0], &o[1]), b));
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn body_avx2(
+        pieces: &mut [Piece],
+        start: f64,
+        step: f64,
+        scale: (f64, f64),
+        position: &[[[f64; 4]; 2]],
+        orientation: &[[[f64; 4]; 2]],
+    ) {
+        body(pieces, start, step, scale, position, orientation)
+    }
+    #[cfg(target_arch = "x86_64")]
+    if crate::model::kernels::has_avx2() {
+        // SAFETY: AVX2 support was detected at run time.
+        return unsafe { body_avx2(pieces, start, step, scale, position, orientation) };
+    }
+    body(pieces, start, step, scale, position, orientation)
+}
+
 /// Reusable buffers for [`compact`].
 #[derive(Debug, Default)]
 pub struct CompactScratch {
@@ -120,14 +167,7 @@ pub fn compact(
         let (a, b) = (intervals as f64 / leg.duration, intervals as f64 / request.duration);
         let step = leg.duration / intervals as f64;
         let pieces = out.allocate(intervals)?;
-        let (position, orientation) = (&scratch.knots, &scratch.orientation_knots);
-        for (k, piece) in pieces.iter_mut().enumerate() {
-            piece.start = leg.start_time + k as f64 * step;
-            let p = crate::model::interval_coefficients(&position[k], &position[k + 1]);
-            let o = crate::model::interval_coefficients(&orientation[k], &orientation[k + 1]);
-            write_group(piece, 0, &in_seconds(p, a));
-            write_group(piece, 3, &in_seconds(o, b));
-        }
+        one_leg_pieces(pieces, leg.start_time, step, (a, b), &scratch.knots, &scratch.orientation_knots);
         return Ok(());
     }
     if request.dof_count == 3 {
