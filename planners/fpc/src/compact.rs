@@ -64,51 +64,44 @@ fn write_group(piece: &mut Piece, offset: usize, c: &[[f64; 4]; 4]) {
     }
 }
 
-/// The pieces of a one-leg 6-DoF plan from both groups' knots (`scale` = the position's and
-/// the orientation's intervals per second), compiled for AVX2 where the CPU has it (the
-/// same operations: bit-identical).
-fn one_leg_pieces(
-    pieces: &mut [Piece],
+/// A one-leg 6-DoF plan's pieces to write: the leg's start and interval (s), `scale` = the
+/// position's and the orientation's intervals per second, and both groups' knots.
+struct OneLeg<'a> {
     start: f64,
     step: f64,
     scale: (f64, f64),
-    position: &[[[f64; 4]; 2]],
-    orientation: &[[[f64; 4]; 2]],
-) {
+    position: &'a [[[f64; 4]; 2]],
+    orientation: &'a [[[f64; 4]; 2]],
+}
+
+impl OneLeg<'_> {
+    /// Writes the pieces, compiled for AVX2 where the CPU has it (the same operations:
+    /// bit-identical).
+    fn write(&self, pieces: &mut [Piece]) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::model::kernels::has_avx2() {
+            // SAFETY: AVX2 support was detected at run time.
+            return unsafe { self.write_avx2(pieces) };
+        }
+        self.write_body(pieces)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn write_avx2(&self, pieces: &mut [Piece]) {
+        self.write_body(pieces)
+    }
+
     #[inline(always)]
-    fn body(
-        pieces: &mut [Piece],
-        start: f64,
-        step: f64,
-        (a, b): (f64, f64),
-        position: &[[[f64; 4]; 2]],
-        orientation: &[[[f64; 4]; 2]],
-    ) {
-        let knots = position.windows(2).zip(orientation.windows(2));
+    fn write_body(&self, pieces: &mut [Piece]) {
+        let (a, b) = self.scale;
+        let knots = self.position.windows(2).zip(self.orientation.windows(2));
         for (k, (piece, (p, o))) in pieces.iter_mut().zip(knots).enumerate() {
-            piece.start = start + k as f64 * step;
+            piece.start = self.start + k as f64 * self.step;
             write_group(piece, 0, &in_seconds(crate::model::interval_coefficients(&p[0], &p[1]), a));
             write_group(piece, 3, &in_seconds(crate::model::interval_coefficients(&o[0], &o[1]), b));
         }
     }
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn body_avx2(
-        pieces: &mut [Piece],
-        start: f64,
-        step: f64,
-        scale: (f64, f64),
-        position: &[[[f64; 4]; 2]],
-        orientation: &[[[f64; 4]; 2]],
-    ) {
-        body(pieces, start, step, scale, position, orientation)
-    }
-    #[cfg(target_arch = "x86_64")]
-    if crate::model::kernels::has_avx2() {
-        // SAFETY: AVX2 support was detected at run time.
-        return unsafe { body_avx2(pieces, start, step, scale, position, orientation) };
-    }
-    body(pieces, start, step, scale, position, orientation)
 }
 
 /// Reusable buffers for [`compact`].
@@ -167,7 +160,14 @@ pub fn compact(
         let (a, b) = (intervals as f64 / leg.duration, intervals as f64 / request.duration);
         let step = leg.duration / intervals as f64;
         let pieces = out.allocate(intervals)?;
-        one_leg_pieces(pieces, leg.start_time, step, (a, b), &scratch.knots, &scratch.orientation_knots);
+        let one_leg = OneLeg {
+            start: leg.start_time,
+            step,
+            scale: (a, b),
+            position: &scratch.knots,
+            orientation: &scratch.orientation_knots,
+        };
+        one_leg.write(pieces);
         return Ok(());
     }
     if request.dof_count == 3 {
