@@ -30,8 +30,15 @@ pub(crate) fn groups_in_lanes<const N: u32>(
     vv: [__m256d; 3],
     beta: f64,
 ) -> Option<__m256d> {
-    let (xy, zz) = reduce(&accumulate::<N>(groups, yy, vv, beta)?);
-    Some(_mm256_blend_pd::<0b1000>(_mm256_set_m128d(zz, xy), _mm256_setzero_pd()))
+    Some(in_lanes(&accumulate::<N>(groups, yy, vv, beta)?))
+}
+
+/// The lane-wise sums reduced ([`reduce`]) into `[x, y, z, 0]`.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn in_lanes(accumulated: &[__m256d; 3]) -> __m256d {
+    let (xy, zz) = reduce(accumulated);
+    _mm256_blend_pd::<0b1000>(_mm256_set_m128d(zz, xy), _mm256_setzero_pd())
 }
 
 /// The lane-wise sums of the pushing terms over the groups (`None` when no sphere
@@ -172,11 +179,7 @@ pub(crate) fn groups_in_lanes_pair<const N: u32>(
     beta: f64,
 ) -> (Option<__m256d>, Option<__m256d>) {
     let (a, b) = accumulate_pair::<N>(groups, a, b, beta);
-    let in_lanes = |accumulated: [__m256d; 3]| {
-        let (xy, zz) = reduce(&accumulated);
-        _mm256_blend_pd::<0b1000>(_mm256_set_m128d(zz, xy), _mm256_setzero_pd())
-    };
-    (a.map(in_lanes), b.map(in_lanes))
+    (a.map(|a| in_lanes(&a)), b.map(|b| in_lanes(&b)))
 }
 
 /// (l0 + l1) + (l2 + l3) per axis, as the portable sum, with two hadds: `[x, y]` and

@@ -368,7 +368,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_avx2_affine_maps_are_bit_identical_to_the_portable_ones_for_every_set_of_active_terms() {
+    fn the_affine_maps_are_the_plain_sum_in_both_builds_for_every_set_of_active_terms() {
         if !has_avx2() {
             eprintln!("SKIPPED: this CPU has no AVX2, so there is no vector path to compare");
             return;
@@ -381,6 +381,22 @@ mod tests {
         let gain: [Vec<[f64; 4]>; 6] = std::array::from_fn(|j| table(1.0 + j as f64));
         let second_gain: [Vec<[f64; 4]>; 6] = std::array::from_fn(|j| table(-1.0 - j as f64));
         let bits = |v: &[[f64; 4]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+        // The map written plainly, term by term over the non-zero ones in order (what both
+        // builds must compute, whatever their loop structure).
+        let reference = |constant: &[[f64; 4]], gain: &[Vec<[f64; 4]>; 6], rhs: &[[f64; 4]; 6]| {
+            let terms: Vec<usize> = (0..6).filter(|&j| rhs[j].iter().any(|v| *v != 0.0)).collect();
+            (0..knots)
+                .map(|k| {
+                    let mut acc = constant[k];
+                    for &j in &terms {
+                        for l in 0..4 {
+                            acc[l] += gain[j][k][l] * rhs[j][l];
+                        }
+                    }
+                    acc
+                })
+                .collect::<Vec<_>>()
+        };
         // Every subset of the six terms: each count of active terms has its own loop.
         for mask in 0..64_u32 {
             let rhs: [[f64; 4]; 6] = std::array::from_fn(|j| {
@@ -395,7 +411,7 @@ mod tests {
             // SAFETY: AVX2 support was detected above.
             unsafe { affine_avx2(&constant, &gain, &rhs, &mut simd) };
             assert_eq!(bits(&portable), bits(&simd), "affine, terms {mask:06b}");
-            assert_ne!(portable, vec![[0.0; 4]; knots]);
+            assert_eq!(bits(&portable), bits(&reference(&constant, &gain, &rhs)), "affine, terms {mask:06b}");
 
             let (mut portable, mut simd) = (vec![[[0.0; 4]; 2]; knots], vec![[[0.0; 4]; 2]; knots]);
             affine_pair_body(&constant, &gain, &second_constant, &second_gain, 0.013, &rhs, &mut portable);
@@ -405,6 +421,13 @@ mod tests {
             };
             let flat = |v: &[[[f64; 4]; 2]]| v.iter().flatten().copied().collect::<Vec<_>>();
             assert_eq!(bits(&flat(&portable)), bits(&flat(&simd)), "affine pair, terms {mask:06b}");
+            let second: Vec<[f64; 4]> = reference(&second_constant, &second_gain, &rhs)
+                .into_iter()
+                .map(|m| m.map(|v| v * 0.013))
+                .collect();
+            let expected: Vec<[[f64; 4]; 2]> =
+                reference(&constant, &gain, &rhs).into_iter().zip(second).map(|(a, b)| [a, b]).collect();
+            assert_eq!(bits(&flat(&portable)), bits(&flat(&expected)), "affine pair, terms {mask:06b}");
         }
     }
 }
