@@ -73,6 +73,37 @@ pub(crate) struct SphereLanes {
     weight: [f64; LANES],
 }
 
+/// A last group of one or two spheres laid out for two states at once: lanes
+/// `[a's spheres, b's spheres, padding]`, so that the integrator's pair of steps evaluates
+/// it in one register instead of two (five spheres: three registers a pair, not four).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PairTail {
+    lanes: SphereLanes,
+    /// Spheres in the last group (1 or 2).
+    count: usize,
+}
+
+impl PairTail {
+    /// The tail of `groups`, when their last group holds one or two spheres.
+    fn of(groups: &[SphereLanes]) -> Option<Self> {
+        let last = groups.last()?;
+        let count = last.weight.iter().filter(|&&w| w != 0.0).count();
+        if !(1..=2).contains(&count) {
+            return None;
+        }
+        let mut lanes = SphereLanes { centre: [[1e6; LANES]; 3], grown: [0.0; LANES], weight: [0.0; LANES] };
+        for lane in 0..2 * count {
+            let sphere = lane % count;
+            for d in 0..3 {
+                lanes.centre[d][lane] = last.centre[d][sphere];
+            }
+            lanes.grown[lane] = last.grown[sphere];
+            lanes.weight[lane] = last.weight[sphere];
+        }
+        Some(Self { lanes, count })
+    }
+}
+
 /// How (−cos θ)^(β−1) is evaluated: by multiplication for the integral β that configs use,
 /// so the lane loop stays branch-free and vectorisable.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,6 +120,8 @@ pub struct PreparedField<'a> {
     field: Field,
     obstacles: &'a ObstacleSet,
     lanes: Vec<SphereLanes>,
+    /// The last group for two states at once (the AVX2 kernel's pair of steps).
+    pair_tail: Option<PairTail>,
     exponent: Exponent,
     /// Indices of the other obstacles.
     others: Vec<usize>,
@@ -102,6 +135,8 @@ pub struct PreparedField<'a> {
 pub(crate) struct SphereField<'a> {
     /// The spheres in lane groups.
     pub(crate) lanes: &'a [SphereLanes],
+    /// The last group laid out for two states, when it holds one or two spheres.
+    pub(crate) pair_tail: Option<&'a PairTail>,
     /// β − 1.
     pub(crate) power: u32,
     /// β.
@@ -117,6 +152,7 @@ impl<'a> PreparedField<'a> {
         let Exponent::Integral(power @ 0..=2) = self.exponent else { return None };
         (self.moving.is_none() && self.others.is_empty()).then_some(SphereField {
             lanes: &self.lanes,
+            pair_tail: self.pair_tail.as_ref(),
             power,
             beta: self.field.beta,
             lambda: self.field.lambda,
@@ -320,7 +356,8 @@ impl Field {
             3.0 => Exponent::Integral(2),
             _ => Exponent::General,
         };
-        PreparedField { field: *self, obstacles, lanes, exponent, others, moving: None }
+        let pair_tail = PairTail::of(&lanes);
+        PreparedField { field: *self, obstacles, lanes, pair_tail, exponent, others, moving: None }
     }
 
     /// Direction n (unit, obstacle → hand), distance ρ to the reference point and p to the

@@ -767,11 +767,12 @@ mod tests {
 
     #[test]
     fn the_sphere_kernel_agrees_with_the_generic_loops_bit_for_bit() {
-        // Three DoFs among spheres alone (the kernel's case) for β = 1, 2, 3 and one or six
-        // spheres, the hand passing close to them; the best build (the kernel where the CPU
-        // has AVX2) against the generic AVX2 and portable loops.
+        // Three DoFs among spheres alone (the kernel's case) for β = 1, 2, 3 and one to six
+        // spheres (full and part-filled groups of four), the hand passing close to them; the
+        // best build (the kernel where the CPU has AVX2) against the generic AVX2 and
+        // portable loops.
         let dmp = smooth_dmp(3);
-        for count in [1, 6] {
+        for count in [1, 2, 3, 5, 6] {
             let list: Vec<Obstacle> = (0..count)
                 .map(|i| Obstacle::Sphere {
                     center: [

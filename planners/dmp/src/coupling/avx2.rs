@@ -4,7 +4,7 @@
 
 use std::arch::x86_64::*;
 
-use super::{MIN_DISTANCE, SphereLanes};
+use super::{MIN_DISTANCE, PairTail, SphereLanes};
 
 #[target_feature(enable = "avx2")]
 #[inline]
@@ -55,7 +55,7 @@ fn accumulate<const N: u32>(
     let mut pushed = false;
     for group in groups {
         let approach = Approach::new(group, &yy, &vv);
-        if !approach.pushes() {
+        if approach.pushing() == 0 {
             continue; // moving away from all four: no push, no square root or division
         }
         pushed = true;
@@ -67,20 +67,26 @@ fn accumulate<const N: u32>(
 /// [`accumulate`] for two states at once, group by group, so that their square roots
 /// and divisions overlap (the integrator's two interleaved chains). A group is skipped
 /// only when it pushes neither; the other state's terms are then masked to +0, and
-/// adding +0 to a sum that started at +0 changes no bit.
+/// adding +0 to a sum that started at +0 changes no bit. A last group of one or two
+/// spheres is evaluated for both states in one register ([`PairTail`]).
 #[target_feature(enable = "avx2")]
 #[inline]
 fn accumulate_pair<const N: u32>(
     groups: &[SphereLanes],
+    tail: Option<&PairTail>,
     (yy_a, vv_a): ([__m256d; 3], [__m256d; 3]),
     (yy_b, vv_b): ([__m256d; 3], [__m256d; 3]),
     beta: f64,
 ) -> (Option<[__m256d; 3]>, Option<[__m256d; 3]>) {
     let (mut accumulated_a, mut accumulated_b) = ([_mm256_setzero_pd(); 3], [_mm256_setzero_pd(); 3]);
     let (mut pushed_a, mut pushed_b) = (false, false);
-    for group in groups {
+    let full = match tail {
+        Some(_) => &groups[..groups.len() - 1],
+        None => groups,
+    };
+    for group in full {
         let (a, b) = (Approach::new(group, &yy_a, &vv_a), Approach::new(group, &yy_b, &vv_b));
-        let (pushes_a, pushes_b) = (a.pushes(), b.pushes());
+        let (pushes_a, pushes_b) = (a.pushing() != 0, b.pushing() != 0);
         if !(pushes_a || pushes_b) {
             continue;
         }
@@ -88,6 +94,44 @@ fn accumulate_pair<const N: u32>(
         pushed_b |= pushes_b;
         a.add_terms::<N>(group, &vv_a, beta, &mut accumulated_a);
         b.add_terms::<N>(group, &vv_b, beta, &mut accumulated_b);
+    }
+    if let Some(tail) = tail {
+        // Lanes [a's spheres, b's spheres]: each lane's inputs are its state's, each term
+        // is computed as in the state's own group, and goes back to the lane it has there.
+        let one = tail.count == 1;
+        let mix = |a: &[__m256d; 3], b: &[__m256d; 3]| -> [__m256d; 3] {
+            std::array::from_fn(|d| {
+                if one {
+                    _mm256_blend_pd::<0b1110>(a[d], b[d])
+                } else {
+                    _mm256_blend_pd::<0b1100>(a[d], b[d])
+                }
+            })
+        };
+        let vv = mix(&vv_a, &vv_b);
+        let approach = Approach::new(&tail.lanes, &mix(&yy_a, &yy_b), &vv);
+        let (own_a, own_b) = if one { (0b0001, 0b0010) } else { (0b0011, 0b1100) };
+        let pushing = approach.pushing();
+        let (pushes_a, pushes_b) = (pushing & own_a != 0, pushing & own_b != 0);
+        if pushes_a || pushes_b {
+            pushed_a |= pushes_a;
+            pushed_b |= pushes_b;
+            let terms = approach.terms::<N>(&tail.lanes, &vv, beta);
+            let keep = _mm256_castsi256_pd(if one {
+                _mm256_set_epi64x(0, 0, 0, -1)
+            } else {
+                _mm256_set_epi64x(0, 0, -1, -1)
+            });
+            for d in 0..3 {
+                let b_in_place = if one {
+                    _mm256_permute_pd::<0b0101>(terms[d])
+                } else {
+                    _mm256_permute2f128_pd::<0x01>(terms[d], terms[d])
+                };
+                accumulated_a[d] = _mm256_add_pd(accumulated_a[d], _mm256_and_pd(terms[d], keep));
+                accumulated_b[d] = _mm256_add_pd(accumulated_b[d], _mm256_and_pd(b_in_place, keep));
+            }
+        }
     }
     (pushed_a.then_some(accumulated_a), pushed_b.then_some(accumulated_b))
 }
@@ -111,12 +155,12 @@ impl Approach {
         Self { r, along, towards, weight: load(&group.weight) }
     }
 
-    /// Whether some real sphere (weight ≠ 0, not padding) of the group is approached.
+    /// The lanes (a bit each) whose real sphere (weight ≠ 0, not padding) is approached.
     #[target_feature(enable = "avx2")]
     #[inline]
-    fn pushes(&self) -> bool {
+    fn pushing(&self) -> i32 {
         let real = _mm256_cmp_pd::<_CMP_NEQ_OQ>(self.weight, _mm256_setzero_pd());
-        _mm256_movemask_pd(_mm256_and_pd(self.towards, real)) != 0
+        _mm256_movemask_pd(_mm256_and_pd(self.towards, real))
     }
 
     /// Adds the group's pushing terms, lane-wise, to `accumulated`.
@@ -129,6 +173,16 @@ impl Approach {
         beta: f64,
         accumulated: &mut [__m256d; 3],
     ) {
+        let terms = self.terms::<N>(group, vv, beta);
+        for d in 0..3 {
+            accumulated[d] = _mm256_add_pd(accumulated[d], terms[d]);
+        }
+    }
+
+    /// The group's terms per axis and lane, +0 where the sphere does not push.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn terms<const N: u32>(&self, group: &SphereLanes, vv: &[__m256d; 3], beta: f64) -> [__m256d; 3] {
         let Self { r, along, towards, weight } = *self;
         let zero = _mm256_setzero_pd();
         let minimum = _mm256_set1_pd(MIN_DISTANCE);
@@ -144,13 +198,12 @@ impl Approach {
         let radial = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(beta), u), w);
         let push = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(p, minimum), _mm256_mul_pd(w, w));
         let active = _mm256_and_pd(towards, _mm256_cmp_pd::<_CMP_GT_OQ>(rho, zero));
-        for d in 0..3 {
+        std::array::from_fn(|d| {
             let an = _mm256_mul_pd(_mm256_mul_pd(a, r[d]), u);
             let bracket =
                 _mm256_add_pd(_mm256_mul_pd(_mm256_add_pd(vv[d], an), radial), _mm256_mul_pd(an, push));
-            let term = _mm256_mul_pd(power, bracket);
-            accumulated[d] = _mm256_add_pd(accumulated[d], _mm256_and_pd(active, term));
-        }
+            _mm256_and_pd(active, _mm256_mul_pd(power, bracket))
+        })
     }
 }
 
@@ -174,11 +227,12 @@ fn dot(a: &[__m256d; 3], b: &[__m256d; 3]) -> __m256d {
 #[inline]
 pub(crate) fn groups_in_lanes_pair<const N: u32>(
     groups: &[SphereLanes],
+    tail: Option<&PairTail>,
     a: ([__m256d; 3], [__m256d; 3]),
     b: ([__m256d; 3], [__m256d; 3]),
     beta: f64,
 ) -> (Option<__m256d>, Option<__m256d>) {
-    let (a, b) = accumulate_pair::<N>(groups, a, b, beta);
+    let (a, b) = accumulate_pair::<N>(groups, tail, a, b, beta);
     (a.map(|a| in_lanes(&a)), b.map(|b| in_lanes(&b)))
 }
 

@@ -182,6 +182,7 @@ fn coupling_pair<const POWER: u32>(
     let (speed2_a, speed2_b) = (speed_squared(v_a), speed_squared(v_b));
     let (total_a, total_b) = avx2::groups_in_lanes_pair::<POWER>(
         field.lanes,
+        field.pair_tail,
         (broadcast(y_a), broadcast(v_a)),
         (broadcast(y_b), broadcast(v_b)),
         field.beta,
