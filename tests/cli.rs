@@ -501,6 +501,26 @@ radius = 0.1
     assert!(trajectories.starts_with("id,t,x,y,z,"));
     assert_eq!(trajectories.lines().filter(|l| l.starts_with("clear,")).count(), 101);
     assert_eq!(trajectories.lines().filter(|l| l.starts_with("around,")).count(), 151);
+
+    // The summary alone: the same rows, and the earlier batch's trajectories.csv removed
+    // rather than left beside a summary it does not belong to.
+    let (out, stdout, stderr) = run(artifacts()
+        .command()
+        .arg("batch")
+        .arg(&config)
+        .arg("--out")
+        .arg(&out_dir)
+        .arg("--no-trajectories"));
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("trajectories.csv of an earlier batch"), "{stderr}");
+    assert!(stdout.contains("4 scenarios: 2 ok, 0 unsafe, 0 failed, 2 error;"), "{stdout}");
+    assert!(!stdout.contains("trajectories.csv"), "{stdout}");
+    assert!(!out_dir.join("trajectories.csv").exists());
+    let again = std::fs::read_to_string(out_dir.join("summary.csv")).unwrap();
+    let statuses = |text: &str| -> Vec<String> {
+        text.lines().map(|l| l.split(',').take(2).collect::<Vec<_>>().join(",")).collect()
+    };
+    assert_eq!(statuses(&again), statuses(&summary));
 }
 
 #[test]

@@ -10,7 +10,8 @@ use humotion_transport::{TrajectoryInfo, TrajectoryStatus};
 
 use super::{AnyPublisher, Failure, FormFlag, WireFlag, create, open_publisher, say};
 
-/// Plan many scenarios with one planner and write summary.csv and trajectories.csv.
+/// Plan many scenarios with one planner and write summary.csv and trajectories.csv (or the
+/// summary alone, `--no-trajectories`).
 ///
 /// The file has the [planner] section of a plan configuration and an array of
 /// [[scenario]] tables, each with an `id`, the fields of [task] and its own
@@ -44,6 +45,12 @@ pub struct Args {
     /// With --publish: send dense `samples` or cubic `pieces` (see `plan --wire`).
     #[arg(long, value_enum)]
     wire: Option<WireFlag>,
+    /// Write summary.csv only, not trajectories.csv (1000 five-second trajectories at
+    /// 1 kHz are about 1 GB of CSV, and formatting each one between plans leaves the next
+    /// plan with cold caches). A trajectories.csv left in the directory by an earlier batch
+    /// is removed. Publishing and --mcap are unaffected.
+    #[arg(long)]
+    no_trajectories: bool,
 }
 
 /// Counts and distributions over a batch, for the closing line.
@@ -86,8 +93,16 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         move |e| Failure::io(&path, e)
     };
     let mut summary = BatchSummaryCsv::new(create(&summary_path)?).map_err(io(&summary_path))?;
-    let mut trajectories =
-        BatchTrajectoriesCsv::new(create(&trajectories_path)?).map_err(io(&trajectories_path))?;
+    let mut trajectories = if args.no_trajectories {
+        match std::fs::remove_file(&trajectories_path) {
+            Ok(()) => eprintln!("humotion: removed {} of an earlier batch", trajectories_path.display()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(Failure::io(&trajectories_path, e)),
+        }
+        None
+    } else {
+        Some(BatchTrajectoriesCsv::new(create(&trajectories_path)?).map_err(io(&trajectories_path))?)
+    };
 
     let progress = indicatif::ProgressBar::new(config.scenarios.len() as u64);
     progress.set_style(
@@ -164,9 +179,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 tally.mean_jerks.push(result.metrics.mean_jerk_m_s3);
                 tally.worst_final_error_m = tally.worst_final_error_m.max(result.metrics.final_error_m);
                 summary.row(&scenario.id, SummaryRow::Planned(&result)).map_err(io(&summary_path))?;
-                trajectories
-                    .trajectory(&scenario.id, output.samples(), request.dof_count)
-                    .map_err(io(&trajectories_path))?;
+                if let Some(trajectories) = trajectories.as_mut() {
+                    trajectories
+                        .trajectory(&scenario.id, output.samples(), request.dof_count)
+                        .map_err(io(&trajectories_path))?;
+                }
                 if let (Some(recorder), Some(path)) = (recorder.as_mut(), &args.mcap) {
                     let base = humotion_host::output::mcap::scenario_prefix(&scenario.id);
                     let mut prefix = base.clone();
@@ -213,7 +230,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     progress.finish_and_clear();
     summary.finish().and_then(OutputFile::commit).map_err(io(&summary_path))?;
-    trajectories.finish().and_then(OutputFile::commit).map_err(io(&trajectories_path))?;
+    if let Some(trajectories) = trajectories {
+        trajectories.finish().and_then(OutputFile::commit).map_err(io(&trajectories_path))?;
+    }
     if let (Some(recorder), Some(path)) = (recorder, &args.mcap) {
         recorder.finish().and_then(OutputFile::commit).map_err(io(path))?;
         eprintln!("humotion: recorded {} plans in {}", prefixes.len(), path.display());
@@ -235,7 +254,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         tally.failed,
         tally.errors
     );
-    let files = format!("wrote {} and {}", summary_path.display(), trajectories_path.display());
+    let files = if args.no_trajectories {
+        format!("wrote {}", summary_path.display())
+    } else {
+        format!("wrote {} and {}", summary_path.display(), trajectories_path.display())
+    };
     if tally.plan_us.is_empty() {
         return say!("{counts}; no successful plans; {files}");
     }
