@@ -23,6 +23,8 @@ use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::shape::{Segment, SharedShape};
 
+mod clearance;
+
 type Point3 = [f64; 3];
 
 #[derive(Debug, Clone)]
@@ -37,6 +39,8 @@ pub struct ObstacleSet {
     items: Vec<(Geometry, Aabb)>,
     /// Spheres as compact `[x, y, z, r]` for the planners' inner loops.
     spheres: Vec<[f64; 4]>,
+    /// The obstacle index of each of `spheres`.
+    sphere_indices: Vec<usize>,
     /// Indices of the obstacles that are not spheres.
     others: Vec<usize>,
 }
@@ -118,11 +122,12 @@ impl ObstacleSet {
     fn clear(&mut self) {
         self.items.clear();
         self.spheres.clear();
+        self.sphere_indices.clear();
         self.others.clear();
     }
 
     fn fill(&mut self, obstacles: &[Obstacle]) -> Result<(), String> {
-        let Self { items, spheres, others } = self;
+        let Self { items, spheres, sphere_indices, others } = self;
         items.reserve(obstacles.len());
         for (i, obstacle) in obstacles.iter().enumerate() {
             obstacle.validate().map_err(|e| e.within(&format!("obstacles[{i}]")).to_string())?;
@@ -164,7 +169,10 @@ impl ObstacleSet {
                 Geometry::Shape { shape, pose } => shape.compute_aabb(pose),
             };
             match &geometry {
-                Geometry::Ball { center, radius } => spheres.push([center[0], center[1], center[2], *radius]),
+                Geometry::Ball { center, radius } => {
+                    spheres.push([center[0], center[1], center[2], *radius]);
+                    sphere_indices.push(i);
+                }
                 Geometry::Shape { .. } => others.push(i),
             }
             items.push((geometry, aabb));
@@ -470,6 +478,9 @@ impl ObstacleSet {
         since: f64,
         motions: &[ObstacleMotion],
     ) -> Option<PathClearance> {
+        if motions.iter().all(ObstacleMotion::is_fixed) {
+            return self.still_trajectory_clearance(samples);
+        }
         self.timed_polyline_clearance(
             samples.iter().map(|s| (s.t - since, [s.position[0], s.position[1], s.position[2]])),
             motions,

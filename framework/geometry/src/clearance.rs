@@ -1,0 +1,329 @@
+//! The clearance of a sampled trajectory among obstacles that stand still, as the host
+//! checks every plan before it accepts it: at 1 kHz a 5 s reach is 5000 segments.
+//!
+//! [`ObstacleSet::polyline_clearance`] walks segment by segment and, in each, obstacle by
+//! obstacle through [`ObstacleSet::segment_signed_distance_to`]; against five spheres at
+//! 1 kHz that took 0.73 ms, three times the DMP's planning and nine times the fPC's. Here
+//! each obstacle's closest approach is found on its own, the spheres four at a time in
+//! fixed lanes that share each segment's direction and length, with the same operations per
+//! segment and sphere as the walk. The closest approaches are then combined in the walk's
+//! order (the smallest distance; on a tie the earliest segment, then the lowest obstacle),
+//! so the answer is the walk's, bit for bit (tested against it).
+
+use humotion_sdk::Sample;
+
+use crate::{ObstacleSet, PathClearance, Point3, dot, sub};
+
+/// Spheres evaluated side by side.
+const LANES: usize = 4;
+
+/// One obstacle's closest approach: its signed distance, the index of the point that ends
+/// the segment (0 for the first point alone) and the fraction along it.
+#[derive(Debug, Clone, Copy)]
+struct Approach {
+    distance: f64,
+    point: usize,
+    fraction: f64,
+}
+
+impl Approach {
+    const NONE: Self = Self { distance: f64::INFINITY, point: usize::MAX, fraction: 0.0 };
+}
+
+fn position(sample: &Sample) -> Point3 {
+    [sample.position[0], sample.position[1], sample.position[2]]
+}
+
+impl ObstacleSet {
+    /// [`ObstacleSet::polyline_clearance`] of the samples' hand positions (their first three
+    /// DoFs), with the same answer.
+    pub(crate) fn still_trajectory_clearance(&self, samples: &[Sample]) -> Option<PathClearance> {
+        let first = samples.first()?;
+        if self.items.is_empty() {
+            return None;
+        }
+        // The walk keeps its first value (point 0, obstacle 0) unless a smaller one comes:
+        // a NaN there is never replaced, and elsewhere never taken.
+        let (distance, _) = self.segment_signed_distance_to(0, position(first), position(first));
+        let mut best = PathClearance { distance, obstacle: 0, segment: 0, fraction: 0.0 };
+        // The walk's order: by point (points 0 and 1 both end segment 0), then obstacle.
+        let mut best_point = 0;
+        let mut offer = |obstacle: usize, approach: Approach| {
+            let earlier = (approach.point, obstacle) < (best_point, best.obstacle);
+            if approach.distance < best.distance || (approach.distance == best.distance && earlier) {
+                let fraction = if approach.point == 0 { 0.0 } else { approach.fraction };
+                let segment = approach.point.saturating_sub(1);
+                best = PathClearance { distance: approach.distance, obstacle, segment, fraction };
+                best_point = approach.point;
+            }
+        };
+        for (spheres, indices) in self.spheres.chunks(LANES).zip(self.sphere_indices.chunks(LANES)) {
+            let approaches = spheres_closest(spheres, samples);
+            for (&obstacle, &approach) in indices.iter().zip(&approaches) {
+                if approach.point != usize::MAX {
+                    offer(obstacle, approach);
+                }
+            }
+        }
+        for &obstacle in &self.others {
+            let mut closest = Approach::NONE;
+            let mut a = position(first);
+            for (point, sample) in samples.iter().enumerate() {
+                let b = position(sample);
+                let (distance, fraction) = self.segment_signed_distance_to(obstacle, a, b);
+                if distance < closest.distance {
+                    closest = Approach { distance, point, fraction };
+                }
+                a = b;
+            }
+            if closest.point != usize::MAX {
+                offer(obstacle, closest);
+            }
+        }
+        Some(best)
+    }
+}
+
+/// The closest approach of the polyline through `samples` to each of up to [`LANES`]
+/// spheres (`[x, y, z, r]`); the lanes past `spheres.len()` are padding. In AVX2 where the
+/// CPU has it (the same operations: the same bits).
+fn spheres_closest(spheres: &[[f64; 4]], samples: &[Sample]) -> [Approach; LANES] {
+    // Padding: a point sphere far away, finite in every operation.
+    let sphere = |lane: usize| spheres.get(lane).copied().unwrap_or([1e6, 1e6, 1e6, 0.0]);
+    let lanes: [[f64; LANES]; 4] = std::array::from_fn(|k| std::array::from_fn(|lane| sphere(lane)[k]));
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 support was detected at run time.
+        return unsafe { avx2::spheres_closest(&lanes, samples) };
+    }
+    spheres_closest_portable(&lanes, samples)
+}
+
+/// [`spheres_closest`] on any CPU, for the spheres as `[x, y, z, r]` rows of lanes.
+fn spheres_closest_portable(lanes: &[[f64; LANES]; 4], samples: &[Sample]) -> [Approach; LANES] {
+    let centre: [Point3; LANES] =
+        std::array::from_fn(|lane| [lanes[0][lane], lanes[1][lane], lanes[2][lane]]);
+    let mut closest = [Approach::NONE; LANES];
+    let Some(first) = samples.first() else { return closest };
+    let mut a = position(first);
+    for (point, sample) in samples.iter().enumerate() {
+        let b = position(sample);
+        // `segment_signed_distance_to`'s sphere case, its direction and length shared.
+        let ab = sub(b, a);
+        let len2 = dot(ab, ab);
+        for lane in 0..LANES {
+            let s = if len2 > 0.0 { (dot(sub(centre[lane], a), ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            let at = [a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]];
+            let d = sub(centre[lane], at);
+            let distance = dot(d, d).sqrt() - lanes[3][lane];
+            if distance < closest[lane].distance {
+                closest[lane] = Approach { distance, point, fraction: s };
+            }
+        }
+        a = b;
+    }
+    closest
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    use humotion_sdk::Sample;
+
+    use super::{Approach, LANES, position};
+    use crate::{dot, sub};
+
+    /// [`super::spheres_closest_portable`] with the four spheres in one register per
+    /// coordinate: each operation of the scalar lane loop, in its order (no FMA), and the
+    /// clamp and the choice as the scalar ones treat NaN.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn spheres_closest(lanes: &[[f64; LANES]; 4], samples: &[Sample]) -> [Approach; LANES] {
+        // SAFETY: each row is four f64.
+        let load = |row: &[f64; LANES]| unsafe { _mm256_loadu_pd(row.as_ptr()) };
+        let (cx, cy, cz, radius) = (load(&lanes[0]), load(&lanes[1]), load(&lanes[2]), load(&lanes[3]));
+        let (zero, one) = (_mm256_setzero_pd(), _mm256_set1_pd(1.0));
+        let mut distance = _mm256_set1_pd(f64::INFINITY);
+        let (mut point, mut fraction) = (_mm256_set1_pd(-1.0), zero);
+        let Some(first) = samples.first() else { return [Approach::NONE; LANES] };
+        let mut a = position(first);
+        for (index, sample) in samples.iter().enumerate() {
+            let b = position(sample);
+            let ab = sub(b, a);
+            let len2 = dot(ab, ab);
+            let [ax, ay, az] = a.map(|x| _mm256_set1_pd(x));
+            let [abx, aby, abz] = ab.map(|x| _mm256_set1_pd(x));
+            let (add, mul) = (_mm256_add_pd, _mm256_mul_pd);
+            let along = add(
+                add(mul(_mm256_sub_pd(cx, ax), abx), mul(_mm256_sub_pd(cy, ay), aby)),
+                mul(_mm256_sub_pd(cz, az), abz),
+            );
+            // f64::clamp(0, 1): max and min return their second operand when either is NaN,
+            // so a NaN passes through as it does there; -0 stays -0.
+            let s = _mm256_min_pd(one, _mm256_max_pd(zero, _mm256_div_pd(along, _mm256_set1_pd(len2))));
+            let s = if len2 > 0.0 { s } else { zero };
+            let (dx, dy, dz) = (
+                _mm256_sub_pd(cx, add(ax, mul(s, abx))),
+                _mm256_sub_pd(cy, add(ay, mul(s, aby))),
+                _mm256_sub_pd(cz, add(az, mul(s, abz))),
+            );
+            let d = _mm256_sub_pd(_mm256_sqrt_pd(add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz))), radius);
+            let closer = _mm256_cmp_pd::<_CMP_LT_OQ>(d, distance);
+            distance = _mm256_blendv_pd(distance, d, closer);
+            fraction = _mm256_blendv_pd(fraction, s, closer);
+            point = _mm256_blendv_pd(point, _mm256_set1_pd(index as f64), closer);
+            a = b;
+        }
+        let mut rows = [[0.0; LANES]; 3];
+        // SAFETY: each row is four writable f64.
+        unsafe {
+            _mm256_storeu_pd(rows[0].as_mut_ptr(), distance);
+            _mm256_storeu_pd(rows[1].as_mut_ptr(), point);
+            _mm256_storeu_pd(rows[2].as_mut_ptr(), fraction);
+        }
+        // Point indices are exact in f64 (below 2⁵³); -1 is none.
+        std::array::from_fn(|lane| match rows[1][lane] {
+            p if p >= 0.0 => Approach { distance: rows[0][lane], point: p as usize, fraction: rows[2][lane] },
+            _ => Approach::NONE,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use humotion_sdk::{Obstacle, Sample};
+
+    use crate::ObstacleSet;
+
+    /// A small deterministic generator (xorshift), uniform in [0, 1).
+    struct Uniform(u64);
+
+    impl Uniform {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+
+        fn point(&mut self, scale: f64) -> [f64; 3] {
+            std::array::from_fn(|_| scale * (2.0 * self.next() - 1.0))
+        }
+    }
+
+    fn samples(points: &[[f64; 3]]) -> Vec<Sample> {
+        points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let mut sample = Sample { t: i as f64 * 1e-3, ..Sample::default() };
+                sample.position[..3].copy_from_slice(p);
+                sample
+            })
+            .collect()
+    }
+
+    /// The walk's answer ([`ObstacleSet::polyline_clearance`]) and the fast one's, which
+    /// must be the same to the bit.
+    fn both(
+        set: &ObstacleSet,
+        points: &[[f64; 3]],
+    ) -> (Option<crate::PathClearance>, Option<crate::PathClearance>) {
+        (set.polyline_clearance(points.iter().copied()), set.trajectory_clearance(&samples(points), 0.0, &[]))
+    }
+
+    #[test]
+    fn the_lanes_find_the_walks_closest_point_for_any_mix_of_obstacles() {
+        let mut random = Uniform(0x9e37_79b9_7f4a_7c15);
+        let mut inside = 0;
+        for case in 0..400 {
+            let spheres = [1, 3, 4, 5, 8, 9][case % 6];
+            let mut list: Vec<Obstacle> = (0..spheres)
+                .map(|_| Obstacle::Sphere { center: random.point(0.5), radius: 0.05 + 0.2 * random.next() })
+                .collect();
+            if case % 3 == 0 {
+                // Other shapes among the spheres, at several places in the list.
+                let capsule = Obstacle::Capsule { a: random.point(0.5), b: random.point(0.5), radius: 0.05 };
+                list.insert(case % list.len(), capsule);
+                let half = [0.1, 0.05, 0.2];
+                let rotation = [random.next(), random.next(), random.next()];
+                list.push(Obstacle::Box {
+                    center: random.point(0.5),
+                    half_extents: half,
+                    rotation_rpy: rotation,
+                });
+            }
+            if case % 7 == 0 {
+                list.push(list[0].clone()); // two obstacles at the same distance everywhere
+            }
+            let set = ObstacleSet::new(&list).unwrap();
+            // Paths of 1 to 60 points, some standing still for a while (zero-length segments).
+            let count = 1 + case % 60;
+            let mut points = vec![random.point(0.8)];
+            while points.len() < count {
+                let last = points[points.len() - 1];
+                let step = random.point(0.15);
+                let still = random.next() < 0.1;
+                points.push(if still { last } else { std::array::from_fn(|d| last[d] + step[d]) });
+            }
+            let (walk, lanes) = both(&set, &points);
+            assert_eq!(walk, lanes, "case {case}: {} obstacles, {count} points", list.len());
+            // The portable lanes too, where the best build is AVX2.
+            for chunk in set.spheres.chunks(super::LANES) {
+                let rows =
+                    std::array::from_fn(|k| std::array::from_fn(|l| chunk.get(l).map_or(0.0, |s| s[k])));
+                let (fast, portable) = (
+                    super::spheres_closest(chunk, &samples(&points)),
+                    super::spheres_closest_portable(&rows, &samples(&points)),
+                );
+                for (f, p) in fast.iter().zip(&portable).take(chunk.len()) {
+                    assert_eq!(
+                        (f.distance.to_bits(), f.point, f.fraction.to_bits()),
+                        (p.distance.to_bits(), p.point, p.fraction.to_bits()),
+                        "case {case}"
+                    );
+                }
+            }
+            inside += usize::from(walk.is_some_and(|c| c.distance < 0.0));
+        }
+        assert!(inside > 40, "paths that pass inside an obstacle were tested: {inside}");
+    }
+
+    #[test]
+    fn ties_go_to_the_earliest_segment_then_the_lowest_obstacle() {
+        // Two copies of a sphere: the lower index. A path symmetric about the sphere: its
+        // first segment of closest approach. Points 0 and 1 both end segment 0.
+        let sphere = Obstacle::Sphere { center: [0.0, 0.0, 0.0], radius: 0.1 };
+        let far = Obstacle::Sphere { center: [5.0, 0.0, 0.0], radius: 0.1 };
+        let set = ObstacleSet::new(&[far, sphere.clone(), sphere]).unwrap();
+        let points = [[-1.0, 0.5, 0.0], [-0.5, 0.5, 0.0], [0.0, 0.5, 0.0], [0.5, 0.5, 0.0], [0.0, 0.5, 0.0]];
+        let (walk, lanes) = both(&set, &points);
+        assert_eq!(walk, lanes);
+        let closest = lanes.unwrap();
+        assert_eq!((closest.obstacle, closest.segment), (1, 1), "{closest:?}");
+        assert!((closest.distance - 0.4).abs() < 1e-15 && closest.fraction == 1.0, "{closest:?}");
+        let points = [[0.0, 0.5, 0.0], [0.0, 0.5, 0.0]];
+        assert_eq!(both(&set, &points).0, both(&set, &points).1);
+        assert_eq!(both(&set, &points).1.unwrap().segment, 0);
+    }
+
+    #[test]
+    fn a_nan_is_kept_where_the_walk_keeps_it_and_skipped_elsewhere() {
+        let set = ObstacleSet::new(&[Obstacle::Sphere { center: [0.0; 3], radius: 0.1 }]).unwrap();
+        let nan = [f64::NAN, 0.0, 0.0];
+        let (walk, lanes) = both(&set, &[nan, [1.0, 0.0, 0.0]]);
+        let (walk, lanes) = (walk.unwrap(), lanes.unwrap());
+        assert!(walk.distance.is_nan() && lanes.distance.is_nan());
+        assert_eq!((walk.obstacle, walk.segment), (lanes.obstacle, lanes.segment));
+        let (walk, lanes) = both(&set, &[[1.0, 0.0, 0.0], nan, [0.5, 0.0, 0.0]]);
+        assert_eq!(walk, lanes);
+        assert_eq!(
+            ObstacleSet::new(&[]).unwrap().trajectory_clearance(&samples(&[[0.0; 3]]), 0.0, &[]),
+            None
+        );
+        assert_eq!(set.trajectory_clearance(&[], 0.0, &[]), None);
+    }
+}
