@@ -149,8 +149,38 @@ impl Dmp {
         self.rollout_with(rollout, out, Build::Best);
     }
 
+    /// [`Self::rollout`] with the output samples at the integration instants written by
+    /// the AVX2 sphere kernel as it goes (three DoFs among still spheres, the exact
+    /// integrator, `samples` one per instant at `rate_hz` = 1 / step): the same values as
+    /// the states copied afterwards, without a second pass over 5000 states. Returns whether
+    /// every position was finite when it wrote them, `None` when it did not (then the
+    /// states are in `out` as [`Self::rollout`] leaves them, and `samples` is untouched).
+    pub fn rollout_into_samples(
+        &self,
+        rollout: &Rollout<'_>,
+        out: &mut Integration,
+        samples: &mut [humotion_sdk::Sample],
+        rate_hz: f64,
+    ) -> Option<bool> {
+        self.rollout_inner(rollout, out, Build::Best, &mut Some((samples, rate_hz)))
+    }
+
     /// [`Self::rollout`] with a chosen build of the loops (tests compare them).
     fn rollout_with(&self, rollout: &Rollout<'_>, out: &mut Integration, build: Build) {
+        self.rollout_inner(rollout, out, build, &mut None);
+    }
+
+    /// The rollout, straight into `direct`'s samples where the sphere kernel runs at their
+    /// rate ([`Self::rollout_into_samples`]).
+    fn rollout_inner(
+        &self,
+        rollout: &Rollout<'_>,
+        out: &mut Integration,
+        build: Build,
+        direct: &mut Option<(&mut [humotion_sdk::Sample], f64)>,
+    ) -> Option<bool> {
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = direct;
         let simd = build != Build::Portable;
         let dofs = rollout.dofs;
         let steps = ((rollout.duration / rollout.step).ceil() as usize).max(1);
@@ -199,11 +229,29 @@ impl Dmp {
                 goal: std::array::from_fn(|dof| if dof < dofs { rollout.goal[dof] } else { 0.0 }),
                 scale,
             };
+            let coupled = spheres.as_ref().filter(|_| dofs >= 3);
+            #[cfg(target_arch = "x86_64")]
+            if let Some((samples, rate_hz)) = direct.as_mut()
+                && build == Build::Best
+                && has_avx2()
+                && dofs == 3
+                && samples.len() == steps + 1
+                && (h * *rate_hz - 1.0).abs() < 1e-9
+                && let Some(field) = coupled.and_then(PreparedField::spheres_only)
+            {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                let finite = unsafe {
+                    let mut sink = kernel::Samples::new(samples, *rate_hz, rollout.duration);
+                    stepper.run_spheres_into_samples_avx2(state, &field, &tables, steps, &mut sink);
+                    sink.finite()
+                };
+                out.tables = tables;
+                return Some(finite);
+            }
             // Every entry is overwritten: resizing fills only what grows.
             for values in [&mut out.y, &mut out.yd, &mut out.ydd] {
                 values.resize((steps + 1) * dofs, 0.0);
             }
-            let coupled = spheres.as_ref().filter(|_| dofs >= 3);
             match build {
                 Build::Best => stepper.run(state, coupled, &tables, dofs, out),
                 #[cfg(target_arch = "x86_64")]
@@ -212,7 +260,7 @@ impl Dmp {
                 _ => stepper.run_any::<false>(state, coupled, &tables, dofs, out),
             }
             out.tables = tables;
-            return;
+            return None;
         }
         let field = spheres.as_ref();
         #[cfg(target_arch = "x86_64")]
@@ -220,10 +268,11 @@ impl Dmp {
             // SAFETY: the CPU supports AVX2 (checked just above).
             unsafe { self.rk4_avx2(rollout, field, forcing, tables.lanes, &scale, state, out) };
             out.tables = tables;
-            return;
+            return None;
         }
         self.rk4::<false>(rollout, field, forcing, tables.lanes, &scale, state, out);
         out.tables = tables;
+        None
     }
 
     #[cfg(target_arch = "x86_64")]

@@ -418,12 +418,19 @@ impl Planner for DmpPlanner {
                 .then_some((&field, &obstacles)),
             moving: (!moving.is_empty()).then_some((&moving_set, motions.as_slice())),
         };
-        self.dmp.rollout(&rollout, &mut self.integration);
-        if !all_finite(&self.integration.y) {
-            return Err(PlanError::Internal("the DMP integration diverged (non-finite state)".into()));
-        }
+        let diverged = || PlanError::Internal("the DMP integration diverged (non-finite state)".into());
         let samples = output.allocate(request.sample_count())?;
-        resample(&self.integration, dofs, request, samples);
+        // At the integration rate the sphere kernel writes the samples as it goes.
+        match self.dmp.rollout_into_samples(&rollout, &mut self.integration, samples, request.rate_hz) {
+            Some(true) => {}
+            Some(false) => return Err(diverged()),
+            None => {
+                if !all_finite(&self.integration.y) {
+                    return Err(diverged());
+                }
+                resample(&self.integration, dofs, request, samples);
+            }
+        }
         Ok(PlanReport { stage: PlanStage::NotApplicable, via_points: Vec::new(), candidates_evaluated: 0 })
     }
 }
@@ -457,19 +464,53 @@ humotion_sdk::export_planner!(DmpPlanner);
 mod tests {
     use super::all_finite;
 
-    /// At 1 kHz output (the integration rate) the states are copied: the same samples as
-    /// the interpolation gives there, to rounding (it evaluates at u = 0 or 1).
+    /// At 1 kHz output (the integration rate) the samples are the states: on AVX2 written by
+    /// the sphere kernel as it goes, bit for bit the states of the same rollout copied
+    /// afterwards, and the interpolation's values there to rounding (it evaluates at u = 0
+    /// or 1).
     #[test]
     fn output_at_the_integration_rate_is_the_states() {
+        use humotion_geometry::ObstacleSet;
         use humotion_sdk::{Obstacle, PlanRequest, Planner, PlannerPlugin, Sample};
+
+        use crate::coupling::Field;
+        use crate::dmp::{Integration, Rollout};
+
         let mut planner = super::DmpPlanner::from_config("clearance = 0.05", ".".as_ref()).unwrap();
         let mut request = PlanRequest::point_to_point([-0.4, 0.1, 0.0], [0.4, -0.1, 0.1], 2.0, 1000.0);
         request.obstacles = vec![Obstacle::Sphere { center: [0.0, 0.05, 0.05], radius: 0.1 }];
         let mut copied = Vec::new();
         planner.plan(&request, &mut copied).unwrap();
         assert_eq!(copied.len(), 2001);
+        // The plan's rollout again, into the integration's rows.
+        let params = &planner.params;
+        let field = Field { lambda: params.lambda, beta: params.beta, clearance: params.clearance };
+        let obstacles = ObstacleSet::new(&request.obstacles).unwrap();
+        let rollout = Rollout {
+            dofs: 3,
+            start: &request.start.position[..3],
+            start_velocity: &request.start.velocity[..3],
+            goal: &request.goal.position[..3],
+            duration: request.duration,
+            step: params.step,
+            integrator: params.integrator,
+            field: Some((&field, &obstacles)),
+            moving: None,
+        };
+        let mut integration = Integration::default();
+        planner.dmp.rollout(&rollout, &mut integration);
+        let mut rows = vec![Sample::default(); copied.len()];
+        super::resample(&integration, 3, &request, &mut rows);
+        let bits = |s: &Sample| {
+            let values = [s.position, s.velocity, s.acceleration].concat();
+            (s.t.to_bits(), values.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+        };
+        for (i, (a, b)) in copied.iter().zip(&rows).enumerate() {
+            assert_eq!(bits(a), bits(b), "sample {i}: {a:?} against {b:?}");
+        }
+        assert_eq!(copied[700].position[..3], integration.y[700 * 3..701 * 3]);
         let mut interpolated = vec![Sample::default(); copied.len()];
-        super::interpolate(&planner.integration, 3, &request, &mut interpolated);
+        super::interpolate(&integration, 3, &request, &mut interpolated);
         for (a, b) in copied.iter().zip(&interpolated) {
             assert_eq!(a.t, b.t);
             for d in 0..6 {
@@ -478,8 +519,6 @@ mod tests {
                 assert!((a.acceleration[d] - b.acceleration[d]).abs() < 1e-6, "{a:?} {b:?}");
             }
         }
-        // The states themselves: sample i is state i.
-        assert_eq!(copied[700].position[..3], planner.integration.y[700 * 3..701 * 3]);
     }
 
     #[test]

@@ -11,8 +11,108 @@
 
 use std::arch::x86_64::*;
 
+use humotion_sdk::Sample;
+
 use super::{ExactStepper, Integration, Tables};
 use crate::coupling::{SphereField, avx2};
+
+/// Where the kernel writes each instant's position, velocity and acceleration
+/// (`[x, y, z, 0]` registers).
+trait Sink {
+    /// Instants the rows hold (the step count + 1).
+    fn instants(&self) -> usize;
+    /// Instant `n`'s state.
+    fn row(&mut self, n: usize, y: __m256d, yd: __m256d, ydd: __m256d);
+}
+
+/// The integration's rows: three DoFs each in `y`, `yd` and `ydd`.
+struct Rows<'a>(&'a mut Integration);
+
+impl Sink for Rows<'_> {
+    fn instants(&self) -> usize {
+        let Integration { y, yd, ydd, .. } = &*self.0;
+        // Rows of three, the same count in each (else none, which the kernel refuses).
+        if y.len() % 3 == 0 && yd.len() == y.len() && ydd.len() == y.len() { y.len() / 3 } else { 0 }
+    }
+
+    #[inline(always)]
+    fn row(&mut self, n: usize, y: __m256d, yd: __m256d, ydd: __m256d) {
+        // Three lanes as a two-lane and a one-lane store: masked stores (vmaskmovpd) are
+        // microcoded on AMD Zen (about 7 cycles each on Zen 3).
+        let store3 = |row: &mut [f64], value: __m256d| {
+            // SAFETY: `row` is three writable f64: two are written at 0, one at 2 (AVX2 is
+            // enabled in the kernel these calls are inlined into).
+            unsafe {
+                _mm_storeu_pd(row.as_mut_ptr(), _mm256_castpd256_pd128(value));
+                _mm_store_sd(row.as_mut_ptr().add(2), _mm256_extractf128_pd::<1>(value));
+            }
+        };
+        let rows = 3 * n..3 * n + 3;
+        store3(&mut self.0.y[rows.clone()], y);
+        store3(&mut self.0.yd[rows.clone()], yd);
+        store3(&mut self.0.ydd[rows], ydd);
+    }
+}
+
+/// Output samples at the integration instants: instant n is sample n, at n / `rate_hz`,
+/// the last at `duration` ([`humotion_sdk::PlanRequest::sample_time`]), DoFs 3..6 zero.
+/// Tracks whether every position is finite.
+pub(super) struct Samples<'a> {
+    pub(super) samples: &'a mut [Sample],
+    pub(super) rate_hz: f64,
+    pub(super) duration: f64,
+    /// All ones in a lane where some position was not finite.
+    not_finite: __m256d,
+}
+
+impl<'a> Samples<'a> {
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn new(samples: &'a mut [Sample], rate_hz: f64, duration: f64) -> Self {
+        Self { samples, rate_hz, duration, not_finite: _mm256_setzero_pd() }
+    }
+
+    /// Whether every position written was finite.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn finite(&self) -> bool {
+        _mm256_movemask_pd(self.not_finite) == 0
+    }
+}
+
+impl Sink for Samples<'_> {
+    fn instants(&self) -> usize {
+        self.samples.len()
+    }
+
+    #[inline(always)]
+    fn row(&mut self, n: usize, y: __m256d, yd: __m256d, ydd: __m256d) {
+        let last = self.samples.len() - 1;
+        let t = if n >= last { self.duration } else { n as f64 / self.rate_hz };
+        let sample = &mut self.samples[n];
+        // SAFETY: AVX2 is enabled in the kernel these calls are inlined into. A sample is
+        // 19 contiguous f64 (t, then six positions, velocities and accelerations): each
+        // vector store writes lanes [x, y, z, 0] (the fourth made +0 here) at the start of
+        // its row, and the two-lane stores zero the row's last two DoFs.
+        unsafe {
+            let zero = _mm256_setzero_pd();
+            let (y, yd) = (_mm256_blend_pd::<0b1000>(y, zero), _mm256_blend_pd::<0b1000>(yd, zero));
+            let ydd = _mm256_blend_pd::<0b1000>(ydd, zero);
+            let difference = _mm256_sub_pd(y, y);
+            self.not_finite =
+                _mm256_or_pd(self.not_finite, _mm256_cmp_pd::<_CMP_UNORD_Q>(difference, difference));
+            let base = std::ptr::from_mut(sample).cast::<f64>();
+            base.write(t);
+            for (offset, value) in [(1, y), (7, yd), (13, ydd)] {
+                _mm256_storeu_pd(base.add(offset), value);
+                _mm_storeu_pd(base.add(offset + 4), _mm256_castpd256_pd128(zero));
+            }
+        }
+    }
+}
 
 impl ExactStepper {
     /// [`ExactStepper::run`] for three DoFs among the still spheres of `field`.
@@ -27,29 +127,58 @@ impl ExactStepper {
         tables: &Tables,
         out: &mut Integration,
     ) {
-        match field.power {
-            0 => self.spheres::<0>(state, field, tables, out),
-            1 => self.spheres::<1>(state, field, tables, out),
-            _ => self.spheres::<2>(state, field, tables, out),
-        }
+        let steps = out.steps;
+        self.run_spheres_into(state, field, tables, steps, &mut Rows(out));
     }
 
+    /// [`Self::run_spheres_avx2`] writing each instant straight into `samples` (the
+    /// output at the integration rate), with the same values.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
-    fn spheres<const POWER: u32>(
+    pub(super) unsafe fn run_spheres_into_samples_avx2(
         &self,
         state: [f64; 12],
         field: &SphereField<'_>,
         tables: &Tables,
-        out: &mut Integration,
+        steps: usize,
+        samples: &mut Samples<'_>,
     ) {
-        const DOFS: usize = 3;
-        let steps = out.steps;
+        self.run_spheres_into(state, field, tables, steps, samples);
+    }
+
+    #[target_feature(enable = "avx2")]
+    fn run_spheres_into<S: Sink>(
+        &self,
+        state: [f64; 12],
+        field: &SphereField<'_>,
+        tables: &Tables,
+        steps: usize,
+        out: &mut S,
+    ) {
+        match field.power {
+            0 => self.spheres::<0, S>(state, field, tables, steps, out),
+            1 => self.spheres::<1, S>(state, field, tables, steps, out),
+            _ => self.spheres::<2, S>(state, field, tables, steps, out),
+        }
+    }
+
+    #[target_feature(enable = "avx2")]
+    fn spheres<const POWER: u32, S: Sink>(
+        &self,
+        state: [f64; 12],
+        field: &SphereField<'_>,
+        tables: &Tables,
+        steps: usize,
+        out: &mut S,
+    ) {
         assert!(
             tables.lanes == 4
                 && tables.forcing.len() >= (2 * steps + 1) * 4
                 && tables.drive_y.len() >= steps * 4
                 && tables.drive_z.len() >= steps * 4
-                && [&out.y, &out.yd, &out.ydd].iter().all(|v| v.len() == (steps + 1) * DOFS),
+                && out.instants() == steps + 1,
             "tables and output sized for three DoFs"
         );
         let set = _mm256_set1_pd;
@@ -74,24 +203,13 @@ impl ExactStepper {
         let drive =
             |n: usize| (row(&tables.drive_y[4 * n..4 * n + 4]), row(&tables.drive_z[4 * n..4 * n + 4]));
         // Row n of the output: the state and its acceleration under `push` (the coupling
-        // predicted for step n). Three lanes as a two-lane and a one-lane store: masked
-        // stores (vmaskmovpd) are microcoded on AMD Zen (about 7 cycles each on Zen 3).
+        // predicted for step n).
         let mut output = |n: usize, y: __m256d, z: __m256d, push: __m256d| {
             let acceleration = mul(
                 sub(sub(add(add(k_goal, mul(scale, forcing(n))), push), mul(k, y)), mul(d, z)),
                 inverse_tau2,
             );
-            let rows = 3 * n..3 * n + 3;
-            let store3 = |row: &mut [f64], value: __m256d| {
-                // SAFETY: `row` is three writable f64: two are written at 0, one at 2.
-                unsafe {
-                    _mm_storeu_pd(row.as_mut_ptr(), _mm256_castpd256_pd128(value));
-                    _mm_store_sd(row.as_mut_ptr().add(2), _mm256_extractf128_pd::<1>(value));
-                }
-            };
-            store3(&mut out.y[rows.clone()], y);
-            store3(&mut out.yd[rows.clone()], mul(z, velocity_scale));
-            store3(&mut out.ydd[rows], acceleration);
+            out.row(n, y, mul(z, velocity_scale), acceleration);
         };
         // Step n's linear part, known drive and the state at which its coupling is predicted
         // (`previous_push` the coupling of step n − 2).
@@ -223,4 +341,56 @@ fn scaled<const POWER: u32>(field: &SphereField<'_>, speed2: f64, total: __m256d
             _ => 1.0 / speed2,
         };
     _mm256_add_pd(zero, _mm256_mul_pd(_mm256_set1_pd(factor), _mm256_add_pd(zero, total)))
+}
+
+#[cfg(test)]
+mod tests {
+    use std::arch::x86_64::*;
+
+    use humotion_sdk::Sample;
+
+    use super::{Samples, Sink};
+
+    #[test]
+    fn the_sample_sink_writes_whole_samples_and_notices_a_position_that_is_not_finite() {
+        if !super::super::has_avx2() {
+            eprintln!("SKIPPED: this CPU has no AVX2, which the sink's kernel needs");
+            return;
+        }
+        let old = Sample { t: 9.0, position: [9.0; 6], velocity: [9.0; 6], acceleration: [9.0; 6] };
+        let mut samples = vec![old; 3];
+        // The fourth lane is not zero here: the sink must write +0 there, as the copy of
+        // three-DoF states does.
+        // SAFETY (every block below): the CPU has AVX2 (checked above).
+        let row = |a: f64, b: f64, c: f64| unsafe { _mm256_set_pd(-5.0, c, b, a) };
+        let zero = row(0.0, 0.0, 0.0);
+        unsafe {
+            let mut sink = Samples::new(&mut samples, 1000.0, 0.0025);
+            sink.row(0, row(1.0, 2.0, 3.0), row(4.0, 5.0, 6.0), row(7.0, 8.0, 9.5));
+            assert!(sink.finite());
+            sink.row(2, row(1.0, f64::INFINITY, 3.0), zero, zero);
+            assert!(!sink.finite(), "an infinite position");
+        }
+        let first = Sample {
+            t: 0.0,
+            position: [1.0, 2.0, 3.0, 0.0, 0.0, 0.0],
+            velocity: [4.0, 5.0, 6.0, 0.0, 0.0, 0.0],
+            acceleration: [7.0, 8.0, 9.5, 0.0, 0.0, 0.0],
+        };
+        assert_eq!(samples[0], first);
+        assert!(
+            [samples[0].position, samples[0].velocity, samples[0].acceleration]
+                .iter()
+                .all(|row| row[3..].iter().all(|v| v.to_bits() == 0))
+        );
+        assert_eq!(samples[1], old, "the sample between is untouched");
+        // The last sample is at the duration.
+        assert_eq!((samples[2].t, samples[2].position), (0.0025, [1.0, f64::INFINITY, 3.0, 0.0, 0.0, 0.0]));
+        let mut one = vec![old];
+        unsafe {
+            let mut sink = Samples::new(&mut one, 1000.0, 0.0);
+            sink.row(0, row(f64::NAN, 0.0, 0.0), zero, zero);
+            assert!(!sink.finite(), "a NaN position");
+        }
+    }
 }
