@@ -153,8 +153,9 @@ impl Dmp {
     /// the AVX2 sphere kernel as it goes (three DoFs among still spheres, the exact
     /// integrator, `samples` one per instant at `rate_hz` = 1 / step): the same values as
     /// the states copied afterwards, without a second pass over 5000 states. Returns whether
-    /// every position was finite when it wrote them, `None` when it did not (then the
-    /// states are in `out` as [`Self::rollout`] leaves them, and `samples` is untouched).
+    /// every position was finite when it wrote them (`out` then holds no rows: the samples
+    /// are the states), `None` when it did not (then the states are in `out` as
+    /// [`Self::rollout`] leaves them, and `samples` is untouched).
     pub fn rollout_into_samples(
         &self,
         rollout: &Rollout<'_>,
@@ -246,6 +247,10 @@ impl Dmp {
                     sink.finite()
                 };
                 out.tables = tables;
+                // No rows of an earlier rollout left beside this one's step count.
+                for values in [&mut out.y, &mut out.yd, &mut out.ydd] {
+                    values.clear();
+                }
                 return Some(finite);
             }
             // Every entry is overwritten: resizing fills only what grows.
