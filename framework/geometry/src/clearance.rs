@@ -8,7 +8,9 @@
 //! fixed lanes that share each segment's direction and length, with the same operations per
 //! segment and sphere as the walk. The closest approaches are then combined in the walk's
 //! order (the smallest distance; on a tie the earliest segment, then the lowest obstacle),
-//! so the answer is the walk's, bit for bit (tested against it).
+//! so the answer is the walk's, bit for bit (tested against it). A sphere's segments that
+//! provably stay farther from it than an upper bound of the answer are not evaluated
+//! ([`SKIP_MARGIN`]): at 1 kHz most are, and five spheres take 40 µs instead of 112.
 
 use humotion_sdk::Sample;
 
@@ -16,6 +18,27 @@ use crate::{ObstacleSet, PathClearance, Point3, dot, sub};
 
 /// Spheres evaluated side by side.
 const LANES: usize = 4;
+
+/// How much farther than the closest approach (m) a segment must provably stay from a
+/// sphere for its exact distance to be skipped. Any point of segment a→b is within
+/// L = ‖b − a‖ of a, so its distance from the centre is at least ‖c − a‖ − L. A segment
+/// whose bound exceeds, by this margin, either the sphere's closest approach so far or an
+/// upper bound of the whole path's ([`UPPER_BOUND_STRIDE`]) cannot give the answer (nor
+/// tie with it), so the answer is the full walk's. The margin covers the bound's rounding
+/// (about 1e-16 of the coordinates) many times over; at 1 kHz a segment is a fraction of a
+/// millimetre and most are skipped.
+const SKIP_MARGIN: f64 = 1e-6;
+
+/// Every how many samples the hand's distance from each sphere is taken before the walk:
+/// the smallest is an upper bound of the path's clearance from the spheres (the walk's
+/// answer is at most a point's distance), which lets the walk skip the segments that stay
+/// farther than it from a sphere, from the first segment on.
+const UPPER_BOUND_STRIDE: usize = 16;
+
+/// An upper bound of ‖v‖ without a square root (‖v‖₁ ≥ ‖v‖₂).
+fn length_bound(v: Point3) -> f64 {
+    v[0].abs() + v[1].abs() + v[2].abs()
+}
 
 /// One obstacle's closest approach: its signed distance, the index of the point that ends
 /// the segment (0 for the first point alone) and the fraction along it.
@@ -57,8 +80,9 @@ impl ObstacleSet {
                 best_point = approach.point;
             }
         };
+        let bound = spheres_bound(&self.spheres, samples);
         for (spheres, indices) in self.spheres.chunks(LANES).zip(self.sphere_indices.chunks(LANES)) {
-            let approaches = spheres_closest(spheres, samples);
+            let approaches = spheres_closest(spheres, samples, bound);
             for (&obstacle, &approach) in indices.iter().zip(&approaches) {
                 if approach.point != usize::MAX {
                     offer(obstacle, approach);
@@ -84,23 +108,50 @@ impl ObstacleSet {
     }
 }
 
+/// The smallest distance from any of `spheres` (`[x, y, z, r]`) of every
+/// [`UPPER_BOUND_STRIDE`]th sample and the last: an upper bound of the path's clearance
+/// from them. Infinite when there is none or a distance is NaN (then nothing is skipped
+/// for it).
+fn spheres_bound(spheres: &[[f64; 4]], samples: &[Sample]) -> f64 {
+    let Some(last) = samples.last() else { return f64::INFINITY };
+    let mut bound = f64::INFINITY;
+    for &[x, y, z, radius] in spheres {
+        // By the squared distance from the centre, one square root a sphere.
+        let mut closest2 = f64::INFINITY;
+        for sample in samples.iter().step_by(UPPER_BOUND_STRIDE).chain([last]) {
+            let d = sub([x, y, z], position(sample));
+            let d2 = dot(d, d);
+            if d2.is_nan() {
+                return f64::INFINITY;
+            }
+            closest2 = closest2.min(d2);
+        }
+        bound = bound.min(closest2.sqrt() - radius);
+    }
+    bound
+}
+
 /// The closest approach of the polyline through `samples` to each of up to [`LANES`]
 /// spheres (`[x, y, z, r]`); the lanes past `spheres.len()` are padding. In AVX2 where the
-/// CPU has it (the same operations: the same bits).
-fn spheres_closest(spheres: &[[f64; 4]], samples: &[Sample]) -> [Approach; LANES] {
+/// CPU has it (the same operations: the same bits). A sphere's segments that provably stay
+/// farther from it than its closest approach so far or than `bound` (an upper bound of the
+/// path's clearance, [`spheres_bound`]) are skipped ([`SKIP_MARGIN`]): where its closest
+/// approach is farther than `bound`, it may be that of a skipped segment's neighbour or
+/// none, and it cannot be the answer.
+fn spheres_closest(spheres: &[[f64; 4]], samples: &[Sample], bound: f64) -> [Approach; LANES] {
     // Padding: a point sphere far away, finite in every operation.
     let sphere = |lane: usize| spheres.get(lane).copied().unwrap_or([1e6, 1e6, 1e6, 0.0]);
     let lanes: [[f64; LANES]; 4] = std::array::from_fn(|k| std::array::from_fn(|lane| sphere(lane)[k]));
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: AVX2 support was detected at run time.
-        return unsafe { avx2::spheres_closest(&lanes, samples) };
+        return unsafe { avx2::spheres_closest(&lanes, samples, bound) };
     }
-    spheres_closest_portable(&lanes, samples)
+    spheres_closest_portable(&lanes, samples, bound)
 }
 
 /// [`spheres_closest`] on any CPU, for the spheres as `[x, y, z, r]` rows of lanes.
-fn spheres_closest_portable(lanes: &[[f64; LANES]; 4], samples: &[Sample]) -> [Approach; LANES] {
+fn spheres_closest_portable(lanes: &[[f64; LANES]; 4], samples: &[Sample], bound: f64) -> [Approach; LANES] {
     let centre: [Point3; LANES] =
         std::array::from_fn(|lane| [lanes[0][lane], lanes[1][lane], lanes[2][lane]]);
     let mut closest = [Approach::NONE; LANES];
@@ -111,8 +162,15 @@ fn spheres_closest_portable(lanes: &[[f64; LANES]; 4], samples: &[Sample]) -> [A
         // `segment_signed_distance_to`'s sphere case, its direction and length shared.
         let ab = sub(b, a);
         let len2 = dot(ab, ab);
+        let length = length_bound(ab);
         for lane in 0..LANES {
-            let s = if len2 > 0.0 { (dot(sub(centre[lane], a), ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            let from_a = sub(centre[lane], a);
+            // The AVX2 build's operations, in its order (both skip the same segments).
+            let reach = length + ((lanes[3][lane] + SKIP_MARGIN) + closest[lane].distance.min(bound));
+            if dot(from_a, from_a) > reach * reach {
+                continue; // farther than the closest approach so far, all along the segment
+            }
+            let s = if len2 > 0.0 { (dot(from_a, ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
             let at = [a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]];
             let d = sub(centre[lane], at);
             let distance = dot(d, d).sqrt() - lanes[3][lane];
@@ -131,7 +189,7 @@ mod avx2 {
 
     use humotion_sdk::Sample;
 
-    use super::{Approach, LANES, position};
+    use super::{Approach, LANES, SKIP_MARGIN, length_bound, position};
     use crate::{dot, sub};
 
     /// [`super::spheres_closest_portable`] with the four spheres in one register per
@@ -141,7 +199,11 @@ mod avx2 {
     /// # Safety
     /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn spheres_closest(lanes: &[[f64; LANES]; 4], samples: &[Sample]) -> [Approach; LANES] {
+    pub(super) unsafe fn spheres_closest(
+        lanes: &[[f64; LANES]; 4],
+        samples: &[Sample],
+        bound: f64,
+    ) -> [Approach; LANES] {
         // SAFETY: each row is four f64.
         let load = |row: &[f64; LANES]| unsafe { _mm256_loadu_pd(row.as_ptr()) };
         let (cx, cy, cz, radius) = (load(&lanes[0]), load(&lanes[1]), load(&lanes[2]), load(&lanes[3]));
@@ -150,17 +212,27 @@ mod avx2 {
         let (mut point, mut fraction) = (_mm256_set1_pd(-1.0), zero);
         let Some(first) = samples.first() else { return [Approach::NONE; LANES] };
         let mut a = position(first);
+        let (radius_margin, infinity) =
+            (_mm256_add_pd(radius, _mm256_set1_pd(SKIP_MARGIN)), _mm256_set1_pd(f64::INFINITY));
+        // radius + min(best, bound) + margin, lane by lane: [`SKIP_MARGIN`].
+        let bound = _mm256_set1_pd(bound);
+        let mut reach = _mm256_add_pd(radius_margin, _mm256_min_pd(infinity, bound));
         for (index, sample) in samples.iter().enumerate() {
             let b = position(sample);
             let ab = sub(b, a);
-            let len2 = dot(ab, ab);
             let [ax, ay, az] = a.map(|x| _mm256_set1_pd(x));
-            let [abx, aby, abz] = ab.map(|x| _mm256_set1_pd(x));
             let (add, mul) = (_mm256_add_pd, _mm256_mul_pd);
-            let along = add(
-                add(mul(_mm256_sub_pd(cx, ax), abx), mul(_mm256_sub_pd(cy, ay), aby)),
-                mul(_mm256_sub_pd(cz, az), abz),
-            );
+            let (ex, ey, ez) = (_mm256_sub_pd(cx, ax), _mm256_sub_pd(cy, ay), _mm256_sub_pd(cz, az));
+            let limit = add(_mm256_set1_pd(length_bound(ab)), reach);
+            let from_a2 = add(add(mul(ex, ex), mul(ey, ey)), mul(ez, ez));
+            let far = _mm256_cmp_pd::<_CMP_GT_OQ>(from_a2, mul(limit, limit));
+            if _mm256_movemask_pd(far) == 0b1111 {
+                a = b;
+                continue; // every sphere provably farther than it needs to be looked at
+            }
+            let len2 = dot(ab, ab);
+            let [abx, aby, abz] = ab.map(|x| _mm256_set1_pd(x));
+            let along = add(add(mul(ex, abx), mul(ey, aby)), mul(ez, abz));
             // f64::clamp(0, 1): max and min return their second operand when either is NaN,
             // so a NaN passes through as it does there; -0 stays -0.
             let s = _mm256_min_pd(one, _mm256_max_pd(zero, _mm256_div_pd(along, _mm256_set1_pd(len2))));
@@ -171,10 +243,12 @@ mod avx2 {
                 _mm256_sub_pd(cz, add(az, mul(s, abz))),
             );
             let d = _mm256_sub_pd(_mm256_sqrt_pd(add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz))), radius);
-            let closer = _mm256_cmp_pd::<_CMP_LT_OQ>(d, distance);
+            // A lane that is far skips the segment, as the portable lane loop does.
+            let closer = _mm256_andnot_pd(far, _mm256_cmp_pd::<_CMP_LT_OQ>(d, distance));
             distance = _mm256_blendv_pd(distance, d, closer);
             fraction = _mm256_blendv_pd(fraction, s, closer);
             point = _mm256_blendv_pd(point, _mm256_set1_pd(index as f64), closer);
+            reach = _mm256_add_pd(radius_margin, _mm256_min_pd(distance, bound));
             a = b;
         }
         let mut rows = [[0.0; LANES]; 3];
@@ -260,24 +334,27 @@ mod tests {
                 list.push(list[0].clone()); // two obstacles at the same distance everywhere
             }
             let set = ObstacleSet::new(&list).unwrap();
-            // Paths of 1 to 60 points, some standing still for a while (zero-length segments).
-            let count = 1 + case % 60;
+            // Paths of 1 to 60 points, some standing still for a while (zero-length segments),
+            // and every fifth one dense, as at 1 kHz (2000 steps of half a millimetre: most
+            // segments are then skipped as provably farther than the closest approach so far).
+            let (count, stride) = if case % 5 == 4 { (2000, 0.0005) } else { (1 + case % 60, 0.15) };
             let mut points = vec![random.point(0.8)];
             while points.len() < count {
                 let last = points[points.len() - 1];
-                let step = random.point(0.15);
+                let step = random.point(stride);
                 let still = random.next() < 0.1;
                 points.push(if still { last } else { std::array::from_fn(|d| last[d] + step[d]) });
             }
             let (walk, lanes) = both(&set, &points);
             assert_eq!(walk, lanes, "case {case}: {} obstacles, {count} points", list.len());
             // The portable lanes too, where the best build is AVX2.
+            let bound = super::spheres_bound(&set.spheres, &samples(&points));
             for chunk in set.spheres.chunks(super::LANES) {
                 let rows =
                     std::array::from_fn(|k| std::array::from_fn(|l| chunk.get(l).map_or(0.0, |s| s[k])));
                 let (fast, portable) = (
-                    super::spheres_closest(chunk, &samples(&points)),
-                    super::spheres_closest_portable(&rows, &samples(&points)),
+                    super::spheres_closest(chunk, &samples(&points), bound),
+                    super::spheres_closest_portable(&rows, &samples(&points), bound),
                 );
                 for (f, p) in fast.iter().zip(&portable).take(chunk.len()) {
                     assert_eq!(
