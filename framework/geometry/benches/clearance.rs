@@ -1,5 +1,6 @@
 //! The host's clearance check of a planned trajectory: a 5 s reach at 1 kHz (5001 samples,
-//! 5000 segments) against five spheres, as `verify` runs it before every plan is accepted.
+//! 5000 segments) against five spheres, and against a box and a capsule, as `verify` runs
+//! it before every plan is accepted.
 //!
 //! Run: `cargo bench -p humotion-geometry --bench clearance`
 
@@ -42,9 +43,30 @@ fn clearance(c: &mut Criterion) {
     }
 }
 
+fn shapes(c: &mut Criterion) {
+    // A table-top box below the reach and a capsule (an upright post) beside it.
+    let list = [
+        Obstacle::Box {
+            center: [0.0, 0.1, -0.25],
+            half_extents: [0.5, 0.4, 0.1],
+            rotation_rpy: [0.0, 0.0, 0.3],
+        },
+        Obstacle::Capsule { a: [0.1, -0.25, -0.3], b: [0.1, -0.25, 0.3], radius: 0.05 },
+    ];
+    let obstacles = ObstacleSet::new(&list).expect("shapes");
+    for count in [501, 5001] {
+        let samples = reach(count);
+        c.bench_function(&format!("trajectory clearance, {count} samples, a box and a capsule"), |b| {
+            b.iter(|| {
+                obstacles.trajectory_clearance(std::hint::black_box(&samples), 0.0, &[]).expect("obstacles")
+            })
+        });
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(3));
-    targets = clearance
+    targets = clearance, shapes
 }
 criterion_main!(benches);

@@ -8,9 +8,13 @@
 //! fixed lanes that share each segment's direction and length, with the same operations per
 //! segment and sphere as the walk. The closest approaches are then combined in the walk's
 //! order (the smallest distance; on a tie the earliest segment, then the lowest obstacle),
-//! so the answer is the walk's, bit for bit (tested against it). A sphere's segments that
-//! provably stay farther from it than an upper bound of the answer are not evaluated
-//! ([`SKIP_MARGIN`]): at 1 kHz most are, and five spheres take 40 µs instead of 112.
+//! so the answer is the walk's, bit for bit (tested against it).
+//!
+//! Segments that provably stay farther from an obstacle than an upper bound of the answer
+//! are not evaluated ([`SKIP_MARGIN`], [`UPPER_BOUND_STRIDE`]): at 1 kHz most are. Five
+//! spheres take 40 µs instead of 112; a box and a capsule, whose segments each take a
+//! golden-section search of some 60 distance queries, 0.59 ms instead of 47 (for them one
+//! query at a point clears the path for as far as its distance exceeds the bound).
 
 use humotion_sdk::Sample;
 
@@ -80,7 +84,7 @@ impl ObstacleSet {
                 best_point = approach.point;
             }
         };
-        let bound = spheres_bound(&self.spheres, samples);
+        let bound = spheres_bound(&self.spheres, samples).min(self.others_bound(samples));
         for (spheres, indices) in self.spheres.chunks(LANES).zip(self.sphere_indices.chunks(LANES)) {
             let approaches = spheres_closest(spheres, samples, bound);
             for (&obstacle, &approach) in indices.iter().zip(&approaches) {
@@ -90,14 +94,27 @@ impl ObstacleSet {
             }
         }
         for &obstacle in &self.others {
+            // Each segment's closest point is a golden-section search of some 60 distance
+            // queries; the signed distance changes no faster than the hand moves, so from a
+            // point at distance d the path stays beyond `threshold` for d − threshold of its
+            // length, and those segments are skipped (one query for many of them).
             let mut closest = Approach::NONE;
             let mut a = position(first);
+            let mut slack = f64::NEG_INFINITY; // path length from a still provably beyond
             for (point, sample) in samples.iter().enumerate() {
                 let b = position(sample);
-                let (distance, fraction) = self.segment_signed_distance_to(obstacle, a, b);
-                if distance < closest.distance {
-                    closest = Approach { distance, point, fraction };
+                let length = length_bound(sub(b, a));
+                if slack <= length {
+                    let threshold = closest.distance.min(bound);
+                    slack = self.signed_distance_to(obstacle, a) - threshold - SKIP_MARGIN;
                 }
+                if slack <= length {
+                    let (distance, fraction) = self.segment_signed_distance_to(obstacle, a, b);
+                    if distance < closest.distance {
+                        closest = Approach { distance, point, fraction };
+                    }
+                }
+                slack -= length; // now from b
                 a = b;
             }
             if closest.point != usize::MAX {
@@ -105,6 +122,23 @@ impl ObstacleSet {
             }
         }
         Some(best)
+    }
+
+    /// [`spheres_bound`] for the obstacles that are not spheres: the smallest signed
+    /// distance from any of them of every [`UPPER_BOUND_STRIDE`]th sample and the last.
+    fn others_bound(&self, samples: &[Sample]) -> f64 {
+        let Some(last) = samples.last() else { return f64::INFINITY };
+        let mut bound = f64::INFINITY;
+        for &obstacle in &self.others {
+            for sample in samples.iter().step_by(UPPER_BOUND_STRIDE).chain([last]) {
+                let distance = self.signed_distance_to(obstacle, position(sample));
+                if distance.is_nan() {
+                    return f64::INFINITY;
+                }
+                bound = bound.min(distance);
+            }
+        }
+        bound
     }
 }
 
