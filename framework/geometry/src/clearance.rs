@@ -12,7 +12,8 @@
 //!
 //! Segments that provably stay farther from an obstacle than an upper bound of the answer
 //! are not evaluated ([`SKIP_MARGIN`], [`UPPER_BOUND_STRIDE`]): at 1 kHz most are. Five
-//! spheres take 40 µs instead of 112; a box and a capsule, whose segments each take a
+//! spheres take 27 µs instead of 112 (a group of four is skipped whole for as long as
+//! the path stays beyond each of its spheres' reach); a box and a capsule, whose segments each take a
 //! golden-section search of some 60 distance queries, 0.59 ms instead of 47 (for them one
 //! query at a point clears the path for as far as its distance exceeds the bound).
 
@@ -42,6 +43,16 @@ const UPPER_BOUND_STRIDE: usize = 16;
 /// An upper bound of ‖v‖ without a square root (‖v‖₁ ≥ ‖v‖₂).
 fn length_bound(v: Point3) -> f64 {
     v[0].abs() + v[1].abs() + v[2].abs()
+}
+
+/// The smallest of the lanes' margins (how far the path may go and stay farther from each
+/// sphere than it needs to be looked at), −∞ if one is NaN: the path length along which a
+/// group of spheres is skipped whole.
+fn smallest(margins: [f64; LANES]) -> f64 {
+    if margins.iter().any(|m| m.is_nan()) {
+        return f64::NEG_INFINITY;
+    }
+    margins.into_iter().fold(f64::INFINITY, f64::min)
 }
 
 /// One obstacle's closest approach: its signed distance, the index of the point that ends
@@ -191,18 +202,26 @@ fn spheres_closest_portable(lanes: &[[f64; LANES]; 4], samples: &[Sample], bound
     let mut closest = [Approach::NONE; LANES];
     let Some(first) = samples.first() else { return closest };
     let mut a = position(first);
+    let mut slack = f64::NEG_INFINITY; // path length from a along which no lane needs a look
     for (point, sample) in samples.iter().enumerate() {
         let b = position(sample);
         // `segment_signed_distance_to`'s sphere case, its direction and length shared.
         let ab = sub(b, a);
-        let len2 = dot(ab, ab);
         let length = length_bound(ab);
+        if slack > length {
+            slack -= length;
+            a = b;
+            continue;
+        }
+        let len2 = dot(ab, ab);
+        let mut margins = [0.0; LANES];
         for lane in 0..LANES {
             let from_a = sub(centre[lane], a);
             // The AVX2 build's operations, in its order (both skip the same segments).
-            let reach = length + ((lanes[3][lane] + SKIP_MARGIN) + closest[lane].distance.min(bound));
-            if dot(from_a, from_a) > reach * reach {
-                continue; // farther than the closest approach so far, all along the segment
+            let reach = (lanes[3][lane] + SKIP_MARGIN) + closest[lane].distance.min(bound);
+            margins[lane] = dot(from_a, from_a).sqrt() - reach;
+            if margins[lane] > length {
+                continue; // farther than it needs to be looked at, all along the segment
             }
             let s = if len2 > 0.0 { (dot(from_a, ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
             let at = [a[0] + s * ab[0], a[1] + s * ab[1], a[2] + s * ab[2]];
@@ -212,6 +231,7 @@ fn spheres_closest_portable(lanes: &[[f64; LANES]; 4], samples: &[Sample], bound
                 closest[lane] = Approach { distance, point, fraction: s };
             }
         }
+        slack = smallest(margins) - length;
         a = b;
     }
     closest
@@ -223,7 +243,7 @@ mod avx2 {
 
     use humotion_sdk::Sample;
 
-    use super::{Approach, LANES, SKIP_MARGIN, length_bound, position};
+    use super::{Approach, LANES, SKIP_MARGIN, length_bound, position, smallest};
     use crate::{dot, sub};
 
     /// [`super::spheres_closest_portable`] with the four spheres in one register per
@@ -251,18 +271,29 @@ mod avx2 {
         // radius + min(best, bound) + margin, lane by lane: [`SKIP_MARGIN`].
         let bound = _mm256_set1_pd(bound);
         let mut reach = _mm256_add_pd(radius_margin, _mm256_min_pd(infinity, bound));
+        let mut slack = f64::NEG_INFINITY; // as in the portable loop
         for (index, sample) in samples.iter().enumerate() {
             let b = position(sample);
             let ab = sub(b, a);
+            let length = length_bound(ab);
+            if slack > length {
+                slack -= length;
+                a = b;
+                continue;
+            }
             let [ax, ay, az] = a.map(|x| _mm256_set1_pd(x));
             let (add, mul) = (_mm256_add_pd, _mm256_mul_pd);
             let (ex, ey, ez) = (_mm256_sub_pd(cx, ax), _mm256_sub_pd(cy, ay), _mm256_sub_pd(cz, az));
-            let limit = add(_mm256_set1_pd(length_bound(ab)), reach);
             let from_a2 = add(add(mul(ex, ex), mul(ey, ey)), mul(ez, ez));
-            let far = _mm256_cmp_pd::<_CMP_GT_OQ>(from_a2, mul(limit, limit));
+            let margin = _mm256_sub_pd(_mm256_sqrt_pd(from_a2), reach);
+            let far = _mm256_cmp_pd::<_CMP_GT_OQ>(margin, _mm256_set1_pd(length));
+            let mut margins = [0.0; LANES];
+            // SAFETY: four writable f64.
+            unsafe { _mm256_storeu_pd(margins.as_mut_ptr(), margin) };
+            slack = smallest(margins) - length;
             if _mm256_movemask_pd(far) == 0b1111 {
                 a = b;
-                continue; // every sphere provably farther than it needs to be looked at
+                continue; // every sphere farther than it needs to be looked at
             }
             let len2 = dot(ab, ab);
             let [abx, aby, abz] = ab.map(|x| _mm256_set1_pd(x));
