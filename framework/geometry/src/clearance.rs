@@ -12,9 +12,9 @@
 //!
 //! Segments that provably stay farther from an obstacle than an upper bound of the answer
 //! are not evaluated ([`SKIP_MARGIN`], [`UPPER_BOUND_STRIDE`]): at 1 kHz most are. Five
-//! spheres take 27 µs instead of 112 (a group of four is skipped whole for as long as
-//! the path stays beyond each of its spheres' reach); a box and a capsule, whose segments each take a
-//! golden-section search of some 60 distance queries, 0.59 ms instead of 47 (for them one
+//! spheres take 27 µs instead of 112 (a group of four is skipped whole for as long as the
+//! path stays beyond each of its spheres' reach); a box and a capsule, whose segments each
+//! take a golden-section search of some 60 distance queries, 0.59 ms instead of 47 (one
 //! query at a point clears the path for as far as its distance exceeds the bound).
 
 use humotion_sdk::Sample;
