@@ -25,7 +25,52 @@ pub struct Metrics {
 }
 
 fn norm3(v: &[f64]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    squared(v).sqrt()
+}
+
+fn squared(v: &[f64]) -> f64 {
+    v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+}
+
+/// Metrics' blocks of windows.
+const BLOCK: usize = 8;
+
+/// Each value's square root, as `f64::sqrt` gives it (correctly rounded either way).
+fn roots(values: [f64; BLOCK]) -> [f64; BLOCK] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_loadu_pd, _mm_sqrt_pd, _mm_storeu_pd};
+        let mut out = [0.0; BLOCK];
+        for (pair, into) in values.chunks_exact(2).zip(out.chunks_exact_mut(2)) {
+            // SAFETY: SSE2 is part of x86-64; each pair is two readable and two writable f64.
+            unsafe { _mm_storeu_pd(into.as_mut_ptr(), _mm_sqrt_pd(_mm_loadu_pd(pair.as_ptr()))) };
+        }
+        out
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    values.map(f64::sqrt)
+}
+
+/// Each `values[i] / by[i]`, as `/` gives it.
+fn quotients(values: [f64; BLOCK], by: [f64; BLOCK]) -> [f64; BLOCK] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_div_pd, _mm_loadu_pd, _mm_storeu_pd};
+        let mut out = [0.0; BLOCK];
+        for ((pair, by), into) in values.chunks_exact(2).zip(by.chunks_exact(2)).zip(out.chunks_exact_mut(2))
+        {
+            // SAFETY: SSE2 is part of x86-64; each pair is two readable and two writable f64.
+            unsafe {
+                _mm_storeu_pd(
+                    into.as_mut_ptr(),
+                    _mm_div_pd(_mm_loadu_pd(pair.as_ptr()), _mm_loadu_pd(by.as_ptr())),
+                )
+            };
+        }
+        out
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    std::array::from_fn(|i| values[i] / by[i])
 }
 
 impl Metrics {
@@ -53,7 +98,6 @@ impl Metrics {
         // of the sums, so that they overlap; the sums are then taken in the samples' order.
         // The jerk's norm is divided by the step once (not each component), and the peak
         // speed is found by its square: one square root and one division a sample fewer.
-        const BLOCK: usize = 8;
         let (mut path_length_m, mut jerk_sum, mut jerks) = (0.0, 0.0, 0usize);
         let speed2 = |s: &Sample| {
             s.velocity[0] * s.velocity[0] + s.velocity[1] * s.velocity[1] + s.velocity[2] * s.velocity[2]
@@ -65,17 +109,20 @@ impl Metrics {
         let mut start = 0;
         while start + 1 < samples.len() {
             let block = &samples[start..(start + BLOCK + 1).min(samples.len())];
-            let (mut lengths, mut jerk, mut timed, mut speeds2) =
-                ([0.0; BLOCK], [0.0; BLOCK], [false; BLOCK], [0.0; BLOCK]);
+            let (mut lengths2, mut jerk2, mut steps, mut timed, mut speeds2) =
+                ([0.0; BLOCK], [0.0; BLOCK], [1.0; BLOCK], [false; BLOCK], [0.0; BLOCK]);
             for (i, w) in block.windows(2).enumerate() {
                 let (a, b) = (&w[0], &w[1]);
                 let step = |k: usize| b.position[k] - a.position[k];
-                lengths[i] = norm3(&[step(0), step(1), step(2)]);
+                lengths2[i] = squared(&[step(0), step(1), step(2)]);
                 let change = |k: usize| b.acceleration[k] - a.acceleration[k];
-                jerk[i] = norm3(&[change(0), change(1), change(2)]) / (b.t - a.t);
+                jerk2[i] = squared(&[change(0), change(1), change(2)]);
+                steps[i] = b.t - a.t;
                 timed[i] = b.t > a.t;
                 speeds2[i] = speed2(b);
             }
+            // Square roots and divisions two at a time (they share one unit of the core).
+            let (lengths, jerk) = (roots(lengths2), quotients(roots(jerk2), steps));
             for i in 0..block.len() - 1 {
                 path_length_m += lengths[i];
                 if timed[i] {
