@@ -266,11 +266,11 @@ mod avx2 {
         let (mut point, mut fraction) = (_mm256_set1_pd(-1.0), zero);
         let Some(first) = samples.first() else { return [Approach::NONE; LANES] };
         let mut a = position(first);
-        let (radius_margin, infinity) =
-            (_mm256_add_pd(radius, _mm256_set1_pd(SKIP_MARGIN)), _mm256_set1_pd(f64::INFINITY));
-        // radius + min(best, bound) + margin, lane by lane: [`SKIP_MARGIN`].
+        let radius_margin = _mm256_add_pd(radius, _mm256_set1_pd(SKIP_MARGIN));
+        // radius + margin + min(best, bound), lane by lane ([`SKIP_MARGIN`]); best starts
+        // infinite and `bound` is never NaN, so the minimum starts as `bound`.
         let bound = _mm256_set1_pd(bound);
-        let mut reach = _mm256_add_pd(radius_margin, _mm256_min_pd(infinity, bound));
+        let mut reach = _mm256_add_pd(radius_margin, bound);
         let mut slack = f64::NEG_INFINITY; // as in the portable loop
         for (index, sample) in samples.iter().enumerate() {
             let b = position(sample);

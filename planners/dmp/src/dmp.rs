@@ -243,7 +243,7 @@ impl Dmp {
                 // SAFETY: the CPU supports AVX2 (checked just above).
                 let finite = unsafe {
                     let mut sink = kernel::Samples::new(samples, *rate_hz, rollout.duration);
-                    stepper.run_spheres_into_samples_avx2(state, &field, &tables, steps, &mut sink);
+                    stepper.run_spheres_into(state, &field, &tables, steps, &mut sink);
                     sink.finite()
                 };
                 out.tables = tables;

@@ -18,7 +18,7 @@ use crate::coupling::{SphereField, avx2};
 
 /// Where the kernel writes each instant's position, velocity and acceleration
 /// (`[x, y, z, 0]` registers).
-trait Sink {
+pub(super) trait Sink {
     /// Instants the rows hold (the step count + 1).
     fn instants(&self) -> usize;
     /// Instant `n`'s state.
@@ -128,28 +128,18 @@ impl ExactStepper {
         out: &mut Integration,
     ) {
         let steps = out.steps;
-        self.run_spheres_into(state, field, tables, steps, &mut Rows(out));
+        // SAFETY: this function's caller guarantees AVX2, as the callee requires.
+        unsafe { self.run_spheres_into(state, field, tables, steps, &mut Rows(out)) };
     }
 
-    /// [`Self::run_spheres_avx2`] writing each instant straight into `samples` (the
-    /// output at the integration rate), with the same values.
+    /// [`Self::run_spheres_avx2`] for `steps` steps into any sink: the integration's rows,
+    /// or [`Samples`] (the output at the integration rate, each instant written straight
+    /// into its sample, with the same values).
     ///
     /// # Safety
     /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn run_spheres_into_samples_avx2(
-        &self,
-        state: [f64; 12],
-        field: &SphereField<'_>,
-        tables: &Tables,
-        steps: usize,
-        samples: &mut Samples<'_>,
-    ) {
-        self.run_spheres_into(state, field, tables, steps, samples);
-    }
-
-    #[target_feature(enable = "avx2")]
-    fn run_spheres_into<S: Sink>(
+    pub(super) unsafe fn run_spheres_into<S: Sink>(
         &self,
         state: [f64; 12],
         field: &SphereField<'_>,
