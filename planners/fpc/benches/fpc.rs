@@ -1,6 +1,7 @@
 //! Planning speed of the fPC planner, in-process (no plugin boundary):
 //! - a direct 6-DoF plan (5 s at 100 Hz, with velocities and accelerations);
-//! - the same plan as cubic pieces, one evaluation of them, and their dense samples;
+//! - the same plan as cubic pieces, one evaluation of them, and their samples at 1 kHz and
+//!   100 Hz;
 //! - obstacle plans on random scenes of the paper's four classes at 10 to 10⁴ samples.
 //!
 //! Each obstacle benchmark cycles through 200 fixed random scenes of its class, so the
@@ -63,6 +64,11 @@ fn compact(c: &mut Criterion) {
     let mut dense = vec![Sample::default(); 5001];
     c.bench_function("dense samples from the pieces, 5 s at 1 kHz, 6 DoFs", |b| {
         b.iter(|| pieces.sample_into(1000.0, std::hint::black_box(&mut dense)))
+    });
+    // The host's samples of the pieces at the request's 100 Hz: two a piece, so each
+    // piece's preparation weighs as much as its samples.
+    c.bench_function("samples from the pieces, 5 s at 100 Hz, 6 DoFs", |b| {
+        b.iter(|| pieces.sample_into(100.0, std::hint::black_box(&mut dense[..501])))
     });
 }
 

@@ -1,11 +1,15 @@
 //! The plan as its exact cubic pieces ([`humotion_sdk::Piece`]): per leg and basis
 //! interval, the segment spline's cubic in seconds from the interval's start. The planner's
-//! dense samples are these pieces sampled (`FpcPlanner::plan`).
+//! dense samples are these pieces sampled ([`sample`]): by the SDK's sampler from the
+//! written pieces, or, for a one-leg plan, straight from the knots with the same operations.
 
-use humotion_sdk::{Piece, PieceBuffer, PlanError, PlanRequest};
+use humotion_sdk::{Piece, PieceBuffer, PlanError, PlanRequest, Sample};
 
 use crate::model::GroupModel;
 use crate::plan::{PlannedPath, orientation_rhs};
+
+/// One group's combined knots (value and moment, lane-wise), as the knot maps write them.
+type Knots = Vec<[[f64; 4]; 2]>;
 
 /// One group's piece: start time (s) and the coefficients of `s^j`, lane-wise (three DoFs
 /// and a zero lane).
@@ -74,6 +78,65 @@ struct OneLeg<'a> {
     orientation: &'a [[[f64; 4]; 2]],
 }
 
+/// `path`'s one leg, with both groups' knots combined into `position` and `orientation`,
+/// where the plan is one leg of 6 DoFs on groups of the same intervals (every piece then
+/// has the same breaks in both groups).
+fn one_leg<'s>(
+    groups: &[GroupModel],
+    request: &PlanRequest,
+    path: &PlannedPath,
+    (position, orientation): (&'s mut Knots, &'s mut Knots),
+) -> Option<OneLeg<'s>> {
+    let ([leg], 6) = (path.segments.as_slice(), request.dof_count) else { return None };
+    if groups[0].intervals() != groups[1].intervals() {
+        return None;
+    }
+    groups[0].combine_knots_affine(&leg.tau_rhs(), position);
+    groups[1].combine_knots_affine(&orientation_rhs(request), orientation);
+    let intervals = groups[0].intervals();
+    Some(OneLeg {
+        start: leg.start_time,
+        step: leg.duration / intervals as f64,
+        scale: (intervals as f64 / leg.duration, intervals as f64 / request.duration),
+        position,
+        orientation,
+    })
+}
+
+/// `path`'s dense samples at `request`'s times into `out`: bit for bit the samples of its
+/// pieces ([`compact`]) by [`humotion_sdk::Pieces::sample_into`]. A one-leg 6-DoF plan on a
+/// CPU with AVX2 and FMA is sampled straight from its knots, each piece's cubic in
+/// registers for its samples and never written (the direct plan at 100 Hz has two samples
+/// a piece, so writing the pieces and reading them back cost as much as the samples), and
+/// with the sample times divided four at a time ahead of the walk: the direct 6-DoF plan
+/// 6.0–6.2 → 4.7 µs (`cargo bench -p humotion-fpc --bench fpc -- direct`). Any other
+/// plan's pieces are written into `pieces` first.
+pub fn sample(
+    groups: &[GroupModel],
+    request: &PlanRequest,
+    path: &PlannedPath,
+    pieces: &mut Vec<Piece>,
+    scratch: &mut CompactScratch,
+    out: &mut [Sample],
+) -> Result<(), PlanError> {
+    #[cfg(target_arch = "x86_64")]
+    if fused::available()
+        && let Some(leg) =
+            one_leg(groups, request, path, (&mut scratch.knots, &mut scratch.orientation_knots))
+    {
+        // SAFETY: AVX2 and FMA support was detected at run time.
+        unsafe { fused::sample_into(&leg, request.duration, request.rate_hz, &mut scratch.times, out) };
+        return Ok(());
+    }
+    compact(groups, request, path, pieces, scratch)?;
+    // Valid by construction (one piece per basis interval, starts increasing, finite
+    // coefficients from a checked basis): not read again (`Pieces::new` would).
+    let view = humotion_sdk::Pieces::trusted(request.dof_count, pieces, request.duration)
+        .ok_or_else(|| PlanError::Internal("the plan has no pieces".into()))?;
+    view.sample_into(request.rate_hz, out);
+    Ok(())
+}
+
 impl OneLeg<'_> {
     /// Writes the pieces, compiled for AVX2 where the CPU has it (the same operations:
     /// bit-identical).
@@ -111,6 +174,8 @@ pub struct CompactScratch {
     orientation_knots: Vec<[[f64; 4]; 2]>,
     position: Vec<GroupPiece>,
     orientation: Vec<GroupPiece>,
+    /// The sample times of [`sample`]'s one-leg path.
+    times: Vec<f64>,
 }
 
 /// Walks the merged breaks of the position's and the orientation's pieces (each ending at
@@ -149,25 +214,10 @@ pub fn compact(
     out: &mut dyn PieceBuffer,
     scratch: &mut CompactScratch,
 ) -> Result<(), PlanError> {
-    if let ([leg], 6) = (path.segments.as_slice(), request.dof_count)
-        && groups[0].intervals() == groups[1].intervals()
-    {
+    if let Some(leg) = one_leg(groups, request, path, (&mut scratch.knots, &mut scratch.orientation_knots)) {
         // One leg over the whole motion: both groups' pieces share their breaks, and each
         // piece is written once, straight from the two groups' knots.
-        groups[0].combine_knots_affine(&leg.tau_rhs(), &mut scratch.knots);
-        groups[1].combine_knots_affine(&orientation_rhs(request), &mut scratch.orientation_knots);
-        let intervals = groups[0].intervals();
-        let (a, b) = (intervals as f64 / leg.duration, intervals as f64 / request.duration);
-        let step = leg.duration / intervals as f64;
-        let pieces = out.allocate(intervals)?;
-        let one_leg = OneLeg {
-            start: leg.start_time,
-            step,
-            scale: (a, b),
-            position: &scratch.knots,
-            orientation: &scratch.orientation_knots,
-        };
-        one_leg.write(pieces);
+        leg.write(out.allocate(leg.position.len() - 1)?);
         return Ok(());
     }
     if request.dof_count == 3 {
@@ -206,4 +256,159 @@ pub fn compact(
         }
     });
     Ok(())
+}
+
+/// [`sample`]'s one-leg path in AVX2 and FMA: [`OneLeg::write`]'s pieces and the SDK
+/// sampler's walk over them, with each piece's two groups (`[x, y, z, 0]` lanes) in
+/// registers. Every value comes from the same operations in the same order as the written
+/// pieces sampled by the SDK (lane-wise `interval_coefficients`, `in_seconds`, the
+/// sampler's 2 c₂, 3 c₃, 6 c₃ and its Horner chains in fused multiply-adds), so the samples
+/// are bit-identical (tested).
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod fused {
+    use std::arch::x86_64::*;
+
+    use humotion_sdk::Sample;
+
+    use super::OneLeg;
+
+    /// A sample as 19 numbers: t, then position, velocity and acceleration of six DoFs.
+    const WORDS: usize = 19;
+    const _: () = assert!(size_of::<Sample>() == WORDS * 8 && align_of::<Sample>() == 8);
+
+    /// Whether this CPU runs the fused path (detected once, then a cached load).
+    pub(crate) fn available() -> bool {
+        static FEATURES: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *FEATURES.get_or_init(|| is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
+    }
+
+    /// One group's cubic on one interval, in seconds from its start, with the derived
+    /// coefficients of its velocity and acceleration.
+    #[derive(Clone, Copy)]
+    struct Cubic {
+        c: [__m256d; 4],
+        twice_c2: __m256d,
+        thrice_c3: __m256d,
+        six_c3: __m256d,
+    }
+
+    /// The cubic between knots `left` and `right` (value, moment), scaled by `scale` =
+    /// (a, a², a³) for u = s · a.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn cubic(left: &[[f64; 4]; 2], right: &[[f64; 4]; 2], scale: &[__m256d; 3]) -> Cubic {
+        // SAFETY: each row has 4 elements, read unaligned.
+        let load = |row: &[f64; 4]| unsafe { _mm256_loadu_pd(row.as_ptr()) };
+        let (y0, m0, y1, m1) = (load(&left[0]), load(&left[1]), load(&right[0]), load(&right[1]));
+        let times = |k: f64, v| _mm256_mul_pd(_mm256_set1_pd(k), v);
+        let sub = |a, b| _mm256_sub_pd(a, b);
+        // `interval_coefficients`: c₁ = y₁ − y₀ − 2 m₀ − m₁, c₂ = 3 m₀, c₃ = m₁ − m₀.
+        let c1 = sub(sub(sub(y1, y0), times(2.0, m0)), m1);
+        let (c2, c3) = (times(3.0, m0), sub(m1, m0));
+        // `in_seconds`, then the sampler's preparation.
+        let c = [y0, _mm256_mul_pd(c1, scale[0]), _mm256_mul_pd(c2, scale[1]), _mm256_mul_pd(c3, scale[2])];
+        Cubic { c, twice_c2: times(2.0, c[2]), thrice_c3: times(3.0, c[3]), six_c3: times(6.0, c[3]) }
+    }
+
+    /// Writes the sample at `t` (`s` into both groups' pieces) to `out[0..19]`, and one
+    /// number more: each group's four lanes are stored whole, the position's zero lane under
+    /// the orientation's first and the orientation's under the next array's first, so the
+    /// last store also writes `out[19]`.
+    ///
+    /// # Safety
+    /// `out[0..20]` must be writable; the CPU must support AVX2 and FMA.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn write(position: &Cubic, orientation: &Cubic, t: f64, s: f64, out: *mut f64) {
+        let s = _mm256_set1_pd(s);
+        let [p, o] = [position, orientation].map(|g| {
+            let [c0, c1, c2, c3] = g.c;
+            [
+                _mm256_fmadd_pd(_mm256_fmadd_pd(_mm256_fmadd_pd(c3, s, c2), s, c1), s, c0),
+                _mm256_fmadd_pd(_mm256_fmadd_pd(g.thrice_c3, s, g.twice_c2), s, c1),
+                _mm256_fmadd_pd(g.six_c3, s, g.twice_c2),
+            ]
+        });
+        // SAFETY: the caller provides 20 writable numbers; the stores are in this order so
+        // that each overwrites the spilled lane of the one before.
+        unsafe {
+            *out = t;
+            for (row, (p, o)) in p.into_iter().zip(o).enumerate() {
+                _mm256_storeu_pd(out.add(1 + 6 * row), p);
+                _mm256_storeu_pd(out.add(4 + 6 * row), o);
+            }
+        }
+    }
+
+    /// The samples of `leg`'s pieces at `rate_hz` over `[start, end]` into `out`, the last
+    /// at `end`: the SDK sampler's walk (`sample_body` in `humotion_sdk::piecewise`).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn sample_into(
+        leg: &OneLeg<'_>,
+        end: f64,
+        rate_hz: f64,
+        times: &mut Vec<f64>,
+        out: &mut [Sample],
+    ) {
+        let Some(last_index) = out.len().checked_sub(1) else { return };
+        let last_piece = leg.position.len() - 2;
+        // As `OneLeg::write` has it. Through i64 (the same value: k is far below 2⁶³), the
+        // conversion is one instruction instead of five on the path to every sample's `s`.
+        let piece_start = |k: usize| leg.start + k as i64 as f64 * leg.step;
+        let start = piece_start(0);
+        // Every time first, four divisions at a time, so that the walk's branches and
+        // evaluations do not wait for a division each.
+        times.resize(last_index.next_multiple_of(4), 0.0);
+        let (start_v, rate_v) = (_mm256_set1_pd(start), _mm256_set1_pd(rate_hz));
+        let mut index = _mm256_set_pd(3.0, 2.0, 1.0, 0.0);
+        for chunk in times.chunks_exact_mut(4) {
+            let t = _mm256_add_pd(start_v, _mm256_div_pd(index, rate_v));
+            // SAFETY: the chunk has 4 elements.
+            unsafe { _mm256_storeu_pd(chunk.as_mut_ptr(), t) };
+            index = _mm256_add_pd(index, _mm256_set1_pd(4.0));
+        }
+        let times = &times[..last_index];
+        let time = |i: usize| times[i];
+        let scales = |a: f64| [a, a * a, a * a * a].map(|v| _mm256_set1_pd(v));
+        let (position_scale, orientation_scale) = (scales(leg.scale.0), scales(leg.scale.1));
+        let piece = |k: usize| {
+            (
+                cubic(&leg.position[k], &leg.position[k + 1], &position_scale),
+                cubic(&leg.orientation[k], &leg.orientation[k + 1], &orientation_scale),
+            )
+        };
+        let base = out.as_mut_ptr().cast::<f64>();
+        let mut i = 0;
+        for k in 0..=last_piece {
+            let next = if k == last_piece { f64::INFINITY } else { piece_start(k + 1) };
+            if i == last_index || time(i) >= next {
+                continue;
+            }
+            let (p, o) = piece(k);
+            let from = piece_start(k);
+            while i < last_index {
+                let t = time(i);
+                if t >= next {
+                    break;
+                }
+                // SAFETY: sample i < last_index is followed by sample i + 1, whose time (the
+                // spilled number) is written after; the features are enabled here.
+                unsafe { write(&p, &o, t, t - from, base.add(i * WORDS)) };
+                i += 1;
+            }
+        }
+        // The last sample, at the end, through a buffer with room for the spilled number.
+        let (p, o) = piece(last_piece);
+        let mut last = [0.0; WORDS + 1];
+        // SAFETY: `last` has the 20 numbers; the features are enabled here.
+        unsafe { write(&p, &o, end, end - piece_start(last_piece), last.as_mut_ptr()) };
+        let sample = &mut out[last_index];
+        sample.t = last[0];
+        sample.position.copy_from_slice(&last[1..7]);
+        sample.velocity.copy_from_slice(&last[7..13]);
+        sample.acceleration.copy_from_slice(&last[13..19]);
+    }
 }

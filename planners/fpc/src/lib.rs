@@ -312,14 +312,9 @@ impl Planner for FpcPlanner {
     ) -> Result<PlanReport, PlanError> {
         let path = self.search(request)?;
         let samples = output.allocate(request.sample_count())?;
-        // The samples are the pieces' (`plan_pieces`), written by the SDK's sampler: one
-        // evaluation path for both forms, bit-identical between them.
-        compact::compact(&self.groups, request, &path, &mut self.pieces, &mut self.compact)?;
-        // Valid by construction (one piece per basis interval, starts increasing, finite
-        // coefficients from a checked basis): not read again (`Pieces::new` would).
-        let view = humotion_sdk::Pieces::trusted(request.dof_count, &self.pieces, request.duration)
-            .ok_or_else(|| PlanError::Internal("the plan has no pieces".into()))?;
-        view.sample_into(request.rate_hz, samples);
+        // The samples are the pieces' (`plan_pieces`) as the SDK's sampler writes them,
+        // bit-identical between the two forms.
+        compact::sample(&self.groups, request, &path, &mut self.pieces, &mut self.compact, samples)?;
         let (stage, via_points, candidates_evaluated) = self.scratch.recycle(path);
         Ok(PlanReport { stage, via_points, candidates_evaluated })
     }
@@ -419,7 +414,73 @@ humotion_sdk::export_planner!(FpcPlanner);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use humotion_sdk::Sample;
+    use humotion_sdk::{Piece, Pieces, Sample};
+
+    fn bits(samples: &[Sample]) -> Vec<u64> {
+        let words = |s: &Sample| {
+            let mut w = vec![s.t];
+            w.extend(s.position.iter().chain(&s.velocity).chain(&s.acceleration));
+            w
+        };
+        samples.iter().flat_map(words).map(f64::to_bits).collect()
+    }
+
+    /// A one-leg 6-DoF plan's samples written straight from its knots (`compact::sample` on
+    /// a CPU with AVX2 and FMA) are its pieces' samples by the SDK's sampler, both builds,
+    /// bit for bit: reaches from rest and from moving states (other active boundary terms
+    /// per group, an orientation that starts at zero), durations and rates that put one to
+    /// twenty samples in a piece or none in some, and sample counts of every remainder by 4
+    /// (the times are divided four at a time).
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_one_leg_samples_from_the_knots_are_the_pieces_samples() {
+        if !compact::fused::available() {
+            eprintln!(
+                "SKIPPED: this CPU has no AVX2 and FMA, so the fused one-leg sampler does not run here"
+            );
+            return;
+        }
+        let mut planner = FpcPlanner::from_config("", Path::new(".")).unwrap();
+        let mut from_rest = PlanRequest::point_to_point([-0.3, 0.5, 0.3], [0.3, -0.5, -0.3], 5.0, 100.0);
+        from_rest.dof_count = 6;
+        from_rest.start.position[3..].copy_from_slice(&[0.1, -0.2, 0.3]);
+        from_rest.goal.position[3..].copy_from_slice(&[-0.4, 0.5, 0.9]);
+        let mut moving = from_rest.clone();
+        moving.start.velocity[..6].copy_from_slice(&[0.1, -0.05, 0.2, 0.3, 0.0, -0.1]);
+        moving.goal.acceleration[..6].copy_from_slice(&[0.0, 0.4, -0.2, 0.0, 0.0, 0.5]);
+        let mut orientation_at_zero = from_rest.clone();
+        orientation_at_zero.start.position[3..6].fill(0.0);
+        let (mut pieces, mut reference_pieces): (Vec<Piece>, Vec<Piece>) = (Vec::new(), Vec::new());
+        let mut scratch = compact::CompactScratch::default();
+        let mut checked = 0;
+        for base in [from_rest, moving, orientation_at_zero] {
+            for (duration, rate_hz) in
+                [(5.0, 100.0), (5.0, 1000.0), (2.37, 30.0), (0.5, 7.3), (1.3, 250.0), (4.0, 0.75), (1.0, 3.0)]
+            {
+                let mut request = base.clone();
+                (request.duration, request.rate_hz) = (duration, rate_hz);
+                let path = planner.search(&request).unwrap();
+                assert_eq!(path.segments.len(), 1, "a direct plan");
+                let count = request.sample_count();
+                let mut fused = vec![Sample::default(); count];
+                compact::sample(&planner.groups, &request, &path, &mut pieces, &mut scratch, &mut fused)
+                    .unwrap();
+                compact::compact(&planner.groups, &request, &path, &mut reference_pieces, &mut scratch)
+                    .unwrap();
+                let view = Pieces::new(6, &reference_pieces, duration).unwrap();
+                let (mut vector, mut portable) =
+                    (vec![Sample::default(); count], vec![Sample::default(); count]);
+                view.sample_into(rate_hz, &mut vector);
+                view.sample_into_portable(rate_hz, &mut portable);
+                let case = format!("{duration} s at {rate_hz} Hz, {count} samples");
+                assert_eq!(bits(&fused), bits(&vector), "{case}: against the SDK's vector sampler");
+                assert_eq!(bits(&fused), bits(&portable), "{case}: against the SDK's portable sampler");
+                assert_eq!(fused.last().unwrap().t, duration);
+                checked += count;
+            }
+        }
+        assert!(checked > 3 * 5000);
+    }
 
     #[test]
     #[cfg(target_arch = "x86_64")]
