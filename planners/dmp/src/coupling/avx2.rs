@@ -149,8 +149,8 @@ impl Approach {
     #[target_feature(enable = "avx2")]
     #[inline]
     fn new(group: &SphereLanes, yy: &[__m256d; 3], vv: &[__m256d; 3]) -> Self {
-        let r: [__m256d; 3] = std::array::from_fn(|d| _mm256_sub_pd(yy[d], load(&group.centre[d])));
-        let along = dot(vv, &r);
+        let r: [__m256d; 3] = std::array::from_fn(|d| _mm256_sub_pd(fetch(&yy[d]), load(&group.centre[d])));
+        let along = dot(&[fetch(&vv[0]), fetch(&vv[1]), fetch(&vv[2])], &r);
         let towards = _mm256_cmp_pd::<_CMP_LT_OQ>(along, _mm256_setzero_pd());
         Self { r, along, towards, weight: load(&group.weight) }
     }
@@ -200,11 +200,26 @@ impl Approach {
         let active = _mm256_and_pd(towards, _mm256_cmp_pd::<_CMP_GT_OQ>(rho, zero));
         std::array::from_fn(|d| {
             let an = _mm256_mul_pd(_mm256_mul_pd(a, r[d]), u);
-            let bracket =
-                _mm256_add_pd(_mm256_mul_pd(_mm256_add_pd(vv[d], an), radial), _mm256_mul_pd(an, push));
+            let bracket = _mm256_add_pd(
+                _mm256_mul_pd(_mm256_add_pd(fetch(&vv[d]), an), radial),
+                _mm256_mul_pd(an, push),
+            );
             _mm256_and_pd(active, _mm256_mul_pd(power, bracket))
         })
     }
+}
+
+/// A state's broadcast axis (position or velocity), read from memory at every use. A pair
+/// of states holds twelve of them, and with all twelve in registers across a group's
+/// evaluation the register allocator spilled the chain's own temporaries instead (the
+/// squared distance stored and reloaded before its square root, in `perf annotate`). A
+/// volatile read is a plain load that the compiler may not keep in a register: the same
+/// value, so the same bits. DMP class-1 batch at 1 kHz 186.7–192.8 → 182.5–185.0 µs, and
+/// criterion's five spheres 183.6–185.0 → 178.7–179.2 µs, in alternating runs.
+#[inline(always)]
+fn fetch(v: &__m256d) -> __m256d {
+    // SAFETY: `v` is a reference to an initialised, aligned `__m256d`.
+    unsafe { std::ptr::read_volatile(v) }
 }
 
 #[target_feature(enable = "avx2")]
