@@ -170,8 +170,8 @@ impl OneLeg<'_> {
 /// Reusable buffers for [`compact`].
 #[derive(Debug, Default)]
 pub struct CompactScratch {
-    knots: Vec<[[f64; 4]; 2]>,
-    orientation_knots: Vec<[[f64; 4]; 2]>,
+    knots: Knots,
+    orientation_knots: Knots,
     position: Vec<GroupPiece>,
     orientation: Vec<GroupPiece>,
     /// The sample times of [`sample`]'s one-leg path.
@@ -276,10 +276,9 @@ pub(crate) mod fused {
     const WORDS: usize = 19;
     const _: () = assert!(size_of::<Sample>() == WORDS * 8 && align_of::<Sample>() == 8);
 
-    /// Whether this CPU runs the fused path (detected once, then a cached load).
+    /// Whether this CPU runs the fused path (detected once by std, then a cached load).
     pub(crate) fn available() -> bool {
-        static FEATURES: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-        *FEATURES.get_or_init(|| is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
+        is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
     }
 
     /// One group's cubic on one interval, in seconds from its start, with the derived
@@ -371,7 +370,6 @@ pub(crate) mod fused {
             index = _mm256_add_pd(index, _mm256_set1_pd(4.0));
         }
         let times = &times[..last_index];
-        let time = |i: usize| times[i];
         let scales = |a: f64| [a, a * a, a * a * a].map(|v| _mm256_set1_pd(v));
         let (position_scale, orientation_scale) = (scales(leg.scale.0), scales(leg.scale.1));
         let piece = |k: usize| {
@@ -384,13 +382,13 @@ pub(crate) mod fused {
         let mut i = 0;
         for k in 0..=last_piece {
             let next = if k == last_piece { f64::INFINITY } else { piece_start(k + 1) };
-            if i == last_index || time(i) >= next {
+            if i == last_index || times[i] >= next {
                 continue;
             }
             let (p, o) = piece(k);
             let from = piece_start(k);
             while i < last_index {
-                let t = time(i);
+                let t = times[i];
                 if t >= next {
                     break;
                 }

@@ -430,7 +430,8 @@ mod tests {
     /// bit for bit: reaches from rest and from moving states (other active boundary terms
     /// per group, an orientation that starts at zero), durations and rates that put one to
     /// twenty samples in a piece or none in some, and sample counts of every remainder by 4
-    /// (the times are divided four at a time).
+    /// (the times are divided four at a time: 501, 5001, 73, 5, 326, 4 and 7 samples, whose
+    /// times before the last are 0, 0, 0, 0, 1, 3 and 2 more than a multiple of 4).
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn the_one_leg_samples_from_the_knots_are_the_pieces_samples() {
@@ -455,7 +456,7 @@ mod tests {
         let mut checked = 0;
         for base in [from_rest, moving, orientation_at_zero] {
             for (duration, rate_hz) in
-                [(5.0, 100.0), (5.0, 1000.0), (2.37, 30.0), (0.5, 7.3), (1.3, 250.0), (4.0, 0.75), (1.0, 3.0)]
+                [(5.0, 100.0), (5.0, 1000.0), (2.37, 30.0), (0.5, 7.3), (1.3, 250.0), (4.0, 0.75), (1.5, 4.0)]
             {
                 let mut request = base.clone();
                 (request.duration, request.rate_hz) = (duration, rate_hz);
